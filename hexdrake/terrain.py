@@ -15,7 +15,7 @@ begins (`start_pad_radius`).
 
 The five presets of Table 2.12, sized for the default robot (torso about
 0.12 m above ground, legs reach about 0.23 m horizontally):
-  flat       plane at z = 0.
+  flat       plane at z = 0, 6 m x 6 m around the start (room to walk any way).
   bumps      simplex, amplitude 0.035 m (peak to valley ~0.05 m), features ~0.6 m.
   big_bumps  simplex, amplitude 0.11 m (peak to valley ~0.13-0.15 m, as tall as
              the torso stands), features ~0.8 m.
@@ -111,7 +111,7 @@ class TerrainParams:
 def preset(name: str) -> TerrainParams:
     """The Table 2.12 terrain `name` (see the module docstring for dimensions)."""
     presets = {
-        "flat": TerrainParams(kind="flat"),
+        "flat": TerrainParams(kind="flat", size=[6.0, 6.0], position=[0.5, 0.0], cell_size=0.05),
         "bumps": TerrainParams(kind="simplex", height=0.035, scale=0.6),
         "big_bumps": TerrainParams(kind="simplex", height=0.11, scale=0.8),
         "rocks": TerrainParams(kind="rocks", height=0.10, scale=0.35, rock_step=0.03),

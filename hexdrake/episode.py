@@ -1,0 +1,113 @@
+"""Running episodes of a built walking diagram: reset, simulate, terminate, summarise.
+
+An `Episode` owns one Simulator for one built diagram. Each `run()` resets
+the context from a clean clone (time, state, parameters: bit-for-bit
+repeatable, nothing rebuilt) and advances in chunks of `check_period`,
+ending early when the torso's pitch or roll passes the config's threshold.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from hexdrake.diagram import WalkingDiagram
+
+
+def quaternion_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
+    """[roll, pitch, yaw] (rad) of a unit quaternion [w, x, y, z] (R = Rz Ry Rx)."""
+    w, x, y, z = quat_wxyz
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
+    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+@dataclass
+class EpisodeResult:
+    """Summary of one episode (SI units, radians).
+
+    displacement_xy: torso displacement in W; yaw_change: unwrapped yaw change;
+    fell: the tilt threshold ended the episode; termination: "time_limit",
+    "tilt" or "error: ..."; sim_seconds, wall_seconds, real_time_factor.
+    trajectory: (k, 4) samples [t, x, y, yaw] every check period.
+    """
+
+    displacement_xy: list[float]
+    yaw_change: float
+    fell: bool
+    termination: str
+    sim_seconds: float
+    wall_seconds: float
+    real_time_factor: float
+    max_tilt_deg: float
+    trajectory: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
+
+    def to_json(self) -> dict:
+        out = asdict(self)
+        out.pop("trajectory")
+        return out
+
+
+class Episode:
+    """Reusable episode runner for one built `WalkingDiagram`."""
+
+    def __init__(self, walking: WalkingDiagram, check_period: float = 0.1):
+        self.walking = walking
+        self.check_period = check_period
+        self.simulator = Simulator(walking.diagram)
+        self.context = self.simulator.get_mutable_context()
+        walking.set_initial_conditions(self.context)
+        self._clean = self.context.Clone()
+        self._torso_port = walking.diagram.GetOutputPort("torso_state")
+
+    def reset(self) -> None:
+        self.context.SetTimeStateAndParametersFrom(self._clean)
+        self.simulator.Initialize()
+
+    def run(self, seconds: float | None = None) -> EpisodeResult:
+        seconds = self.walking.config.seconds if seconds is None else seconds
+        max_tilt = np.radians(self.walking.config.max_tilt_deg)
+        self.reset()
+        start_state = self._torso_port.Eval(self.context).copy()
+        yaw0 = quaternion_to_rpy(start_state[3:7])[2]
+        yaw_prev, yaw_total = yaw0, 0.0
+        samples = [[0.0, start_state[0], start_state[1], 0.0]]
+        termination, worst_tilt = "time_limit", 0.0
+        t0 = time.perf_counter()
+        t = 0.0
+        try:
+            while t < seconds - 1e-12:
+                t = min(t + self.check_period, seconds)
+                self.simulator.AdvanceTo(t)
+                state = self._torso_port.Eval(self.context)
+                if not np.all(np.isfinite(state)):
+                    termination = "error: non-finite robot state"
+                    break
+                roll, pitch, yaw = quaternion_to_rpy(state[3:7])
+                yaw_total += (yaw - yaw_prev + np.pi) % (2 * np.pi) - np.pi
+                yaw_prev = yaw
+                samples.append([t, state[0], state[1], yaw_total])
+                worst_tilt = max(worst_tilt, abs(roll), abs(pitch))
+                if abs(roll) > max_tilt or abs(pitch) > max_tilt:
+                    termination = "tilt"
+                    break
+        except RuntimeError as exc:
+            termination = f"error: {exc}".splitlines()[0][:200]
+        wall = time.perf_counter() - t0
+        sim_t = self.context.get_time()
+        end = self._torso_port.Eval(self.context)
+        return EpisodeResult(
+            displacement_xy=[float(end[0] - start_state[0]), float(end[1] - start_state[1])],
+            yaw_change=float(yaw_total),
+            fell=termination == "tilt",
+            termination=termination,
+            sim_seconds=float(sim_t),
+            wall_seconds=float(wall),
+            real_time_factor=float(sim_t / wall) if wall > 0 else float("inf"),
+            max_tilt_deg=float(np.degrees(worst_tilt)),
+            trajectory=np.asarray(samples),
+        )
