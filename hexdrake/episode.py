@@ -68,10 +68,13 @@ class Episode:
         self.context.SetTimeStateAndParametersFrom(self._clean)
         self.simulator.Initialize()
 
-    def run(self, seconds: float | None = None) -> EpisodeResult:
+    def run(self, seconds: float | None = None, command: np.ndarray | None = None) -> EpisodeResult:
+        """One episode of `seconds` (default: the config's) under `command` [dx, dy, turn] (default: the config's)."""
         seconds = self.walking.config.seconds if seconds is None else seconds
         max_tilt = np.radians(self.walking.config.max_tilt_deg)
         self.reset()
+        command = self.walking.config.command_vector() if command is None else np.asarray(command, dtype=float)
+        self.walking.diagram.GetInputPort("command").FixValue(self.context, command)
         start_state = self._torso_port.Eval(self.context).copy()
         yaw0 = quaternion_to_rpy(start_state[3:7])[2]
         yaw_prev, yaw_total = yaw0, 0.0

@@ -45,6 +45,7 @@ Ports
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,6 +121,10 @@ class StateLayout:
     size = 93
 
 
+def _clamp(value: float, low: float, high: float) -> float:
+    return low if value < low else (high if value > high else value)
+
+
 def _rot_z(yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -135,9 +140,11 @@ def torso_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 def newell_normal(points: np.ndarray) -> np.ndarray:
     """Eq. 2.6-2.7 (see module doc): unit normal of the polygon `points` (n,3), z >= 0."""
-    centred = points - points.mean(axis=0)
-    n = np.cross(centred, np.roll(centred, -1, axis=0)).sum(axis=0)
-    norm = np.linalg.norm(n)
+    a = points - points.mean(axis=0)
+    b = np.concatenate([a[1:], a[:1]])
+    n = np.array([(a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]).sum(), (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]).sum(),
+                  (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()])
+    norm = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
     if norm < 1e-12:
         return np.array([0.0, 0.0, 1.0])
     n = n / norm
@@ -230,7 +237,7 @@ class MovementGenerator(LeafSystem):
         r = self._radius
         foot_r = p.foot_radius
         x = x.copy()
-        px, py, pz, roll, pitch, yaw = x[L.torso_plan]
+        px, py, pz, roll, pitch, yaw = x[L.torso_plan].tolist()
         feet = x[L.feet].reshape(6, 3).copy()
         phase = x[L.phase].copy()
         sub = x[L.swing_subphase].copy()
@@ -238,24 +245,25 @@ class MovementGenerator(LeafSystem):
 
         # Slip feedback: register the plan's planar pose to the measured torso (module doc).
         if cfg.registration_gain > 0:
-            qw, qx, qy, qz = torso_state[3:7]
-            yaw_measured = np.arctan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-            dyaw = cfg.registration_gain * ((yaw_measured - yaw + np.pi) % (2 * np.pi) - np.pi)
-            dxy = cfg.registration_gain * (torso_state[0:2] - np.array([px, py]))
-            c, s = np.cos(dyaw), np.sin(dyaw)
-            rel = feet[:, :2] - (px, py)
-            feet[:, 0] = px + dxy[0] + c * rel[:, 0] - s * rel[:, 1]
-            feet[:, 1] = py + dxy[1] + s * rel[:, 0] + c * rel[:, 1]
-            px, py, yaw = px + dxy[0], py + dxy[1], yaw + dyaw
+            qw, qx, qy, qz = torso_state[3:7].tolist()
+            yaw_measured = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
+            gain = cfg.registration_gain
+            dyaw = gain * ((yaw_measured - yaw + math.pi) % (2 * math.pi) - math.pi)
+            ddx, ddy = gain * (float(torso_state[0]) - px), gain * (float(torso_state[1]) - py)
+            c, s = math.cos(dyaw), math.sin(dyaw)
+            rel_x, rel_y = feet[:, 0] - px, feet[:, 1] - py
+            feet[:, 0] = px + ddx + c * rel_x - s * rel_y
+            feet[:, 1] = py + ddy + s * rel_x + c * rel_y
+            px, py, yaw = px + ddx, py + ddy, yaw + dyaw
 
         # Control input (Table 2.1), in the torso's yaw frame -> W.
-        direction = np.asarray(command[:2], dtype=float)
-        norm = np.hypot(direction[0], direction[1])
+        dx, dy = float(command[0]), float(command[1])
+        norm = math.hypot(dx, dy)
         if norm > 1.0:
-            direction = direction / norm
-        turn = float(np.clip(command[2], -1.0, 1.0))
-        cy, sy = np.cos(yaw), np.sin(yaw)
-        d_W = np.array([cy * direction[0] - sy * direction[1], sy * direction[0] + cy * direction[1]])
+            dx, dy = dx / norm, dy / norm
+        turn = _clamp(float(command[2]), -1.0, 1.0)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        d_W = np.array([cy * dx - sy * dy, sy * dx + cy * dy])
 
         # Range centres in W (horizontal placement uses yaw only: the range cylinder is vertical).
         centers_xy = np.column_stack([px + cy * self._centers_B[:, 0] - sy * self._centers_B[:, 1],
@@ -278,16 +286,16 @@ class MovementGenerator(LeafSystem):
         normal = newell_normal(targets[_POLYGON_ORDER])
         n_yaw = np.array([cy * normal[0] + sy * normal[1], -sy * normal[0] + cy * normal[1], normal[2]])
         pitch_goal = np.arctan2(n_yaw[0], n_yaw[2])
-        roll_goal = -np.arcsin(np.clip(n_yaw[1], -1.0, 1.0))
+        roll_goal = -math.asin(_clamp(float(n_yaw[1]), -1.0, 1.0))
         max_tilt = cfg.tilt_rate * dt
-        pitch += np.clip(pitch_goal - pitch, -max_tilt, max_tilt)
-        roll += np.clip(roll_goal - roll, -max_tilt, max_tilt)
+        pitch += _clamp(float(pitch_goal) - pitch, -max_tilt, max_tilt)
+        roll += _clamp(roll_goal - roll, -max_tilt, max_tilt)
 
         # Stuck legs (Section 2.1.4).
         offset = feet[:, :2] - centers_xy
         offset_norm = np.hypot(offset[:, 0], offset[:, 1])
         at_edge = offset_norm >= r - cfg.edge_margin
-        against = np.einsum("ij,ij->i", motion, offset) < 0
+        against = (motion[:, 0] * offset[:, 0] + motion[:, 1] * offset[:, 1]) < 0
         stance = phase < 0.5
         stuck = stance & at_edge & against & moving
 
@@ -300,7 +308,7 @@ class MovementGenerator(LeafSystem):
         # Eq. 2.1, rate limited.
         height_goal = float(target_ground.mean()) + p.default_torso_height + torso_height_offset
         max_dz = cfg.height_rate * dt
-        pz += np.clip(height_goal - pz, -max_dz, max_dz)
+        pz += _clamp(height_goal - pz, -max_dz, max_dz)
 
         # Legs (Algorithm 2).
         commanded_swing = np.asarray(gait_phase) > 0.5
@@ -321,20 +329,20 @@ class MovementGenerator(LeafSystem):
                         sub[i] = SWING_TRANSLATE
                 if sub[i] >= SWING_TRANSLATE:
                     dxy = targets[i, :2] - foot[:2]
-                    dist_xy = np.hypot(dxy[0], dxy[1])
+                    dist_xy = math.hypot(dxy[0], dxy[1])
                     if sub[i] == SWING_TRANSLATE and dist_xy >= cfg.place_threshold:
                         move = min(swing_step, dist_xy)
                         foot[:2] += dxy * (move / dist_xy)
-                        foot[2] += np.clip(lift_height[i] - foot[2], -lift_step, lift_step)
+                        foot[2] += _clamp(lift_height[i] - foot[2], -lift_step, lift_step)
                     else:
                         sub[i] = SWING_PLACE
                         delta = targets[i] - foot
-                        dist = np.linalg.norm(delta)
+                        dist = math.sqrt(delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2])
                         if dist > 0:
                             foot += delta * (min(swing_step, dist) / dist)
             else:
                 ground = ground_under[i] + foot_r
-                foot[2] += np.clip(ground - foot[2], -swing_step, swing_step)
+                foot[2] += _clamp(ground - foot[2], -swing_step, swing_step)
         # Clamp feet to their leg range (horizontal distance from the range centre).
         offset = feet[:, :2] - centers_xy
         offset_norm = np.hypot(offset[:, 0], offset[:, 1])
@@ -353,7 +361,7 @@ class MovementGenerator(LeafSystem):
         x[L.phase] = phase
         x[L.swing_subphase] = sub
         x[L.stuck] = stuck
-        x[L.distance] = np.linalg.norm(feet - targets, axis=1)
+        x[L.distance] = np.sqrt(((feet - targets) ** 2).sum(axis=1))
         x[L.lift_ground] = lift_ground
         x[L.normal] = normal
         x[L.q_target] = q.ravel()

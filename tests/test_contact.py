@@ -1,0 +1,63 @@
+"""Contact is hydroelastic against the real (non-convex) terrain surface."""
+
+import numpy as np
+from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, ProximityProperties, SceneGraph, Sphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import ContactModel, CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import SpatialInertia, UnitInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from hexdrake.diagram import WalkConfig, build_walking_diagram
+from hexdrake.episode import Episode
+from hexdrake.hexapod import HexapodParams
+from hexdrake.plant import PhysicsConfig, add_terrain
+from hexdrake.terrain import Terrain, TerrainParams
+
+
+def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
+    params = HexapodParams()
+    # A U-shaped trench: floor at z = 0 between walls 0.2 m high; its convex hull's top is at 0.2 m.
+    terrain = Terrain(TerrainParams(kind="stairs", step_count=0, corridor_width=0.2, wall_height=0.2,
+                                    size=[1.0, 1.0], position=[0.0, 0.0], start_pad_radius=0.0))
+    assert terrain.height_at(np.array([0.0, 0.0])) == 0.0 and terrain.mesh.bounds[1, 2] == 0.2
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MultibodyPlant(0.002))
+    scene_graph = builder.AddSystem(SceneGraph())
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
+    plant.set_contact_model(ContactModel.kHydroelastic)
+    r = params.foot_radius
+    foot = plant.AddRigidBody("foot", SpatialInertia(0.3, np.zeros(3), UnitInertia.SolidSphere(r)))
+    props = ProximityProperties()
+    AddCompliantHydroelasticProperties(params.resolution_hint, params.hydroelastic_modulus, props)
+    AddContactMaterial(dissipation=params.hunt_crossley_dissipation, friction=CoulombFriction(0.9, 0.9),
+                       properties=props)
+    plant.RegisterCollisionGeometry(foot, RigidTransform(), Sphere(r), "foot", props)
+    add_terrain(plant, terrain, PhysicsConfig())
+    plant.Finalize()
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant.SetFreeBodyPose(plant.GetMyMutableContextFromRoot(context), foot, RigidTransform([0.0, 0.0, 0.12]))
+    simulator.AdvanceTo(1.5)
+    plant_context = plant.GetMyContextFromRoot(context)
+    z = plant.EvalBodyPoseInWorld(plant_context, foot).translation()[2]
+    assert abs(z - r) < 0.004  # on the trench floor (small hydroelastic penetration)
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    assert results.num_hydroelastic_contacts() >= 1 and results.num_point_pair_contacts() == 0
+
+
+def test_standing_robot_touches_the_terrain_through_hydroelastic_contacts_only():
+    walking = build_walking_diagram(WalkConfig(terrain="big_bumps", seed=1, command="nothing"))
+    episode = Episode(walking)
+    episode.run(1.0)
+    plant = walking.physics.plant
+    assert plant.get_contact_model() == ContactModel.kHydroelastic  # strict: no point-contact fallback
+    results = plant.get_contact_results_output_port().Eval(plant.GetMyContextFromRoot(episode.context))
+    assert results.num_point_pair_contacts() == 0
+    assert results.num_hydroelastic_contacts() >= 6
+    force = walking.diagram.GetOutputPort("foot_contact_force").Eval(episode.context)
+    weight = walking.config.robot.total_mass * 9.81
+    assert np.all(force > 0.05 * weight) and 0.9 * weight < force.sum() < 1.3 * weight
