@@ -15,6 +15,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from hexdrake.diagram import WalkingDiagram
+from hexdrake.evaluator import Scores
 
 
 def quaternion_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -33,6 +34,8 @@ class EpisodeResult:
     displacement_xy: torso displacement in W; yaw_change: unwrapped yaw change;
     fell: the tilt threshold ended the episode; termination: "time_limit",
     "tilt" or "error: ..."; sim_seconds, wall_seconds, real_time_factor.
+    D, S_d, P_d, distance: the Section 2.6 scores of this episode (hexdrake.evaluator),
+    episode_sums: the evaluator's raw sums [d, acc_sum, power_sum, S].
     trajectory: (k, 4) samples [t, x, y, yaw] every check period.
     """
 
@@ -44,12 +47,18 @@ class EpisodeResult:
     wall_seconds: float
     real_time_factor: float
     max_tilt_deg: float
+    D: float = 0.0
+    S_d: float = float("nan")
+    P_d: float = float("nan")
+    distance: float = 0.0
+    episode_sums: list[float] = field(default_factory=list)
     trajectory: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
 
     def to_json(self) -> dict:
         out = asdict(self)
         out.pop("trajectory")
-        return out
+        # JSON has no NaN: undefined per-distance scores become null.
+        return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
 
 
 class Episode:
@@ -63,15 +72,22 @@ class Episode:
         walking.set_initial_conditions(self.context)
         self._clean = self.context.Clone()
         self._torso_port = walking.diagram.GetOutputPort("torso_state")
+        self._sums_port = walking.diagram.GetOutputPort("episode_sums")
 
     def reset(self) -> None:
         self.context.SetTimeStateAndParametersFrom(self._clean)
         self.simulator.Initialize()
 
-    def run(self, seconds: float | None = None, command: np.ndarray | None = None) -> EpisodeResult:
+    def set_parameters(self, theta: np.ndarray) -> None:
+        """Sets the policy parameters used by every following run (no rebuild)."""
+        self.walking.set_parameters(self._clean, theta)
+
+    def run(self, seconds: float | None = None, command: np.ndarray | None = None,
+            noise_seed: int = 0) -> EpisodeResult:
         """One episode of `seconds` (default: the config's) under `command` [dx, dy, turn] (default: the config's)."""
         seconds = self.walking.config.seconds if seconds is None else seconds
         max_tilt = np.radians(self.walking.config.max_tilt_deg)
+        self.walking.set_noise_seed(self._clean, noise_seed)
         self.reset()
         command = self.walking.config.command_vector() if command is None else np.asarray(command, dtype=float)
         self.walking.diagram.GetInputPort("command").FixValue(self.context, command)
@@ -103,6 +119,8 @@ class Episode:
         wall = time.perf_counter() - t0
         sim_t = self.context.get_time()
         end = self._torso_port.Eval(self.context)
+        sums = self._sums_port.Eval(self.context).copy()
+        scores = Scores.from_sums(sums)
         return EpisodeResult(
             displacement_xy=[float(end[0] - start_state[0]), float(end[1] - start_state[1])],
             yaw_change=float(yaw_total),
@@ -112,5 +130,10 @@ class Episode:
             wall_seconds=float(wall),
             real_time_factor=float(sim_t / wall) if wall > 0 else float("inf"),
             max_tilt_deg=float(np.degrees(worst_tilt)),
+            D=scores.D,
+            S_d=scores.S_d,
+            P_d=scores.P_d,
+            distance=scores.distance,
+            episode_sums=sums.tolist(),
             trajectory=np.asarray(samples),
         )

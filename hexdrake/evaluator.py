@@ -1,0 +1,106 @@
+"""The evaluator (thesis Section 2.6): distance D, smoothness S_d and power P_d.
+
+Sampled every `period` s (the simulation iteration of the thesis's
+environment: one policy step), j = 1..S. Per episode it accumulates
+
+    d           = x_S - x_1                                     (m, along W's x)
+    acc_sum     = sum_{j<S} || (v_{j+1}-v_j)/dt + c (w_{j+1}-w_j)/dt ||^2   (Eq. 2.28)
+    power_sum   = sum_{j<S} sum_k |tau_jk| dt                   (Eq. 2.29, N*m*s)
+
+with v, w the torso's linear and angular velocity in W and tau the 18
+actuation torques from the physics block. Over E evaluation iterations:
+
+    D   = sum_i d_i / (S E)                                     (Eq. 2.26, m per step)
+    S_d = -(1/D) sum_i acc_sum_i / (S E) = -sum_i acc_sum_i / sum_i d_i
+    P_d =  (1/D) sum_i power_sum_i / (S E) = sum_i power_sum_i / sum_i d_i
+
+The per-distance scores are undefined (NaN) without forward progress
+(sum_i d_i <= 0). The constant c = `angular_weight` (m) turns angular
+acceleration into the linear acceleration of a point that far from the torso
+centre; the default 0.15 m is half the torso's length.
+
+Ports
+  inputs  torso_state (13), joint_torque (18) N*m.
+  output  episode_sums (4) [d (m), acc_sum (m^2/s^4), power_sum (N*m*s), S (samples)].
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+# Discrete state layout.
+_X0, _STARTED, _V_PREV, _W_PREV, _TAU_PREV, _ACC, _POWER, _COUNT, _X_LAST = (
+    0, 1, slice(2, 5), slice(5, 8), slice(8, 26), 26, 27, 28, 29)
+_SIZE = 30
+
+
+@dataclass
+class Scores:
+    """Thesis scores over one or more episodes (see the module docstring)."""
+
+    D: float
+    S_d: float
+    P_d: float
+    distance: float  # mean d_i, m
+    steps: int  # S
+
+    @staticmethod
+    def from_sums(sums: list[np.ndarray] | np.ndarray) -> "Scores":
+        sums = np.atleast_2d(np.asarray(sums, dtype=float))
+        d, acc, power, steps = sums[:, 0], sums[:, 1], sums[:, 2], sums[:, 3]
+        S = float(steps.mean()) if len(steps) else 0.0
+        E = len(sums)
+        total_d = float(d.sum())
+        D = total_d / (S * E) if S > 0 else 0.0
+        if total_d > 0:
+            S_d = -float(acc.sum()) / total_d
+            P_d = float(power.sum()) / total_d
+        else:
+            S_d = P_d = float("nan")
+        return Scores(D=D, S_d=S_d, P_d=P_d, distance=total_d / E, steps=int(round(S)))
+
+
+class Evaluator(LeafSystem):
+    """Accumulates the Section 2.6 sums; see the module docstring for ports and equations."""
+
+    def __init__(self, period: float, angular_weight: float = 0.15):
+        super().__init__()
+        if not period > 0:
+            raise ValueError(f"evaluator period: must be > 0 s, got {period}")
+        self.period = period
+        self.angular_weight = angular_weight
+        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
+        self.joint_torque_port = self.DeclareVectorInputPort("joint_torque", 18)
+        self._state_index = self.DeclareDiscreteState(_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareVectorOutputPort("episode_sums", 4, self._calc, prerequisites_of_calc={self.xd_ticket()})
+
+    def accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """One sample j: pure function of the accumulator and the inputs."""
+        x = x.copy()
+        v, w = torso_state[7:10], torso_state[10:13]
+        if x[_STARTED] < 0.5:
+            x[_X0] = torso_state[0]
+            x[_STARTED] = 1.0
+        else:
+            dt = self.period
+            a = (v - x[_V_PREV]) / dt + self.angular_weight * (w - x[_W_PREV]) / dt
+            x[_ACC] += float(a @ a)
+            x[_POWER] += float(np.abs(x[_TAU_PREV]).sum()) * dt
+        x[_V_PREV], x[_W_PREV], x[_TAU_PREV] = v, w, torque
+        x[_COUNT] += 1
+        x[_X_LAST] = torso_state[0]
+        return x
+
+    def _update(self, context, discrete_state) -> None:
+        x = context.get_discrete_state(self._state_index).value()
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
+            self.accumulate(x, self.torso_state_port.Eval(context), self.joint_torque_port.Eval(context)))
+
+    def _calc(self, context, output: BasicVector) -> None:
+        x = context.get_discrete_state(self._state_index).value()
+        d = x[_X_LAST] - x[_X0] if x[_STARTED] > 0.5 else 0.0
+        output.SetFromVector([d, x[_ACC], x[_POWER], x[_COUNT]])
