@@ -120,7 +120,7 @@ class WalkingDiagram:
     diagram: Diagram
     config: WalkConfig
     terrain: Terrain
-    physics: DrakePhysics
+    physics: Any  # DrakePhysics, or hexdrake.bullet.BulletPhysics
     generator: MovementGenerator | None
     controller: TripodController | None
     heightmap: HeightmapSystem | None
@@ -175,8 +175,18 @@ def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | N
     net_cfg = config.network
     period = config.generator.period
     builder = DiagramBuilder()
-    physics = make_drake_physics(config.robot, terrain, config.physics)
-    physics_system = builder.AddNamedSystem("physics", physics.diagram)
+    if config.physics.engine == "drake":
+        physics = make_drake_physics(config.robot, terrain, config.physics)
+        physics_system = builder.AddNamedSystem("physics", physics.diagram)
+    else:
+        if meshcat is not None:
+            raise ValueError("physics.engine: Meshcat views and replays need 'drake' (Bullet has no SceneGraph)")
+        from hexdrake.bullet import BulletPhysics
+
+        p = config.physics
+        physics = physics_system = builder.AddNamedSystem("physics", BulletPhysics(
+            config.robot, terrain, p.bullet_time_step, p.terrain_friction, p.bullet_position_gain,
+            p.bullet_velocity_gain))
     evaluator = builder.AddNamedSystem("evaluator", Evaluator(period))
     builder.Connect(physics_system.GetOutputPort("torso_state"), evaluator.torso_state_port)
     builder.Connect(physics_system.GetOutputPort("joint_torque"), evaluator.joint_torque_port)

@@ -143,6 +143,12 @@ class _Network(LeafSystem):
 class GaitPhaseNetwork(_Network):
     """GP: one network shared by the six legs; leg i swings if its output > 0 (Table 2.4, arch. 2).
 
+    The legs decide in turn (lf, lm, lr, rr, rm, rf), each seeing the phases
+    already decided this step, as Algorithm 4 decides one tripod before the
+    other: with one shared network and six identical legs at the start, a
+    simultaneous decision could never break the symmetry (all six would lift,
+    or none).
+
     Inputs: generator_state (93), foot_contact_force (6) N, joint_state (36).
     Output: gait_phase (6), 1 swing / 0 stance.
     Observation per leg (25, Table 2.5), six-leg blocks in leg-relative order:
@@ -176,9 +182,17 @@ class GaitPhaseNetwork(_Network):
         obs[:, 18:] += self._noise(context, (6, 7))
         return obs
 
+    def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Legs decide in turn around the body, each seeing the phases decided before it."""
+        phase = obs[:, 0].copy()  # own phases (leg-relative entry 0), in leg order
+        for leg in POLYGON_ORDER:
+            o = obs[leg].copy()
+            o[0:6] = phase[LEG_RELATIVE_ORDER[leg]]
+            phase[leg] = float(forward(theta, self.sizes, o)[0] > 0)
+        return phase
+
     def _calc(self, context, output: BasicVector) -> None:
-        a = forward(self.weights(context), self.sizes, self.observation(context))[:, 0]
-        output.SetFromVector((a > 0).astype(float))
+        output.SetFromVector(self.decide(self.weights(context), self.observation(context)))
 
 
 def tripod_like_gp_weights() -> np.ndarray:
@@ -195,6 +209,8 @@ def tripod_like_gp_weights() -> np.ndarray:
     theta[6] = 15.0  # own stuck flag
     theta[18] = 10.0  # own distance to target, range radii
     theta[25] = -21.0  # bias
+    # Only the signs of a matter; a larger scale leaves CMA-ES's perturbations room before the gait breaks.
+    theta *= 5.0
     return theta
 
 

@@ -62,8 +62,11 @@ PHYSICS_OUTPUTS = ("torso_state", "joint_state", "foot_contact_force", "joint_to
 class PhysicsConfig:
     """Physics settings.
 
-    engine: "drake" (MultibodyPlant) or "bullet" (pybullet).
-    time_step: s, the plant's discrete step (Drake) or the Bullet step.
+    engine: "drake" (MultibodyPlant) or "bullet" (pybullet, hexdrake.bullet).
+    time_step: s, the MultibodyPlant's discrete step (chosen by the convergence
+      study in bench/bench_walking.py).
+    bullet_time_step: s, Bullet's step (the thesis ran PyBullet at 240 Hz).
+    bullet_position_gain, bullet_velocity_gain: Bullet's POSITION_CONTROL gains.
     contact_approximation: Drake's discrete contact approximation ("lagged" or
       "sap"; both SAP-family, as the implicit PD actuators need).
     terrain_friction: Coulomb friction of the terrain (combined with the robot's).
@@ -72,6 +75,9 @@ class PhysicsConfig:
 
     engine: Literal["drake", "bullet"] = "drake"
     time_step: float = 0.004
+    bullet_time_step: float = 1 / 240
+    bullet_position_gain: float = 0.3
+    bullet_velocity_gain: float = 1.0
     contact_approximation: Literal["lagged", "sap"] = "lagged"
     terrain_friction: float = 0.9
     terrain_dissipation: float = 5.0
@@ -79,8 +85,9 @@ class PhysicsConfig:
     def __post_init__(self) -> None:
         if self.engine not in ("drake", "bullet"):
             raise ValueError(f"physics.engine: {self.engine!r} is not one of ['drake', 'bullet']")
-        if not 0 < self.time_step <= 0.02:
-            raise ValueError(f"physics.time_step: must be in (0, 0.02] s, got {self.time_step}")
+        for name in ("time_step", "bullet_time_step"):
+            if not 0 < getattr(self, name) <= 0.02:
+                raise ValueError(f"physics.{name}: must be in (0, 0.02] s, got {getattr(self, name)}")
         if self.contact_approximation not in ("lagged", "sap"):
             raise ValueError(f"physics.contact_approximation: {self.contact_approximation!r} is not one of "
                              "['lagged', 'sap']")

@@ -69,13 +69,13 @@ class TrainConfig:
     policy: str = "lsa"
     terrain: str = "big_bumps"
     seed: int = 0
-    terrain_seeds: list[int] = field(default_factory=lambda: [0])
+    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
     heldout_seeds: list[int] = field(default_factory=lambda: [101, 102, 103, 104])
     generations: int = 14
     population: int = 10
     evals: int = 1
-    seconds: float = 8.0
-    sigma: float = 1.0
+    seconds: float = 6.0
+    sigma: float = 0.5
     workers: int = 2
     ray: str = ""
     walk: WalkConfig = field(default_factory=WalkConfig)

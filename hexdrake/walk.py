@@ -1,7 +1,8 @@
 """`python -m hexdrake.walk`: one walking episode of the structured algorithm.
 
     python -m hexdrake.walk --terrain NAME [--seed S] [--command C] [--speed V]
-        [--seconds T] [--meshcat] [--record PATH.html] [--json] [--config FILE.yaml]
+        [--seconds T] [--policy NAME] [--params FILE.npz] [--meshcat] [--record PATH.html]
+        [--json] [--config FILE.yaml]
 
 `--config` loads a WalkConfig from YAML; flags given on the command line
 override it. `--json` prints one JSON object (see EpisodeResult). Bad input
@@ -16,8 +17,10 @@ import json
 import sys
 from pathlib import Path
 
-from hexdrake.config import ConfigError, load_yaml
+from hexdrake.config import ConfigError, load_dataclass, load_yaml
 from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram
+from hexdrake.plant import PhysicsConfig
+from hexdrake.policies import POLICY_NAMES, load_parameters
 from hexdrake.terrain import PRESET_NAMES
 
 
@@ -35,11 +38,15 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default: forward)")
     parser.add_argument("--speed", type=float, help="movement generator speed (default 1.0)")
     parser.add_argument("--seconds", type=float, help="episode length in s (default 20)")
+    parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
     parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running")
     parser.add_argument("--meshcat-host", default="localhost",
                         help="interface Meshcat binds to (default localhost; '*' for all)")
     parser.add_argument("--record", type=Path, help="write a self-contained Meshcat HTML replay here")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    parser.add_argument("--policy", help=f"one of {', '.join(POLICY_NAMES)} (default: sa)")
+    parser.add_argument("--params", type=Path, help="trained parameters (.npz from hexdrake.train)")
+    parser.add_argument("--noise-seed", type=int, default=0, help="observation-noise seed of the episode")
     parser.add_argument("--config", type=Path, help="WalkConfig YAML file")
     return parser
 
@@ -47,7 +54,8 @@ def make_parser() -> argparse.ArgumentParser:
 def resolve_config(args: argparse.Namespace) -> WalkConfig:
     """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
     config = load_yaml(WalkConfig, args.config) if args.config else WalkConfig()
-    changes = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds") if getattr(args, k) is not None}
+    changes = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy")
+               if getattr(args, k) is not None}
     if args.command is not None:
         changes["direction"] = None
     if args.speed is not None:
@@ -56,7 +64,13 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
         changes["generator"] = dataclasses.replace(config.generator, speed=args.speed)
     if args.seconds is not None and not args.seconds > 0:
         raise ValueError(f"seconds: must be > 0, got {args.seconds}")
-    return dataclasses.replace(config, **changes)
+    data = dataclasses.asdict(config) | changes
+    physics = config.physics
+    if args.physics is not None:
+        physics = load_dataclass(PhysicsConfig, dataclasses.asdict(physics) | {"engine": args.physics}, "physics")
+    data.update(robot=config.robot, network=config.network, physics=physics,
+                generator=changes.get("generator", config.generator))
+    return load_dataclass(WalkConfig, data)
 
 
 def start_meshcat(host: str = "localhost"):
@@ -86,22 +100,31 @@ def main(argv: list[str] | None = None) -> int:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     walking = build_walking_diagram(config, meshcat=meshcat)
     episode = Episode(walking)
+    if args.params is not None:
+        try:
+            stored = load_parameters(args.params, policy=config.policy, expected_size=walking.num_parameters)
+        except ValueError as exc:
+            print(f"error: --params: {exc}", file=sys.stderr)
+            return 2
+        episode.set_parameters(stored["theta"])
     if args.record is not None:
         walking.visualizer.StartRecording()
-    result = episode.run()
+    result = episode.run(noise_seed=args.noise_seed)
     if args.record is not None:
         walking.visualizer.StopRecording()
         walking.visualizer.PublishRecording()
         write_replay(meshcat, args.record)
     out = result.to_json()
-    out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed)
+    out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed,
+               policy=config.policy)
     if args.json:
         print(json.dumps(out))
     else:
         dx, dy = result.displacement_xy
         print(f"{config.terrain} seed {config.seed} {config.command}: moved ({dx:+.3f}, {dy:+.3f}) m, "
               f"yaw {result.yaw_change:+.3f} rad, {result.termination} after {result.sim_seconds:.1f} s "
-              f"(real-time factor {result.real_time_factor:.2f})")
+              f"(real-time factor {result.real_time_factor:.2f}); D {result.D:.4g}, S_d {result.S_d:.4g}, "
+              f"P_d {result.P_d:.4g}")
     return 0
 
 

@@ -1,0 +1,247 @@
+"""Learning: networks in the context, the six policies, the evaluator's equations, the trainer."""
+
+import dataclasses
+import logging
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from hexdrake.config import dump_yaml
+from hexdrake.diagram import WalkConfig, build_walking_diagram
+from hexdrake.episode import Episode
+from hexdrake.evaluator import Evaluator, Scores
+from hexdrake.movement import StateLayout
+from hexdrake.networks import NetworkConfig
+from hexdrake.parallel import PoolEvaluator, SerialEvaluator, Task, make_evaluator
+from hexdrake.policies import POLICY_NAMES, load_parameters, save_parameters
+from hexdrake.train import WORST_REWARD, TrainConfig, Trainer
+
+
+def test_weights_in_the_context_change_behaviour_without_rebuild():
+    walking = build_walking_diagram(WalkConfig(terrain="flat", policy="sa_gp"))
+    episode = Episode(walking)
+    walks = episode.run(4.0)
+    never_swing = np.zeros(walking.num_parameters)
+    never_swing[-1] = -1.0  # bias only: output < 0 for every leg, always stance
+    episode.set_parameters(never_swing)
+    stands = episode.run(4.0)
+    assert walks.displacement_xy[0] > 0.2
+    assert stands.displacement_xy[0] < 0.1  # the torso shifts within the legs' range, then every leg is stuck
+    episode.set_parameters(walking.initial_parameters())
+    again = episode.run(4.0)
+    np.testing.assert_array_equal(again.trajectory, walks.trajectory)
+
+
+def test_leg_lift_network_raises_the_swing_feet():
+    walking = build_walking_diagram(WalkConfig(terrain="flat", policy="sa_lh"))
+    episode = Episode(walking)
+    port = walking.diagram.GetOutputPort("generator_state")
+
+    def highest_foot(theta):
+        episode.set_parameters(theta)
+        episode.reset()
+        top = 0.0
+        for k in range(60):
+            episode.simulator.AdvanceTo(0.05 * (k + 1))
+            top = max(top, port.Eval(episode.context)[StateLayout.feet].reshape(6, 3)[:, 2].max())
+        return top
+
+    default = highest_foot(np.zeros(9))
+    raised = np.zeros(9)
+    raised[-1] = 0.04  # bias: +4 cm on every leg's lift (Eq. 2.2's h_i)
+    assert highest_foot(raised) == pytest.approx(default + 0.04, abs=0.004)
+
+
+@pytest.mark.parametrize("policy, count", [("sa", 0), ("sa_gp", 26), ("sa_th", 26), ("sa_lh", 9), ("lsa", 61),
+                                           ("lua", 936)])
+def test_the_six_policies_build_and_simulate(policy, count):
+    walking = build_walking_diagram(WalkConfig(terrain="bumps", policy=policy))
+    assert walking.num_parameters == count  # Tables 2.4, 2.6, 2.8, 2.10
+    r = Episode(walking).run(1.0)
+    assert r.termination == "time_limit" and r.sim_seconds == pytest.approx(1.0)
+    assert r.episode_sums[3] == 50  # one evaluator sample per 20 ms step
+
+
+def test_lua_hidden_layer_variant_has_table_2_10_size():
+    config = WalkConfig(terrain="flat", policy="lua", network=NetworkConfig(lua_hidden=[20]))
+    assert build_walking_diagram(config).num_parameters == 1418
+
+
+def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
+    period, c = 0.02, 0.15
+    times = np.arange(0, 2.0 + 1e-9, 0.005)
+    rng = np.random.default_rng(0)
+    torso = np.zeros((len(times), 13))
+    torso[:, 0] = 0.3 * times + 0.02 * np.sin(3 * times)
+    torso[:, 3] = 1.0
+    torso[:, 7:10] = np.column_stack([0.3 + 0.06 * np.cos(3 * times), 0.1 * np.sin(5 * times), 0 * times])
+    torso[:, 10:13] = np.column_stack([np.sin(2 * times), 0.5 * np.cos(times), 0.2 * times])
+    torque = rng.normal(0, 0.5, (len(times), 18))
+    builder = DiagramBuilder()
+    evaluator = builder.AddSystem(Evaluator(period, angular_weight=c))
+    torso_src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, torso.T)))
+    torque_src = builder.AddSystem(TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, torque.T)))
+    builder.Connect(torso_src.get_output_port(), evaluator.torso_state_port)
+    builder.Connect(torque_src.get_output_port(), evaluator.joint_torque_port)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(1.0)
+    sums = evaluator.GetOutputPort("episode_sums").Eval(evaluator.GetMyContextFromRoot(simulator.get_context()))
+    # By hand: samples at t_j = j * period, j = 0..50 (the update at t = 1.0 has run).
+    t = np.arange(51) * period
+    x = np.interp(t, times, torso[:, 0])
+    v = np.column_stack([np.interp(t, times, torso[:, 7 + k]) for k in range(3)])
+    w = np.column_stack([np.interp(t, times, torso[:, 10 + k]) for k in range(3)])
+    tau = torque[np.searchsorted(times, t + 1e-12) - 1]
+    a = np.diff(v, axis=0) / period + c * np.diff(w, axis=0) / period
+    acc_sum = np.sum(a * a)
+    power_sum = np.sum(np.abs(tau[:-1])) * period
+    np.testing.assert_allclose(sums, [x[-1] - x[0], acc_sum, power_sum, 51], rtol=1e-9)
+    scores = Scores.from_sums([sums, sums])
+    assert scores.D == pytest.approx((x[-1] - x[0]) / 51)  # Eq. 2.26, E = 2 identical runs
+    assert scores.S_d == pytest.approx(-acc_sum / (x[-1] - x[0]))
+    assert scores.P_d == pytest.approx(power_sum / (x[-1] - x[0]))
+
+
+def _small_train_config(**overrides) -> TrainConfig:
+    base = dict(policy="sa_lh", terrain="bumps", generations=2, population=4, seconds=1.5, workers=1)
+    base.update(overrides)
+    return TrainConfig(**base)
+
+
+def _train(config: TrainConfig, tmp_path, evaluator) -> Trainer:
+    trainer = Trainer(config, tmp_path, evaluator, progress=False)
+    trainer.run()
+    evaluator.close()
+    return trainer
+
+
+def test_same_seed_same_result_with_1_and_2_workers(tmp_path):
+    config = _small_train_config()
+    walk_yaml = dump_yaml(config.walk)
+    one = _train(config, tmp_path / "one", SerialEvaluator(walk_yaml, config.seconds))
+    two = _train(config, tmp_path / "two", PoolEvaluator(walk_yaml, config.seconds, 2))
+    np.testing.assert_array_equal(one.best_theta, two.best_theta)
+    assert (tmp_path / "one" / "log.csv").read_text() == (tmp_path / "two" / "log.csv").read_text()
+    other = _train(_small_train_config(seed=1), tmp_path / "three", SerialEvaluator(walk_yaml, config.seconds))
+    assert not np.array_equal(one.best_theta, other.best_theta)
+
+
+def test_same_seed_same_result_on_ray(tmp_path):
+    pytest.importorskip("ray")
+    config = _small_train_config()
+    walk_yaml = dump_yaml(config.walk)
+    serial = _train(config, tmp_path / "serial", SerialEvaluator(walk_yaml, config.seconds))
+    ray_run = _train(config, tmp_path / "ray", make_evaluator(walk_yaml, config.seconds, 2, ray_address=True))
+    np.testing.assert_array_equal(serial.best_theta, ray_run.best_theta)
+
+
+def _train_cli(out, *extra, wait=True):
+    cmd = [sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "bumps", "--generations", "3",
+           "--population", "4", "--seconds", "1.5", "--workers", "1", "--out", str(out), "--no-compare", *extra]
+    if wait:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_resume_after_a_kill_mid_generation_gives_the_same_log(tmp_path):
+    full = _train_cli(tmp_path / "full")
+    assert full.returncode == 0, full.stderr
+    killed = _train_cli(tmp_path / "killed", wait=False)
+    log = tmp_path / "killed" / "log.csv"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (log.exists() and log.read_text().count("\n") >= 2):
+        time.sleep(0.05)
+    time.sleep(0.5)  # into generation 2
+    killed.send_signal(signal.SIGKILL)
+    killed.wait()
+    assert log.read_text().count("\n") == 2  # header + generation 1: it died mid-generation
+    assert not list((tmp_path / "killed").glob("*.part"))
+    resumed = _train_cli(tmp_path / "killed", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert log.read_text() == (tmp_path / "full" / "log.csv").read_text()
+    a = load_parameters(tmp_path / "full" / "best.npz")
+    b = load_parameters(tmp_path / "killed" / "best.npz")
+    np.testing.assert_array_equal(a["theta"], b["theta"])
+    again = _train_cli(tmp_path / "killed")
+    assert again.returncode == 2 and "--resume" in again.stderr
+
+
+def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, caplog):
+    config = _small_train_config(generations=1)
+    trainer = Trainer(config, tmp_path, SerialEvaluator(dump_yaml(config.walk), config.seconds), progress=False)
+    good = trainer.theta0
+    bad = good.copy()
+    bad[0] = np.nan
+    with caplog.at_level(logging.WARNING, logger="hexdrake.train"):
+        rewards = trainer.evaluate([good, bad], generation=0)
+    assert rewards[1] == WORST_REWARD and rewards[0] > WORST_REWARD
+    assert "worst reward" in caplog.text and "NaN" in caplog.text
+    trainer.run()
+    assert (tmp_path / "best.npz").exists()
+
+
+def test_a_crashed_worker_is_replaced(tmp_path):
+    config = _small_train_config()
+    walk_yaml = dump_yaml(config.walk)
+    tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(6)]
+    expected = SerialEvaluator(walk_yaml, config.seconds).map(tasks)
+    pool = PoolEvaluator(walk_yaml, config.seconds, 2)
+    try:
+        def kill_one_worker():
+            time.sleep(4.0)
+            pids = list(pool._pool._processes)
+            os.kill(pids[0], signal.SIGKILL)
+
+        killer = threading.Thread(target=kill_one_worker)
+        killer.start()
+        results = pool.map(tasks)
+        killer.join()
+    finally:
+        pool.close()
+    for got, want in zip(results, expected):
+        assert got.status == "ok"
+        np.testing.assert_array_equal(got.sums, want.sums)
+
+
+def test_parameter_files_are_checked(tmp_path):
+    good = save_parameters(tmp_path / "good.npz", np.ones(9), "sa_lh")
+    assert load_parameters(good, policy="sa_lh", expected_size=9)["theta"].sum() == 9
+    with pytest.raises(ValueError, match="needs 61 parameters, the file has 9"):
+        load_parameters(good, expected_size=61)
+    with pytest.raises(ValueError, match="for policy 'sa_lh', not 'lsa'"):
+        load_parameters(good, policy="lsa")
+    nan = save_parameters(tmp_path / "nan.npz", np.array([1.0, np.nan]), "sa_lh")
+    with pytest.raises(ValueError, match="NaN or inf"):
+        load_parameters(nan)
+    pickled = tmp_path / "pickled.npz"
+    np.savez(pickled, theta=np.array([object()], dtype=object), policy=np.array("sa_lh"))
+    with pytest.raises(ValueError, match="pickle"):
+        load_parameters(pickled)
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--policy", "lsa", "--params", str(good),
+                          "--seconds", "1"], capture_output=True, text=True)
+    assert run.returncode == 2 and "sa_lh" in run.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--policy", "sa"], "no parameters to train"),
+    (["--policy", "xyz"], "accepted values are"),
+    (["--population", "1"], "population: must be >= 2"),
+    (["--generations", "0"], "generations: must be >= 1"),
+    (["--terrain", "moon"], "unknown preset 'moon'"),
+])
+def test_train_cli_bad_input_exits_2(args, message, tmp_path):
+    run = subprocess.run([sys.executable, "-m", "hexdrake.train", *args, "--out", str(tmp_path / "r")],
+                         capture_output=True, text=True)
+    assert run.returncode == 2
+    assert message in run.stderr
