@@ -33,6 +33,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import PassThrough
 
+from hexdrake.contact_stats import ContactStatistics
 from hexdrake.evaluator import Evaluator
 from hexdrake.hexapod import HexapodParams
 from hexdrake.kinematics import analytic_inverse_kinematics
@@ -168,8 +169,12 @@ class WalkingDiagram:
         self.diagram.GetInputPort("command").FixValue(root_context, self.config.command_vector())
 
 
-def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | None = None) -> WalkingDiagram:
-    """Builds the diagram of `config.policy` (see hexdrake.policies) from `config`."""
+def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | None = None,
+                          contact_stats: bool = False) -> WalkingDiagram:
+    """Builds the diagram of `config.policy` (see hexdrake.policies) from `config`.
+
+    `contact_stats` adds a "contact_stats" system (hexdrake.contact_stats) and exports its output.
+    """
     terrain = terrain or config.make_terrain()
     spec = policy_spec(config.policy)
     net_cfg = config.network
@@ -254,6 +259,12 @@ def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | N
     for name in ("torso_state", "joint_state", "foot_contact_force", "joint_torque"):
         builder.ExportOutput(physics_system.GetOutputPort(name), name)
     builder.ExportOutput(evaluator.GetOutputPort("episode_sums"), "episode_sums")
+    if contact_stats:
+        stats = builder.AddNamedSystem("contact_stats", ContactStatistics(config.robot, terrain, period))
+        builder.Connect(physics_system.GetOutputPort("torso_state"), stats.torso_state_port)
+        builder.Connect(physics_system.GetOutputPort("joint_state"), stats.joint_state_port)
+        builder.Connect(physics_system.GetOutputPort("foot_contact_force"), stats.foot_contact_force_port)
+        builder.ExportOutput(stats.GetOutputPort("contact_stats"), "contact_stats")
 
     visualizer = None
     if meshcat is not None:

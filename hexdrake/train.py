@@ -2,7 +2,7 @@
 
     python -m hexdrake.train [--policy NAME] [--terrain NAME] [--seed S] [--generations G]
         [--population J] [--evals E] [--seconds T] [--workers K] [--ray [ADDRESS]]
-        [--out DIR] [--resume] [--config FILE.yaml]
+        [--physics drake|bullet] [--out DIR] [--resume] [--config FILE.yaml]
 
 Each generation asks nevergrad's CMA-ES for J candidates, evaluates each on
 every training terrain seed E times (different observation noise, the same
@@ -41,6 +41,7 @@ import numpy as np
 from hexdrake.config import ConfigError, dump_yaml, load_dataclass, load_yaml
 from hexdrake.diagram import WalkConfig
 from hexdrake.evaluator import Scores
+from hexdrake.plant import PhysicsConfig
 from hexdrake.policies import POLICY_NAMES, policy_spec, save_parameters
 from hexdrake.terrain import PRESET_NAMES
 
@@ -49,7 +50,7 @@ log = logging.getLogger("hexdrake.train")
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
 #: Search scale per network: a unit step in z moves theta by this much.
-SEARCH_SCALE = {"gp": 2.0, "th": 0.01, "lh": 0.01, "lua": 0.05}
+SEARCH_SCALE = {"gp": 2.0, "th": 0.03, "lh": 0.03, "lua": 0.05}
 
 
 @dataclass
@@ -273,6 +274,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--evals", type=int)
     p.add_argument("--seconds", type=float)
     p.add_argument("--workers", type=int)
+    p.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
     p.add_argument("--ray", nargs="?", const="local", default=None, help="use Ray: local, or join ADDRESS")
     p.add_argument("--out", type=Path, help="run directory (default runs/<policy>_<terrain>_s<seed>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -291,7 +293,12 @@ def resolve_config(args: argparse.Namespace) -> TrainConfig:
     if args.terrain_seeds is not None:
         changes["terrain_seeds"] = args.terrain_seeds
     data = dataclasses.asdict(config) | changes
-    data["walk"] = config.walk
+    walk = config.walk
+    if args.physics is not None:
+        physics = load_dataclass(PhysicsConfig, dataclasses.asdict(walk.physics) | {"engine": args.physics},
+                                 "physics")
+        walk = dataclasses.replace(walk, physics=physics)
+    data["walk"] = walk
     return load_dataclass(TrainConfig, data)
 
 
@@ -343,6 +350,9 @@ def main(argv: list[str] | None = None) -> int:
         config, trainer.best_theta,
         lambda walk_yaml: make_evaluator(walk_yaml, config.seconds, config.workers, ray_address))
     print_comparison(config, comparison)
+    if config.walk.physics.engine != "drake":
+        print("no Meshcat replay: it needs physics.engine drake (replay with python -m hexdrake.walk --params)")
+        return 0
     replay = write_best_replay(config, trainer.best_theta, out)
     print(f"Meshcat replay of the trained policy: {replay}")
     return 0

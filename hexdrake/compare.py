@@ -1,0 +1,197 @@
+"""`python -m hexdrake.compare`: the same policies on MultibodyPlant and on Bullet, side by side.
+
+    python -m hexdrake.compare [--policies sa sa_lh ...] [--terrains flat bumps ...] [--seeds K]
+        [--seconds T] [--params POLICY=FILE ...] [--transfer-generations G] [--out DIR]
+
+For every policy, terrain, seed (0..K-1) and engine it runs one episode on
+identical terrains and records D, S_d, P_d, the real-time factor and the
+engine-neutral contact statistics (hexdrake.contact_stats). Learned
+policies use, per engine, parameters trained on that engine for G
+generations (`--transfer-generations`, small CMA-ES runs on seed 0 of the
+first terrain) unless `--params` gives a file; every parameter set is
+evaluated on both engines: sim-to-sim transfer.
+
+Writes into DIR: `results.csv` (one row per episode), `summary.md` (means per
+policy, terrain and engine, and Bullet/Drake ratios), `comparison.png`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from hexdrake.plant import PhysicsConfig
+from hexdrake.policies import POLICY_NAMES, load_parameters, policy_spec
+from hexdrake.terrain import PRESET_NAMES
+
+ENGINES = ("drake", "bullet")
+FIELDS = ("policy", "params_from", "terrain", "seed", "engine", "time_step", "distance", "D", "S_d", "P_d",
+          "real_time_factor", "fell", "slip_per_stance", "stances", "mean_penetration", "max_penetration",
+          "feet_in_contact")
+
+
+def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: float, theta: np.ndarray | None):
+    from hexdrake.diagram import WalkConfig, build_walking_diagram
+    from hexdrake.episode import Episode
+
+    config = WalkConfig(terrain=terrain, seed=seed, policy=policy, seconds=seconds,
+                        physics=PhysicsConfig(engine=engine))
+    walking = build_walking_diagram(config, contact_stats=True)
+    episode = Episode(walking)
+    if theta is not None and theta.size:
+        episode.set_parameters(theta)
+    r = episode.run()
+    stats = walking.diagram.GetOutputPort("contact_stats").Eval(episode.context)
+    step = config.physics.time_step if engine == "drake" else config.physics.bullet_time_step
+    return {"time_step": step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
+            "real_time_factor": r.real_time_factor, "fell": r.fell, "slip_per_stance": stats[0],
+            "stances": int(stats[1]), "mean_penetration": stats[2], "max_penetration": stats[3],
+            "feet_in_contact": stats[4]}
+
+
+def train_on(policy: str, terrain: str, engine: str, generations: int, seconds: float, out: Path) -> np.ndarray:
+    from hexdrake.config import dump_yaml
+    from hexdrake.parallel import make_evaluator
+    from hexdrake.train import TrainConfig, Trainer
+    from hexdrake.diagram import WalkConfig
+
+    config = TrainConfig(policy=policy, terrain=terrain, terrain_seeds=[0], generations=generations, population=6,
+                         seconds=seconds, workers=2, walk=WalkConfig(physics=PhysicsConfig(engine=engine)))
+    run_dir = out / f"train_{policy}_{engine}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    evaluator = make_evaluator(dump_yaml(config.walk), config.seconds, config.workers)
+    try:
+        trainer = Trainer(config, run_dir, evaluator, progress=False)
+        trainer.run()
+    finally:
+        evaluator.close()
+    return trainer.best_theta
+
+
+def summarise(rows: list[dict]) -> str:
+    lines = ["| policy | params from | terrain | engine | distance m | D | S_d | P_d | RTF | slip/stance mm | "
+             "penetration mm (mean/max) | feet in contact |", "|" + "---|" * 12]
+    groups: dict[tuple, list[dict]] = {}
+    for r in rows:
+        groups.setdefault((r["policy"], r["params_from"], r["terrain"], r["engine"]), []).append(r)
+
+    def mean(rs, key):
+        values = [float(r[key]) for r in rs if r[key] is not None and np.isfinite(float(r[key]))]
+        return float(np.mean(values)) if values else float("nan")
+
+    ratios = []
+    for (policy, source, terrain, engine), rs in groups.items():
+        lines.append(f"| {policy} | {source} | {terrain} | {engine} | {mean(rs, 'distance'):.3f} | "
+                     f"{mean(rs, 'D'):.3g} | {mean(rs, 'S_d'):.4g} | {mean(rs, 'P_d'):.3g} | "
+                     f"{mean(rs, 'real_time_factor'):.2f} | {mean(rs, 'slip_per_stance') * 1e3:.2f} | "
+                     f"{mean(rs, 'mean_penetration') * 1e3:.2f} / {mean(rs, 'max_penetration') * 1e3:.2f} | "
+                     f"{mean(rs, 'feet_in_contact'):.2f} |")
+        if engine == "bullet" and (policy, source, terrain, "drake") in groups:
+            drake = groups[(policy, source, terrain, "drake")]
+            ratios.append(f"| {policy} | {source} | {terrain} | "
+                          + " | ".join(f"{mean(rs, k) / mean(drake, k):.3f}" for k in
+                                       ("distance", "S_d", "P_d", "real_time_factor")) + " |")
+    lines += ["", "Bullet / Drake ratios:", "", "| policy | params from | terrain | distance | S_d | P_d | RTF |",
+              "|" + "---|" * 7] + ratios
+    return "\n".join(lines) + "\n"
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = sorted({(r["policy"], r["params_from"], r["terrain"]) for r in rows})
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    for ax, metric, label in zip(axes, ("distance", "P_d", "real_time_factor"),
+                                 ("distance (m)", "P_d (N m s / m)", "real-time factor")):
+        x = np.arange(len(keys))
+        for k, engine in enumerate(ENGINES):
+            values = [np.nanmean([float(r[metric]) for r in rows if (r["policy"], r["params_from"], r["terrain"]) == key
+                                  and r["engine"] == engine] or [np.nan]) for key in keys]
+            ax.bar(x + (k - 0.5) * 0.4, values, 0.4, label=engine)
+        ax.set_xticks(x, ["\n".join(str(v) for v in key) for key in keys], fontsize=7)
+        ax.set_ylabel(label)
+        ax.legend()
+    fig.tight_layout()
+    tmp = path.with_name(path.name + ".part.png")
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m hexdrake.compare", description=__doc__.splitlines()[0])
+    parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])
+    parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"])
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--params", nargs="*", default=[], help="POLICY=FILE.npz (trained parameters)")
+    parser.add_argument("--transfer-generations", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=Path("runs/compare"))
+    args = parser.parse_args(argv)
+    try:
+        for p in args.policies:
+            policy_spec(p)
+        for t in args.terrains:
+            if t not in PRESET_NAMES:
+                raise ValueError(f"terrain: unknown preset {t!r}; accepted values are {list(PRESET_NAMES)}")
+        if args.seeds < 1 or not args.seconds > 0 or args.transfer_generations < 0:
+            raise ValueError("--seeds must be >= 1, --seconds > 0, --transfer-generations >= 0")
+        given = {}
+        for item in args.params:
+            policy, _, path = item.partition("=")
+            if policy not in POLICY_NAMES or not path:
+                raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
+            given[policy] = load_parameters(path, policy=policy)["theta"]
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    parameter_sets: dict[str, list[tuple[str, np.ndarray | None]]] = {}
+    for policy in args.policies:
+        if not policy_spec(policy).networks:
+            parameter_sets[policy] = [("-", None)]
+        elif policy in given:
+            parameter_sets[policy] = [("file", given[policy])]
+        elif args.transfer_generations > 0:
+            parameter_sets[policy] = [(f"trained_on_{e}", train_on(policy, args.terrains[0], e,
+                                                                   args.transfer_generations, args.seconds, args.out))
+                                      for e in ENGINES]
+        else:
+            parameter_sets[policy] = [("initial", None)]
+    rows = []
+    for policy in args.policies:
+        for source, theta in parameter_sets[policy]:
+            for terrain in args.terrains:
+                for seed in range(args.seeds):
+                    for engine in ENGINES:
+                        row = {"policy": policy, "params_from": source, "terrain": terrain, "seed": seed,
+                               "engine": engine}
+                        row.update(run_episode(policy, terrain, seed, engine, args.seconds, theta))
+                        rows.append(row)
+                        print(f"{policy:6s} {source:17s} {terrain:9s} seed {seed} {engine:6s}: "
+                              f"{row['distance']:.3f} m, RTF {row['real_time_factor']:.2f}", file=sys.stderr)
+    tmp = args.out / ".results.csv.part"
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(tmp, args.out / "results.csv")
+    summary = summarise(rows)
+    tmp = args.out / ".summary.md.part"
+    tmp.write_text(summary)
+    os.replace(tmp, args.out / "summary.md")
+    plot(rows, args.out / "comparison.png")
+    print(summary)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,73 @@
+"""Bullet as a second physics backend: same ports, same controller, comparable walking."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
+from hexdrake.episode import Episode  # noqa: E402
+from hexdrake.plant import PHYSICS_OUTPUTS, PhysicsConfig  # noqa: E402
+
+BULLET = PhysicsConfig(engine="bullet")
+
+
+def test_sa_walks_forward_on_flat_on_both_engines():
+    results = {}
+    for engine in ("drake", "bullet"):
+        walking = build_walking_diagram(WalkConfig(terrain="flat", physics=PhysicsConfig(engine=engine)))
+        r = Episode(walking).run(20.0, COMMANDS["forward"])
+        dx, dy = r.displacement_xy
+        assert not r.fell, engine
+        assert dx >= 1.0, (engine, dx)
+        assert abs(dy) <= 0.1 * dx, (engine, dy)
+        assert abs(np.degrees(r.yaw_change)) <= 10, engine
+        results[engine] = dx
+    # Both follow one movement-generator plan (0.08 m/s at most); the engines differ by foot slip and
+    # servo tracking, measured at 10-20 % (docs/physics.md). A 25 % band catches a broken backend.
+    assert abs(results["bullet"] - results["drake"]) <= 0.25 * results["drake"], results
+
+
+def test_two_bullet_diagrams_in_one_process_do_not_interfere():
+    a_cfg = WalkConfig(terrain="bumps", seed=1, physics=BULLET)
+    b_cfg = WalkConfig(terrain="flat", command="turn_left", physics=BULLET)
+    alone = Episode(build_walking_diagram(a_cfg)).run(2.0).trajectory
+    a, b = Episode(build_walking_diagram(a_cfg)), Episode(build_walking_diagram(b_cfg))
+    a.reset()
+    b.reset()
+    port = a.walking.diagram.GetOutputPort("torso_state")
+    xs = []
+    for k in range(20):  # interleave: each advance of one diagram is followed by the other's
+        a.simulator.AdvanceTo(0.1 * (k + 1))
+        b.simulator.AdvanceTo(0.1 * (k + 1))
+        xs.append(port.Eval(a.context)[:2].copy())
+    np.testing.assert_array_equal(np.array(xs), alone[1:, 1:3])
+    assert b.walking.physics._client != a.walking.physics._client
+
+
+def test_bullet_block_has_the_engine_neutral_ports_and_resets_cleanly():
+    walking = build_walking_diagram(WalkConfig(terrain="bumps", physics=BULLET))
+    physics = walking.physics
+    for name in PHYSICS_OUTPUTS:
+        assert physics.GetOutputPort(name).size() == {"torso_state": 13, "joint_state": 36,
+                                                       "foot_contact_force": 6, "joint_torque": 18}[name]
+    episode = Episode(walking)
+    first, second = episode.run(1.5), episode.run(1.5)
+    np.testing.assert_array_equal(first.trajectory, second.trajectory)
+    force = walking.diagram.GetOutputPort("foot_contact_force").Eval(episode.context)
+    assert force.sum() > 0.8 * walking.config.robot.total_mass * 9.81
+
+
+def test_walk_cli_on_bullet_and_refusals():
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "bullet",
+                          "--seconds", "2", "--json"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
+    assert run.returncode == 2 and "['drake', 'bullet']" in run.stderr
+    with pytest.raises(ValueError, match="Meshcat views and replays need 'drake'"):
+        build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
