@@ -63,7 +63,7 @@ class BulletPhysics(LeafSystem):
     """See the module docstring."""
 
     def __init__(self, params: HexapodParams, terrain: Terrain, time_step: float = 1 / 240,
-                 terrain_friction: float = 0.9, position_gain: float = 0.3, velocity_gain: float = 1.0):
+                 terrain_friction: float = 0.9, position_gain: float = 0.3, velocity_gain: float = 0.3):
         super().__init__()
         pybullet = _import_pybullet()
         self.params = params

@@ -17,7 +17,6 @@ policy, terrain and engine, and Bullet/Drake ratios), `comparison.png`.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import os
 import sys
@@ -25,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hexdrake.config import CliParser
 from hexdrake.plant import PhysicsConfig
 from hexdrake.policies import POLICY_NAMES, load_parameters, policy_spec
 from hexdrake.terrain import PRESET_NAMES
@@ -127,7 +127,7 @@ def plot(rows: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hexdrake.compare", description=__doc__.splitlines()[0])
+    parser = CliParser(prog="python -m hexdrake.compare", description=__doc__.splitlines()[0])
     parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])
     parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"])
     parser.add_argument("--seeds", type=int, default=2)

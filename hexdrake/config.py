@@ -8,7 +8,9 @@ in a config file never passes silently.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import sys
 import types
 import typing
 from pathlib import Path
@@ -21,6 +23,15 @@ T = TypeVar("T")
 
 class ConfigError(ValueError):
     """A configuration value is malformed; the message names the field."""
+
+
+class CliParser(argparse.ArgumentParser):
+    """argparse whose usage errors print `error: ...` and exit 2, like every other bad input."""
+
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(2)
 
 
 def _type_name(tp: Any) -> str:

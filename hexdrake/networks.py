@@ -199,14 +199,14 @@ def tripod_like_gp_weights() -> np.ndarray:
     """Single-layer GP weights that imitate the tripod controller: a starting mean for CMA-ES.
 
     With a = w . o + b on the leg-relative observation (distance d in range radii):
-    a stance leg swings once stuck (15 - 21 + 10 d > 0 for d > 0.6) unless a
+    a stance leg swings once it or a tripod mate is stuck (15 - 21 + 10 d > 0 for d > 0.6) unless a
     neighbour, i.e. the other tripod, is swinging (-30 each); a swinging leg
     keeps swinging until it is within 0.1 radii of its target (20 - 21 + 10 d).
     """
     theta = np.zeros(26)
     theta[0] = 20.0  # own phase (swinging)
     theta[[1, 3, 5]] = -30.0  # the other tripod's phases
-    theta[6] = 15.0  # own stuck flag
+    theta[[6, 8, 10]] = 15.0  # own and tripod mates' stuck flags: the tripod lifts together (Algorithm 4)
     theta[18] = 10.0  # own distance to target, range radii
     theta[25] = -21.0  # bias
     # Only the signs of a matter; a larger scale leaves CMA-ES's perturbations room before the gait breaks.

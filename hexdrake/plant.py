@@ -66,7 +66,8 @@ class PhysicsConfig:
     time_step: s, the MultibodyPlant's discrete step (chosen by the convergence
       study in bench/bench_walking.py).
     bullet_time_step: s, Bullet's step (the thesis ran PyBullet at 240 Hz).
-    bullet_position_gain, bullet_velocity_gain: Bullet's POSITION_CONTROL gains.
+    bullet_position_gain, bullet_velocity_gain: Bullet's POSITION_CONTROL gains (dimensionless;
+      0.3/0.3 makes SA's forward distance on flat match Drake's within 1 %, docs/physics.md).
     contact_approximation: Drake's discrete contact approximation ("lagged" or
       "sap"; both SAP-family, as the implicit PD actuators need).
     terrain_friction: Coulomb friction of the terrain (combined with the robot's).
@@ -77,7 +78,7 @@ class PhysicsConfig:
     time_step: float = 0.004
     bullet_time_step: float = 1 / 240
     bullet_position_gain: float = 0.3
-    bullet_velocity_gain: float = 1.0
+    bullet_velocity_gain: float = 0.3
     contact_approximation: Literal["lagged", "sap"] = "lagged"
     terrain_friction: float = 0.9
     terrain_dissipation: float = 5.0

@@ -29,7 +29,6 @@ The five presets of Table 2.12, sized for the default robot (torso about
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import sys
 from dataclasses import dataclass, field
@@ -411,7 +410,9 @@ def _skirt(border, z_base, xs, ys):
 
 # ------------------------------------------------------------------------ CLI
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m hexdrake.terrain",
+    from hexdrake.config import CliParser
+
+    parser = CliParser(prog="python -m hexdrake.terrain",
                                      description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
     parser.add_argument("name", help=f"preset: one of {', '.join(PRESET_NAMES)}")
     parser.add_argument("--seed", type=int, default=0)

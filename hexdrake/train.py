@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.config import ConfigError, dump_yaml, load_dataclass, load_yaml
+from hexdrake.config import CliParser, ConfigError, dump_yaml, load_dataclass, load_yaml
 from hexdrake.diagram import WalkConfig
 from hexdrake.evaluator import Scores
 from hexdrake.plant import PhysicsConfig
@@ -113,6 +113,7 @@ class Trainer:
 
         self.config = config
         self.out = Path(out)
+        self.out.mkdir(parents=True, exist_ok=True)
         self.evaluator = evaluator
         self.progress = progress
         walking = build_walking_diagram(dataclasses.replace(config.walk, seed=config.terrain_seeds[0]))
@@ -256,15 +257,8 @@ def compare_on_heldout(config: TrainConfig, theta: np.ndarray, evaluator_factory
 
 
 # ---------------------------------------------------------------------- CLI
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def make_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m hexdrake.train", description=__doc__.splitlines()[0])
+    p = CliParser(prog="python -m hexdrake.train", description=__doc__.splitlines()[0])
     p.add_argument("--policy", help=f"one of {', '.join(n for n in POLICY_NAMES if n != 'sa')} (default lsa)")
     p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default big_bumps)")
     p.add_argument("--seed", type=int)

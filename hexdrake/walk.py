@@ -17,22 +17,15 @@ import json
 import sys
 from pathlib import Path
 
-from hexdrake.config import ConfigError, load_dataclass, load_yaml
+from hexdrake.config import CliParser, ConfigError, load_dataclass, load_yaml
 from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram
 from hexdrake.plant import PhysicsConfig
 from hexdrake.policies import POLICY_NAMES, load_parameters
 from hexdrake.terrain import PRESET_NAMES
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # argparse's own errors also exit 2, with our prefix
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def make_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="python -m hexdrake.walk", description=__doc__.splitlines()[0])
+    parser = CliParser(prog="python -m hexdrake.walk", description=__doc__.splitlines()[0])
     parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default: bumps)")
     parser.add_argument("--seed", type=int, help="terrain seed (default 0)")
     parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default: forward)")

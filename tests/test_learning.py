@@ -97,8 +97,8 @@ def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
     simulator = Simulator(diagram)
     simulator.AdvanceTo(1.0)
     sums = evaluator.GetOutputPort("episode_sums").Eval(evaluator.GetMyContextFromRoot(simulator.get_context()))
-    # By hand: samples at t_j = j * period, j = 0..50 (the update at t = 1.0 has run).
-    t = np.arange(51) * period
+    # By hand: samples at t_j = j * period, j = 0..49 (AdvanceTo(1.0) stops before the update at t = 1.0).
+    t = np.arange(50) * period
     x = np.interp(t, times, torso[:, 0])
     v = np.column_stack([np.interp(t, times, torso[:, 7 + k]) for k in range(3)])
     w = np.column_stack([np.interp(t, times, torso[:, 10 + k]) for k in range(3)])
@@ -106,9 +106,9 @@ def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
     a = np.diff(v, axis=0) / period + c * np.diff(w, axis=0) / period
     acc_sum = np.sum(a * a)
     power_sum = np.sum(np.abs(tau[:-1])) * period
-    np.testing.assert_allclose(sums, [x[-1] - x[0], acc_sum, power_sum, 51], rtol=1e-9)
+    np.testing.assert_allclose(sums, [x[-1] - x[0], acc_sum, power_sum, 50], rtol=1e-9)
     scores = Scores.from_sums([sums, sums])
-    assert scores.D == pytest.approx((x[-1] - x[0]) / 51)  # Eq. 2.26, E = 2 identical runs
+    assert scores.D == pytest.approx((x[-1] - x[0]) / 50)  # Eq. 2.26, E = 2 identical runs
     assert scores.S_d == pytest.approx(-acc_sum / (x[-1] - x[0]))
     assert scores.P_d == pytest.approx(power_sum / (x[-1] - x[0]))
 
