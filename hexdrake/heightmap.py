@@ -108,7 +108,7 @@ class Heightmap:
         i = np.floor(f[..., 0]).astype(np.int64)
         j = np.floor(f[..., 1]).astype(np.int64)
         inside = (i >= 0) & (i < self._nx) & (j >= 0) & (j < self._ny)
-        return np.clip(i, 0, self._nx - 1), np.clip(j, 0, self._ny - 1), inside
+        return np.minimum(np.maximum(i, 0), self._nx - 1), np.minimum(np.maximum(j, 0), self._ny - 1), inside
 
     def sample(self, xy: np.ndarray, outside: Outside = "clamp") -> np.ndarray:
         """Heights (m) at world points xy (..., 2); see the module doc for `outside`."""

@@ -158,10 +158,10 @@ def analytic_inverse_kinematics(params: HexapodParams, feet_B: np.ndarray) -> np
     gamma1, u, v = _to_femur_plane(k, feet_B)
     dist = np.hypot(u, v)
     r_min, r_max = abs(a2 - a3) + _REACH_MARGIN, a2 + a3 - _REACH_MARGIN
-    scale = np.clip(dist, r_min, r_max) / np.maximum(dist, 1e-12)
+    scale = np.minimum(np.maximum(dist, r_min), r_max) / np.maximum(dist, 1e-12)
     u, v = u * scale, v * scale
     dist2 = u * u + v * v
-    cos3 = np.clip((dist2 - a2 * a2 - a3 * a3) / (2 * a2 * a3), -1.0, 1.0)
+    cos3 = np.minimum(np.maximum((dist2 - a2 * a2 - a3 * a3) / (2 * a2 * a3), -1.0), 1.0)
     gamma3 = np.arccos(cos3)
     gamma2 = np.arctan2(v, u) - np.arctan2(a3 * np.sin(gamma3), a2 + a3 * np.cos(gamma3))
     return _finish(k, np.stack([gamma1, gamma2, gamma3], axis=-1))

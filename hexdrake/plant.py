@@ -24,6 +24,7 @@ interface every physics backend provides (`PHYSICS_INPUTS`, `PHYSICS_OUTPUTS`):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -152,13 +153,15 @@ class ContactForcesPerFoot(LeafSystem):
             surface = info.contact_surface()
             leg = lookup.get(surface.id_M(), lookup.get(surface.id_N()))
             if leg is not None:
-                force[leg] += np.linalg.norm(info.F_Ac_W().translational())
+                f = info.F_Ac_W().translational()
+                force[leg] += math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
         for k in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(k)
             pair = info.point_pair()
             leg = lookup.get(pair.id_A, lookup.get(pair.id_B))
             if leg is not None:
-                force[leg] += np.linalg.norm(info.contact_force())
+                f = info.contact_force()
+                force[leg] += math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
         output.SetFromVector(force)
 
 
