@@ -97,10 +97,12 @@ class Episode:
         samples = [[0.0, start_state[0], start_state[1], 0.0]]
         termination, worst_tilt = "time_limit", 0.0
         t0 = time.perf_counter()
-        t = 0.0
+        t, chunk = 0.0, 0
         try:
             while t < seconds - 1e-12:
-                t = min(t + self.check_period, seconds)
+                # Multiply, never accumulate: the same chunk boundaries in every run and in callers' loops.
+                chunk += 1
+                t = min(chunk * self.check_period, seconds)
                 self.simulator.AdvanceTo(t)
                 state = self._torso_port.Eval(self.context)
                 if not np.all(np.isfinite(state)):
