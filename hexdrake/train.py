@@ -20,7 +20,8 @@ reaching the same result as an uninterrupted run.
 
 With no arguments this is the project's main job: it trains `lsa` on
 `big_bumps`, then compares the trained policy with `sa` on held-out terrain
-seeds and writes a Meshcat HTML replay of the trained policy's best episode.
+seeds (both the best candidate, `best.npz`, and the CMA-ES mean, `mean.npz`)
+and writes a Meshcat HTML replay of the best held-out episode.
 """
 
 from __future__ import annotations
@@ -70,9 +71,9 @@ class TrainConfig:
     policy: str = "lsa"
     terrain: str = "big_bumps"
     seed: int = 0
-    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
+    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     heldout_seeds: list[int] = field(default_factory=lambda: [101, 102, 103, 104])
-    generations: int = 14
+    generations: int = 10
     population: int = 10
     evals: int = 1
     seconds: float = 6.0
@@ -133,6 +134,10 @@ class Trainer:
 
     def theta(self, z: np.ndarray) -> np.ndarray:
         return self.theta0 + self.scale * z
+
+    def mean_theta(self) -> np.ndarray:
+        """The optimizer's recommendation (CMA-ES's distribution mean): less lucky, more general than the best."""
+        return self.theta(np.asarray(self.optimizer.provide_recommendation().value))
 
     # --------------------------------------------------------- checkpoints
     def resume(self) -> int:
@@ -236,12 +241,13 @@ class Trainer:
         bar.close()
 
 
-def compare_on_heldout(config: TrainConfig, theta: np.ndarray, evaluator_factory) -> dict:
-    """Scores of the trained policy and of `sa` on the held-out seeds (same evaluation for both)."""
+def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray], evaluator_factory) -> dict:
+    """Scores of each labelled parameter set of `config.policy`, and of `sa`, on the held-out seeds."""
     from hexdrake.parallel import Task
 
     out = {}
-    for policy, parameters in ((config.policy, theta), ("sa", np.zeros(0))):
+    runs = [(label, config.policy, theta) for label, theta in candidates.items()] + [("sa", "sa", np.zeros(0))]
+    for label, policy, parameters in runs:
         walk = dataclasses.replace(config.walk, policy=policy)
         evaluator = evaluator_factory(dump_yaml(walk))
         try:
@@ -251,8 +257,8 @@ def compare_on_heldout(config: TrainConfig, theta: np.ndarray, evaluator_factory
         per_seed = [Scores.from_sums(r.sums) if r.status == "ok" else None for r in results]
         ok = [r.sums for r in results if r.status == "ok"]
         total = Scores.from_sums(ok) if ok else None
-        out[policy] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
-                       "scores": dataclasses.asdict(total) if total else None}
+        out[label] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
+                      "scores": dataclasses.asdict(total) if total else None, "theta": parameters}
     return out
 
 
@@ -340,52 +346,52 @@ def main(argv: list[str] | None = None) -> int:
         evaluator.close()
     if args.no_compare:
         return 0
+    candidates = {"best candidate": trainer.best_theta, "CMA-ES mean": trainer.mean_theta()}
+    save_parameters(out / "mean.npz", candidates["CMA-ES mean"], config.policy, trainer.config_yaml)
     comparison = compare_on_heldout(
-        config, trainer.best_theta,
-        lambda walk_yaml: make_evaluator(walk_yaml, config.seconds, config.workers, ray_address))
+        config, candidates, lambda walk_yaml: make_evaluator(walk_yaml, config.seconds, config.workers, ray_address))
     print_comparison(config, comparison)
     if config.walk.physics.engine != "drake":
         print("no Meshcat replay: it needs physics.engine drake (replay with python -m hexdrake.walk --params)")
         return 0
-    replay = write_best_replay(config, trainer.best_theta, out)
-    print(f"Meshcat replay of the trained policy: {replay}")
+    # The best episode: the trained parameter set with the longer held-out walk, on its best seed.
+    label = max(candidates, key=lambda k: np.nanmean([d if d is not None else np.nan
+                                                      for d in comparison[k]["per_seed_distance"]]))
+    distances = [d if d is not None else -np.inf for d in comparison[label]["per_seed_distance"]]
+    seed = config.heldout_seeds[int(np.argmax(distances))]
+    replay = write_replay_of(config, candidates[label], seed, out / "best_episode.html")
+    print(f"Meshcat replay of the best held-out episode ({config.policy}, {label}, seed {seed}): {replay}")
     return 0
 
 
 def print_comparison(config: TrainConfig, comparison: dict) -> None:
     print(f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.seconds:g} s episodes:")
-    print(f"  {'policy':8s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m")
-    for policy, row in comparison.items():
+    print(f"  {'policy':22s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m")
+    for label, row in comparison.items():
+        policy = label if label == "sa" else f"{config.policy} ({label})"
         s = row["scores"]
         seeds = " ".join(f"{d:.3f}" if d is not None else "fail" for d in row["per_seed_distance"])
         if s is None:
-            print(f"  {policy:8s} all episodes failed")
+            print(f"  {policy:22s} all episodes failed")
             continue
-        print(f"  {policy:8s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  {seeds}")
+        print(f"  {policy:22s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  {seeds}")
 
 
-def write_best_replay(config: TrainConfig, theta: np.ndarray, out: Path) -> Path:
-    """Re-runs the trained policy on each training seed and records its best episode as HTML."""
+def write_replay_of(config: TrainConfig, theta: np.ndarray, seed: int, path: Path) -> Path:
+    """Records one episode of the trained policy on terrain `seed` as a self-contained Meshcat HTML file."""
     from hexdrake.diagram import build_walking_diagram
     from hexdrake.episode import Episode
     from hexdrake.walk import start_meshcat, write_replay
 
-    best_seed, best_d = config.terrain_seeds[0], -np.inf
-    for seed in config.terrain_seeds:
-        episode = Episode(build_walking_diagram(dataclasses.replace(config.walk, seed=seed)))
-        episode.set_parameters(theta)
-        d = episode.run(noise_seed=0).distance
-        if d > best_d:
-            best_seed, best_d = seed, d
     meshcat = start_meshcat()
-    walking = build_walking_diagram(dataclasses.replace(config.walk, seed=best_seed), meshcat=meshcat)
+    walking = build_walking_diagram(dataclasses.replace(config.walk, seed=seed), meshcat=meshcat)
     episode = Episode(walking)
     episode.set_parameters(theta)
     walking.visualizer.StartRecording()
-    episode.run(noise_seed=0)
+    episode.run(noise_seed=10_000 + seed)
     walking.visualizer.StopRecording()
     walking.visualizer.PublishRecording()
-    return write_replay(meshcat, out / "best_episode.html")
+    return write_replay(meshcat, path)
 
 
 if __name__ == "__main__":

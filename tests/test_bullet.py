@@ -71,3 +71,23 @@ def test_walk_cli_on_bullet_and_refusals():
     assert run.returncode == 2 and "['drake', 'bullet']" in run.stderr
     with pytest.raises(ValueError, match="Meshcat views and replays need 'drake'"):
         build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
+
+
+def test_compare_cli_writes_table_csv_and_plot(tmp_path):
+    out = tmp_path / "cmp"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--policies", "sa", "--terrains", "flat",
+                          "--seeds", "1", "--seconds", "1.5", "--transfer-generations", "0", "--out", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    import csv
+
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert [r["engine"] for r in rows] == ["drake", "bullet"]
+    for r in rows:
+        assert float(r["distance"]) > 0.02 and float(r["real_time_factor"]) > 0
+        assert 2.0 < float(r["feet_in_contact"]) <= 6.0
+    assert "Bullet / Drake ratios" in (out / "summary.md").read_text()
+    assert (out / "comparison.png").stat().st_size > 1000
+    bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--terrains", "moon"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "unknown preset 'moon'" in bad.stderr
