@@ -17,7 +17,6 @@ reports forward distance, lateral drift, yaw and mean torso height for both.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import numpy as np

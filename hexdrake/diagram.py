@@ -48,7 +48,7 @@ from hexdrake.networks import (
 )
 from hexdrake.perception import HeightmapSystem, PointCloudSource
 from hexdrake.policies import policy_spec
-from hexdrake.plant import DrakePhysics, PhysicsConfig, make_drake_physics
+from hexdrake.plant import PhysicsConfig, make_drake_physics
 from hexdrake.terrain import PRESET_NAMES, Terrain, TerrainParams, make_terrain
 from hexdrake.tripod import TripodController
 

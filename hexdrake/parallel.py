@@ -10,9 +10,12 @@ same seed gives the same numbers with 1 worker, K workers or Ray.
 
 from __future__ import annotations
 
-import concurrent.futures as futures
 import logging
 import multiprocessing
+import multiprocessing.connection as mp_connection
+import os
+import threading
+import time
 from dataclasses import dataclass, replace
 from typing import Sequence
 
@@ -72,8 +75,16 @@ class EpisodeCache:
 _WORKER_CACHE: EpisodeCache | None = None
 
 
+def _exit_with_parent(parent: int) -> None:
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:  # the trainer was killed: do not linger as an orphan
+            os._exit(0)
+
+
 def _init_worker(config_yaml: str, seconds: float) -> None:
     global _WORKER_CACHE
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
     _WORKER_CACHE = EpisodeCache(config_yaml, seconds)
 
 
@@ -95,46 +106,91 @@ class SerialEvaluator:
         pass
 
 
+def _worker_main(connection, config_yaml: str, seconds: float) -> None:
+    """A pool worker: build the cache once, then run tasks from the pipe until told to stop."""
+    _init_worker(config_yaml, seconds)
+    while True:
+        try:
+            task = connection.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        connection.send(_run_in_worker(task))
+
+
 class PoolEvaluator:
-    """A local pool of K worker processes; a crashed worker's pool is replaced and its tasks rerun."""
+    """K local worker processes (spawned), fed one task at a time over pipes.
+
+    A worker that dies (crash, kill) is noticed through its process sentinel:
+    its task goes back to the queue and a fresh worker replaces it.
+    """
 
     def __init__(self, config_yaml: str, seconds: float, workers: int, max_restarts: int = 5):
         self.config_yaml, self.seconds, self.workers = config_yaml, seconds, workers
         self.max_restarts = max_restarts
-        self._pool = self._new_pool()
+        self._context = multiprocessing.get_context("spawn")
+        self._workers = [self._start_worker() for _ in range(workers)]
 
-    def _new_pool(self) -> futures.ProcessPoolExecutor:
-        return futures.ProcessPoolExecutor(max_workers=self.workers,
-                                           mp_context=multiprocessing.get_context("spawn"),
-                                           initializer=_init_worker, initargs=(self.config_yaml, self.seconds))
+    def _start_worker(self):
+        parent, child = self._context.Pipe()
+        process = self._context.Process(target=_worker_main, args=(child, self.config_yaml, self.seconds),
+                                        daemon=True)
+        process.start()
+        child.close()
+        return process, parent
+
+    @property
+    def processes(self) -> list:
+        return [process for process, _ in self._workers]
 
     def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
         results: list[TaskResult | None] = [None] * len(tasks)
+        queue = list(range(len(tasks)))
+        busy: dict[int, int] = {}  # worker slot -> task index
         restarts = 0
-        pending = list(range(len(tasks)))
-        while pending:
-            submitted = {self._pool.submit(_run_in_worker, tasks[i]): i for i in pending}
-            broken = False
-            for future in futures.as_completed(submitted):
-                i = submitted[future]
-                try:
-                    results[i] = future.result()
-                except futures.process.BrokenProcessPool:
-                    broken = True
-            pending = [i for i in pending if results[i] is None]
-            if broken:
-                restarts += 1
-                log.warning("a worker process died; replacing the pool and rerunning %d task(s)", len(pending))
-                self._pool.shutdown(wait=False, cancel_futures=True)
-                if restarts > self.max_restarts:
-                    for i in pending:
+        while queue or busy:
+            for slot in range(len(self._workers)):
+                if slot not in busy and queue:
+                    i = queue.pop(0)
+                    self._workers[slot][1].send(tasks[i])
+                    busy[slot] = i
+            ready = mp_connection.wait([c for _, c in self._workers] + [p.sentinel for p, _ in self._workers])
+            for slot, (process, connection) in enumerate(list(self._workers)):
+                if slot not in busy:
+                    continue
+                if connection in ready and connection.poll():
+                    try:
+                        results[busy.pop(slot)] = connection.recv()
+                        continue
+                    except (EOFError, OSError):
+                        pass
+                if process.sentinel in ready or not process.is_alive():
+                    i = busy.pop(slot)
+                    restarts += 1
+                    process.join(timeout=1.0)
+                    log.warning("a worker process died (exit code %s); replacing it and rerunning its task",
+                                process.exitcode)
+                    connection.close()
+                    self._workers[slot] = self._start_worker()
+                    if restarts > self.max_restarts:
                         results[i] = TaskResult(np.zeros(4), "error: worker crashed repeatedly")
-                    pending = []
-                self._pool = self._new_pool()
+                    else:
+                        queue.insert(0, i)
         return results  # type: ignore[return-value]
 
     def close(self) -> None:
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        for process, connection in self._workers:
+            try:
+                connection.send(None)
+            except OSError:
+                pass
+        for process, connection in self._workers:
+            process.join(timeout=10)
+            if process.is_alive():
+                process.terminate()
+            connection.close()
+        self._workers = []
 
 
 class RayEvaluator:

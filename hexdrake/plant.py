@@ -34,7 +34,6 @@ from pydrake.geometry import (
     AddContactMaterial,
     AddRigidHydroelasticProperties,
     CollisionFilterDeclaration,
-    GeometrySet,
     InMemoryMesh,
     Mesh,
     ProximityProperties,

@@ -20,8 +20,7 @@ reaching the same result as an uninterrupted run.
 
 With no arguments this is the project's main job: it trains `lsa` on
 `big_bumps`, then compares the trained policy with `sa` on held-out terrain
-seeds (both the best candidate, `best.npz`, and the CMA-ES mean, `mean.npz`)
-and writes a Meshcat HTML replay of the best held-out episode.
+seeds and writes a Meshcat HTML replay of the best held-out episode.
 """
 
 from __future__ import annotations
@@ -135,9 +134,6 @@ class Trainer:
     def theta(self, z: np.ndarray) -> np.ndarray:
         return self.theta0 + self.scale * z
 
-    def mean_theta(self) -> np.ndarray:
-        """The optimizer's recommendation (CMA-ES's distribution mean): less lucky, more general than the best."""
-        return self.theta(np.asarray(self.optimizer.provide_recommendation().value))
 
     # --------------------------------------------------------- checkpoints
     def resume(self) -> int:
@@ -346,15 +342,14 @@ def main(argv: list[str] | None = None) -> int:
         evaluator.close()
     if args.no_compare:
         return 0
-    candidates = {"best candidate": trainer.best_theta, "CMA-ES mean": trainer.mean_theta()}
-    save_parameters(out / "mean.npz", candidates["CMA-ES mean"], config.policy, trainer.config_yaml)
+    candidates = {"best.npz": trainer.best_theta}
     comparison = compare_on_heldout(
         config, candidates, lambda walk_yaml: make_evaluator(walk_yaml, config.seconds, config.workers, ray_address))
     print_comparison(config, comparison)
     if config.walk.physics.engine != "drake":
         print("no Meshcat replay: it needs physics.engine drake (replay with python -m hexdrake.walk --params)")
         return 0
-    # The best episode: the trained parameter set with the longer held-out walk, on its best seed.
+    # The best episode: the (best) trained parameter set with the longest held-out walk, on its best seed.
     label = max(candidates, key=lambda k: np.nanmean([d if d is not None else np.nan
                                                       for d in comparison[k]["per_seed_distance"]]))
     distances = [d if d is not None else -np.inf for d in comparison[label]["per_seed_distance"]]

@@ -1,6 +1,5 @@
 """Learning: networks in the context, the six policies, the evaluator's equations, the trainer."""
 
-import dataclasses
 import logging
 import os
 import signal
@@ -23,7 +22,7 @@ from hexdrake.evaluator import Evaluator, Scores
 from hexdrake.movement import StateLayout
 from hexdrake.networks import NetworkConfig
 from hexdrake.parallel import PoolEvaluator, SerialEvaluator, Task, make_evaluator
-from hexdrake.policies import POLICY_NAMES, load_parameters, save_parameters
+from hexdrake.policies import load_parameters, save_parameters
 from hexdrake.train import WORST_REWARD, TrainConfig, Trainer
 
 
@@ -192,23 +191,26 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
 
 
 def test_a_crashed_worker_is_replaced(tmp_path):
-    config = _small_train_config()
+    config = _small_train_config(seconds=5.0)  # long enough that the kill lands while every worker is busy
     walk_yaml = dump_yaml(config.walk)
-    tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(6)]
+    tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(4)]
     expected = SerialEvaluator(walk_yaml, config.seconds).map(tasks)
     pool = PoolEvaluator(walk_yaml, config.seconds, 2)
+    killed = []
     try:
         def kill_one_worker():
-            time.sleep(4.0)
-            pids = list(pool._pool._processes)
-            os.kill(pids[0], signal.SIGKILL)
+            time.sleep(3.0)
+            killed.append(pool.processes[0].pid)
+            os.kill(killed[0], signal.SIGKILL)
 
         killer = threading.Thread(target=kill_one_worker)
         killer.start()
         results = pool.map(tasks)
         killer.join()
+        replacement = pool.processes[0].pid
     finally:
         pool.close()
+    assert killed and replacement != killed[0]
     for got, want in zip(results, expected):
         assert got.status == "ok"
         np.testing.assert_array_equal(got.sums, want.sums)

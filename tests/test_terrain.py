@@ -8,7 +8,7 @@ import pytest
 import trimesh
 
 from hexdrake.heightmap import Heightmap
-from hexdrake.terrain import PRESET_NAMES, TerrainParams, make_terrain
+from hexdrake.terrain import PRESET_NAMES, make_terrain
 
 SEEDS = (0, 1, 17, 12345)
 
