@@ -25,8 +25,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hexdrake.hexapod import HexapodParams
 from hexdrake.kinematics import forward_kinematics
-from hexdrake.movement import torso_rotation
-from hexdrake.networks import _quaternion_rpy
+from hexdrake.movement import quaternion_to_rpy, torso_rotation
 from hexdrake.terrain import Terrain
 
 # State: previous foot xy (12), previous contact (6), open-stance slip (6), totals.
@@ -51,7 +50,7 @@ class ContactStatistics(LeafSystem):
         self.DeclareVectorOutputPort("contact_stats", 5, self._calc, prerequisites_of_calc={self.xd_ticket()})
 
     def feet_W(self, torso_state: np.ndarray, joint_state: np.ndarray) -> np.ndarray:
-        roll, pitch, yaw = _quaternion_rpy(torso_state[3:7])
+        roll, pitch, yaw = quaternion_to_rpy(torso_state[3:7])
         feet_B = forward_kinematics(self.params, joint_state[:18].reshape(6, 3))
         return feet_B @ torso_rotation(roll, pitch, yaw).T + torso_state[0:3]
 

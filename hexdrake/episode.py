@@ -16,15 +16,7 @@ from pydrake.systems.analysis import Simulator
 
 from hexdrake.diagram import WalkingDiagram
 from hexdrake.evaluator import Scores
-
-
-def quaternion_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
-    """[roll, pitch, yaw] (rad) of a unit quaternion [w, x, y, z] (R = Rz Ry Rx)."""
-    w, x, y, z = quat_wxyz
-    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1.0, 1.0))
-    yaw = np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
+from hexdrake.movement import quaternion_to_rpy
 
 
 @dataclass

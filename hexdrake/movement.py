@@ -130,6 +130,15 @@ def _rot_z(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def quaternion_to_rpy(quat_wxyz: np.ndarray) -> tuple[float, float, float]:
+    """(roll, pitch, yaw) rad of a unit quaternion [w, x, y, z], the inverse of `torso_rotation`."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
 def torso_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)

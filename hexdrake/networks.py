@@ -20,7 +20,6 @@ so one set of weights means the same thing for every leg.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +28,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hexdrake.heightmap import Heightmap
 from hexdrake.hexapod import HexapodParams
-from hexdrake.movement import StateLayout
+from hexdrake.movement import StateLayout, quaternion_to_rpy
 
 #: Counter-clockwise order of the legs around the body, and each leg's view of it (own leg first).
 POLYGON_ORDER = np.array([0, 1, 2, 5, 4, 3])
@@ -95,14 +94,6 @@ class NetworkConfig:
 
 def _heightmap_value() -> AbstractValue:
     return AbstractValue.Make(Heightmap(np.zeros(2), 1.0, np.zeros((1, 1))))
-
-
-def _quaternion_rpy(q: np.ndarray) -> tuple[float, float, float]:
-    w, x, y, z = q.tolist()
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 class _Network(LeafSystem):
@@ -246,7 +237,7 @@ class TorsoHeightNetwork(_Network):
         obs[6:12] = x[L.stuck]
         obs[12:18] = self.foot_contact_force_port.Eval(context) > self.contact_force
         obs[18:21] = x[L.normal]
-        obs[21:24] = _quaternion_rpy(torso[3:7])
+        obs[21:24] = quaternion_to_rpy(torso[3:7])
         obs[24] = (torso[2] - heightmap.sample_one(torso[0], torso[1])) / self.height_scale
         obs[18:] += self._noise(context, 7)
         return obs
@@ -329,7 +320,7 @@ class EndToEndNetwork(_Network):
         joints = self.joint_state_port.Eval(context)
         obs = np.empty(51)
         obs[0:3] = torso[7:10]
-        obs[3:6] = _quaternion_rpy(torso[3:7])
+        obs[3:6] = quaternion_to_rpy(torso[3:7])
         obs[6:9] = torso[10:13]
         obs[9:27] = joints[:18]
         obs[27:45] = joints[18:] / 10.0
