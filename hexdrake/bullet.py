@@ -17,7 +17,7 @@ episodes restart cleanly like Drake's.
 Ports (as hexdrake.plant):
   input  joint_position_target (18) rad
   output torso_state (13), joint_state (36), foot_contact_force (6) N, joint_torque (18) N*m
-Discrete state: [torso_state (13), joint_state (36), foot_contact_force (6), joint_torque (18)].
+Discrete state: `BULLET_STATE`, the four outputs stacked.
 """
 
 from __future__ import annotations
@@ -28,11 +28,15 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from hexdrake.hexapod import LEG_NAMES, HexapodParams, joint_names
 from hexdrake.kinematics import analytic_inverse_kinematics
+from hexdrake.layout import Field, Layout
+from hexdrake.physics import BulletPhysicsConfig
+from hexdrake.signals import JOINT_STATE, PHYSICS_OUTPUTS, SIGNALS, TORSO_STATE, declare_input, declare_output
 from hexdrake.terrain import Terrain
+
 
 def _import_pybullet():
     """Imports pybullet without its build banner on stdout (which would corrupt --json output)."""
@@ -55,20 +59,22 @@ def _import_pybullet():
     return pybullet
 
 
-_TORSO, _JOINTS, _CONTACT, _TORQUE = slice(0, 13), slice(13, 49), slice(49, 55), slice(55, 73)
-_SIZE = 73
+#: The discrete state: the physics outputs of the contract, in PHYSICS_OUTPUTS order.
+BULLET_STATE = Layout("bullet_state", *(Field(name, int(SIGNALS[name].size or 0), SIGNALS[name].unit)
+                                        for name in PHYSICS_OUTPUTS))
 
 
 class BulletPhysics(LeafSystem):
     """See the module docstring."""
 
-    def __init__(self, params: HexapodParams, terrain: Terrain, time_step: float = 1 / 240,
-                 terrain_friction: float = 0.9, position_gain: float = 0.3, velocity_gain: float = 0.3):
+    def __init__(self, params: HexapodParams, terrain: Terrain, config: BulletPhysicsConfig | None = None):
         super().__init__()
         pybullet = _import_pybullet()
+        config = BulletPhysicsConfig() if config is None else config
         self.params = params
-        self.time_step = time_step
-        self.position_gain, self.velocity_gain = position_gain, velocity_gain
+        self.config = config
+        time_step = config.time_step
+        self.position_gain, self.velocity_gain = config.position_gain, config.velocity_gain
         self._pb = pybullet
         self._client = pybullet.connect(pybullet.DIRECT)
         self._files = tempfile.TemporaryDirectory(prefix="hexdrake_bullet_")
@@ -81,7 +87,7 @@ class BulletPhysics(LeafSystem):
         shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=str(folder / "terrain.obj"),
                                               flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
         self._terrain = pybullet.createMultiBody(0, shape, physicsClientId=c)
-        pybullet.changeDynamics(self._terrain, -1, lateralFriction=terrain_friction, physicsClientId=c)
+        pybullet.changeDynamics(self._terrain, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
         self._robot = pybullet.loadURDF(str(folder / "hexapod.urdf"), [0, 0, 1],
                                         flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         names = {pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
@@ -95,19 +101,26 @@ class BulletPhysics(LeafSystem):
             pybullet.changeDynamics(self._robot, j, linearDamping=0, angularDamping=0, physicsClientId=c)
         self._effort = [params.effort_limit] * 18
 
-        self.joint_target_port = self.DeclareVectorInputPort("joint_position_target", 18)
+        self.joint_target_port = declare_input(self, "joint_position_target")
         self._state_index = self.DeclareDiscreteState(self.standing_state(0.0))
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
-        for name, where in (("torso_state", _TORSO), ("joint_state", _JOINTS), ("foot_contact_force", _CONTACT),
-                            ("joint_torque", _TORQUE)):
-            self._slice_output(name, where)
+        for name in PHYSICS_OUTPUTS:
+            self._slice_output(name, BULLET_STATE.slice(name))
         self._last_written: np.ndarray | None = None
+
+    @property
+    def system(self) -> BulletPhysics:
+        return self
+
+    @property
+    def has_scene_graph(self) -> bool:
+        return False
 
     def _slice_output(self, name: str, where: slice) -> None:
         def calc(context, output: BasicVector) -> None:
             output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
 
-        self.DeclareVectorOutputPort(name, where.stop - where.start, calc, prerequisites_of_calc={self.xd_ticket()})
+        declare_output(self, name, calc, {self.xd_ticket()})
 
     def __del__(self) -> None:
         try:
@@ -118,23 +131,28 @@ class BulletPhysics(LeafSystem):
     # ------------------------------------------------------------ state
     def standing_state(self, ground: float, drop: float = 0.003) -> np.ndarray:
         p = self.params
-        x = np.zeros(_SIZE)
-        x[0:3] = [0.0, 0.0, ground + drop + p.default_torso_height]
-        x[3] = 1.0
-        x[13:31] = analytic_inverse_kinematics(p, p.nominal_feet_B()).ravel()
+        x = np.zeros(BULLET_STATE.size)
+        torso, joints = x[BULLET_STATE.torso_state], x[BULLET_STATE.joint_state]
+        torso[TORSO_STATE.p_WB] = [0.0, 0.0, ground + drop + p.default_torso_height]
+        torso[TORSO_STATE.quat_WB.start] = 1.0
+        joints[JOINT_STATE.q] = analytic_inverse_kinematics(p, p.nominal_feet_B()).ravel()
         return x
 
-    def set_standing_state(self, root_context, terrain_height: float = 0.0) -> None:
+    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0) -> None:
         self.GetMyMutableContextFromRoot(root_context).SetDiscreteState(self._state_index,
                                                                         self.standing_state(terrain_height))
 
     def _restore(self, x: np.ndarray) -> None:
         pb, c = self._pb, self._client
-        w, qx, qy, qz = x[3:7]
-        pb.resetBasePositionAndOrientation(self._robot, x[0:3].tolist(), [qx, qy, qz, w], physicsClientId=c)
-        pb.resetBaseVelocity(self._robot, x[7:10].tolist(), x[10:13].tolist(), physicsClientId=c)
+        torso, joints = x[BULLET_STATE.torso_state], x[BULLET_STATE.joint_state]
+        w, qx, qy, qz = torso[TORSO_STATE.quat_WB]
+        pb.resetBasePositionAndOrientation(self._robot, torso[TORSO_STATE.p_WB].tolist(), [qx, qy, qz, w],
+                                           physicsClientId=c)
+        pb.resetBaseVelocity(self._robot, torso[TORSO_STATE.v_WB].tolist(), torso[TORSO_STATE.w_WB].tolist(),
+                             physicsClientId=c)
+        q, v = joints[JOINT_STATE.q], joints[JOINT_STATE.v]
         for k, j in enumerate(self._joints):
-            pb.resetJointState(self._robot, j, float(x[13 + k]), float(x[31 + k]), physicsClientId=c)
+            pb.resetJointState(self._robot, j, float(q[k]), float(v[k]), physicsClientId=c)
 
     def _update(self, context, discrete_state) -> None:
         x = context.get_discrete_state(self._state_index).value()
@@ -147,17 +165,18 @@ class BulletPhysics(LeafSystem):
                                      positionGains=[self.position_gain] * 18,
                                      velocityGains=[self.velocity_gain] * 18, physicsClientId=c)
         pb.stepSimulation(physicsClientId=c)
-        new = np.empty(_SIZE)
+        new = np.empty(BULLET_STATE.size)
+        torso, joints = new[BULLET_STATE.torso_state], new[BULLET_STATE.joint_state]
         pos, orn = pb.getBasePositionAndOrientation(robot, physicsClientId=c)
         lin, ang = pb.getBaseVelocity(robot, physicsClientId=c)
-        new[0:3] = pos
-        new[3:7] = (orn[3], orn[0], orn[1], orn[2])
-        new[7:10] = lin
-        new[10:13] = ang
+        torso[TORSO_STATE.p_WB] = pos
+        torso[TORSO_STATE.quat_WB] = (orn[3], orn[0], orn[1], orn[2])
+        torso[TORSO_STATE.v_WB] = lin
+        torso[TORSO_STATE.w_WB] = ang
         states = pb.getJointStates(robot, self._joints, physicsClientId=c)
-        new[13:31] = [s[0] for s in states]
-        new[31:49] = [s[1] for s in states]
-        new[55:73] = [s[3] for s in states]
+        joints[JOINT_STATE.q] = [s[0] for s in states]
+        joints[JOINT_STATE.v] = [s[1] for s in states]
+        new[BULLET_STATE.joint_torque] = [s[3] for s in states]
         force = np.zeros(6)
         for point in pb.getContactPoints(bodyA=robot, bodyB=self._terrain, physicsClientId=c):
             link = point[3]
@@ -165,6 +184,6 @@ class BulletPhysics(LeafSystem):
                 normal = point[9]
                 f1, f2 = point[10], point[12]
                 force[self._feet.index(link)] += (normal * normal + f1 * f1 + f2 * f2) ** 0.5
-        new[49:55] = force
+        new[BULLET_STATE.foot_contact_force] = force
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
         self._last_written = new

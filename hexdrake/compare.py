@@ -18,15 +18,18 @@ policy, terrain and engine, and Bullet/Drake ratios), `comparison.png`.
 from __future__ import annotations
 
 import csv
-import os
+import io
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from hexdrake.config import CliParser
-from hexdrake.plant import PhysicsConfig
-from hexdrake.policies import POLICY_NAMES, load_parameters, policy_spec
+from hexdrake.cli import CliParser, exits_2_on_bad_input
+from hexdrake.files import atomic_write_bytes, atomic_write_text, load_parameters
+from hexdrake.physics import physics_config_for
+from hexdrake.policies import POLICY_NAMES, policy_spec
+from hexdrake.signals import CONTACT_STATS
 from hexdrake.terrain import PRESET_NAMES
 
 ENGINES = ("drake", "bullet")
@@ -40,36 +43,35 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
     from hexdrake.episode import Episode
 
     config = WalkConfig(terrain=terrain, seed=seed, policy=policy, seconds=seconds,
-                        physics=PhysicsConfig(engine=engine))
+                        physics=physics_config_for(engine))
     walking = build_walking_diagram(config, contact_stats=True)
     episode = Episode(walking)
     if theta is not None and theta.size:
         episode.set_parameters(theta)
     r = episode.run()
     stats = walking.diagram.GetOutputPort("contact_stats").Eval(episode.context)
-    step = config.physics.time_step if engine == "drake" else config.physics.bullet_time_step
-    return {"time_step": step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
-            "real_time_factor": r.real_time_factor, "fell": r.fell, "slip_per_stance": stats[0],
-            "stances": int(stats[1]), "mean_penetration": stats[2], "max_penetration": stats[3],
-            "feet_in_contact": stats[4]}
+    C = CONTACT_STATS
+    row = {"time_step": config.physics.time_step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
+           "real_time_factor": r.real_time_factor, "fell": r.fell}
+    row.update({name: float(stats[C.index(name)]) for name in C.names()})
+    row["stances"] = int(row["stances"])
+    return row
 
 
 def train_on(policy: str, terrain: str, engine: str, generations: int, seconds: float, out: Path) -> np.ndarray:
-    from hexdrake.config import dump_yaml
-    from hexdrake.parallel import make_evaluator
-    from hexdrake.train import TrainConfig, Trainer
     from hexdrake.diagram import WalkConfig
+    from hexdrake.train import TrainConfig, Trainer
 
-    config = TrainConfig(policy=policy, terrain=terrain, terrain_seeds=[0], generations=generations, population=6,
-                         seconds=seconds, workers=2, walk=WalkConfig(physics=PhysicsConfig(engine=engine)))
+    walk = WalkConfig(policy=policy, terrain=terrain, seconds=seconds, physics=physics_config_for(engine))
+    config = TrainConfig(terrain_seeds=[0], generations=generations, population=6, workers=2, walk=walk)
     run_dir = out / f"train_{policy}_{engine}"
     run_dir.mkdir(parents=True, exist_ok=True)
-    evaluator = make_evaluator(dump_yaml(config.walk), config.seconds, config.workers)
+    runner = config.make_runner()
     try:
-        trainer = Trainer(config, run_dir, evaluator, progress=False)
+        trainer = Trainer(config, run_dir, runner, progress=False)
         trainer.run()
     finally:
-        evaluator.close()
+        runner.close()
     return trainer.best_theta
 
 
@@ -120,14 +122,15 @@ def plot(rows: list[dict], path: Path) -> None:
         ax.set_ylabel(label)
         ax.legend()
     fig.tight_layout()
-    tmp = path.with_name(path.name + ".part.png")
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    image = io.BytesIO()
+    fig.savefig(image, format="png", dpi=110)
     plt.close(fig)
+    atomic_write_bytes(path, image.getvalue())
 
 
+@exits_2_on_bad_input
 def main(argv: list[str] | None = None) -> int:
-    parser = CliParser(prog="python -m hexdrake.compare", description=__doc__.splitlines()[0])
+    parser = CliParser(prog="python -m hexdrake.compare", description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])
     parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"])
     parser.add_argument("--seeds", type=int, default=2)
@@ -136,23 +139,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--transfer-generations", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
     args = parser.parse_args(argv)
-    try:
-        for p in args.policies:
-            policy_spec(p)
-        for t in args.terrains:
-            if t not in PRESET_NAMES:
-                raise ValueError(f"terrain: unknown preset {t!r}; accepted values are {list(PRESET_NAMES)}")
-        if args.seeds < 1 or not args.seconds > 0 or args.transfer_generations < 0:
-            raise ValueError("--seeds must be >= 1, --seconds > 0, --transfer-generations >= 0")
-        given = {}
-        for item in args.params:
-            policy, _, path = item.partition("=")
-            if policy not in POLICY_NAMES or not path:
-                raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
-            given[policy] = load_parameters(path, policy=policy)["theta"]
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    for p in args.policies:
+        policy_spec(p)
+    for t in args.terrains:
+        if t not in PRESET_NAMES:
+            raise ValueError(f"terrain: unknown preset {t!r}; accepted values are {list(PRESET_NAMES)}")
+    if args.seeds < 1 or not (math.isfinite(args.seconds) and args.seconds > 0) or args.transfer_generations < 0:
+        raise ValueError("--seeds must be >= 1, --seconds a finite number > 0, --transfer-generations >= 0")
+    given = {}
+    for item in args.params:
+        policy, _, path = item.partition("=")
+        if policy not in POLICY_NAMES or not path:
+            raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
+        given[policy] = load_parameters(path, policy=policy)["theta"]
     args.out.mkdir(parents=True, exist_ok=True)
     parameter_sets: dict[str, list[tuple[str, np.ndarray | None]]] = {}
     for policy in args.policies:
@@ -178,16 +177,13 @@ def main(argv: list[str] | None = None) -> int:
                         rows.append(row)
                         print(f"{policy:6s} {source:17s} {terrain:9s} seed {seed} {engine:6s}: "
                               f"{row['distance']:.3f} m, RTF {row['real_time_factor']:.2f}", file=sys.stderr)
-    tmp = args.out / ".results.csv.part"
-    with open(tmp, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=FIELDS)
-        writer.writeheader()
-        writer.writerows(rows)
-    os.replace(tmp, args.out / "results.csv")
+    table = io.StringIO()
+    writer = csv.DictWriter(table, fieldnames=FIELDS)
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(args.out / "results.csv", table.getvalue())
     summary = summarise(rows)
-    tmp = args.out / ".summary.md.part"
-    tmp.write_text(summary)
-    os.replace(tmp, args.out / "summary.md")
+    atomic_write_text(args.out / "summary.md", summary)
     plot(rows, args.out / "comparison.png")
     print(summary)
     return 0

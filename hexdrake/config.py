@@ -1,16 +1,25 @@
 """Typed configuration: dataclasses loaded from (and written to) YAML.
 
-Every configurable part of hexdrake is a dataclass. `load_dataclass` turns a
-plain mapping (parsed YAML) into one, rejecting unknown keys and values of the
-wrong type with an error that names the field and what it accepts, so a typo
-in a config file never passes silently.
+Every configurable part of hexdrake is a dataclass whose `__post_init__`
+validates it; configs are passed as objects (to workers too) and YAML is
+only read or written at the edges (config files, run directories).
+`load_dataclass` turns a plain mapping (parsed YAML) into one, rejecting
+unknown keys and values of the wrong type with an error that names the field
+and what it accepts, so a typo in a config file never passes silently.
+A union of dataclasses that each have a `Literal` field of the same name (a
+tagged union, like the physics engines' configs) is resolved by that tag.
+Changes to a loaded config go through `dataclasses.replace`, which runs the
+validation again.
+
+Drake's `yaml_load_typed` was weighed against this loader: for a misspelt
+field it says only "The fields ['terrian'] were unknown to the schema" and for
+a wrong type "could not convert string to float: 'fast'", without the path to
+the field or the accepted names, so the project keeps its own.
 """
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import sys
 import types
 import typing
 from pathlib import Path
@@ -25,15 +34,6 @@ class ConfigError(ValueError):
     """A configuration value is malformed; the message names the field."""
 
 
-class CliParser(argparse.ArgumentParser):
-    """argparse whose usage errors print `error: ...` and exit 2, like every other bad input."""
-
-    def error(self, message: str):
-        self.print_usage(sys.stderr)
-        print(f"error: {message}", file=sys.stderr)
-        raise SystemExit(2)
-
-
 def _type_name(tp: Any) -> str:
     return getattr(tp, "__name__", str(tp))
 
@@ -46,6 +46,9 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
+        tagged = _tagged_union(args)
+        if tagged is not None:
+            return _convert_tagged(value, tagged, args, where)
         errors = []
         for arg in args:
             if arg is type(None):
@@ -96,6 +99,31 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected a string, got {value!r}")
         return value
     return value
+
+
+def _tagged_union(args: tuple) -> str | None:
+    """The tag field shared by every arm of a union of dataclasses, if there is one."""
+    arms = [a for a in args if a is not type(None)]
+    if len(arms) < 2 or not all(dataclasses.is_dataclass(a) for a in arms):
+        return None
+    common = None
+    for arm in arms:
+        hints = typing.get_type_hints(arm)
+        literal = {n for n, t in hints.items() if typing.get_origin(t) is typing.Literal and len(typing.get_args(t)) == 1}
+        common = literal if common is None else common & literal
+    return sorted(common)[0] if common else None
+
+
+def _convert_tagged(value: Any, tag: str, args: tuple, where: str) -> Any:
+    arms = {typing.get_args(typing.get_type_hints(a)[tag])[0]: a for a in args if a is not type(None)}
+    if any(isinstance(value, arm) for arm in arms.values()):
+        return value
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {value!r}")
+    chosen = value.get(tag, next(iter(arms)))
+    if chosen not in arms:
+        raise ConfigError(f"{where}.{tag}: {chosen!r} is not one of {list(arms)}")
+    return load_dataclass(arms[chosen], value, where)
 
 
 def load_dataclass(cls: type[T], data: dict[str, Any], where: str = "") -> T:

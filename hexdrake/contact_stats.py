@@ -14,24 +14,39 @@ measured joints and torso pose.
   contacts per step: the mean number of feet in contact per sample.
 
 Ports: inputs torso_state (13), joint_state (36), foot_contact_force (6);
-output contact_stats (5) [mean slip per stance (m), stances, mean penetration (m),
-max penetration (m), mean feet in contact].
+output contact_stats (5) `CONTACT_STATS` [mean slip per stance (m), stances, mean penetration (m),
+max penetration (m), mean feet in contact]. Discrete state: `STATISTICS_STATE`.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
+from hexdrake.frames import quaternion_to_rpy, rpy_to_rotation
 from hexdrake.hexapod import HexapodParams
 from hexdrake.kinematics import forward_kinematics
-from hexdrake.movement import quaternion_to_rpy, torso_rotation
+from hexdrake.layout import Field, Layout
+from hexdrake.signals import JOINT_STATE, TORSO_STATE, declare_input, declare_output
 from hexdrake.terrain import Terrain
 
-# State: previous foot xy (12), previous contact (6), open-stance slip (6), totals.
-_PREV_XY, _PREV_CONTACT, _OPEN_SLIP = slice(0, 12), slice(12, 18), slice(18, 24)
-_SLIP_TOTAL, _STANCES, _PEN_SUM, _PEN_MAX, _PEN_COUNT, _CONTACT_SUM, _SAMPLES = range(24, 31)
-_SIZE = 31
+STATISTICS_STATE = Layout(
+    "contact_statistics_state",
+    Field("prev_xy", 12, "m", "previous sample's foot xy, leg-major"),
+    Field("prev_contact", 6, "-", "previous sample's contacts"),
+    Field("open_slip", 6, "m", "slip of each open stance so far"),
+    Field("slip_total", 1, "m", "slip of completed stances"),
+    Field("stances", 1, "-", "completed stances"),
+    Field("penetration_sum", 1, "m", "sum of in-contact depths"),
+    Field("penetration_max", 1, "m", "largest depth"),
+    Field("penetration_count", 1, "-", "in-contact samples"),
+    Field("contact_sum", 1, "-", "sum of feet in contact"),
+    Field("samples", 1, "-", "samples taken"),
+)
+_L = STATISTICS_STATE
+_PREV_XY, _PREV_CONTACT, _OPEN_SLIP = _L.prev_xy, _L.prev_contact, _L.open_slip
+_SLIP_TOTAL, _STANCES, _PEN_SUM, _PEN_MAX, _PEN_COUNT, _CONTACT_SUM, _SAMPLES = (_L.index(n) for n in (
+    "slip_total", "stances", "penetration_sum", "penetration_max", "penetration_count", "contact_sum", "samples"))
 
 
 class ContactStatistics(LeafSystem):
@@ -42,19 +57,19 @@ class ContactStatistics(LeafSystem):
         self.params = params
         self.terrain = terrain
         self.contact_force = contact_force
-        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
-        self.joint_state_port = self.DeclareVectorInputPort("joint_state", 36)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
-        self._state_index = self.DeclareDiscreteState(_SIZE)
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.joint_state_port = declare_input(self, "joint_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self._state_index = self.DeclareDiscreteState(STATISTICS_STATE.size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("contact_stats", 5, self._calc, prerequisites_of_calc={self.xd_ticket()})
+        declare_output(self, "contact_stats", self._calc, {self.xd_ticket()})
 
     def feet_W(self, torso_state: np.ndarray, joint_state: np.ndarray) -> np.ndarray:
-        roll, pitch, yaw = quaternion_to_rpy(torso_state[3:7])
-        feet_B = forward_kinematics(self.params, joint_state[:18].reshape(6, 3))
-        return feet_B @ torso_rotation(roll, pitch, yaw).T + torso_state[0:3]
+        roll, pitch, yaw = quaternion_to_rpy(torso_state[TORSO_STATE.quat_WB])
+        feet_B = forward_kinematics(self.params, joint_state[JOINT_STATE.q].reshape(6, 3))
+        return feet_B @ rpy_to_rotation(roll, pitch, yaw).T + torso_state[TORSO_STATE.p_WB]
 
-    def _update(self, context, discrete_state) -> None:
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value().copy()
         feet = self.feet_W(self.torso_state_port.Eval(context), self.joint_state_port.Eval(context))
         contact = self.foot_contact_force_port.Eval(context) > self.contact_force
@@ -80,7 +95,7 @@ class ContactStatistics(LeafSystem):
         x[_PREV_CONTACT] = contact
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
 
-    def _calc(self, context, output: BasicVector) -> None:
+    def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()
         stances = x[_STANCES]
         output.SetFromVector([x[_SLIP_TOTAL] / stances if stances else 0.0, stances,

@@ -12,43 +12,43 @@ Structured policies (sa, sa_gp, sa_th, sa_lh, lsa):
 
 LUA: lua_network (observation of Table 2.11) -> physics directly.
 
-Systems are added with `AddNamedSystem`: "physics" (a Diagram, see
-hexdrake.plant), "evaluator", "point_cloud", "heightmap", "generator",
-"controller", "gp_network", "th_network", "lh_network", "lua_network",
-optionally "meshcat_visualizer". The diagram is named "hexdrake_walk" and
-exports the input `command` (3) and the outputs `torso_state`, `joint_state`,
-`foot_contact_force`, `joint_torque`, `episode_sums`,
-`joint_position_target` and, for structured policies, `generator_state`.
-Network weights are numeric parameters in the context
-(`WalkingDiagram.set_parameters`): one built diagram serves every candidate.
+Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics),
+"evaluator", "point_cloud", "heightmap", "generator", "controller",
+"gp_network", "th_network", "lh_network", "lua_network", optionally
+"contact_stats" and "meshcat_visualizer". Every port is named after a signal
+of the contract (hexdrake.signals) and `connect_by_name` wires each input to
+the system providing the output of the same name; where two systems provide
+one signal, the later one feeds it (a network replaces the tripod
+controller's default for the signal it provides). The diagram is named
+"hexdrake_walk" and exports the input `command` (3) and the outputs
+`EXPORTED_OUTPUTS` it has. Network weights are numeric parameters in the
+context (`WalkingDiagram.set_parameters`): one built diagram serves every
+candidate.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import PassThrough
 
 from hexdrake.contact_stats import ContactStatistics
 from hexdrake.evaluator import Evaluator
+from hexdrake.generator import MovementGenerator
 from hexdrake.hexapod import HexapodParams
-from hexdrake.kinematics import analytic_inverse_kinematics
-from hexdrake.movement import GeneratorConfig, MovementGenerator
-from hexdrake.networks import (
-    EndToEndNetwork,
-    GaitPhaseNetwork,
-    LegLiftNetwork,
-    NetworkConfig,
-    TorsoHeightNetwork,
-    tripod_like_gp_weights,
-)
+from hexdrake.movement import GeneratorConfig
+from hexdrake.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
 from hexdrake.perception import HeightmapSystem, PointCloudSource
+from hexdrake.physics import DrakePhysicsConfig, PhysicsBlock, PhysicsConfig, make_physics
 from hexdrake.policies import policy_spec
-from hexdrake.plant import PhysicsConfig, make_drake_physics
+from hexdrake.signals import PHYSICS_OUTPUTS, SIGNALS
 from hexdrake.terrain import PRESET_NAMES, Terrain, TerrainParams, make_terrain
 from hexdrake.tripod import TripodController
 
@@ -63,18 +63,25 @@ COMMANDS: dict[str, tuple[float, float, float]] = {
     "turn_right": (0.0, 0.0, -1.0),
 }
 
+#: Inputs the diagram exports rather than feeds (by contract name).
+EXPORTED_INPUTS: tuple[str, ...] = ("command",)
+#: Outputs the diagram exports, in this order, when some system provides them.
+EXPORTED_OUTPUTS: tuple[str, ...] = ("generator_state", "joint_position_target", *PHYSICS_OUTPUTS, "episode_sums",
+                                     "contact_stats")
+
 
 @dataclass
 class WalkConfig:
     """One walking episode's setup.
 
-    terrain: preset name (Table 2.12); seed: its seed;
+    terrain: preset name (Table 2.12); seed: the terrain's seed;
     terrain_overrides: TerrainParams fields to change (e.g. {"point_noise": 0.005}).
     command: a Table 2.1 name, or `direction` [dx, dy, turn] for an arbitrary one.
     seconds: episode length (s).
     max_tilt_deg: the episode ends when torso pitch or roll exceeds it (deg).
     policy: one of hexdrake.policies.POLICY_NAMES.
-    robot, generator, network, physics: the parts' own configs.
+    robot, generator, network: the parts' own configs.
+    physics: the engine's config, DrakePhysicsConfig or BulletPhysicsConfig (tagged by `engine`).
     """
 
     terrain: str = "bumps"
@@ -88,7 +95,7 @@ class WalkConfig:
     robot: HexapodParams = field(default_factory=HexapodParams)
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
-    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    physics: PhysicsConfig = field(default_factory=DrakePhysicsConfig)
 
     def __post_init__(self) -> None:
         policy_spec(self.policy)
@@ -98,8 +105,8 @@ class WalkConfig:
             raise ValueError(f"command: {self.command!r} is not one of {list(COMMANDS)}")
         if self.direction is not None and len(self.direction) != 3:
             raise ValueError(f"direction: expected [dx, dy, turn], got {self.direction}")
-        if not self.seconds > 0:
-            raise ValueError(f"seconds: must be > 0, got {self.seconds}")
+        if not (math.isfinite(self.seconds) and self.seconds > 0):
+            raise ValueError(f"seconds: must be a finite number > 0, got {self.seconds}")
         if not 0 < self.max_tilt_deg < 90:
             raise ValueError(f"max_tilt_deg: must be in (0, 90), got {self.max_tilt_deg}")
         fields = {f.name for f in dataclasses.fields(TerrainParams)}
@@ -121,13 +128,13 @@ class WalkingDiagram:
     diagram: Diagram
     config: WalkConfig
     terrain: Terrain
-    physics: Any  # DrakePhysics, or hexdrake.bullet.BulletPhysics
+    physics: PhysicsBlock
     generator: MovementGenerator | None
     controller: TripodController | None
     heightmap: HeightmapSystem | None
     evaluator: Evaluator
-    networks: dict[str, Any]
-    meshcat: Any = None
+    networks: dict[str, PolicyNetwork]
+    meshcat: Meshcat | None = None
     visualizer: Any = None
 
     @property
@@ -139,11 +146,11 @@ class WalkingDiagram:
         context = self.diagram.CreateDefaultContext()
         return self.get_parameters(context)
 
-    def get_parameters(self, root_context) -> np.ndarray:
+    def get_parameters(self, root_context: Context) -> np.ndarray:
         parts = [net.weights(net.GetMyContextFromRoot(root_context)) for net in self.networks.values()]
         return np.concatenate(parts) if parts else np.zeros(0)
 
-    def set_parameters(self, root_context, theta: np.ndarray) -> None:
+    def set_parameters(self, root_context: Context, theta: np.ndarray) -> None:
         """Writes theta (layout: hexdrake.policies) into the networks' numeric parameters."""
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.num_parameters,):
@@ -156,11 +163,11 @@ class WalkingDiagram:
             net.set_weights(net.GetMyMutableContextFromRoot(root_context), theta[offset:offset + net.num_parameters])
             offset += net.num_parameters
 
-    def set_noise_seed(self, root_context, seed: int) -> None:
+    def set_noise_seed(self, root_context: Context, seed: int) -> None:
         for net in self.networks.values():
             net.set_noise_seed(net.GetMyMutableContextFromRoot(root_context), seed)
 
-    def set_initial_conditions(self, root_context) -> None:
+    def set_initial_conditions(self, root_context: Context) -> None:
         """Standing pose over the terrain at the origin, generator state to match, command fixed."""
         ground = float(self.terrain.height_at(np.zeros(2)))
         self.physics.set_standing_state(root_context, terrain_height=ground)
@@ -169,7 +176,37 @@ class WalkingDiagram:
         self.diagram.GetInputPort("command").FixValue(root_context, self.config.command_vector())
 
 
-def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | None = None,
+def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
+                    exported_inputs: Sequence[str] = EXPORTED_INPUTS) -> dict[str, OutputPort]:
+    """Connects every input port of `systems` to the output port of the same name; returns the providers.
+
+    Providers are taken in `systems` order and a later one replaces an earlier
+    one. Inputs named in `exported_inputs` that nothing provides are exported
+    under their name (once: the first such port). Any other unfed input is an error.
+    """
+    providers: dict[str, OutputPort] = {}
+    for system in systems:
+        for k in range(system.num_output_ports()):
+            port = system.get_output_port(k)
+            providers[port.get_name()] = port
+    exported: set[str] = set()
+    for system in systems:
+        for k in range(system.num_input_ports()):
+            port = system.get_input_port(k)
+            name = port.get_name()
+            if name not in SIGNALS:
+                raise ValueError(f"{system.get_name()}.{name}: not a signal of the contract (hexdrake.signals)")
+            if name in providers:
+                builder.Connect(providers[name], port)
+            elif name in exported_inputs and name not in exported:
+                builder.ExportInput(port, name)
+                exported.add(name)
+            else:
+                raise ValueError(f"{system.get_name()}.{name}: no system provides this signal")
+    return providers
+
+
+def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, terrain: Terrain | None = None,
                           contact_stats: bool = False) -> WalkingDiagram:
     """Builds the diagram of `config.policy` (see hexdrake.policies) from `config`.
 
@@ -177,94 +214,38 @@ def build_walking_diagram(config: WalkConfig, meshcat=None, terrain: Terrain | N
     """
     terrain = terrain or config.make_terrain()
     spec = policy_spec(config.policy)
-    net_cfg = config.network
     period = config.generator.period
+    physics = make_physics(config.physics, config.robot, terrain)
+    if meshcat is not None and not physics.has_scene_graph:
+        raise ValueError(f"physics.engine: Meshcat views and replays need 'drake' ({config.physics.engine!r} "
+                         "has no SceneGraph)")
     builder = DiagramBuilder()
-    if config.physics.engine == "drake":
-        physics = make_drake_physics(config.robot, terrain, config.physics)
-        physics_system = builder.AddNamedSystem("physics", physics.diagram)
-    else:
-        if meshcat is not None:
-            raise ValueError("physics.engine: Meshcat views and replays need 'drake' (Bullet has no SceneGraph)")
-        from hexdrake.bullet import BulletPhysics
+    systems: list[System] = []
 
-        p = config.physics
-        physics = physics_system = builder.AddNamedSystem("physics", BulletPhysics(
-            config.robot, terrain, p.bullet_time_step, p.terrain_friction, p.bullet_position_gain,
-            p.bullet_velocity_gain))
-    evaluator = builder.AddNamedSystem("evaluator", Evaluator(period))
-    builder.Connect(physics_system.GetOutputPort("torso_state"), evaluator.torso_state_port)
-    builder.Connect(physics_system.GetOutputPort("joint_torque"), evaluator.joint_torque_port)
-    networks: dict[str, Any] = {}
+    def add(name: str, system):
+        systems.append(builder.AddNamedSystem(name, system))
+        return system
+
+    physics_system = add("physics", physics.system)
+    evaluator = add("evaluator", Evaluator(period))
     generator = controller = heightmap = None
-
     if spec.structured:
-        cloud = builder.AddNamedSystem("point_cloud", PointCloudSource(terrain.points))
-        heightmap = builder.AddNamedSystem("heightmap", HeightmapSystem(config.generator.tile_size,
-                                                                        bounds_xy=terrain.bounds_xy))
-        generator = builder.AddNamedSystem("generator", MovementGenerator(config.robot, config.generator))
-        controller = builder.AddNamedSystem("controller", TripodController())
-        builder.Connect(cloud.get_output_port(), heightmap.point_cloud_port)
-        builder.Connect(heightmap.heightmap_port, generator.heightmap_port)
-        builder.Connect(physics_system.GetOutputPort("torso_state"), generator.torso_state_port)
-        builder.Connect(generator.joint_target_port, physics_system.GetInputPort("joint_position_target"))
-        builder.Connect(generator.generator_state_port, controller.generator_state_port)
-        builder.Connect(physics_system.GetOutputPort("foot_contact_force"), controller.foot_contact_force_port)
-        noise = net_cfg.observation_noise
-        gait_source = torso_source = lift_source = controller
-        if "gp" in spec.networks:
-            gp = builder.AddNamedSystem("gp_network", GaitPhaseNetwork(
-                config.robot, net_cfg.gp_hidden, period, noise,
-                initial=tripod_like_gp_weights() if not net_cfg.gp_hidden else None))
-            builder.Connect(generator.generator_state_port, gp.generator_state_port)
-            builder.Connect(physics_system.GetOutputPort("foot_contact_force"), gp.foot_contact_force_port)
-            builder.Connect(physics_system.GetOutputPort("joint_state"), gp.joint_state_port)
-            networks["gp"] = gait_source = gp
-        if "th" in spec.networks:
-            th = builder.AddNamedSystem("th_network", TorsoHeightNetwork(
-                config.robot, net_cfg.th_hidden, period, noise, net_cfg.th_range))
-            builder.Connect(generator.generator_state_port, th.generator_state_port)
-            builder.Connect(physics_system.GetOutputPort("foot_contact_force"), th.foot_contact_force_port)
-            builder.Connect(physics_system.GetOutputPort("torso_state"), th.torso_state_port)
-            builder.Connect(heightmap.heightmap_port, th.heightmap_port)
-            networks["th"] = torso_source = th
-        if "lh" in spec.networks:
-            lh = builder.AddNamedSystem("lh_network", LegLiftNetwork(
-                config.robot, net_cfg.lh_hidden, period, noise, net_cfg.lh_range))
-            builder.Connect(generator.generator_state_port, lh.generator_state_port)
-            builder.Connect(physics_system.GetOutputPort("foot_contact_force"), lh.foot_contact_force_port)
-            builder.Connect(physics_system.GetOutputPort("joint_state"), lh.joint_state_port)
-            builder.Connect(heightmap.heightmap_port, lh.heightmap_port)
-            networks["lh"] = lift_source = lh
-        builder.Connect(gait_source.GetOutputPort("gait_phase"), generator.gait_phase_port)
-        builder.Connect(torso_source.GetOutputPort("torso_height_offset"), generator.torso_height_offset_port)
-        builder.Connect(lift_source.GetOutputPort("leg_lift_offset"), generator.leg_lift_offset_port)
-        builder.ExportInput(generator.command_port, "command")
-        builder.ExportOutput(generator.generator_state_port, "generator_state")
-        builder.ExportOutput(generator.joint_target_port, "joint_position_target")
-    else:
-        q_nominal = analytic_inverse_kinematics(config.robot, config.robot.nominal_feet_B())
-        lua = builder.AddNamedSystem("lua_network", EndToEndNetwork(
-            config.robot, net_cfg.lua_hidden, period, net_cfg.observation_noise, net_cfg.lua_range, q_nominal))
-        builder.Connect(physics_system.GetOutputPort("torso_state"), lua.torso_state_port)
-        builder.Connect(physics_system.GetOutputPort("joint_state"), lua.joint_state_port)
-        builder.Connect(physics_system.GetOutputPort("foot_contact_force"), lua.foot_contact_force_port)
-        builder.Connect(lua.GetOutputPort("joint_position_target"), physics_system.GetInputPort("joint_position_target"))
-        networks["lua"] = lua
-        # LUA walks forward by construction of its reward; the command input is kept for a uniform interface.
-        command = builder.AddNamedSystem("command_sink", PassThrough(3))
-        builder.ExportInput(command.get_input_port(), "command")
-        builder.ExportOutput(lua.GetOutputPort("joint_position_target"), "joint_position_target")
-
-    for name in ("torso_state", "joint_state", "foot_contact_force", "joint_torque"):
-        builder.ExportOutput(physics_system.GetOutputPort(name), name)
-    builder.ExportOutput(evaluator.GetOutputPort("episode_sums"), "episode_sums")
+        add("point_cloud", PointCloudSource(terrain.points))
+        heightmap = add("heightmap", HeightmapSystem(config.generator.tile_size, bounds_xy=terrain.bounds_xy))
+        generator = add("generator", MovementGenerator(config.robot, config.generator))
+        controller = add("controller", TripodController())
+    networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
+                for kind in spec.networks}
     if contact_stats:
-        stats = builder.AddNamedSystem("contact_stats", ContactStatistics(config.robot, terrain, period))
-        builder.Connect(physics_system.GetOutputPort("torso_state"), stats.torso_state_port)
-        builder.Connect(physics_system.GetOutputPort("joint_state"), stats.joint_state_port)
-        builder.Connect(physics_system.GetOutputPort("foot_contact_force"), stats.foot_contact_force_port)
-        builder.ExportOutput(stats.GetOutputPort("contact_stats"), "contact_stats")
+        add("contact_stats", ContactStatistics(config.robot, terrain, period))
+    providers = connect_by_name(builder, systems)
+    if not spec.structured:
+        # LUA walks forward by construction of its reward; the command input is kept for a uniform interface.
+        command = builder.AddNamedSystem("command_sink", PassThrough(SIGNALS["command"].size))
+        builder.ExportInput(command.get_input_port(), "command")
+    for name in EXPORTED_OUTPUTS:
+        if name in providers:
+            builder.ExportOutput(providers[name], name)
 
     visualizer = None
     if meshcat is not None:

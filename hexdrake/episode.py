@@ -10,13 +10,23 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from enum import Enum
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from hexdrake.diagram import WalkingDiagram
 from hexdrake.evaluator import Scores
-from hexdrake.movement import quaternion_to_rpy
+from hexdrake.frames import quaternion_to_rpy, wrap_angle
+from hexdrake.signals import TORSO_STATE
+
+
+class Termination(str, Enum):
+    """Why an episode ended."""
+
+    TIME_LIMIT = "time_limit"  # it ran its full length
+    TILT = "tilt"  # torso pitch or roll passed max_tilt_deg
+    ERROR = "error"  # the simulation failed or the state became non-finite (see EpisodeResult.error)
 
 
 @dataclass
@@ -24,8 +34,9 @@ class EpisodeResult:
     """Summary of one episode (SI units, radians).
 
     displacement_xy: torso displacement in W; yaw_change: unwrapped yaw change;
-    fell: the tilt threshold ended the episode; termination: "time_limit",
-    "tilt" or "error: ..."; sim_seconds, wall_seconds, real_time_factor.
+    fell: the tilt threshold ended the episode; termination: a `Termination`;
+    error: what failed when termination is ERROR ("" otherwise);
+    sim_seconds, wall_seconds, real_time_factor.
     D, S_d, P_d, distance: the Section 2.6 scores of this episode (hexdrake.evaluator),
     episode_sums: the evaluator's raw sums [d, acc_sum, power_sum, S].
     trajectory: (k, 4) samples [t, x, y, yaw] every check period.
@@ -34,7 +45,7 @@ class EpisodeResult:
     displacement_xy: list[float]
     yaw_change: float
     fell: bool
-    termination: str
+    termination: Termination
     sim_seconds: float
     wall_seconds: float
     real_time_factor: float
@@ -44,11 +55,13 @@ class EpisodeResult:
     P_d: float = float("nan")
     distance: float = 0.0
     episode_sums: list[float] = field(default_factory=list)
+    error: str = ""
     trajectory: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
 
     def to_json(self) -> dict:
         out = asdict(self)
         out.pop("trajectory")
+        out["termination"] = self.termination.value
         # JSON has no NaN: undefined per-distance scores become null.
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
 
@@ -84,10 +97,11 @@ class Episode:
         command = self.walking.config.command_vector() if command is None else np.asarray(command, dtype=float)
         self.walking.diagram.GetInputPort("command").FixValue(self.context, command)
         start_state = self._torso_port.Eval(self.context).copy()
-        yaw0 = quaternion_to_rpy(start_state[3:7])[2]
+        T = TORSO_STATE
+        yaw0 = quaternion_to_rpy(start_state[T.quat_WB])[2]
         yaw_prev, yaw_total = yaw0, 0.0
         samples = [[0.0, start_state[0], start_state[1], 0.0]]
-        termination, worst_tilt = "time_limit", 0.0
+        termination, error, worst_tilt = Termination.TIME_LIMIT, "", 0.0
         t0 = time.perf_counter()
         t, chunk = 0.0, 0
         try:
@@ -98,18 +112,18 @@ class Episode:
                 self.simulator.AdvanceTo(t)
                 state = self._torso_port.Eval(self.context)
                 if not np.all(np.isfinite(state)):
-                    termination = "error: non-finite robot state"
+                    termination, error = Termination.ERROR, "non-finite robot state"
                     break
-                roll, pitch, yaw = quaternion_to_rpy(state[3:7])
-                yaw_total += (yaw - yaw_prev + np.pi) % (2 * np.pi) - np.pi
+                roll, pitch, yaw = quaternion_to_rpy(state[T.quat_WB])
+                yaw_total += wrap_angle(yaw - yaw_prev)
                 yaw_prev = yaw
                 samples.append([t, state[0], state[1], yaw_total])
                 worst_tilt = max(worst_tilt, abs(roll), abs(pitch))
                 if abs(roll) > max_tilt or abs(pitch) > max_tilt:
-                    termination = "tilt"
+                    termination = Termination.TILT
                     break
         except RuntimeError as exc:
-            termination = f"error: {exc}".splitlines()[0][:200]
+            termination, error = Termination.ERROR, (str(exc).splitlines() or [""])[0][:200]
         wall = time.perf_counter() - t0
         sim_t = self.context.get_time()
         end = self._torso_port.Eval(self.context)
@@ -118,7 +132,7 @@ class Episode:
         return EpisodeResult(
             displacement_xy=[float(end[0] - start_state[0]), float(end[1] - start_state[1])],
             yaw_change=float(yaw_total),
-            fell=termination == "tilt",
+            fell=termination is Termination.TILT,
             termination=termination,
             sim_seconds=float(sim_t),
             wall_seconds=float(wall),
@@ -129,5 +143,6 @@ class Episode:
             P_d=scores.P_d,
             distance=scores.distance,
             episode_sums=sums.tolist(),
+            error=error,
             trajectory=np.asarray(samples),
         )

@@ -21,7 +21,8 @@ centre; the default 0.15 m is half the torso's length.
 
 Ports
   inputs  torso_state (13), joint_torque (18) N*m.
-  output  episode_sums (4) [d (m), acc_sum (m^2/s^4), power_sum (N*m*s), S (samples)].
+  output  episode_sums (4) `EPISODE_SUMS`: [d (m), acc_sum (m^2/s^4), power_sum (N*m*s), S (samples)].
+Discrete state: `ACCUMULATOR`.
 """
 
 from __future__ import annotations
@@ -29,12 +30,26 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-# Discrete state layout.
-_X0, _STARTED, _V_PREV, _W_PREV, _TAU_PREV, _ACC, _POWER, _COUNT, _X_LAST = (
-    0, 1, slice(2, 5), slice(5, 8), slice(8, 26), 26, 27, 28, 29)
-_SIZE = 30
+from hexdrake.layout import Field, Layout
+from hexdrake.signals import EPISODE_SUMS, TORSO_STATE, declare_input, declare_output
+
+ACCUMULATOR = Layout(
+    "evaluator_accumulator",
+    Field("x_first", 1, "m", "x of the first sample"),
+    Field("started", 1, "-", "1 once the first sample is taken"),
+    Field("v_prev", 3, "m/s", "previous sample's torso velocity"),
+    Field("w_prev", 3, "rad/s", "previous sample's angular velocity"),
+    Field("tau_prev", 18, "N*m", "previous sample's torques"),
+    Field("acc_sum", 1, "m^2/s^4", "Eq. 2.28's sum so far"),
+    Field("power_sum", 1, "N*m*s", "Eq. 2.29's sum so far"),
+    Field("samples", 1, "-", "samples taken"),
+    Field("x_last", 1, "m", "x of the latest sample"),
+)
+_X0, _STARTED, _ACC, _POWER, _COUNT, _X_LAST = (ACCUMULATOR.index(n) for n in (
+    "x_first", "started", "acc_sum", "power_sum", "samples", "x_last"))
+_V_PREV, _W_PREV, _TAU_PREV = ACCUMULATOR.v_prev, ACCUMULATOR.w_prev, ACCUMULATOR.tau_prev
 
 
 @dataclass
@@ -50,7 +65,8 @@ class Scores:
     @staticmethod
     def from_sums(sums: list[np.ndarray] | np.ndarray) -> "Scores":
         sums = np.atleast_2d(np.asarray(sums, dtype=float))
-        d, acc, power, steps = sums[:, 0], sums[:, 1], sums[:, 2], sums[:, 3]
+        E_ = EPISODE_SUMS
+        d, acc, power, steps = (sums[:, E_.index(n)] for n in ("d", "acc_sum", "power_sum", "samples"))
         S = float(steps.mean()) if len(steps) else 0.0
         E = len(sums)
         total_d = float(d.sum())
@@ -72,18 +88,19 @@ class Evaluator(LeafSystem):
             raise ValueError(f"evaluator period: must be > 0 s, got {period}")
         self.period = period
         self.angular_weight = angular_weight
-        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
-        self.joint_torque_port = self.DeclareVectorInputPort("joint_torque", 18)
-        self._state_index = self.DeclareDiscreteState(_SIZE)
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.joint_torque_port = declare_input(self, "joint_torque")
+        self._state_index = self.DeclareDiscreteState(ACCUMULATOR.size)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.DeclareVectorOutputPort("episode_sums", 4, self._calc, prerequisites_of_calc={self.xd_ticket()})
+        declare_output(self, "episode_sums", self._calc, {self.xd_ticket()})
 
     def accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """One sample j: pure function of the accumulator and the inputs."""
         x = x.copy()
-        v, w = torso_state[7:10], torso_state[10:13]
+        v, w = torso_state[TORSO_STATE.v_WB], torso_state[TORSO_STATE.w_WB]
+        x_now = torso_state[TORSO_STATE.p_WB.start]
         if x[_STARTED] < 0.5:
-            x[_X0] = torso_state[0]
+            x[_X0] = x_now
             x[_STARTED] = 1.0
         else:
             dt = self.period
@@ -92,15 +109,15 @@ class Evaluator(LeafSystem):
             x[_POWER] += float(np.abs(x[_TAU_PREV]).sum()) * dt
         x[_V_PREV], x[_W_PREV], x[_TAU_PREV] = v, w, torque
         x[_COUNT] += 1
-        x[_X_LAST] = torso_state[0]
+        x[_X_LAST] = x_now
         return x
 
-    def _update(self, context, discrete_state) -> None:
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             self.accumulate(x, self.torso_state_port.Eval(context), self.joint_torque_port.Eval(context)))
 
-    def _calc(self, context, output: BasicVector) -> None:
+    def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()
         d = x[_X_LAST] - x[_X0] if x[_STARTED] > 0.5 else 0.0
         output.SetFromVector([d, x[_ACC], x[_POWER], x[_COUNT]])

@@ -12,14 +12,23 @@ right middle, right rear; joints within a leg are coxa, femur, tibia.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+
+from hexdrake.frames import rot_x, rot_z, rotation_to_rpy
 
 LEG_NAMES: tuple[str, ...] = ("lf", "lm", "lr", "rf", "rm", "rr")
 JOINT_NAMES: tuple[str, ...] = ("coxa", "femur", "tibia")
 #: Tripod groups of Fig. 2.19 (indices into LEG_NAMES).
 TRIPOD_GROUPS: tuple[tuple[int, int, int], tuple[int, int, int]] = ((0, 2, 4), (1, 3, 5))
+#: The legs counter-clockwise around the body seen from above: lf, lm, lr, rr, rm, rf.
+POLYGON_ORDER: np.ndarray = np.array([0, 1, 2, 5, 4, 3])
+#: Row i: every leg in polygon order starting at leg i (each leg's own view, for networks shared by the legs).
+LEG_RELATIVE_ORDER: np.ndarray = np.array([np.roll(POLYGON_ORDER, -int(np.argsort(POLYGON_ORDER)[i]))
+                                            for i in range(6)])
 
 
 def _default_coxa_positions() -> list[list[float]]:
@@ -182,28 +191,6 @@ class HexapodParams:
         return _UrdfWriter(self).write(name)
 
 
-def _rpy_from_matrix(R: np.ndarray) -> tuple[float, float, float]:
-    """URDF roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll))."""
-    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-    if abs(math.cos(pitch)) > 1e-9:
-        roll = math.atan2(R[2, 1], R[2, 2])
-        yaw = math.atan2(R[1, 0], R[0, 0])
-    else:
-        roll = math.atan2(-R[1, 2], R[1, 1])
-        yaw = 0.0
-    return roll, pitch, yaw
-
-
-def _rot_z(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-
-
-def _rot_x(a: float) -> np.ndarray:
-    c, s = math.cos(a), math.sin(a)
-    return np.array([[1.0, 0, 0], [0, c, -s], [0, s, c]])
-
-
 def _fmt(values) -> str:
     return " ".join(f"{float(v):.12g}" for v in values)
 
@@ -214,7 +201,7 @@ class _UrdfWriter:
         self.lines: list[str] = []
 
     def _origin(self, xyz, R=None) -> str:
-        rpy = (0.0, 0.0, 0.0) if R is None else _rpy_from_matrix(R)
+        rpy = (0.0, 0.0, 0.0) if R is None else rotation_to_rpy(R)
         return f'<origin xyz="{_fmt(xyz)}" rpy="{_fmt(rpy)}"/>'
 
     def _proximity(self) -> str:
@@ -256,7 +243,7 @@ class _UrdfWriter:
         v = np.cross(z, axis)
         c = float(np.dot(z, axis))
         if np.linalg.norm(v) < 1e-12:
-            R = np.eye(3) if c > 0 else _rot_x(math.pi)
+            R = np.eye(3) if c > 0 else rot_x(math.pi)
         else:
             vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
             R = np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
@@ -299,12 +286,12 @@ class _UrdfWriter:
             parent = "torso"
             # Static part of joint k's origin: the previous DH link's Tz(d)Tx(a)Rx(alpha), then Rz(theta_k).
             prev_xyz = np.asarray(p.coxa_positions[leg], dtype=float)
-            prev_R = _rot_z(p.coxa_yaws[leg])
+            prev_R = rot_z(p.coxa_yaws[leg])
             for k, joint in enumerate(JOINT_NAMES):
                 theta, d, a, alpha = dh[k]
                 link = f"{leg_name}_{joint}"
                 jname = f"{leg_name}_{joint}_joint"
-                R_joint = prev_R @ _rot_z(theta)
+                R_joint = prev_R @ rot_z(theta)
                 L.append(f'<joint name="{jname}" type="revolute"><parent link="{parent}"/>'
                          f'<child link="{link}"/>{self._origin(prev_xyz, R_joint)}<axis xyz="0 0 1"/>'
                          f'<limit lower="{p.joint_lower[k]:.12g}" upper="{p.joint_upper[k]:.12g}" '
@@ -325,7 +312,7 @@ class _UrdfWriter:
                          f"</actuator></transmission>")
                 parent = link
                 prev_xyz = end
-                prev_R = _rot_x(alpha)
+                prev_R = rot_x(alpha)
             foot = f"{leg_name}_foot"
             r = p.foot_radius
             i_foot = 0.4 * p.foot_mass * r * r
@@ -345,18 +332,21 @@ def joint_names() -> list[str]:
     return [f"{leg}_{j}_joint" for leg in LEG_NAMES for j in JOINT_NAMES]
 
 
-def main() -> None:
-    """Writes the default robot's URDF: `python -m hexdrake.hexapod [PATH]`."""
-    import sys
+def main(argv: list[str] | None = None) -> int:
+    """Writes the default robot's URDF: `python -m hexdrake.hexapod [PATH]` (stdout without PATH)."""
+    from hexdrake.cli import CliParser
+    from hexdrake.files import atomic_write_text
 
+    parser = CliParser(prog="python -m hexdrake.hexapod", description=main.__doc__)
+    parser.add_argument("path", nargs="?", type=Path, help="where to write the URDF (default: stdout)")
+    args = parser.parse_args(argv)
     text = HexapodParams().to_urdf()
-    if len(sys.argv) > 1:
-        with open(sys.argv[1], "w") as f:
-            f.write(text)
-    else:
+    if args.path is None:
         sys.stdout.write(text)
+    else:
+        atomic_write_text(args.path, text)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
-
+    sys.exit(main())

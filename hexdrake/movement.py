@@ -1,24 +1,30 @@
-"""The movement generator (thesis Section 2.1, Algorithms 1 and 2) as a Drake LeafSystem.
+"""The movement generator's steps (thesis Section 2.1, Algorithms 1 and 2) as pure functions.
 
-Every `period` seconds it performs one generator step in the world frame W:
-  1. foot targets t_i from the control input (Eq. 2.3, Eq. 2.4-2.5; a combined
-     planar direction plus turn uses the direction each range centre moves in),
-     z from the heightmap;
-  2. surface normal from the targets (Eq. 2.6-2.7) -> torso pitch and roll;
-  3. stuck legs (Section 2.1.4: stance, at the edge of the range, moving
-     direction against the foot's offset from the range centre);
-  4. if no leg is stuck: torso translation and yaw from the control input,
-     scaled by `speed`;
-  5. torso height, Eq. 2.1 (mean target height + h_d + h_i);
-  6. legs: swing in three sub-phases (lift to Eq. 2.2 height, translate,
-     place), stance feet fixed in W at heightmap height, clamped to the leg
-     range; analytic IK to 18 joint targets.
+`generator_step` is one step of Algorithm 1 in the world frame W, composed of
+the stages below in the thesis's order; each stage is a function of arrays
+and settings only (no Drake), so it can be tested on fixed inputs:
 
-Feedback from the robot (slip): the plan's planar torso pose (x, y, yaw) is
-pulled toward the measured one by `registration_gain` per step, and the
-commanded feet move rigidly with it, so a robot that slips or is blocked does
-not let its plan run away from reality; posture (feet relative to the torso)
-is not disturbed by the correction.
+  1. `register_to_measured`  slip feedback: the plan's planar pose (x, y, yaw)
+                             is pulled toward the measured torso by
+                             `registration_gain` per step, the commanded feet
+                             move rigidly with it (posture is not disturbed);
+  2. `command_in_world`      the control input (Table 2.1) in W;
+  3. `foot_targets`          targets t_i on the range edge in each range
+                             centre's moving direction (Eq. 2.3, Eq. 2.4-2.5;
+                             a planar direction plus turn uses the direction
+                             each range centre moves in), z from the heightmap;
+  4. `tilt_toward_normal`    surface normal of the targets (Eq. 2.6-2.7) ->
+                             torso pitch and roll, rate limited;
+  5. `stuck_legs`            Section 2.1.4: stance, at the edge of the range,
+                             moving direction against the foot's offset from
+                             the range centre;
+  6. `advance_torso`         torso translation and yaw if no leg is stuck,
+                             scaled by `speed`; height by Eq. 2.1;
+  7. `move_legs`             swing in three sub-phases (lift to the Eq. 2.2
+                             height, translate, place), stance feet fixed in W
+                             at heightmap height;
+  8. `clamp_to_range`        feet kept in their leg range;
+  9. `joint_targets`         analytic IK in the planned torso frame.
 
 Thesis deviations, documented: Eq. 2.7 as printed sums (t_i - t)x(t_j - t)
 over all pairs, which is zero by antisymmetry; we sum consecutive pairs around
@@ -26,21 +32,7 @@ the legs' polygon (Newell's normal), which is the area-weighted normal the
 equation intends. A stance command snaps the foot down at the placing speed
 rather than instantly, so joint targets stay continuous.
 
-Ports
-  inputs
-    command (3)              [dx, dy, turn]: planar direction in the torso's
-                             yaw frame (|d| <= 1) and turn in [-1, 1] (+1 left),
-                             Table 2.1.
-    gait_phase (6)           per leg, > 0.5 = swing, else stance.
-    torso_height_offset (1)  m, h_i of Eq. 2.1.
-    leg_lift_offset (6)      m, h_i of Eq. 2.2 per leg.
-    heightmap                abstract `Heightmap`.
-    torso_state (13)         measured, see hexdrake.plant.
-  outputs
-    joint_position_target (18)  rad, leg-major.
-    generator_state (N)         the whole discrete state, layout `StateLayout`.
-    gait_phase_state (6), stuck (6), distance_to_target (6) m,
-    surface_normal (3), foot_target_W (18) m, foot_W (18) m, torso_plan (6).
+The state vector's layout is `hexdrake.signals.GENERATOR_STATE`.
 """
 
 from __future__ import annotations
@@ -49,12 +41,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hexdrake.frames import quaternion_yaw, rot_z, rpy_to_rotation, wrap_angle
 from hexdrake.heightmap import Heightmap
-from hexdrake.hexapod import HexapodParams
+from hexdrake.hexapod import POLYGON_ORDER, HexapodParams
 from hexdrake.kinematics import analytic_inverse_kinematics
+from hexdrake.signals import GENERATOR_STATE, TORSO_STATE
 
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
 
@@ -99,52 +91,29 @@ class GeneratorConfig:
             raise ValueError(f"generator.speed: must be in (0, 5], got {self.speed}")
         for name in ("torso_speed", "turn_rate", "swing_speed", "lift_speed", "height_rate", "tilt_rate",
                      "place_threshold", "tile_size"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"generator.{name}: must be > 0, got {getattr(self, name)}")
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"generator.{name}: must be a finite number > 0, got {value}")
+        if not (math.isfinite(self.edge_margin) and self.edge_margin >= 0):
+            raise ValueError(f"generator.edge_margin: must be a finite number >= 0, got {self.edge_margin}")
         if not 0 <= self.registration_gain <= 1:
             raise ValueError(f"generator.registration_gain: must be in [0, 1], got {self.registration_gain}")
 
 
-class StateLayout:
-    """Slices of the generator's discrete state vector (units in brackets)."""
+@dataclass
+class PlanarPose:
+    """The plan's torso pose: x, y, z (m) in W, roll, pitch, yaw (rad)."""
 
-    torso_plan = slice(0, 6)  # [x, y, z (m), roll, pitch, yaw (rad)] of the planned torso in W
-    feet = slice(6, 24)  # commanded foot points in W (m), leg-major xyz
-    targets = slice(24, 42)  # foot targets t_i in W (m)
-    phase = slice(42, 48)  # 1 swing, 0 stance
-    swing_subphase = slice(48, 54)  # 0 lift, 1 translate, 2 place
-    stuck = slice(54, 60)  # 1 stuck
-    distance = slice(60, 66)  # |foot - target| (m)
-    lift_ground = slice(66, 72)  # h_t of Eq. 2.2 sampled when the lift began (m)
-    normal = slice(72, 75)  # surface normal (unit)
-    q_target = slice(75, 93)  # joint targets (rad)
-    size = 93
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
 
 
 def _clamp(value: float, low: float, high: float) -> float:
     return low if value < low else (high if value > high else value)
-
-
-def _rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def quaternion_to_rpy(quat_wxyz: np.ndarray) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) rad of a unit quaternion [w, x, y, z], the inverse of `torso_rotation`."""
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def torso_rotation(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R_WB = Rz(yaw) Ry(pitch) Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def newell_normal(points: np.ndarray) -> np.ndarray:
@@ -160,218 +129,220 @@ def newell_normal(points: np.ndarray) -> np.ndarray:
     return n if n[2] >= 0 else -n
 
 
-# Legs ordered around the body polygon (counter-clockwise seen from above): lf, lm, lr, rr, rm, rf.
-_POLYGON_ORDER = np.array([0, 1, 2, 5, 4, 3])
+# ------------------------------------------------------------------ stages
+def register_to_measured(pose: PlanarPose, feet_W: np.ndarray, torso_state: np.ndarray, gain: float) -> None:
+    """Stage 1, in place: pull (x, y, yaw) toward the measured torso by `gain`, feet rigidly with it."""
+    if gain <= 0:
+        return
+    yaw_measured = quaternion_yaw(torso_state[TORSO_STATE.quat_WB])
+    dyaw = gain * wrap_angle(yaw_measured - pose.yaw)
+    p_measured = torso_state[TORSO_STATE.p_WB]
+    ddx, ddy = gain * (float(p_measured[0]) - pose.x), gain * (float(p_measured[1]) - pose.y)
+    c, s = math.cos(dyaw), math.sin(dyaw)
+    rel_x, rel_y = feet_W[:, 0] - pose.x, feet_W[:, 1] - pose.y
+    feet_W[:, 0] = pose.x + ddx + c * rel_x - s * rel_y
+    feet_W[:, 1] = pose.y + ddy + s * rel_x + c * rel_y
+    pose.x, pose.y, pose.yaw = pose.x + ddx, pose.y + ddy, pose.yaw + dyaw
 
 
-class MovementGenerator(LeafSystem):
-    """Algorithms 1-2 of the thesis; see the module docstring for ports and layout."""
+def command_in_world(command: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
+    """Stage 2: the planar direction d_W (2,) in W (abs(d) <= 1) and the turn in [-1, 1] of a Table 2.1 input."""
+    dx, dy = float(command[0]), float(command[1])
+    norm = math.hypot(dx, dy)
+    if norm > 1.0:
+        dx, dy = dx / norm, dy / norm
+    turn = _clamp(float(command[2]), -1.0, 1.0)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([cy * dx - sy * dy, sy * dx + cy * dy]), turn
 
-    def __init__(self, params: HexapodParams, config: GeneratorConfig):
-        super().__init__()
-        self.params = params
-        self.config = config
-        self._centers_B = params.range_centers_B()
-        self._radius = params.range_radius
-        self.command_port = self.DeclareVectorInputPort("command", 3)
-        self.gait_phase_port = self.DeclareVectorInputPort("gait_phase", 6)
-        self.torso_height_offset_port = self.DeclareVectorInputPort("torso_height_offset", 1)
-        self.leg_lift_offset_port = self.DeclareVectorInputPort("leg_lift_offset", 6)
-        self.heightmap_port = self.DeclareAbstractInputPort("heightmap", AbstractValue.Make(Heightmap(
-            np.zeros(2), 1.0, np.zeros((1, 1)))))
-        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
-        self._state_index = self.DeclareDiscreteState(self.initial_state(0.0))
-        self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
-        L = StateLayout
-        self.generator_state_port = self.DeclareStateOutputPort("generator_state", self._state_index)
-        self.joint_target_port = self._slice_output("joint_position_target", L.q_target)
-        self._slice_output("gait_phase_state", L.phase)
-        self._slice_output("stuck", L.stuck)
-        self._slice_output("distance_to_target", L.distance)
-        self._slice_output("surface_normal", L.normal)
-        self._slice_output("foot_target_W", L.targets)
-        self._slice_output("foot_W", L.feet)
-        self._slice_output("torso_plan", L.torso_plan)
 
-    def _slice_output(self, name: str, where: slice):
-        size = where.stop - where.start
+def range_centers_W(centers_B: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    """(6, 2) range centres in W; horizontal placement uses yaw only (the range cylinder is vertical)."""
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.column_stack([x + cy * centers_B[:, 0] - sy * centers_B[:, 1],
+                            y + sy * centers_B[:, 0] + cy * centers_B[:, 1]])
 
-        def calc(context, output: BasicVector) -> None:
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
 
-        return self.DeclareVectorOutputPort(name, size, calc,
-                                            prerequisites_of_calc={self.xd_ticket()})
+def range_center_motion(centers_xy: np.ndarray, x: float, y: float, d_W: np.ndarray,
+                        turn: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """How each range centre moves under the command: (motion (6,2), unit direction (6,2), moving (6,) bool)."""
+    radial = centers_xy - (x, y)
+    radial_norm = np.maximum(np.hypot(radial[:, 0], radial[:, 1]), 1e-9)
+    tangential = np.column_stack([-radial[:, 1], radial[:, 0]]) / radial_norm[:, None]
+    motion = d_W[None, :] + turn * tangential
+    motion_norm = np.hypot(motion[:, 0], motion[:, 1])
+    moving = motion_norm > 1e-9
+    unit = np.where(moving[:, None], motion / np.maximum(motion_norm, 1e-9)[:, None], 0.0)
+    return motion, unit, moving
 
-    # ------------------------------------------------------------- state
-    def initial_state(self, ground: float, xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-        """The nominal stance over flat ground at height `ground`, torso at (x, y, yaw)."""
-        L = StateLayout
-        p = self.params
-        x0 = np.zeros(L.size)
-        x, y, yaw = xy_yaw
-        z = ground + p.default_torso_height
-        x0[L.torso_plan] = [x, y, z, 0.0, 0.0, yaw]
-        feet_W = (_rot_z(yaw) @ self._centers_B.T).T + np.array([x, y, z])
-        x0[L.feet] = feet_W.ravel()
-        x0[L.targets] = feet_W.ravel()
-        x0[L.normal] = [0.0, 0.0, 1.0]
-        x0[L.lift_ground] = ground
-        x0[L.q_target] = analytic_inverse_kinematics(self.params, self._centers_B).ravel()
-        return x0
 
-    def set_initial_state(self, context, ground: float, xy_yaw=(0.0, 0.0, 0.0)) -> None:
-        context.SetDiscreteState(self._state_index, self.initial_state(ground, xy_yaw))
+def foot_targets(centers_xy: np.ndarray, unit: np.ndarray, radius: float, heightmap: Heightmap,
+                 foot_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 3, Eq. 2.3 / 2.5: targets (6,3) on the range edge in the moving direction (the centre when still).
 
-    # ------------------------------------------------------------ update
-    def _update(self, context, discrete_state) -> None:
-        x = context.get_discrete_state(self._state_index).value()
-        new = self.step(
-            x,
-            self.command_port.Eval(context),
-            self.gait_phase_port.Eval(context),
-            float(self.torso_height_offset_port.Eval(context)[0]),
-            self.leg_lift_offset_port.Eval(context),
-            self.heightmap_port.Eval(context),
-            self.torso_state_port.Eval(context),
-        )
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
+    Returns (targets_W, ground height under each target).
+    """
+    targets = np.empty((6, 3))
+    targets[:, :2] = centers_xy + radius * unit
+    target_ground = heightmap.sample(targets[:, :2])
+    targets[:, 2] = target_ground + foot_radius
+    return targets, target_ground
 
-    def step(self, x: np.ndarray, command: np.ndarray, gait_phase: np.ndarray, torso_height_offset: float,
-             leg_lift_offset: np.ndarray, heightmap: Heightmap, torso_state: np.ndarray) -> np.ndarray:
-        """One generator step (Algorithm 1); pure function of the state and inputs."""
-        L = StateLayout
-        cfg = self.config
-        p = self.params
-        dt = cfg.period
-        r = self._radius
-        foot_r = p.foot_radius
-        x = x.copy()
-        px, py, pz, roll, pitch, yaw = x[L.torso_plan].tolist()
-        feet = x[L.feet].reshape(6, 3).copy()
-        phase = x[L.phase].copy()
-        sub = x[L.swing_subphase].copy()
-        lift_ground = x[L.lift_ground].copy()
 
-        # Slip feedback: register the plan's planar pose to the measured torso (module doc).
-        if cfg.registration_gain > 0:
-            qw, qx, qy, qz = torso_state[3:7].tolist()
-            yaw_measured = math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))
-            gain = cfg.registration_gain
-            dyaw = gain * ((yaw_measured - yaw + math.pi) % (2 * math.pi) - math.pi)
-            ddx, ddy = gain * (float(torso_state[0]) - px), gain * (float(torso_state[1]) - py)
-            c, s = math.cos(dyaw), math.sin(dyaw)
-            rel_x, rel_y = feet[:, 0] - px, feet[:, 1] - py
-            feet[:, 0] = px + ddx + c * rel_x - s * rel_y
-            feet[:, 1] = py + ddy + s * rel_x + c * rel_y
-            px, py, yaw = px + ddx, py + ddy, yaw + dyaw
+def tilt_toward_normal(pose: PlanarPose, targets_W: np.ndarray, max_step: float) -> np.ndarray:
+    """Stage 4, in place, Eq. 2.6-2.7: pitch and roll step (at most `max_step` rad) toward the targets' normal.
 
-        # Control input (Table 2.1), in the torso's yaw frame -> W.
-        dx, dy = float(command[0]), float(command[1])
-        norm = math.hypot(dx, dy)
-        if norm > 1.0:
-            dx, dy = dx / norm, dy / norm
-        turn = _clamp(float(command[2]), -1.0, 1.0)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        d_W = np.array([cy * dx - sy * dy, sy * dx + cy * dy])
+    Returns the unit normal.
+    """
+    normal = newell_normal(targets_W[POLYGON_ORDER])
+    cy, sy = math.cos(pose.yaw), math.sin(pose.yaw)
+    n_yaw = np.array([cy * normal[0] + sy * normal[1], -sy * normal[0] + cy * normal[1], normal[2]])
+    pitch_goal = np.arctan2(n_yaw[0], n_yaw[2])
+    roll_goal = -math.asin(_clamp(float(n_yaw[1]), -1.0, 1.0))
+    pose.pitch += _clamp(float(pitch_goal) - pose.pitch, -max_step, max_step)
+    pose.roll += _clamp(roll_goal - pose.roll, -max_step, max_step)
+    return normal
 
-        # Range centres in W (horizontal placement uses yaw only: the range cylinder is vertical).
-        centers_xy = np.column_stack([px + cy * self._centers_B[:, 0] - sy * self._centers_B[:, 1],
-                                      py + sy * self._centers_B[:, 0] + cy * self._centers_B[:, 1]])
-        # How each range centre moves under the command: translation plus rotation about the torso.
-        radial = centers_xy - (px, py)
-        radial_norm = np.maximum(np.hypot(radial[:, 0], radial[:, 1]), 1e-9)
-        tangential = np.column_stack([-radial[:, 1], radial[:, 0]]) / radial_norm[:, None]
-        motion = d_W[None, :] + turn * tangential
-        motion_norm = np.hypot(motion[:, 0], motion[:, 1])
-        moving = motion_norm > 1e-9
-        unit = np.where(moving[:, None], motion / np.maximum(motion_norm, 1e-9)[:, None], 0.0)
-        # Eq. 2.3 / 2.5: targets on the range edge in the moving direction (the centre for Nothing).
-        targets = np.empty((6, 3))
-        targets[:, :2] = centers_xy + r * unit
-        target_ground = heightmap.sample(targets[:, :2])
-        targets[:, 2] = target_ground + foot_r
 
-        # Eq. 2.6-2.7 -> torso pitch/roll, rate limited.
-        normal = newell_normal(targets[_POLYGON_ORDER])
-        n_yaw = np.array([cy * normal[0] + sy * normal[1], -sy * normal[0] + cy * normal[1], normal[2]])
-        pitch_goal = np.arctan2(n_yaw[0], n_yaw[2])
-        roll_goal = -math.asin(_clamp(float(n_yaw[1]), -1.0, 1.0))
-        max_tilt = cfg.tilt_rate * dt
-        pitch += _clamp(float(pitch_goal) - pitch, -max_tilt, max_tilt)
-        roll += _clamp(roll_goal - roll, -max_tilt, max_tilt)
+def stuck_legs(feet_W: np.ndarray, centers_xy: np.ndarray, motion: np.ndarray, moving: np.ndarray,
+               phase: np.ndarray, radius: float, edge_margin: float) -> np.ndarray:
+    """Stage 5, Section 2.1.4: (6,) bool, a stance leg at its range's edge whose centre moves away from it."""
+    offset = feet_W[:, :2] - centers_xy
+    offset_norm = np.hypot(offset[:, 0], offset[:, 1])
+    at_edge = offset_norm >= radius - edge_margin
+    against = (motion[:, 0] * offset[:, 0] + motion[:, 1] * offset[:, 1]) < 0
+    stance = phase < 0.5
+    return stance & at_edge & against & moving
 
-        # Stuck legs (Section 2.1.4).
-        offset = feet[:, :2] - centers_xy
-        offset_norm = np.hypot(offset[:, 0], offset[:, 1])
-        at_edge = offset_norm >= r - cfg.edge_margin
-        against = (motion[:, 0] * offset[:, 0] + motion[:, 1] * offset[:, 1]) < 0
-        stance = phase < 0.5
-        stuck = stance & at_edge & against & moving
 
-        # Torso translation and yaw, only if no leg is stuck.
-        if not stuck.any():
-            step = cfg.speed * dt
-            px += step * cfg.torso_speed * d_W[0]
-            py += step * cfg.torso_speed * d_W[1]
-            yaw += step * cfg.turn_rate * turn
-        # Eq. 2.1, rate limited.
-        height_goal = float(target_ground.mean()) + p.default_torso_height + torso_height_offset
-        max_dz = cfg.height_rate * dt
-        pz += _clamp(height_goal - pz, -max_dz, max_dz)
+def advance_torso(pose: PlanarPose, any_stuck: bool, d_W: np.ndarray, turn: float, height_goal: float,
+                  config: GeneratorConfig) -> None:
+    """Stage 6, in place: translate and turn unless a leg is stuck; height toward Eq. 2.1's, rate limited."""
+    dt = config.period
+    if not any_stuck:
+        step = config.speed * dt
+        pose.x += step * config.torso_speed * d_W[0]
+        pose.y += step * config.torso_speed * d_W[1]
+        pose.yaw += step * config.turn_rate * turn
+    max_dz = config.height_rate * dt
+    pose.z += _clamp(height_goal - pose.z, -max_dz, max_dz)
 
-        # Legs (Algorithm 2).
-        commanded_swing = np.asarray(gait_phase) > 0.5
-        starting = commanded_swing & ~(phase > 0.5)
-        sub = np.where(starting, SWING_LIFT, sub)
-        ground_under = heightmap.sample(feet[:, :2])
-        lift_ground = np.where(starting, ground_under, lift_ground)
-        phase = commanded_swing.astype(float)
-        swing_step = cfg.speed * cfg.swing_speed * dt
-        lift_step = cfg.speed * cfg.lift_speed * dt
-        lift_height = lift_ground + p.default_leg_lift + np.asarray(leg_lift_offset) + foot_r  # Eq. 2.2
-        for i in range(6):
-            foot = feet[i]
-            if commanded_swing[i]:
-                if sub[i] == SWING_LIFT:
-                    foot[2] = min(foot[2] + lift_step, max(lift_height[i], foot[2]))
-                    if foot[2] >= lift_height[i] - 1e-9:
-                        sub[i] = SWING_TRANSLATE
-                if sub[i] >= SWING_TRANSLATE:
-                    dxy = targets[i, :2] - foot[:2]
-                    dist_xy = math.hypot(dxy[0], dxy[1])
-                    if sub[i] == SWING_TRANSLATE and dist_xy >= cfg.place_threshold:
-                        move = min(swing_step, dist_xy)
-                        foot[:2] += dxy * (move / dist_xy)
-                        foot[2] += _clamp(lift_height[i] - foot[2], -lift_step, lift_step)
-                    else:
-                        sub[i] = SWING_PLACE
-                        delta = targets[i] - foot
-                        dist = math.sqrt(delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2])
-                        if dist > 0:
-                            foot += delta * (min(swing_step, dist) / dist)
-            else:
-                ground = ground_under[i] + foot_r
-                foot[2] += _clamp(ground - foot[2], -swing_step, swing_step)
-        # Clamp feet to their leg range (horizontal distance from the range centre).
-        offset = feet[:, :2] - centers_xy
-        offset_norm = np.hypot(offset[:, 0], offset[:, 1])
-        too_far = offset_norm > r
-        if too_far.any():
-            feet[too_far, :2] = centers_xy[too_far] + offset[too_far] * (r / offset_norm[too_far])[:, None]
 
-        # Inverse kinematics in the planned torso frame.
-        R_WB = torso_rotation(roll, pitch, yaw)
-        feet_B = (feet - (px, py, pz)) @ R_WB
-        q = analytic_inverse_kinematics(p, feet_B)
+def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_ground: np.ndarray,
+              gait_phase: np.ndarray, leg_lift_offset: np.ndarray, targets_W: np.ndarray, heightmap: Heightmap,
+              params: HexapodParams, config: GeneratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stage 7, Algorithm 2: feet_W moved in place; returns the new (phase, subphase, lift_ground).
 
-        x[L.torso_plan] = [px, py, pz, roll, pitch, yaw]
-        x[L.feet] = feet.ravel()
-        x[L.targets] = targets.ravel()
-        x[L.phase] = phase
-        x[L.swing_subphase] = sub
-        x[L.stuck] = stuck
-        x[L.distance] = np.sqrt(((feet - targets) ** 2).sum(axis=1))
-        x[L.lift_ground] = lift_ground
-        x[L.normal] = normal
-        x[L.q_target] = q.ravel()
-        return x
+    A leg commanded to swing starts with the lift sub-phase, rising to the Eq. 2.2
+    height h_t + h_d + h_i (h_t sampled under the foot at lift-off), then translates
+    toward its target at that height and is placed once within `place_threshold`.
+    A stance foot stays where it is in W, at the heightmap's height.
+    """
+    foot_r = params.foot_radius
+    commanded_swing = np.asarray(gait_phase) > 0.5
+    starting = commanded_swing & ~(phase > 0.5)
+    subphase = np.where(starting, SWING_LIFT, subphase)
+    ground_under = heightmap.sample(feet_W[:, :2])
+    lift_ground = np.where(starting, ground_under, lift_ground)
+    phase = commanded_swing.astype(float)
+    swing_step = config.speed * config.swing_speed * config.period
+    lift_step = config.speed * config.lift_speed * config.period
+    lift_height = lift_ground + params.default_leg_lift + np.asarray(leg_lift_offset) + foot_r  # Eq. 2.2
+    for i in range(6):
+        foot = feet_W[i]
+        if commanded_swing[i]:
+            if subphase[i] == SWING_LIFT:
+                foot[2] = min(foot[2] + lift_step, max(lift_height[i], foot[2]))
+                if foot[2] >= lift_height[i] - 1e-9:
+                    subphase[i] = SWING_TRANSLATE
+            if subphase[i] >= SWING_TRANSLATE:
+                dxy = targets_W[i, :2] - foot[:2]
+                dist_xy = math.hypot(dxy[0], dxy[1])
+                if subphase[i] == SWING_TRANSLATE and dist_xy >= config.place_threshold:
+                    move = min(swing_step, dist_xy)
+                    foot[:2] += dxy * (move / dist_xy)
+                    foot[2] += _clamp(lift_height[i] - foot[2], -lift_step, lift_step)
+                else:
+                    subphase[i] = SWING_PLACE
+                    delta = targets_W[i] - foot
+                    dist = math.sqrt(delta[0] * delta[0] + delta[1] * delta[1] + delta[2] * delta[2])
+                    if dist > 0:
+                        foot += delta * (min(swing_step, dist) / dist)
+        else:
+            ground = ground_under[i] + foot_r
+            foot[2] += _clamp(ground - foot[2], -swing_step, swing_step)
+    return phase, subphase, lift_ground
+
+
+def clamp_to_range(feet_W: np.ndarray, centers_xy: np.ndarray, radius: float) -> None:
+    """Stage 8, in place: a foot farther than `radius` from its range centre (horizontally) is pulled back."""
+    offset = feet_W[:, :2] - centers_xy
+    offset_norm = np.hypot(offset[:, 0], offset[:, 1])
+    too_far = offset_norm > radius
+    if too_far.any():
+        feet_W[too_far, :2] = centers_xy[too_far] + offset[too_far] * (radius / offset_norm[too_far])[:, None]
+
+
+def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose) -> np.ndarray:
+    """Stage 9: (6, 3) joint angles placing the feet at feet_W with the torso at the planned pose."""
+    R_WB = rpy_to_rotation(pose.roll, pose.pitch, pose.yaw)
+    feet_B = (feet_W - (pose.x, pose.y, pose.z)) @ R_WB
+    return analytic_inverse_kinematics(params, feet_B)
+
+
+# -------------------------------------------------------------- one step
+def initial_state(params: HexapodParams, ground: float,
+                  xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """The nominal stance over flat ground at height `ground`, torso at (x, y, yaw) (GENERATOR_STATE)."""
+    L = GENERATOR_STATE
+    centers_B = params.range_centers_B()
+    x0 = np.zeros(L.size)
+    x, y, yaw = xy_yaw
+    z = ground + params.default_torso_height
+    x0[L.torso_plan] = [x, y, z, 0.0, 0.0, yaw]
+    feet_W = (rot_z(yaw) @ centers_B.T).T + np.array([x, y, z])
+    x0[L.feet] = feet_W.ravel()
+    x0[L.targets] = feet_W.ravel()
+    x0[L.normal] = [0.0, 0.0, 1.0]
+    x0[L.lift_ground] = ground
+    x0[L.q_target] = analytic_inverse_kinematics(params, centers_B).ravel()
+    return x0
+
+
+def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray, command: np.ndarray,
+                   gait_phase: np.ndarray, torso_height_offset: float, leg_lift_offset: np.ndarray,
+                   heightmap: Heightmap, torso_state: np.ndarray, centers_B: np.ndarray | None = None) -> np.ndarray:
+    """One generator step (Algorithm 1): the next GENERATOR_STATE from the state and the inputs."""
+    L = GENERATOR_STATE
+    centers_B = params.range_centers_B() if centers_B is None else centers_B
+    radius = params.range_radius
+    pose = PlanarPose(*x[L.torso_plan].tolist())
+    feet = x[L.feet].reshape(6, 3).copy()
+
+    register_to_measured(pose, feet, torso_state, config.registration_gain)
+    d_W, turn = command_in_world(command, pose.yaw)
+    centers_xy = range_centers_W(centers_B, pose.x, pose.y, pose.yaw)
+    motion, unit, moving = range_center_motion(centers_xy, pose.x, pose.y, d_W, turn)
+    targets, target_ground = foot_targets(centers_xy, unit, radius, heightmap, params.foot_radius)
+    normal = tilt_toward_normal(pose, targets, config.tilt_rate * config.period)
+    stuck = stuck_legs(feet, centers_xy, motion, moving, x[L.phase], radius, config.edge_margin)
+    height_goal = float(target_ground.mean()) + params.default_torso_height + torso_height_offset  # Eq. 2.1
+    advance_torso(pose, bool(stuck.any()), d_W, turn, height_goal, config)
+    phase, subphase, lift_ground = move_legs(feet, x[L.phase].copy(), x[L.swing_subphase].copy(),
+                                             x[L.lift_ground].copy(), gait_phase, leg_lift_offset, targets,
+                                             heightmap, params, config)
+    clamp_to_range(feet, centers_xy, radius)
+    q = joint_targets(params, feet, pose)
+
+    new = x.copy()
+    new[L.torso_plan] = [pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw]
+    new[L.feet] = feet.ravel()
+    new[L.targets] = targets.ravel()
+    new[L.phase] = phase
+    new[L.swing_subphase] = subphase
+    new[L.stuck] = stuck
+    new[L.distance] = np.sqrt(((feet - targets) ** 2).sum(axis=1))
+    new[L.lift_ground] = lift_ground
+    new[L.normal] = normal
+    new[L.q_target] = q.ravel()
+    return new

@@ -20,21 +20,59 @@ so one set of weights means the same thing for every leg.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from hexdrake.heightmap import Heightmap
-from hexdrake.hexapod import HexapodParams
-from hexdrake.movement import StateLayout, quaternion_to_rpy
+from hexdrake.frames import quaternion_to_rpy
+from hexdrake.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
+from hexdrake.kinematics import analytic_inverse_kinematics
+from hexdrake.layout import Field, Layout
+from hexdrake.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE, declare_input, declare_output
 
-#: Counter-clockwise order of the legs around the body, and each leg's view of it (own leg first).
-POLYGON_ORDER = np.array([0, 1, 2, 5, 4, 3])
-_POSITION_IN_POLYGON = np.argsort(POLYGON_ORDER)
-LEG_RELATIVE_ORDER = np.array([[POLYGON_ORDER[(_POSITION_IN_POLYGON[i] + k) % 6] for k in range(6)]
-                               for i in range(6)])
+#: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
+GP_OBSERVATION = Layout(
+    "gp_observation",
+    Field("phases", 6, "-", "gait phases, 1 swing", noisy=False),
+    Field("stuck", 6, "-", "stuck flags", noisy=False),
+    Field("contacts", 6, "-", "foot contacts (force > contact_force)", noisy=False),
+    Field("distance", 1, "range radii", "own distance to target", noisy=True),
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("joint_angles", 3, "rad", "own joint angles", noisy=True),
+)
+
+#: TH's observation (Table 2.7).
+TH_OBSERVATION = Layout(
+    "th_observation",
+    Field("phases", 6, "-", "gait phases, 1 swing", noisy=False),
+    Field("stuck", 6, "-", "stuck flags", noisy=False),
+    Field("contacts", 6, "-", "foot contacts", noisy=False),
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("rpy", 3, "rad", "torso roll, pitch, yaw", noisy=True),
+    Field("height", 1, "default torso heights", "torso height above the heightmap", noisy=True),
+)
+
+#: LH's observation of one leg (Table 2.9).
+LH_OBSERVATION = Layout(
+    "lh_observation",
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("joint_angles", 3, "rad", "own joint angles", noisy=True),
+    Field("contact", 1, "-", "own foot contact", noisy=False),
+    Field("foot_height", 1, "default leg lifts", "own foot height above the heightmap", noisy=True),
+)
+
+#: LUA's observation (Table 2.11).
+LUA_OBSERVATION = Layout(
+    "lua_observation",
+    Field("v_WB", 3, "m/s", "torso velocity in W", noisy=True),
+    Field("rpy", 3, "rad", "torso roll, pitch, yaw", noisy=True),
+    Field("w_WB", 3, "rad/s", "torso angular velocity in W", noisy=True),
+    Field("joint_angles", 18, "rad", "joint angles, leg-major", noisy=True),
+    Field("joint_velocities", 18, "10 rad/s", "joint velocities, leg-major", noisy=True),
+    Field("contacts", 6, "-", "foot contacts", noisy=False),
+)
 
 
 def layer_shapes(sizes: list[int]) -> list[tuple[int, int]]:
@@ -83,7 +121,7 @@ class NetworkConfig:
     lua_range: float = 0.8
 
     def __post_init__(self) -> None:
-        if self.observation_noise < 0:
+        if not (math.isfinite(self.observation_noise) and self.observation_noise >= 0):
             raise ValueError(f"network.observation_noise: must be >= 0, got {self.observation_noise}")
         for name in ("gp_hidden", "th_hidden", "lh_hidden", "lua_hidden"):
             if any(int(w) <= 0 for w in getattr(self, name)):
@@ -92,12 +130,15 @@ class NetworkConfig:
             raise ValueError(f"network.lh_range: expected [low, high] with low < high, got {self.lh_range}")
 
 
-def _heightmap_value() -> AbstractValue:
-    return AbstractValue.Make(Heightmap(np.zeros(2), 1.0, np.zeros((1, 1))))
+class PolicyNetwork(LeafSystem):
+    """Common part: the weight parameter, the noise, and the step index from time.
 
+    Subclasses set `observation_layout` (whose noisy fields get the noise) and
+    `provides`, the contract signal their output feeds.
+    """
 
-class _Network(LeafSystem):
-    """Common part: the weight parameter, the noise, and the step index from time."""
+    observation_layout: Layout
+    provides: str
 
     def __init__(self, sizes: list[int], period: float, noise: float, initial: np.ndarray | None = None):
         super().__init__()
@@ -105,33 +146,39 @@ class _Network(LeafSystem):
         self.num_parameters = parameter_count(self.sizes)
         self.period = period
         self.noise = noise
+        self._noisy = self.observation_layout.noisy_columns()
+        self._num_noisy = int(self.observation_layout.noisy_mask().sum())
         initial = np.zeros(self.num_parameters) if initial is None else np.asarray(initial, dtype=float)
         if initial.shape != (self.num_parameters,):
             raise ValueError(f"initial weights: expected {self.num_parameters} values, got {initial.shape}")
         self.weights_index = self.DeclareNumericParameter(BasicVector(initial))
         self.noise_seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
 
-    def weights(self, context) -> np.ndarray:
+    def weights(self, context: Context) -> np.ndarray:
         return context.get_numeric_parameter(self.weights_index).value()
 
-    def set_weights(self, context, theta: np.ndarray) -> None:
+    def set_weights(self, context: Context, theta: np.ndarray) -> None:
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.num_parameters,):
             raise ValueError(f"{self.get_name()}: expected {self.num_parameters} weights, got {theta.shape}")
         context.get_mutable_numeric_parameter(self.weights_index).SetFromVector(theta)
 
-    def set_noise_seed(self, context, seed: int) -> None:
+    def set_noise_seed(self, context: Context, seed: int) -> None:
         context.get_mutable_numeric_parameter(self.noise_seed_index).SetFromVector([float(seed)])
 
-    def _noise(self, context, shape) -> np.ndarray | float:
+    def _add_noise(self, context: Context, obs: np.ndarray) -> np.ndarray:
+        """Adds the observation noise to the layout's noisy entries (last axis), in place."""
         if self.noise <= 0:
-            return 0.0
+            return obs
         seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
         step = int(round(context.get_time() / self.period))
-        return np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise, shape)
+        shape = (*obs.shape[:-1], self._num_noisy)
+        obs[..., self._noisy] += np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise,
+                                                                                                 shape)
+        return obs
 
 
-class GaitPhaseNetwork(_Network):
+class GaitPhaseNetwork(PolicyNetwork):
     """GP: one network shared by the six legs; leg i swings if its output > 0 (Table 2.4, arch. 2).
 
     The legs decide in turn (lf, lm, lr, rr, rm, rf), each seeing the phases
@@ -142,47 +189,57 @@ class GaitPhaseNetwork(_Network):
 
     Inputs: generator_state (93), foot_contact_force (6) N, joint_state (36).
     Output: gait_phase (6), 1 swing / 0 stance.
-    Observation per leg (25, Table 2.5), six-leg blocks in leg-relative order:
-      gait phases (6) {0, 1}; stuck flags (6) {0, 1}; foot contacts (6) {0, 1}
-      (force > contact_force N); own distance to target (1) in units of the
-      range radius; surface normal (3) unit; own joint angles (3) rad.
+    Observation per leg (25, Table 2.5, `GP_OBSERVATION`), six-leg blocks in
+    leg-relative order (own leg first, then counter-clockwise):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-5 | phases | 6 | - | no | gait phases, 1 swing |
+    | 6-11 | stuck | 6 | - | no | stuck flags |
+    | 12-17 | contacts | 6 | - | no | foot contacts (force > contact_force) |
+    | 18 | distance | 1 | range radii | yes | own distance to target |
+    | 19-21 | normal | 3 | - | yes | surface normal, unit |
+    | 22-24 | joint_angles | 3 | rad | yes | own joint angles |
     """
+
+    observation_layout = GP_OBSERVATION
+    provides = "gait_phase"
 
     def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
                  contact_force: float = 1.0, initial: np.ndarray | None = None):
-        super().__init__([25, *hidden, 1], period, noise, initial)
+        super().__init__([GP_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.radius = params.range_radius
-        self.generator_state_port = self.DeclareVectorInputPort("generator_state", StateLayout.size)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
-        self.joint_state_port = self.DeclareVectorInputPort("joint_state", 36)
-        self.DeclareVectorOutputPort("gait_phase", 6, self._calc)
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.joint_state_port = declare_input(self, "joint_state")
+        declare_output(self, "gait_phase", self._calc)
 
-    def observation(self, context) -> np.ndarray:
-        L = StateLayout
+    def observation(self, context: Context) -> np.ndarray:
+        L, O = GENERATOR_STATE, GP_OBSERVATION
         x = self.generator_state_port.Eval(context)
         contact = (self.foot_contact_force_port.Eval(context) > self.contact_force).astype(float)
-        q = self.joint_state_port.Eval(context)[:18].reshape(6, 3)
-        obs = np.empty((6, 25))
-        obs[:, 0:6] = x[L.phase][LEG_RELATIVE_ORDER]
-        obs[:, 6:12] = x[L.stuck][LEG_RELATIVE_ORDER]
-        obs[:, 12:18] = contact[LEG_RELATIVE_ORDER]
-        obs[:, 18] = x[L.distance] / self.radius
-        obs[:, 19:22] = x[L.normal]
-        obs[:, 22:25] = q
-        obs[:, 18:] += self._noise(context, (6, 7))
-        return obs
+        q = self.joint_state_port.Eval(context)[JOINT_STATE.q].reshape(6, 3)
+        obs = np.empty((6, O.size))
+        obs[:, O.phases] = x[L.phase][LEG_RELATIVE_ORDER]
+        obs[:, O.stuck] = x[L.stuck][LEG_RELATIVE_ORDER]
+        obs[:, O.contacts] = contact[LEG_RELATIVE_ORDER]
+        obs[:, O.distance.start] = x[L.distance] / self.radius
+        obs[:, O.normal] = x[L.normal]
+        obs[:, O.joint_angles] = q
+        return self._add_noise(context, obs)
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Legs decide in turn around the body, each seeing the phases decided before it."""
-        phase = obs[:, 0].copy()  # own phases (leg-relative entry 0), in leg order
+        phases = GP_OBSERVATION.phases
+        phase = obs[:, phases.start].copy()  # own phases (leg-relative entry 0), in leg order
         for leg in POLYGON_ORDER:
             o = obs[leg].copy()
-            o[0:6] = phase[LEG_RELATIVE_ORDER[leg]]
+            o[phases] = phase[LEG_RELATIVE_ORDER[leg]]
             phase[leg] = float(forward(theta, self.sizes, o)[0] > 0)
         return phase
 
-    def _calc(self, context, output: BasicVector) -> None:
+    def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.decide(self.weights(context), self.observation(context)))
 
 
@@ -194,144 +251,194 @@ def tripod_like_gp_weights() -> np.ndarray:
     neighbour, i.e. the other tripod, is swinging (-30 each); a swinging leg
     keeps swinging until it is within 0.1 radii of its target (20 - 21 + 10 d).
     """
-    theta = np.zeros(26)
-    theta[0] = 20.0  # own phase (swinging)
-    theta[[1, 3, 5]] = -30.0  # the other tripod's phases
-    theta[[6, 8, 10]] = 15.0  # own and tripod mates' stuck flags: the tripod lifts together (Algorithm 4)
-    theta[18] = 10.0  # own distance to target, range radii
-    theta[25] = -21.0  # bias
+    O = GP_OBSERVATION
+    theta = np.zeros(O.size + 1)
+    phases, stuck = O.phases.start, O.stuck.start
+    theta[phases] = 20.0  # own phase (swinging)
+    theta[[phases + 1, phases + 3, phases + 5]] = -30.0  # the other tripod's phases
+    theta[[stuck, stuck + 2, stuck + 4]] = 15.0  # own and tripod mates' stuck flags: the tripod lifts together
+    theta[O.distance.start] = 10.0  # own distance to target, range radii
+    theta[O.size] = -21.0  # bias
     # Only the signs of a matter; a larger scale leaves CMA-ES's perturbations room before the gait breaks.
     theta *= 5.0
     return theta
 
 
-class TorsoHeightNetwork(_Network):
+class TorsoHeightNetwork(PolicyNetwork):
     """TH: torso-height offset h_i of Eq. 2.1 (Table 2.6).
 
     Inputs: generator_state (93), foot_contact_force (6) N, torso_state (13), heightmap.
     Output: torso_height_offset (1) m, clipped to [-th_range, th_range].
-    Observation (25, Table 2.7): gait phases (6); stuck (6); contacts (6);
-      surface normal (3); torso roll, pitch, yaw (3) rad; torso height above
-      the heightmap (1) in units of the default torso height.
+    Observation (25, Table 2.7, `TH_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-5 | phases | 6 | - | no | gait phases, 1 swing |
+    | 6-11 | stuck | 6 | - | no | stuck flags |
+    | 12-17 | contacts | 6 | - | no | foot contacts |
+    | 18-20 | normal | 3 | - | yes | surface normal, unit |
+    | 21-23 | rpy | 3 | rad | yes | torso roll, pitch, yaw |
+    | 24 | height | 1 | default torso heights | yes | torso height above the heightmap |
     """
+
+    observation_layout = TH_OBSERVATION
+    provides = "torso_height_offset"
 
     def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, th_range: float,
                  contact_force: float = 1.0, initial: np.ndarray | None = None):
-        super().__init__([25, *hidden, 1], period, noise, initial)
+        super().__init__([TH_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.height_scale = params.default_torso_height
         self.th_range = th_range
-        self.generator_state_port = self.DeclareVectorInputPort("generator_state", StateLayout.size)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
-        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
-        self.heightmap_port = self.DeclareAbstractInputPort("heightmap", _heightmap_value())
-        self.DeclareVectorOutputPort("torso_height_offset", 1, self._calc)
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.heightmap_port = declare_input(self, "heightmap")
+        declare_output(self, "torso_height_offset", self._calc)
 
-    def observation(self, context) -> np.ndarray:
-        L = StateLayout
+    def observation(self, context: Context) -> np.ndarray:
+        L, O, T = GENERATOR_STATE, TH_OBSERVATION, TORSO_STATE
         x = self.generator_state_port.Eval(context)
         torso = self.torso_state_port.Eval(context)
         heightmap = self.heightmap_port.Eval(context)
-        obs = np.empty(25)
-        obs[0:6] = x[L.phase]
-        obs[6:12] = x[L.stuck]
-        obs[12:18] = self.foot_contact_force_port.Eval(context) > self.contact_force
-        obs[18:21] = x[L.normal]
-        obs[21:24] = quaternion_to_rpy(torso[3:7])
-        obs[24] = (torso[2] - heightmap.sample_one(torso[0], torso[1])) / self.height_scale
-        obs[18:] += self._noise(context, 7)
-        return obs
+        p_WB = torso[T.p_WB]
+        obs = np.empty(O.size)
+        obs[O.phases] = x[L.phase]
+        obs[O.stuck] = x[L.stuck]
+        obs[O.contacts] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        obs[O.normal] = x[L.normal]
+        obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
+        obs[O.height.start] = (p_WB[2] - heightmap.sample_one(p_WB[0], p_WB[1])) / self.height_scale
+        return self._add_noise(context, obs)
 
-    def _calc(self, context, output: BasicVector) -> None:
+    def _calc(self, context: Context, output: BasicVector) -> None:
         a = forward(self.weights(context), self.sizes, self.observation(context))
         output.SetFromVector(np.clip(a, -self.th_range, self.th_range))
 
 
-class LegLiftNetwork(_Network):
+class LegLiftNetwork(PolicyNetwork):
     """LH: leg-lift offsets h_i of Eq. 2.2, one network shared by the six legs (Table 2.8).
 
     Inputs: generator_state (93), foot_contact_force (6) N, joint_state (36), heightmap.
     Output: leg_lift_offset (6) m, clipped to lh_range.
-    Observation per leg (8, Table 2.9): surface normal (3); own joint angles
-      (3) rad; own ground contact (1) {0, 1}; own foot height above the
-      heightmap (1) in units of the default leg lift.
+    Observation per leg (8, Table 2.9, `LH_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-2 | normal | 3 | - | yes | surface normal, unit |
+    | 3-5 | joint_angles | 3 | rad | yes | own joint angles |
+    | 6 | contact | 1 | - | no | own foot contact |
+    | 7 | foot_height | 1 | default leg lifts | yes | own foot height above the heightmap |
     """
+
+    observation_layout = LH_OBSERVATION
+    provides = "leg_lift_offset"
 
     def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
                  lh_range: list[float], contact_force: float = 1.0, initial: np.ndarray | None = None):
-        super().__init__([8, *hidden, 1], period, noise, initial)
+        super().__init__([LH_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.lift_scale = max(params.default_leg_lift, 1e-3)
         self.foot_radius = params.foot_radius
         self.lh_range = lh_range
-        self.generator_state_port = self.DeclareVectorInputPort("generator_state", StateLayout.size)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
-        self.joint_state_port = self.DeclareVectorInputPort("joint_state", 36)
-        self.heightmap_port = self.DeclareAbstractInputPort("heightmap", _heightmap_value())
-        self.DeclareVectorOutputPort("leg_lift_offset", 6, self._calc)
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.joint_state_port = declare_input(self, "joint_state")
+        self.heightmap_port = declare_input(self, "heightmap")
+        declare_output(self, "leg_lift_offset", self._calc)
 
-    def observation(self, context) -> np.ndarray:
-        L = StateLayout
+    def observation(self, context: Context) -> np.ndarray:
+        L, O = GENERATOR_STATE, LH_OBSERVATION
         x = self.generator_state_port.Eval(context)
         feet = x[L.feet].reshape(6, 3)
         ground = self.heightmap_port.Eval(context).sample(feet[:, :2])
-        obs = np.empty((6, 8))
-        obs[:, 0:3] = x[L.normal]
-        obs[:, 3:6] = self.joint_state_port.Eval(context)[:18].reshape(6, 3)
-        obs[:, 6] = self.foot_contact_force_port.Eval(context) > self.contact_force
-        obs[:, 7] = (feet[:, 2] - self.foot_radius - ground) / self.lift_scale
-        obs[:, [0, 1, 2, 3, 4, 5, 7]] += self._noise(context, (6, 7))
-        return obs
+        obs = np.empty((6, O.size))
+        obs[:, O.normal] = x[L.normal]
+        obs[:, O.joint_angles] = self.joint_state_port.Eval(context)[JOINT_STATE.q].reshape(6, 3)
+        obs[:, O.contact.start] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        obs[:, O.foot_height.start] = (feet[:, 2] - self.foot_radius - ground) / self.lift_scale
+        return self._add_noise(context, obs)
 
-    def _calc(self, context, output: BasicVector) -> None:
+    def _calc(self, context: Context, output: BasicVector) -> None:
         a = forward(self.weights(context), self.sizes, self.observation(context))[:, 0]
         output.SetFromVector(np.clip(a, self.lh_range[0], self.lh_range[1]))
 
 
-class EndToEndNetwork(_Network):
+class EndToEndNetwork(PolicyNetwork):
     """LUA: the end-to-end network, observation (51) -> 18 joint targets (Section 2.3.3, Table 2.10).
 
     Inputs: torso_state (13), joint_state (36), foot_contact_force (6) N.
     Output: joint_position_target (18) rad = q_nominal + clip(a, +-lua_range),
       clipped to the joint limits; held between network steps (discrete
       state, updated every `period` s), so the plant reads a zero-order hold.
-    Observation (51, Table 2.11): torso velocity in W (3) m/s; torso roll,
-      pitch, yaw (3) rad; torso angular velocity in W (3) rad/s; joint angles
-      (18) rad; joint velocities (18) in units of 10 rad/s; foot contacts (6) {0, 1}.
+    Observation (51, Table 2.11, `LUA_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-2 | v_WB | 3 | m/s | yes | torso velocity in W |
+    | 3-5 | rpy | 3 | rad | yes | torso roll, pitch, yaw |
+    | 6-8 | w_WB | 3 | rad/s | yes | torso angular velocity in W |
+    | 9-26 | joint_angles | 18 | rad | yes | joint angles, leg-major |
+    | 27-44 | joint_velocities | 18 | 10 rad/s | yes | joint velocities, leg-major |
+    | 45-50 | contacts | 6 | - | no | foot contacts |
     """
+
+    observation_layout = LUA_OBSERVATION
+    provides = "joint_position_target"
 
     def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, lua_range: float,
                  q_nominal: np.ndarray, contact_force: float = 1.0, initial: np.ndarray | None = None):
-        super().__init__([51, *hidden, 18], period, noise, initial)
+        super().__init__([LUA_OBSERVATION.size, *hidden, 18], period, noise, initial)
         self.contact_force = contact_force
         self.lua_range = lua_range
         self.q_nominal = np.asarray(q_nominal, dtype=float).ravel()
         self.lower = np.tile(params.joint_lower, 6)
         self.upper = np.tile(params.joint_upper, 6)
-        self.torso_state_port = self.DeclareVectorInputPort("torso_state", 13)
-        self.joint_state_port = self.DeclareVectorInputPort("joint_state", 36)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.joint_state_port = declare_input(self, "joint_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self._target_index = self.DeclareDiscreteState(self.q_nominal.copy())
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_target", self._target_index)
 
-    def observation(self, context) -> np.ndarray:
+    def observation(self, context: Context) -> np.ndarray:
+        O, T, J = LUA_OBSERVATION, TORSO_STATE, JOINT_STATE
         torso = self.torso_state_port.Eval(context)
         joints = self.joint_state_port.Eval(context)
-        obs = np.empty(51)
-        obs[0:3] = torso[7:10]
-        obs[3:6] = quaternion_to_rpy(torso[3:7])
-        obs[6:9] = torso[10:13]
-        obs[9:27] = joints[:18]
-        obs[27:45] = joints[18:] / 10.0
-        obs[45:51] = self.foot_contact_force_port.Eval(context) > self.contact_force
-        obs[:45] += self._noise(context, 45)
-        return obs
+        obs = np.empty(O.size)
+        obs[O.v_WB] = torso[T.v_WB]
+        obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
+        obs[O.w_WB] = torso[T.w_WB]
+        obs[O.joint_angles] = joints[J.q]
+        obs[O.joint_velocities] = joints[J.v] / 10.0
+        obs[O.contacts] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        return self._add_noise(context, obs)
 
-    def reset_targets(self, context) -> None:
+    def reset_targets(self, context: Context) -> None:
         context.SetDiscreteState(self._target_index, self.q_nominal.copy())
 
-    def _update(self, context, discrete_state) -> None:
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         a = forward(self.weights(context), self.sizes, self.observation(context))
         q = self.q_nominal + np.clip(a, -self.lua_range, self.lua_range)
         discrete_state.get_mutable_vector(self._target_index).SetFromVector(np.clip(q, self.lower, self.upper))
+
+
+#: The networks by the key policies use (hexdrake.policies), with the system name the builder gives each.
+NETWORK_SYSTEM_NAMES: dict[str, str] = {"gp": "gp_network", "th": "th_network", "lh": "lh_network",
+                                        "lua": "lua_network"}
+
+
+def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period: float) -> PolicyNetwork:
+    """The network `kind` ("gp", "th", "lh" or "lua") for a robot, with its configured architecture."""
+    noise = config.observation_noise
+    if kind == "gp":
+        return GaitPhaseNetwork(params, config.gp_hidden, period, noise,
+                                initial=tripod_like_gp_weights() if not config.gp_hidden else None)
+    if kind == "th":
+        return TorsoHeightNetwork(params, config.th_hidden, period, noise, config.th_range)
+    if kind == "lh":
+        return LegLiftNetwork(params, config.lh_hidden, period, noise, config.lh_range)
+    if kind == "lua":
+        q_nominal = analytic_inverse_kinematics(params, params.nominal_feet_B())
+        return EndToEndNetwork(params, config.lua_hidden, period, noise, config.lua_range, q_nominal)
+    raise ValueError(f"network: unknown kind {kind!r}; accepted values are {list(NETWORK_SYSTEM_NAMES)}")

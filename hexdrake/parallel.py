@@ -1,11 +1,18 @@
-"""Evaluating candidate parameter vectors: in process, on a local process pool, or on Ray.
+"""Running episodes for candidate parameter vectors: in process, on a local process pool, or on Ray.
 
 A task is (theta, terrain_seed, noise_seed); its result is the evaluator's
-episode sums [d, acc_sum, power_sum, S] and a status ("ok" or the error).
-Each worker builds the walking diagram once per terrain seed and reuses it
-(diagrams do not pickle; only numpy vectors cross process boundaries). A
-task's result depends only on the task, never on which worker ran it, so the
-same seed gives the same numbers with 1 worker, K workers or Ray.
+episode sums (EPISODE_SUMS), how the episode ended and, if it failed, why.
+Runners receive the WalkConfig object (dataclasses pickle; no YAML in
+between). Each worker builds the walking diagram once per terrain seed and
+reuses it (diagrams do not pickle; only configs and numpy vectors cross
+process boundaries). A task's result depends only on the task, never on
+which worker ran it, so the same seed gives the same numbers with 1 worker,
+K workers or Ray.
+
+  make_runner(walk, workers=1)                 SerialRunner, in this process
+  make_runner(walk, workers=K)                 PoolRunner, K spawned processes
+  make_runner(walk, K, backend="ray")          RayRunner, K actors on a local Ray
+  make_runner(walk, K, "ray", ray_address=A)   ... on the Ray cluster at A
 """
 
 from __future__ import annotations
@@ -16,10 +23,21 @@ import multiprocessing.connection as mp_connection
 import os
 import threading
 import time
-from dataclasses import dataclass, replace
-from typing import Sequence
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+from hexdrake.episode import Termination
+from hexdrake.signals import EPISODE_SUMS
+
+if TYPE_CHECKING:
+    from hexdrake.diagram import WalkConfig
+    from hexdrake.episode import Episode
+
+Backend = Literal["local", "ray"]
+BACKENDS: tuple[str, ...] = ("local", "ray")
 
 log = logging.getLogger("hexdrake.parallel")
 
@@ -33,24 +51,29 @@ class Task:
 
 @dataclass
 class TaskResult:
-    sums: np.ndarray  # [d, acc_sum, power_sum, S]
-    status: str = "ok"
+    """sums: EPISODE_SUMS (zeros when the task failed); error: why it failed ("" if it did not)."""
+
+    sums: np.ndarray = field(default_factory=lambda: np.zeros(EPISODE_SUMS.size))
+    termination: Termination = Termination.TIME_LIMIT
+    error: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.error
+
+    @staticmethod
+    def failed(error: str) -> TaskResult:
+        return TaskResult(termination=Termination.ERROR, error=error.splitlines()[0][:300] if error else "failed")
 
 
 class EpisodeCache:
-    """Per-process cache: one built diagram and Episode per terrain seed."""
+    """Per-process cache: one built diagram and Episode per terrain seed of one WalkConfig."""
 
-    def __init__(self, config_yaml: str, seconds: float):
-        from hexdrake.config import load_dataclass
-        from hexdrake.diagram import WalkConfig
+    def __init__(self, walk: WalkConfig):
+        self.config = walk
+        self._episodes: dict[int, Episode] = {}
 
-        import yaml
-
-        self.config = load_dataclass(WalkConfig, yaml.safe_load(config_yaml) or {})
-        self.seconds = seconds
-        self._episodes: dict[int, object] = {}
-
-    def episode(self, terrain_seed: int):
+    def episode(self, terrain_seed: int) -> Episode:
         from hexdrake.diagram import build_walking_diagram
         from hexdrake.episode import Episode
 
@@ -62,14 +85,15 @@ class EpisodeCache:
         try:
             episode = self.episode(task.terrain_seed)
             episode.set_parameters(task.theta)
-            result = episode.run(self.seconds, noise_seed=task.noise_seed)
+            result = episode.run(noise_seed=task.noise_seed)
         except (RuntimeError, ValueError) as exc:
-            return TaskResult(np.zeros(4), f"error: {exc}".splitlines()[0][:300])
+            return TaskResult.failed(str(exc))
         sums = np.asarray(result.episode_sums, dtype=float)
-        if result.termination.startswith("error") or not np.all(np.isfinite(sums)):
-            return TaskResult(np.zeros(4), result.termination if result.termination.startswith("error")
-                              else "error: non-finite scores")
-        return TaskResult(sums)
+        if result.termination is Termination.ERROR:
+            return TaskResult.failed(result.error)
+        if not np.all(np.isfinite(sums)):
+            return TaskResult.failed("non-finite scores")
+        return TaskResult(sums, result.termination)
 
 
 _WORKER_CACHE: EpisodeCache | None = None
@@ -82,10 +106,10 @@ def _exit_with_parent(parent: int) -> None:
             os._exit(0)
 
 
-def _init_worker(config_yaml: str, seconds: float) -> None:
+def _init_worker(walk: WalkConfig) -> None:
     global _WORKER_CACHE
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
-    _WORKER_CACHE = EpisodeCache(config_yaml, seconds)
+    _WORKER_CACHE = EpisodeCache(walk)
 
 
 def _run_in_worker(task: Task) -> TaskResult:
@@ -93,11 +117,11 @@ def _run_in_worker(task: Task) -> TaskResult:
     return _WORKER_CACHE.run(task)
 
 
-class SerialEvaluator:
+class SerialRunner:
     """Runs tasks in this process."""
 
-    def __init__(self, config_yaml: str, seconds: float):
-        self.cache = EpisodeCache(config_yaml, seconds)
+    def __init__(self, walk: WalkConfig):
+        self.cache = EpisodeCache(walk)
 
     def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
         return [self.cache.run(t) for t in tasks]
@@ -106,9 +130,9 @@ class SerialEvaluator:
         pass
 
 
-def _worker_main(connection, config_yaml: str, seconds: float) -> None:
+def _worker_main(connection, walk: WalkConfig) -> None:
     """A pool worker: build the cache once, then run tasks from the pipe until told to stop."""
-    _init_worker(config_yaml, seconds)
+    _init_worker(walk)
     while True:
         try:
             task = connection.recv()
@@ -119,22 +143,22 @@ def _worker_main(connection, config_yaml: str, seconds: float) -> None:
         connection.send(_run_in_worker(task))
 
 
-class PoolEvaluator:
+class PoolRunner:
     """K local worker processes (spawned), fed one task at a time over pipes.
 
     A worker that dies (crash, kill) is noticed through its process sentinel:
     its task goes back to the queue and a fresh worker replaces it.
     """
 
-    def __init__(self, config_yaml: str, seconds: float, workers: int, max_restarts: int = 5):
-        self.config_yaml, self.seconds, self.workers = config_yaml, seconds, workers
+    def __init__(self, walk: WalkConfig, workers: int, max_restarts: int = 5):
+        self.walk, self.workers = walk, workers
         self.max_restarts = max_restarts
         self._context = multiprocessing.get_context("spawn")
         self._workers = [self._start_worker() for _ in range(workers)]
 
     def _start_worker(self):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, self.config_yaml, self.seconds),
+        process = self._context.Process(target=_worker_main, args=(child, self.walk),
                                         daemon=True)
         process.start()
         child.close()
@@ -174,7 +198,7 @@ class PoolEvaluator:
                     connection.close()
                     self._workers[slot] = self._start_worker()
                     if restarts > self.max_restarts:
-                        results[i] = TaskResult(np.zeros(4), "error: worker crashed repeatedly")
+                        results[i] = TaskResult.failed("worker crashed repeatedly")
                     else:
                         queue.insert(0, i)
         return results  # type: ignore[return-value]
@@ -193,14 +217,14 @@ class PoolEvaluator:
         self._workers = []
 
 
-class RayEvaluator:
+class RayRunner:
     """K Ray actors, each with its own episode cache (`address` None starts a local Ray)."""
 
-    def __init__(self, config_yaml: str, seconds: float, workers: int, address: str | None = None):
+    def __init__(self, walk: WalkConfig, workers: int, address: str | None = None):
         try:
             import ray
         except ImportError as exc:
-            raise RuntimeError("--ray needs the 'ray' package: pip install -e '.[ray]'") from exc
+            raise RuntimeError("backend 'ray' needs the 'ray' package: pip install -e '.[ray]'") from exc
         self.ray = ray
         if not ray.is_initialized():
             if address:
@@ -208,7 +232,7 @@ class RayEvaluator:
             else:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
         actor = ray.remote(max_restarts=3, max_task_retries=3)(EpisodeCache)
-        self.actors = [actor.remote(config_yaml, seconds) for _ in range(workers)]
+        self.actors = [actor.remote(walk) for _ in range(workers)]
 
     def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
         from ray.util import ActorPool
@@ -222,10 +246,18 @@ class RayEvaluator:
         self.actors = []
 
 
-def make_evaluator(config_yaml: str, seconds: float, workers: int, ray_address: str | None | bool = False):
-    """workers=1 and no Ray: in process; Ray if `ray_address` is True (local) or an address string."""
-    if ray_address is not False and ray_address is not None:
-        return RayEvaluator(config_yaml, seconds, workers, None if ray_address is True else str(ray_address))
+Runner = SerialRunner | PoolRunner | RayRunner
+
+
+def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
+                ray_address: str | None = None) -> Runner:
+    """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: {backend!r} is not one of {list(BACKENDS)}")
+    if backend == "ray":
+        return RayRunner(walk, workers, ray_address)
+    if ray_address is not None:
+        raise ValueError("ray_address: only used with backend 'ray'")
     if workers <= 1:
-        return SerialEvaluator(config_yaml, seconds)
-    return PoolEvaluator(config_yaml, seconds, workers)
+        return SerialRunner(walk)
+    return PoolRunner(walk, workers)

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from hexdrake.heightmap import Heightmap
+from hexdrake.signals import declare_input, model_value
 
 
 class HeightmapSystem(LeafSystem):
@@ -25,10 +25,9 @@ class HeightmapSystem(LeafSystem):
             raise ValueError(f"tile_size: must be > 0 m, got {tile_size}")
         self.tile_size = tile_size
         self.bounds_xy = None if bounds_xy is None else np.asarray(bounds_xy, dtype=float)
-        self.point_cloud_port = self.DeclareAbstractInputPort("point_cloud", AbstractValue.Make(np.zeros((1, 3))))
-        placeholder = Heightmap(np.zeros(2), tile_size, np.zeros((1, 1)))
+        self.point_cloud_port = declare_input(self, "point_cloud")
         self.heightmap_port = self.DeclareAbstractOutputPort(
-            "heightmap", lambda: AbstractValue.Make(placeholder), self._calc,
+            "heightmap", lambda: model_value("heightmap"), self._calc,
             prerequisites_of_calc={self.point_cloud_port.ticket()})
 
     def _calc(self, context, output) -> None:
@@ -51,6 +50,6 @@ class PointCloudSource(LeafSystem):
         if points.ndim != 2 or points.shape[1] != 3:
             raise ValueError(f"points: expected shape (N, 3), got {points.shape}")
         self._points = points
-        self.DeclareAbstractOutputPort("point_cloud", lambda: AbstractValue.Make(np.zeros((1, 3))),
+        self.DeclareAbstractOutputPort("point_cloud", lambda: model_value("point_cloud"),
                                        lambda context, output: output.set_value(self._points),
                                        prerequisites_of_calc={self.nothing_ticket()})

@@ -11,7 +11,8 @@ Joints are position controlled by the plant's implicit PD actuators
 (`drake:controller_gains` in the URDF) within the servos' effort limits.
 
 The block is a Diagram named "physics" whose ports are the engine-neutral
-interface every physics backend provides (`PHYSICS_INPUTS`, `PHYSICS_OUTPUTS`):
+interface every physics backend provides (hexdrake.signals `PHYSICS_INPUTS`,
+`PHYSICS_OUTPUTS`; hexdrake.physics `PhysicsBlock`):
 
   input  joint_position_target (18)  rad, leg-major [coxa, femur, tibia] x 6
   output torso_state (13)            [p_WB (3) m, quat_WB (4) w x y z,
@@ -26,7 +27,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from pydrake.common import MemoryFile
@@ -41,60 +41,15 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import (
-    ContactModel,
-    CoulombFriction,
-    DiscreteContactApproximation,
-    MultibodyPlant,
-)
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
 from hexdrake.hexapod import LEG_NAMES, HexapodParams, joint_names
 from hexdrake.kinematics import analytic_inverse_kinematics
+from hexdrake.physics import DrakePhysicsConfig
+from hexdrake.signals import JOINT_STATE, TORSO_STATE, declare_output
 from hexdrake.terrain import Terrain
-
-PHYSICS_INPUTS = ("joint_position_target",)
-PHYSICS_OUTPUTS = ("torso_state", "joint_state", "foot_contact_force", "joint_torque")
-
-
-@dataclass
-class PhysicsConfig:
-    """Physics settings.
-
-    engine: "drake" (MultibodyPlant) or "bullet" (pybullet, hexdrake.bullet).
-    time_step: s, the MultibodyPlant's discrete step (chosen by the convergence
-      study in bench/bench_walking.py).
-    bullet_time_step: s, Bullet's step (the thesis ran PyBullet at 240 Hz).
-    bullet_position_gain, bullet_velocity_gain: Bullet's POSITION_CONTROL gains (dimensionless;
-      0.3/0.3 makes SA's forward distance on flat match Drake's within 1 %, docs/physics.md).
-    contact_approximation: Drake's discrete contact approximation ("lagged" or
-      "sap"; both SAP-family, as the implicit PD actuators need).
-    terrain_friction: Coulomb friction of the terrain (combined with the robot's).
-    terrain_dissipation: s/m, Hunt-Crossley dissipation of the terrain.
-    """
-
-    engine: Literal["drake", "bullet"] = "drake"
-    time_step: float = 0.004
-    bullet_time_step: float = 1 / 240
-    bullet_position_gain: float = 0.3
-    bullet_velocity_gain: float = 0.3
-    contact_approximation: Literal["lagged", "sap"] = "lagged"
-    terrain_friction: float = 0.9
-    terrain_dissipation: float = 5.0
-
-    def __post_init__(self) -> None:
-        if self.engine not in ("drake", "bullet"):
-            raise ValueError(f"physics.engine: {self.engine!r} is not one of ['drake', 'bullet']")
-        for name in ("time_step", "bullet_time_step"):
-            if not 0 < getattr(self, name) <= 0.02:
-                raise ValueError(f"physics.{name}: must be in (0, 0.02] s, got {getattr(self, name)}")
-        if self.contact_approximation not in ("lagged", "sap"):
-            raise ValueError(f"physics.contact_approximation: {self.contact_approximation!r} is not one of "
-                             "['lagged', 'sap']")
-        if self.terrain_friction < 0 or self.terrain_dissipation < 0:
-            raise ValueError("physics.terrain_friction and terrain_dissipation must be >= 0")
-
 
 @dataclass
 class DrakePhysics:
@@ -106,7 +61,15 @@ class DrakePhysics:
     model: object  # ModelInstanceIndex of the hexapod
     params: HexapodParams
 
-    def set_standing_state(self, root_context, terrain_height: float = 0.0, drop: float = 0.003) -> None:
+    @property
+    def system(self) -> Diagram:
+        return self.diagram
+
+    @property
+    def has_scene_graph(self) -> bool:
+        return True
+
+    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0, drop: float = 0.003) -> None:
         """Puts the robot in the nominal stance, feet `drop` m above flat ground at `terrain_height`."""
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositionsAndVelocities(plant_context, self.model,
@@ -141,7 +104,7 @@ class ContactForcesPerFoot(LeafSystem):
                 self._foot_geometry[gid] = i
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", plant.get_contact_results_output_port().Allocate())
-        self.DeclareVectorOutputPort("foot_contact_force", 6, self._calc)
+        declare_output(self, "foot_contact_force", self._calc)
 
     def _calc(self, context, output) -> None:
         results = self.contact_results_port.Eval(context)
@@ -168,7 +131,7 @@ def terrain_mesh_shape(terrain: Terrain) -> Mesh:
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(terrain.obj_text(), ".obj", f"terrain_{terrain.name}")))
 
 
-def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: PhysicsConfig) -> None:
+def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: DrakePhysicsConfig) -> None:
     """Registers the terrain as a rigid hydroelastic mesh welded to the world."""
     shape = terrain_mesh_shape(terrain)
     props = ProximityProperties()
@@ -181,18 +144,12 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: PhysicsConfig) 
                                  np.array([0.55, 0.5, 0.42, 1.0]))
 
 
-def make_drake_physics(params: HexapodParams, terrain: Terrain, config: PhysicsConfig) -> DrakePhysics:
+def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhysicsConfig) -> DrakePhysics:
     """Builds the "physics" Diagram (see the module docstring for its ports)."""
     builder = DiagramBuilder()
-    plant = builder.AddNamedSystem("plant", MultibodyPlant(config.time_step))
-    scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    builder.Connect(plant.get_geometry_pose_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
-    builder.Connect(scene_graph.get_query_output_port(), plant.get_geometry_query_input_port())
-    plant.set_contact_model(ContactModel.kHydroelastic)
-    plant.set_discrete_contact_approximation(
-        DiscreteContactApproximation.kLagged if config.contact_approximation == "lagged"
-        else DiscreteContactApproximation.kSap)
+    # Strict hydroelastic: "hydroelastic_with_fallback" would silently give a robot shape without
+    # hydroelastic properties point contact against the terrain's convex hull.
+    plant, scene_graph = AddMultibodyPlant(config.plant_config(), builder)
     (model,) = Parser(plant).AddModelsFromString(params.to_urdf(), "urdf")
     add_terrain(plant, terrain, config)
     plant.Finalize()
@@ -202,13 +159,13 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: PhysicsC
     # Plant model state [q; v] -> engine-neutral torso and joint states, by constant selection matrices.
     nq, nv = plant.num_positions(model), plant.num_velocities(model)
     index = _model_local_indices(plant, model)
-    S_torso = np.zeros((13, nq + nv))
+    S_torso = np.zeros((TORSO_STATE.size, nq + nv))
     torso_columns = (index["torso_pos"] + index["torso_quat"] + [nq + k for k in index["torso_v"]]
                      + [nq + k for k in index["torso_w"]])
-    S_torso[np.arange(13), torso_columns] = 1.0
-    S_joint = np.zeros((36, nq + nv))
-    S_joint[np.arange(18), index["joints_q"]] = 1.0
-    S_joint[18 + np.arange(18), nq + np.array(index["joints_v"])] = 1.0
+    S_torso[np.arange(TORSO_STATE.size), torso_columns] = 1.0
+    S_joint = np.zeros((JOINT_STATE.size, nq + nv))
+    S_joint[np.arange(JOINT_STATE.q.start, JOINT_STATE.q.stop), index["joints_q"]] = 1.0
+    S_joint[np.arange(JOINT_STATE.v.start, JOINT_STATE.v.stop), nq + np.array(index["joints_v"])] = 1.0
     torso_state = builder.AddNamedSystem("torso_state", MatrixGain(S_torso))
     joint_state = builder.AddNamedSystem("joint_state", MatrixGain(S_joint))
     builder.Connect(plant.get_state_output_port(model), torso_state.get_input_port())

@@ -269,11 +269,9 @@ class Terrain:
         return "\n".join(lines) + "\n"
 
     def save_obj(self, path: str | Path) -> Path:
-        path = Path(path)
-        tmp = path.with_name(path.name + ".part")
-        tmp.write_text(self.obj_text())
-        tmp.replace(path)
-        return path
+        from hexdrake.files import atomic_write_text
+
+        return atomic_write_text(path, self.obj_text())
 
 
 # ---------------------------------------------------------------- mesh parts
@@ -410,10 +408,11 @@ def _skirt(border, z_base, xs, ys):
 
 # ------------------------------------------------------------------------ CLI
 def main(argv: list[str] | None = None) -> int:
-    from hexdrake.config import CliParser
+    from hexdrake.cli import CliParser, fail
+    from hexdrake.files import atomic_writer
 
     parser = CliParser(prog="python -m hexdrake.terrain",
-                                     description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
+                       description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
     parser.add_argument("name", help=f"preset: one of {', '.join(PRESET_NAMES)}")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, required=True, help="output .obj path")
@@ -429,13 +428,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         terrain = make_terrain(args.name, seed=args.seed, **overrides)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return fail(str(exc))
     terrain.save_obj(args.out)
     if args.points is not None:
-        tmp = args.points.with_name(args.points.name + ".part.npy")
-        np.save(tmp, terrain.points, allow_pickle=False)
-        tmp.replace(args.points)
+        with atomic_writer(args.points, "wb") as f:
+            np.save(f, terrain.points, allow_pickle=False)
     print(f"{terrain.name} seed {args.seed}: {len(terrain.mesh.faces)} triangles -> {args.out}"
           + (f", {len(terrain.points)} points -> {args.points}" if args.points else ""))
     return 0

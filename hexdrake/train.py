@@ -1,8 +1,9 @@
 """`python -m hexdrake.train`: CMA-ES on the policy networks (thesis Sections 2.5, Algorithms 5-6).
 
-    python -m hexdrake.train [--policy NAME] [--terrain NAME] [--seed S] [--generations G]
-        [--population J] [--evals E] [--seconds T] [--workers K] [--ray [ADDRESS]]
-        [--physics drake|bullet] [--out DIR] [--resume] [--config FILE.yaml]
+    python -m hexdrake.train [--policy NAME] [--terrain NAME] [--search-seed S]
+        [--terrain-seeds S ...] [--generations G] [--population J] [--evals E] [--seconds T]
+        [--workers K] [--backend local|ray] [--ray-address ADDRESS] [--physics drake|bullet]
+        [--out DIR] [--resume] [--config FILE.yaml] [--no-compare]
 
 Each generation asks nevergrad's CMA-ES for J candidates, evaluates each on
 every training terrain seed E times (different observation noise, the same
@@ -30,19 +31,22 @@ import csv
 import dataclasses
 import io
 import logging
-import os
+import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from hexdrake.config import CliParser, ConfigError, dump_yaml, load_dataclass, load_yaml
+from hexdrake.cli import CliParser, apply_walk_arguments, exits_2_on_bad_input, fail
+from hexdrake.config import ConfigError, dump_yaml, load_yaml
 from hexdrake.diagram import WalkConfig
 from hexdrake.evaluator import Scores
-from hexdrake.plant import PhysicsConfig
-from hexdrake.policies import POLICY_NAMES, policy_spec, save_parameters
+from hexdrake.files import atomic_savez, atomic_write_text, save_parameters
+from hexdrake.parallel import BACKENDS, Backend, Runner, Task, make_runner
+from hexdrake.policies import POLICY_NAMES
 from hexdrake.terrain import PRESET_NAMES
 
 log = logging.getLogger("hexdrake.train")
@@ -53,60 +57,73 @@ WORST_REWARD = -1.0
 SEARCH_SCALE = {"gp": 2.0, "th": 0.03, "lh": 0.03, "lua": 0.05}
 
 
+def _default_training_walk() -> WalkConfig:
+    return WalkConfig(policy="lsa", terrain="big_bumps", seconds=6.0)
+
+
 @dataclass
 class TrainConfig:
-    """A training run.
+    """A training run: the search settings and the walking setup every candidate is scored in.
 
-    policy, terrain: names (hexdrake.policies, hexdrake.terrain).
-    seed: optimizer and observation-noise seed.
-    terrain_seeds: terrains every candidate is evaluated on.
+    search_seed: CMA-ES and observation-noise seed.
+    terrain_seeds: terrains every candidate is evaluated on (the walk's `seed` is replaced by each).
     heldout_seeds: terrains for the final comparison (never trained on).
-    generations (G), population (J), evals (E), seconds (T): Algorithm 5's loops.
+    generations (G), population (J), evals (E): Algorithm 5's loops.
     sigma: CMA-ES initial step size in the scaled search space.
-    workers: parallel episode workers; ray: "" for none, "local", or an address.
-    walk: the walking setup (robot, generator, network, physics, ...).
+    workers: parallel episode workers.
+    backend: "local" (in process for 1 worker, else a process pool) or "ray".
+    ray_address: the Ray cluster to join with backend "ray" (None: start a local Ray).
+    walk: the walking setup: policy, terrain, episode seconds, robot, generator, network, physics.
     """
 
-    policy: str = "lsa"
-    terrain: str = "big_bumps"
-    seed: int = 0
+    search_seed: int = 0
     terrain_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     heldout_seeds: list[int] = field(default_factory=lambda: [101, 102, 103, 104])
     generations: int = 10
     population: int = 10
     evals: int = 1
-    seconds: float = 6.0
     sigma: float = 0.5
     workers: int = 2
-    ray: str = ""
-    walk: WalkConfig = field(default_factory=WalkConfig)
+    backend: Backend = "local"
+    ray_address: str | None = None
+    walk: WalkConfig = field(default_factory=_default_training_walk)
 
     def __post_init__(self) -> None:
-        policy_spec(self.policy)
-        if self.terrain not in PRESET_NAMES:
-            raise ValueError(f"terrain: unknown preset {self.terrain!r}; accepted values are {list(PRESET_NAMES)}")
         for name in ("generations", "population", "evals", "workers"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
         if self.population < 2:
             raise ValueError(f"population: must be >= 2 for CMA-ES, got {self.population}")
-        if not self.seconds > 0:
-            raise ValueError(f"seconds: must be > 0, got {self.seconds}")
-        if not self.sigma > 0:
-            raise ValueError(f"sigma: must be > 0, got {self.sigma}")
+        if not (math.isfinite(self.sigma) and self.sigma > 0):
+            raise ValueError(f"sigma: must be a finite number > 0, got {self.sigma}")
         if not self.terrain_seeds:
             raise ValueError("terrain_seeds: need at least one seed")
-        if self.policy == "sa":
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend: {self.backend!r} is not one of {list(BACKENDS)}")
+        if self.ray_address is not None and self.backend != "ray":
+            raise ValueError("ray_address: only used with backend 'ray'")
+        if self.walk.policy == "sa":
             raise ValueError("policy: 'sa' has no parameters to train; choose one of "
                              f"{[p for p in POLICY_NAMES if p != 'sa']}")
-        self.walk = dataclasses.replace(self.walk, policy=self.policy, terrain=self.terrain, seconds=self.seconds)
+
+    @property
+    def policy(self) -> str:
+        return self.walk.policy
+
+    @property
+    def terrain(self) -> str:
+        return self.walk.terrain
+
+    def make_runner(self, walk: WalkConfig | None = None) -> Runner:
+        """The episode runner these settings ask for (for `walk`, default: the training walk)."""
+        return make_runner(self.walk if walk is None else walk, self.workers, self.backend, self.ray_address)
 
 
 # ----------------------------------------------------------------- the loop
 class Trainer:
     """Owns ask -> evaluate -> tell, the log, the checkpoint and `best.npz`."""
 
-    def __init__(self, config: TrainConfig, out: Path, evaluator, progress: bool = True):
+    def __init__(self, config: TrainConfig, out: Path, runner: Runner, progress: bool = True):
         import nevergrad as ng
 
         from hexdrake.diagram import build_walking_diagram
@@ -114,14 +131,14 @@ class Trainer:
         self.config = config
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
-        self.evaluator = evaluator
+        self.runner = runner
         self.progress = progress
         walking = build_walking_diagram(dataclasses.replace(config.walk, seed=config.terrain_seeds[0]))
         self.theta0 = walking.initial_parameters()
         self.scale = np.concatenate([np.full(net.num_parameters, SEARCH_SCALE[name])
                                      for name, net in walking.networks.items()])
         parametrization = ng.p.Array(init=np.zeros(len(self.theta0))).set_mutation(sigma=config.sigma)
-        parametrization.random_state = np.random.RandomState(config.seed)
+        parametrization.random_state = np.random.RandomState(config.search_seed)
         self.optimizer = ng.optimizers.ParametrizedCMA(popsize=config.population)(
             parametrization=parametrization, budget=None, num_workers=config.population)
         self.config_yaml = dump_yaml(config)
@@ -133,7 +150,6 @@ class Trainer:
 
     def theta(self, z: np.ndarray) -> np.ndarray:
         return self.theta0 + self.scale * z
-
 
     # --------------------------------------------------------- checkpoints
     def resume(self) -> int:
@@ -159,20 +175,16 @@ class Trainer:
         return len(zs)
 
     def _save(self) -> None:
-        tmp = self.out / ".checkpoint.npz.part"
-        with open(tmp, "wb") as f:
-            np.savez(f, z=np.array(self.history_z), loss=np.array(self.history_loss), config=np.array(self.config_yaml),
-                     best_reward=np.array(self.best_reward), best_theta=self.best_theta)
-        os.replace(tmp, self.out / "checkpoint.npz")
+        atomic_savez(self.out / "checkpoint.npz", z=np.array(self.history_z), loss=np.array(self.history_loss),
+                     config=np.array(self.config_yaml), best_reward=np.array(self.best_reward),
+                     best_theta=self.best_theta)
         save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
                         self.best_reward)
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, fieldnames=list(self.rows[0]))
         writer.writeheader()
         writer.writerows(self.rows)
-        tmp = self.out / ".log.csv.part"
-        tmp.write_text(buffer.getvalue())
-        os.replace(tmp, self.out / "log.csv")
+        atomic_write_text(self.out / "log.csv", buffer.getvalue())
 
     def _row(self, generation: int, rewards: np.ndarray) -> dict:
         def g9(value: float) -> float:
@@ -185,25 +197,23 @@ class Trainer:
 
     # ------------------------------------------------------------ evaluate
     def evaluate(self, thetas: list[np.ndarray], generation: int) -> np.ndarray:
-        from hexdrake.parallel import Task
-
         cfg = self.config
         tasks, owner = [], []
         for k, theta in enumerate(thetas):
             for terrain_seed in cfg.terrain_seeds:
                 for e in range(cfg.evals):
                     # Common random numbers: every candidate of a generation sees the same noise.
-                    noise_seed = (cfg.seed * 1_000_003 + generation * 1009 + e) % (2**31)
+                    noise_seed = (cfg.search_seed * 1_000_003 + generation * 1009 + e) % (2**31)
                     tasks.append(Task(theta, terrain_seed, noise_seed))
                     owner.append(k)
-        results = self.evaluator.map(tasks)
+        results = self.runner.map(tasks)
         rewards = np.empty(len(thetas))
         for k in range(len(thetas)):
             mine = [r for r, o in zip(results, owner) if o == k]
-            failed = [r.status for r in mine if r.status != "ok"]
+            failed = [r.error for r in mine if not r.ok]
             if failed:
-                log.warning("generation %d candidate %d: %s -> worst reward %g", generation + 1, k, failed[0],
-                            WORST_REWARD)
+                log.warning("generation %d candidate %d: error: %s -> worst reward %g", generation + 1, k,
+                            failed[0], WORST_REWARD)
                 rewards[k] = WORST_REWARD
             else:
                 rewards[k] = Scores.from_sums([r.sums for r in mine]).D
@@ -237,21 +247,19 @@ class Trainer:
         bar.close()
 
 
-def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray], evaluator_factory) -> dict:
-    """Scores of each labelled parameter set of `config.policy`, and of `sa`, on the held-out seeds."""
-    from hexdrake.parallel import Task
-
+def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
+                       runner_factory: Callable[[WalkConfig], Runner]) -> dict:
+    """Scores of each labelled parameter set of the trained policy, and of `sa`, on the held-out seeds."""
     out = {}
     runs = [(label, config.policy, theta) for label, theta in candidates.items()] + [("sa", "sa", np.zeros(0))]
     for label, policy, parameters in runs:
-        walk = dataclasses.replace(config.walk, policy=policy)
-        evaluator = evaluator_factory(dump_yaml(walk))
+        runner = runner_factory(dataclasses.replace(config.walk, policy=policy))
         try:
-            results = evaluator.map([Task(parameters, s, 10_000 + s) for s in config.heldout_seeds])
+            results = runner.map([Task(parameters, s, 10_000 + s) for s in config.heldout_seeds])
         finally:
-            evaluator.close()
-        per_seed = [Scores.from_sums(r.sums) if r.status == "ok" else None for r in results]
-        ok = [r.sums for r in results if r.status == "ok"]
+            runner.close()
+        per_seed = [Scores.from_sums(r.sums) if r.ok else None for r in results]
+        ok = [r.sums for r in results if r.ok]
         total = Scores.from_sums(ok) if ok else None
         out[label] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
                       "scores": dataclasses.asdict(total) if total else None, "theta": parameters}
@@ -260,19 +268,20 @@ def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray], e
 
 # ---------------------------------------------------------------------- CLI
 def make_parser() -> argparse.ArgumentParser:
-    p = CliParser(prog="python -m hexdrake.train", description=__doc__.splitlines()[0])
+    p = CliParser(prog="python -m hexdrake.train", description=(__doc__ or "").splitlines()[0])
     p.add_argument("--policy", help=f"one of {', '.join(n for n in POLICY_NAMES if n != 'sa')} (default lsa)")
     p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default big_bumps)")
-    p.add_argument("--seed", type=int)
-    p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0)")
+    p.add_argument("--seconds", type=float, help="episode length in s (default 6)")
+    p.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
+    p.add_argument("--search-seed", type=int, help="CMA-ES and observation-noise seed (default 0)")
+    p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0 1 2)")
     p.add_argument("--generations", type=int)
     p.add_argument("--population", type=int)
     p.add_argument("--evals", type=int)
-    p.add_argument("--seconds", type=float)
     p.add_argument("--workers", type=int)
-    p.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
-    p.add_argument("--ray", nargs="?", const="local", default=None, help="use Ray: local, or join ADDRESS")
-    p.add_argument("--out", type=Path, help="run directory (default runs/<policy>_<terrain>_s<seed>)")
+    p.add_argument("--backend", help=f"one of {', '.join(BACKENDS)} (default local)")
+    p.add_argument("--ray-address", help="with --backend ray: the cluster to join (default: start a local Ray)")
+    p.add_argument("--out", type=Path, help="run directory (default runs/<policy>_<terrain>_s<search seed>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     p.add_argument("--config", type=Path, help="TrainConfig YAML")
     p.add_argument("--no-compare", action="store_true", help="skip the held-out comparison and replay")
@@ -280,87 +289,69 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def resolve_config(args: argparse.Namespace) -> TrainConfig:
+    """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
     config = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
-    changes = {}
-    for name in ("policy", "terrain", "seed", "generations", "population", "evals", "seconds", "workers", "ray"):
-        value = getattr(args, name)
-        if value is not None:
-            changes[name] = value
-    if args.terrain_seeds is not None:
-        changes["terrain_seeds"] = args.terrain_seeds
-    data = dataclasses.asdict(config) | changes
-    walk = config.walk
-    if args.physics is not None:
-        physics = load_dataclass(PhysicsConfig, dataclasses.asdict(walk.physics) | {"engine": args.physics},
-                                 "physics")
-        walk = dataclasses.replace(walk, physics=physics)
-    data["walk"] = walk
-    return load_dataclass(TrainConfig, data)
+    changes: dict = {name: getattr(args, name) for name in ("search_seed", "terrain_seeds", "generations",
+                                                            "population", "evals", "workers", "backend",
+                                                            "ray_address")
+                     if getattr(args, name) is not None}
+    changes["walk"] = apply_walk_arguments(config.walk, args)
+    return dataclasses.replace(config, **changes)
 
 
+@exits_2_on_bad_input
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)
-    try:
-        config = resolve_config(args)
-    except (ConfigError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    out = args.out or Path("runs") / f"{config.policy}_{config.terrain}_s{config.seed}"
+    config = resolve_config(args)
+    out = args.out or Path("runs") / f"{config.policy}_{config.terrain}_s{config.search_seed}"
     checkpoint = out / "checkpoint.npz"
     if checkpoint.exists() and not args.resume:
-        print(f"error: {out} already holds a run; pass --resume to continue it or choose another --out",
-              file=sys.stderr)
-        return 2
+        return fail(f"{out} already holds a run; pass --resume to continue it or choose another --out")
     if args.resume and not checkpoint.exists():
-        print(f"error: --resume: no checkpoint in {out}", file=sys.stderr)
-        return 2
+        return fail(f"--resume: no checkpoint in {out}")
     out.mkdir(parents=True, exist_ok=True)
 
-    from hexdrake.parallel import make_evaluator
-
-    ray_address = False if not config.ray else (True if config.ray == "local" else config.ray)
-    evaluator = make_evaluator(dump_yaml(config.walk), config.seconds, config.workers, ray_address)
+    runner = config.make_runner()
     try:
-        trainer = Trainer(config, out, evaluator)
+        trainer = Trainer(config, out, runner)
         start = 0
         if args.resume:
             try:
                 start = trainer.resume()
             except (ConfigError, RuntimeError) as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                return 2
+                return fail(str(exc))
         else:
-            tmp = out / ".config.yaml.part"
-            tmp.write_text(trainer.config_yaml)
-            os.replace(tmp, out / "config.yaml")
+            atomic_write_text(out / "config.yaml", trainer.config_yaml)
         t0 = time.perf_counter()
         trainer.run(start)
         print(f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} "
               f"after {config.generations} generations ({time.perf_counter() - t0:.0f} s) -> {out / 'best.npz'}")
     finally:
-        evaluator.close()
+        runner.close()
     if args.no_compare:
         return 0
     candidates = {"best.npz": trainer.best_theta}
-    comparison = compare_on_heldout(
-        config, candidates, lambda walk_yaml: make_evaluator(walk_yaml, config.seconds, config.workers, ray_address))
+    comparison = compare_on_heldout(config, candidates, config.make_runner)
     print_comparison(config, comparison)
     if config.walk.physics.engine != "drake":
         print("no Meshcat replay: it needs physics.engine drake (replay with python -m hexdrake.walk --params)")
         return 0
+    from hexdrake.replay import record_episode
+
     # The best episode: the (best) trained parameter set with the longest held-out walk, on its best seed.
     label = max(candidates, key=lambda k: np.nanmean([d if d is not None else np.nan
                                                       for d in comparison[k]["per_seed_distance"]]))
     distances = [d if d is not None else -np.inf for d in comparison[label]["per_seed_distance"]]
     seed = config.heldout_seeds[int(np.argmax(distances))]
-    replay = write_replay_of(config, candidates[label], seed, out / "best_episode.html")
+    replay = record_episode(dataclasses.replace(config.walk, seed=seed), candidates[label],
+                            out / "best_episode.html", noise_seed=10_000 + seed)
     print(f"Meshcat replay of the best held-out episode ({config.policy}, {label}, seed {seed}): {replay}")
     return 0
 
 
 def print_comparison(config: TrainConfig, comparison: dict) -> None:
-    print(f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.seconds:g} s episodes:")
+    print(f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.walk.seconds:g} s episodes:")
     print(f"  {'policy':22s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m")
     for label, row in comparison.items():
         policy = label if label == "sa" else f"{config.policy} ({label})"
@@ -370,23 +361,6 @@ def print_comparison(config: TrainConfig, comparison: dict) -> None:
             print(f"  {policy:22s} all episodes failed")
             continue
         print(f"  {policy:22s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  {seeds}")
-
-
-def write_replay_of(config: TrainConfig, theta: np.ndarray, seed: int, path: Path) -> Path:
-    """Records one episode of the trained policy on terrain `seed` as a self-contained Meshcat HTML file."""
-    from hexdrake.diagram import build_walking_diagram
-    from hexdrake.episode import Episode
-    from hexdrake.walk import start_meshcat, write_replay
-
-    meshcat = start_meshcat()
-    walking = build_walking_diagram(dataclasses.replace(config.walk, seed=seed), meshcat=meshcat)
-    episode = Episode(walking)
-    episode.set_parameters(theta)
-    walking.visualizer.StartRecording()
-    episode.run(noise_seed=10_000 + seed)
-    walking.visualizer.StopRecording()
-    walking.visualizer.PublishRecording()
-    return write_replay(meshcat, path)
 
 
 if __name__ == "__main__":

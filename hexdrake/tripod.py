@@ -6,7 +6,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hexdrake.hexapod import TRIPOD_GROUPS
-from hexdrake.movement import SWING_PLACE, StateLayout
+from hexdrake.movement import SWING_PLACE
+from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output
 
 
 class TripodController(LeafSystem):
@@ -22,7 +23,7 @@ class TripodController(LeafSystem):
     ground), so a foot pressing on an obstacle cannot hold the gait forever.
 
     Inputs
-      generator_state (93)     the movement generator's state (StateLayout).
+      generator_state (93)     the movement generator's state (GENERATOR_STATE).
       foot_contact_force (6)   N, per foot.
     Outputs
       gait_phase (6)           1 swing, 0 stance.
@@ -35,16 +36,14 @@ class TripodController(LeafSystem):
         self.stance_threshold = stance_threshold
         self.touchdown_force = touchdown_force
         self._groups = [np.array(g) for g in TRIPOD_GROUPS]
-        self.generator_state_port = self.DeclareVectorInputPort("generator_state", StateLayout.size)
-        self.foot_contact_force_port = self.DeclareVectorInputPort("foot_contact_force", 6)
-        self.gait_phase_port = self.DeclareVectorOutputPort("gait_phase", 6, self._calc_phase)
-        self.DeclareVectorOutputPort("torso_height_offset", 1, lambda c, o: o.SetFromVector([0.0]),
-                                     prerequisites_of_calc={self.nothing_ticket()})
-        self.DeclareVectorOutputPort("leg_lift_offset", 6, lambda c, o: o.SetFromVector(np.zeros(6)),
-                                     prerequisites_of_calc={self.nothing_ticket()})
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.gait_phase_port = declare_output(self, "gait_phase", self._calc_phase)
+        declare_output(self, "torso_height_offset", lambda c, o: o.SetFromVector([0.0]), {self.nothing_ticket()})
+        declare_output(self, "leg_lift_offset", lambda c, o: o.SetFromVector(np.zeros(6)), {self.nothing_ticket()})
 
     def decide(self, generator_state: np.ndarray, foot_force: np.ndarray) -> np.ndarray:
-        L = StateLayout
+        L = GENERATOR_STATE
         swinging = generator_state[L.phase] > 0.5
         phase = swinging.copy()
         stuck = generator_state[L.stuck] > 0.5

@@ -1,0 +1,74 @@
+"""hexdrake: learning a structured locomotion algorithm for hexapod robots, as a Drake systems diagram.
+
+The layout of the package is its architecture:
+
+  contract      signals (port table, vector layouts), layout (the named-slices idiom), frames (rotations)
+  robot         hexapod (HexapodParams, URDF, leg orders), kinematics (DH FK, CCD and analytic IK)
+  world         terrain (Table 2.12 presets), heightmap (Section 2.1.3), perception (their systems)
+  physics       physics (configs, PhysicsBlock protocol), plant (Drake), bullet (pybullet)
+  controller    movement (Algorithms 1-2 as pure stages), generator (its LeafSystem), tripod (Algorithm 4),
+                networks (GP, TH, LH, LUA), policies (the six variants)
+  scoring       evaluator (Eq. 2.26-2.29), contact_stats (engine-neutral contact statistics)
+  diagram       diagram (WalkConfig, the one builder), episode (reset, simulate, terminate)
+  learning      train (CMA-ES, TrainConfig), parallel (episode runners: serial, process pool, Ray)
+  edges         config (typed YAML), files (atomic writes, parameter files), cli, replay (Meshcat), walk, compare
+
+The public API is importable from here; importing `hexdrake` loads nothing heavy
+until a name is used.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+_API: dict[str, str] = {
+    "HexapodParams": "hexdrake.hexapod",
+    "WalkConfig": "hexdrake.diagram",
+    "WalkingDiagram": "hexdrake.diagram",
+    "build_walking_diagram": "hexdrake.diagram",
+    "COMMANDS": "hexdrake.diagram",
+    "Episode": "hexdrake.episode",
+    "EpisodeResult": "hexdrake.episode",
+    "Termination": "hexdrake.episode",
+    "GeneratorConfig": "hexdrake.movement",
+    "NetworkConfig": "hexdrake.networks",
+    "DrakePhysicsConfig": "hexdrake.physics",
+    "BulletPhysicsConfig": "hexdrake.physics",
+    "TrainConfig": "hexdrake.train",
+    "Trainer": "hexdrake.train",
+    "Scores": "hexdrake.evaluator",
+    "make_terrain": "hexdrake.terrain",
+    "PRESET_NAMES": "hexdrake.terrain",
+    "POLICY_NAMES": "hexdrake.policies",
+    "SIGNALS": "hexdrake.signals",
+    "load_parameters": "hexdrake.files",
+    "save_parameters": "hexdrake.files",
+    "load_yaml": "hexdrake.config",
+    "dump_yaml": "hexdrake.config",
+}
+
+__all__ = sorted(_API)
+
+if TYPE_CHECKING:
+    from hexdrake.config import dump_yaml, load_yaml
+    from hexdrake.diagram import COMMANDS, WalkConfig, WalkingDiagram, build_walking_diagram
+    from hexdrake.episode import Episode, EpisodeResult, Termination
+    from hexdrake.evaluator import Scores
+    from hexdrake.files import load_parameters, save_parameters
+    from hexdrake.hexapod import HexapodParams
+    from hexdrake.movement import GeneratorConfig
+    from hexdrake.networks import NetworkConfig
+    from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig
+    from hexdrake.policies import POLICY_NAMES
+    from hexdrake.signals import SIGNALS
+    from hexdrake.terrain import PRESET_NAMES, make_terrain
+    from hexdrake.train import TrainConfig, Trainer
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'hexdrake' has no attribute {name!r}")
