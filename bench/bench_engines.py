@@ -16,7 +16,7 @@ import dataclasses
 
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
-from hexdrake.plant import PhysicsConfig
+from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsConfig
 
 
 def run(terrain: str, seconds: float, physics: PhysicsConfig, resolution_hint: float | None = None):
@@ -37,16 +37,18 @@ def main() -> None:
     parser.add_argument("--resolution-hints", type=float, nargs="+", default=[0.02, 0.04],
                         help="robot compliant-mesh resolution hints (m) to try with each Drake step")
     args = parser.parse_args()
-    bullet = run(args.terrain, args.seconds, PhysicsConfig(engine="bullet"))
+    bullet = run(args.terrain, args.seconds, BulletPhysicsConfig())
     print(f"SA forward on {args.terrain}, {args.seconds:g} s, generator period 20 ms")
-    print(f"bullet            step {PhysicsConfig().bullet_time_step * 1e3:6.2f} ms: RTF {bullet.real_time_factor:6.2f}x, "
+    print(f"bullet            step {BulletPhysicsConfig().time_step * 1e3:6.2f} ms: "
+          f"RTF {bullet.real_time_factor:6.2f}x, "
           f"dx {bullet.displacement_xy[0]:.3f} m")
     for hint, dt in [(h, d) for h in args.resolution_hints for d in args.steps]:
-        coarse = run(args.terrain, args.seconds, PhysicsConfig(time_step=dt), hint)
-        fine = run(args.terrain, args.seconds, PhysicsConfig(time_step=dt / 4), 0.02)
+        coarse = run(args.terrain, args.seconds, DrakePhysicsConfig(time_step=dt), hint)
+        fine = run(args.terrain, args.seconds, DrakePhysicsConfig(time_step=dt / 4), 0.02)
         diff = abs(coarse.displacement_xy[0] - fine.displacement_xy[0])
         print(f"drake hint {hint * 100:.0f} cm step {dt * 1e3:6.2f} ms: RTF {coarse.real_time_factor:6.2f}x "
-              f"({coarse.real_time_factor / bullet.real_time_factor:.2f} x Bullet), dx {coarse.displacement_xy[0]:.3f} m"
+              f"({coarse.real_time_factor / bullet.real_time_factor:.2f} x Bullet), "
+              f"dx {coarse.displacement_xy[0]:.3f} m"
               f" | at {dt / 4 * 1e3:.2f} ms: dx {fine.displacement_xy[0]:.3f} m, difference {diff * 100:.1f} cm "
               f"({diff / max(abs(fine.displacement_xy[0]), 1e-9) * 100:.1f} %), dy {coarse.displacement_xy[1]:+.3f}/"
               f"{fine.displacement_xy[1]:+.3f} m, yaw {coarse.yaw_change:+.3f}/{fine.yaw_change:+.3f} rad")

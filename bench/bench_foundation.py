@@ -42,7 +42,7 @@ def main() -> None:
     # Typical movement-generator targets: the nominal stance perturbed within the leg range.
     feet = params.nominal_feet_B() + rng.uniform(-0.05, 0.05, (2000, 6, 3))
     for name, solver, count in (("analytic", analytic_inverse_kinematics, 2000), ("CCD", inverse_kinematics, 300)):
-        t = best_of(lambda: [solver(params, feet[k]) for k in range(count)], 3) / count
+        t = best_of(lambda solver=solver, count=count: [solver(params, feet[k]) for k in range(count)], 3) / count
         err = np.abs(forward_kinematics(params, solver(params, feet[:count])) - feet[:count])
         reach = np.linalg.norm(err, axis=-1).max()
         print(f"six-leg IK, {name:8s}: {t * 1e6:7.1f} us per solve (target <= 200 us), "

@@ -14,10 +14,9 @@ import time
 
 import numpy as np
 
-from hexdrake.config import dump_yaml
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
-from hexdrake.parallel import PoolEvaluator, SerialEvaluator, Task
+from hexdrake.parallel import PoolRunner, SerialRunner, Task
 
 
 def main() -> None:
@@ -28,21 +27,20 @@ def main() -> None:
     parser.add_argument("--candidates", type=int, default=8)
     args = parser.parse_args()
     config = WalkConfig(terrain=args.terrain, policy=args.policy, seconds=args.seconds)
-    walk_yaml = dump_yaml(config)
 
     walking = build_walking_diagram(config)
     theta0 = walking.initial_parameters()
     rng = np.random.default_rng(0)
     tasks = [Task(theta0 + 0.01 * rng.normal(size=theta0.shape), 0, k) for k in range(args.candidates)]
 
-    serial = SerialEvaluator(walk_yaml, args.seconds)
+    serial = SerialRunner(config)
     serial.map(tasks[:1])  # build its diagram outside the timing
     t0 = time.perf_counter()
     one = serial.map(tasks)
     t_one = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    pool = PoolEvaluator(walk_yaml, args.seconds, 2)
+    pool = PoolRunner(config, 2)
     pool.map([Task(theta0, 0, 0)] * 2)  # spawn and build in both workers
     t_start = time.perf_counter() - t0
     t0 = time.perf_counter()

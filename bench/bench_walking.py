@@ -27,7 +27,8 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
-from hexdrake.plant import PhysicsConfig, make_drake_physics
+from hexdrake.physics import DrakePhysicsConfig
+from hexdrake.plant import make_drake_physics
 from hexdrake.terrain import PRESET_NAMES
 
 
@@ -45,7 +46,7 @@ def _physics_alone(config: WalkConfig, terrain, source) -> tuple[Simulator, obje
 
 
 def real_time_factors(terrain_name: str, seconds: float, time_step: float) -> dict[str, float]:
-    config = WalkConfig(terrain=terrain_name, physics=PhysicsConfig(time_step=time_step))
+    config = WalkConfig(terrain=terrain_name, physics=DrakePhysicsConfig(time_step=time_step))
     walking = build_walking_diagram(config)
     episode = Episode(walking)
     episode.reset()
@@ -80,7 +81,7 @@ def real_time_factors(terrain_name: str, seconds: float, time_step: float) -> di
 def convergence(terrain_name: str, seconds: float, time_step: float, seed: int = 0) -> list[dict[str, float]]:
     rows = []
     for dt in (time_step, time_step / 4):
-        config = WalkConfig(terrain=terrain_name, seed=seed, physics=PhysicsConfig(time_step=dt))
+        config = WalkConfig(terrain=terrain_name, seed=seed, physics=DrakePhysicsConfig(time_step=dt))
         walking = build_walking_diagram(config)
         episode = Episode(walking, check_period=0.1)
         t0 = time.perf_counter()
@@ -93,7 +94,7 @@ def convergence(terrain_name: str, seconds: float, time_step: float, seed: int =
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--time-step", type=float, default=PhysicsConfig().time_step)
+    parser.add_argument("--time-step", type=float, default=DrakePhysicsConfig().time_step)
     parser.add_argument("--terrains", nargs="+", default=list(PRESET_NAMES))
     parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()

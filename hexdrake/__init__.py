@@ -50,7 +50,13 @@ _API: dict[str, str] = {
     "dump_yaml": "hexdrake.config",
 }
 
-__all__ = sorted(_API)
+__all__ = [
+    "COMMANDS", "POLICY_NAMES", "PRESET_NAMES", "SIGNALS", "BulletPhysicsConfig", "DrakePhysicsConfig", "Episode",
+    "EpisodeResult", "GeneratorConfig", "HexapodParams", "NetworkConfig", "Scores", "Termination", "TrainConfig",
+    "Trainer", "WalkConfig", "WalkingDiagram", "build_walking_diagram", "dump_yaml", "load_parameters", "load_yaml",
+    "make_terrain", "save_parameters",
+]
+assert sorted(__all__) == sorted(_API)
 
 if TYPE_CHECKING:
     from hexdrake.config import dump_yaml, load_yaml

@@ -34,7 +34,15 @@ from hexdrake.hexapod import LEG_NAMES, HexapodParams, joint_names
 from hexdrake.kinematics import analytic_inverse_kinematics
 from hexdrake.layout import Field, Layout
 from hexdrake.physics import BulletPhysicsConfig
-from hexdrake.signals import JOINT_STATE, PHYSICS_OUTPUTS, SIGNALS, TORSO_STATE, declare_input, declare_output
+from hexdrake.signals import (
+    JOINT_STATE,
+    PHYSICS_OUTPUTS,
+    SIGNALS,
+    TORSO_STATE,
+    declare_input,
+    declare_output,
+    eval_vector,
+)
 from hexdrake.terrain import Terrain
 
 
@@ -160,7 +168,7 @@ class BulletPhysics(LeafSystem):
             self._restore(x)
         pb, c, robot = self._pb, self._client, self._robot
         pb.setJointMotorControlArray(robot, self._joints, pb.POSITION_CONTROL,
-                                     targetPositions=self.joint_target_port.Eval(context).tolist(),
+                                     targetPositions=eval_vector(self.joint_target_port, context).tolist(),
                                      targetVelocities=[0.0] * 18, forces=self._effort,
                                      positionGains=[self.position_gain] * 18,
                                      velocityGains=[self.velocity_gain] * 18, physicsClientId=c)

@@ -29,7 +29,7 @@ from hexdrake.cli import CliParser, exits_2_on_bad_input
 from hexdrake.files import atomic_write_bytes, atomic_write_text, load_parameters
 from hexdrake.physics import physics_config_for
 from hexdrake.policies import POLICY_NAMES, policy_spec
-from hexdrake.signals import CONTACT_STATS
+from hexdrake.signals import CONTACT_STATS, eval_vector
 from hexdrake.terrain import PRESET_NAMES
 
 ENGINES = ("drake", "bullet")
@@ -49,7 +49,7 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
     if theta is not None and theta.size:
         episode.set_parameters(theta)
     r = episode.run()
-    stats = walking.diagram.GetOutputPort("contact_stats").Eval(episode.context)
+    stats = eval_vector(walking.diagram.GetOutputPort("contact_stats"), episode.context)
     C = CONTACT_STATS
     row = {"time_step": config.physics.time_step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
            "real_time_factor": r.real_time_factor, "fell": r.fell}

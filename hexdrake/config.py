@@ -62,7 +62,7 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
         if value not in args:
             raise ConfigError(f"{where}: {value!r} is not one of {list(args)}")
         return value
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if not isinstance(value, dict):
@@ -109,7 +109,8 @@ def _tagged_union(args: tuple) -> str | None:
     common = None
     for arm in arms:
         hints = typing.get_type_hints(arm)
-        literal = {n for n, t in hints.items() if typing.get_origin(t) is typing.Literal and len(typing.get_args(t)) == 1}
+        literal = {n for n, t in hints.items()
+                   if typing.get_origin(t) is typing.Literal and len(typing.get_args(t)) == 1}
         common = literal if common is None else common & literal
     return sorted(common)[0] if common else None
 

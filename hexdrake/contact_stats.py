@@ -27,7 +27,7 @@ from hexdrake.frames import quaternion_to_rpy, rpy_to_rotation
 from hexdrake.hexapod import HexapodParams
 from hexdrake.kinematics import forward_kinematics
 from hexdrake.layout import Field, Layout
-from hexdrake.signals import JOINT_STATE, TORSO_STATE, declare_input, declare_output
+from hexdrake.signals import JOINT_STATE, TORSO_STATE, declare_input, declare_output, eval_vector
 from hexdrake.terrain import Terrain
 
 STATISTICS_STATE = Layout(
@@ -71,8 +71,8 @@ class ContactStatistics(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value().copy()
-        feet = self.feet_W(self.torso_state_port.Eval(context), self.joint_state_port.Eval(context))
-        contact = self.foot_contact_force_port.Eval(context) > self.contact_force
+        feet = self.feet_W(eval_vector(self.torso_state_port, context), eval_vector(self.joint_state_port, context))
+        contact = eval_vector(self.foot_contact_force_port, context) > self.contact_force
         prev_contact = x[_PREV_CONTACT] > 0.5
         prev_xy = x[_PREV_XY].reshape(6, 2)
         started = x[_SAMPLES] > 0

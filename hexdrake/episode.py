@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -18,10 +18,10 @@ from pydrake.systems.analysis import Simulator
 from hexdrake.diagram import WalkingDiagram
 from hexdrake.evaluator import Scores
 from hexdrake.frames import quaternion_to_rpy, wrap_angle
-from hexdrake.signals import TORSO_STATE
+from hexdrake.signals import TORSO_STATE, eval_vector
 
 
-class Termination(str, Enum):
+class Termination(StrEnum):
     """Why an episode ended."""
 
     TIME_LIMIT = "time_limit"  # it ran its full length
@@ -96,7 +96,7 @@ class Episode:
         self.reset()
         command = self.walking.config.command_vector() if command is None else np.asarray(command, dtype=float)
         self.walking.diagram.GetInputPort("command").FixValue(self.context, command)
-        start_state = self._torso_port.Eval(self.context).copy()
+        start_state = eval_vector(self._torso_port, self.context).copy()
         T = TORSO_STATE
         yaw0 = quaternion_to_rpy(start_state[T.quat_WB])[2]
         yaw_prev, yaw_total = yaw0, 0.0
@@ -110,7 +110,7 @@ class Episode:
                 chunk += 1
                 t = min(chunk * self.check_period, seconds)
                 self.simulator.AdvanceTo(t)
-                state = self._torso_port.Eval(self.context)
+                state = eval_vector(self._torso_port, self.context)
                 if not np.all(np.isfinite(state)):
                     termination, error = Termination.ERROR, "non-finite robot state"
                     break
@@ -126,8 +126,8 @@ class Episode:
             termination, error = Termination.ERROR, (str(exc).splitlines() or [""])[0][:200]
         wall = time.perf_counter() - t0
         sim_t = self.context.get_time()
-        end = self._torso_port.Eval(self.context)
-        sums = self._sums_port.Eval(self.context).copy()
+        end = eval_vector(self._torso_port, self.context)
+        sums = eval_vector(self._sums_port, self.context).copy()
         scores = Scores.from_sums(sums)
         return EpisodeResult(
             displacement_xy=[float(end[0] - start_state[0]), float(end[1] - start_state[1])],

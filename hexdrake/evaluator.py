@@ -33,7 +33,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from hexdrake.layout import Field, Layout
-from hexdrake.signals import EPISODE_SUMS, TORSO_STATE, declare_input, declare_output
+from hexdrake.signals import EPISODE_SUMS, TORSO_STATE, declare_input, declare_output, eval_vector
 
 ACCUMULATOR = Layout(
     "evaluator_accumulator",
@@ -63,7 +63,7 @@ class Scores:
     steps: int  # S
 
     @staticmethod
-    def from_sums(sums: list[np.ndarray] | np.ndarray) -> "Scores":
+    def from_sums(sums: list[np.ndarray] | np.ndarray) -> Scores:
         sums = np.atleast_2d(np.asarray(sums, dtype=float))
         E_ = EPISODE_SUMS
         d, acc, power, steps = (sums[:, E_.index(n)] for n in ("d", "acc_sum", "power_sum", "samples"))
@@ -114,8 +114,8 @@ class Evaluator(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(
-            self.accumulate(x, self.torso_state_port.Eval(context), self.joint_torque_port.Eval(context)))
+        torso, torque = eval_vector(self.torso_state_port, context), eval_vector(self.joint_torque_port, context)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self.accumulate(x, torso, torque))
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()

@@ -25,7 +25,7 @@ from pydrake.systems.framework import BasicVector, Context, DiscreteValues, Leaf
 
 from hexdrake.hexapod import HexapodParams
 from hexdrake.movement import GeneratorConfig, generator_step, initial_state
-from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output
+from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output, eval_heightmap, eval_vector
 
 #: Extra outputs: (port name, GENERATOR_STATE field).
 _STATE_SLICE_OUTPUTS = (("gait_phase_state", "phase"), ("stuck", "stuck"), ("distance_to_target", "distance"),
@@ -72,12 +72,12 @@ class MovementGenerator(LeafSystem):
             self.params,
             self.config,
             context.get_discrete_state(self._state_index).value(),
-            self.command_port.Eval(context),
-            self.gait_phase_port.Eval(context),
-            float(self.torso_height_offset_port.Eval(context)[0]),
-            self.leg_lift_offset_port.Eval(context),
-            self.heightmap_port.Eval(context),
-            self.torso_state_port.Eval(context),
+            eval_vector(self.command_port, context),
+            eval_vector(self.gait_phase_port, context),
+            float(eval_vector(self.torso_height_offset_port, context)[0]),
+            eval_vector(self.leg_lift_offset_port, context),
+            eval_heightmap(self.heightmap_port, context),
+            eval_vector(self.torso_state_port, context),
             self._centers_B,
         )
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

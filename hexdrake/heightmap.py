@@ -63,7 +63,7 @@ class Heightmap:
 
     @classmethod
     def from_points(cls, points: np.ndarray, tile_size: float,
-                    bounds_xy: np.ndarray | None = None) -> "Heightmap":
+                    bounds_xy: np.ndarray | None = None) -> Heightmap:
         """Builds the heightmap of `points` (N, 3) m with square tiles of `tile_size` m.
 
         `bounds_xy` ([[xmin, ymin], [xmax, ymax]]) fixes the mapped rectangle;

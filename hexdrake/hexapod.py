@@ -93,7 +93,8 @@ class HexapodParams:
     foot_mass: float = 0.01
     link_radius: float = 0.012
     foot_radius: float = 0.015
-    joint_lower: list[float] = field(default_factory=lambda: [math.radians(-80), math.radians(-100), math.radians(-140)])
+    joint_lower: list[float] = field(
+        default_factory=lambda: [math.radians(-80), math.radians(-100), math.radians(-140)])
     joint_upper: list[float] = field(default_factory=lambda: [math.radians(80), math.radians(100), math.radians(80)])
     effort_limit: float = 2.5
     velocity_limit: float = 8.0

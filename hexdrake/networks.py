@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
@@ -30,7 +31,15 @@ from hexdrake.frames import quaternion_to_rpy
 from hexdrake.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
 from hexdrake.kinematics import analytic_inverse_kinematics
 from hexdrake.layout import Field, Layout
-from hexdrake.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE, declare_input, declare_output
+from hexdrake.signals import (
+    GENERATOR_STATE,
+    JOINT_STATE,
+    TORSO_STATE,
+    declare_input,
+    declare_output,
+    eval_heightmap,
+    eval_vector,
+)
 
 #: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
 GP_OBSERVATION = Layout(
@@ -155,7 +164,7 @@ class PolicyNetwork(LeafSystem):
         self.noise_seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
 
     def weights(self, context: Context) -> np.ndarray:
-        return context.get_numeric_parameter(self.weights_index).value()
+        return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
 
     def set_weights(self, context: Context, theta: np.ndarray) -> None:
         theta = np.asarray(theta, dtype=float)
@@ -217,9 +226,9 @@ class GaitPhaseNetwork(PolicyNetwork):
 
     def observation(self, context: Context) -> np.ndarray:
         L, O = GENERATOR_STATE, GP_OBSERVATION
-        x = self.generator_state_port.Eval(context)
-        contact = (self.foot_contact_force_port.Eval(context) > self.contact_force).astype(float)
-        q = self.joint_state_port.Eval(context)[JOINT_STATE.q].reshape(6, 3)
+        x = eval_vector(self.generator_state_port, context)
+        contact = (eval_vector(self.foot_contact_force_port, context) > self.contact_force).astype(float)
+        q = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
         obs = np.empty((6, O.size))
         obs[:, O.phases] = x[L.phase][LEG_RELATIVE_ORDER]
         obs[:, O.stuck] = x[L.stuck][LEG_RELATIVE_ORDER]
@@ -298,14 +307,14 @@ class TorsoHeightNetwork(PolicyNetwork):
 
     def observation(self, context: Context) -> np.ndarray:
         L, O, T = GENERATOR_STATE, TH_OBSERVATION, TORSO_STATE
-        x = self.generator_state_port.Eval(context)
-        torso = self.torso_state_port.Eval(context)
-        heightmap = self.heightmap_port.Eval(context)
+        x = eval_vector(self.generator_state_port, context)
+        torso = eval_vector(self.torso_state_port, context)
+        heightmap = eval_heightmap(self.heightmap_port, context)
         p_WB = torso[T.p_WB]
         obs = np.empty(O.size)
         obs[O.phases] = x[L.phase]
         obs[O.stuck] = x[L.stuck]
-        obs[O.contacts] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        obs[O.contacts] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
         obs[O.normal] = x[L.normal]
         obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
         obs[O.height.start] = (p_WB[2] - heightmap.sample_one(p_WB[0], p_WB[1])) / self.height_scale
@@ -349,13 +358,13 @@ class LegLiftNetwork(PolicyNetwork):
 
     def observation(self, context: Context) -> np.ndarray:
         L, O = GENERATOR_STATE, LH_OBSERVATION
-        x = self.generator_state_port.Eval(context)
+        x = eval_vector(self.generator_state_port, context)
         feet = x[L.feet].reshape(6, 3)
-        ground = self.heightmap_port.Eval(context).sample(feet[:, :2])
+        ground = eval_heightmap(self.heightmap_port, context).sample(feet[:, :2])
         obs = np.empty((6, O.size))
         obs[:, O.normal] = x[L.normal]
-        obs[:, O.joint_angles] = self.joint_state_port.Eval(context)[JOINT_STATE.q].reshape(6, 3)
-        obs[:, O.contact.start] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        obs[:, O.joint_angles] = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
+        obs[:, O.contact.start] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
         obs[:, O.foot_height.start] = (feet[:, 2] - self.foot_radius - ground) / self.lift_scale
         return self._add_noise(context, obs)
 
@@ -403,15 +412,15 @@ class EndToEndNetwork(PolicyNetwork):
 
     def observation(self, context: Context) -> np.ndarray:
         O, T, J = LUA_OBSERVATION, TORSO_STATE, JOINT_STATE
-        torso = self.torso_state_port.Eval(context)
-        joints = self.joint_state_port.Eval(context)
+        torso = eval_vector(self.torso_state_port, context)
+        joints = eval_vector(self.joint_state_port, context)
         obs = np.empty(O.size)
         obs[O.v_WB] = torso[T.v_WB]
         obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
         obs[O.w_WB] = torso[T.w_WB]
         obs[O.joint_angles] = joints[J.q]
         obs[O.joint_velocities] = joints[J.v] / 10.0
-        obs[O.contacts] = self.foot_contact_force_port.Eval(context) > self.contact_force
+        obs[O.contacts] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
         return self._add_noise(context, obs)
 
     def reset_targets(self, context: Context) -> None:

@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 
@@ -204,7 +204,7 @@ class PoolRunner:
         return results  # type: ignore[return-value]
 
     def close(self) -> None:
-        for process, connection in self._workers:
+        for _, connection in self._workers:
             try:
                 connection.send(None)
             except OSError:
@@ -238,7 +238,7 @@ class RayRunner:
         from ray.util import ActorPool
 
         pool = ActorPool(self.actors)
-        return list(pool.map(lambda a, t: a.run.remote(t), list(tasks)))
+        return [cast(TaskResult, r) for r in pool.map(lambda a, t: a.run.remote(t), list(tasks))]
 
     def close(self) -> None:
         for a in self.actors:

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import Context, LeafSystem
 
 from hexdrake.heightmap import Heightmap
 from hexdrake.signals import declare_input, model_value
@@ -31,7 +34,7 @@ class HeightmapSystem(LeafSystem):
             prerequisites_of_calc={self.point_cloud_port.ticket()})
 
     def _calc(self, context, output) -> None:
-        points = self.point_cloud_port.Eval(context)
+        points = cast(np.ndarray, self.point_cloud_port.Eval(context))
         output.set_value(Heightmap.from_points(points, self.tile_size, bounds_xy=self.bounds_xy))
 
 
@@ -51,5 +54,8 @@ class PointCloudSource(LeafSystem):
             raise ValueError(f"points: expected shape (N, 3), got {points.shape}")
         self._points = points
         self.DeclareAbstractOutputPort("point_cloud", lambda: model_value("point_cloud"),
-                                       lambda context, output: output.set_value(self._points),
+                                       self._calc,
                                        prerequisites_of_calc={self.nothing_ticket()})
+
+    def _calc(self, context: Context, output: AbstractValue) -> None:
+        output.set_value(self._points)

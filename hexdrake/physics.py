@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, Protocol, Union
+from typing import Literal, Protocol, runtime_checkable
 
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import Context, System
@@ -103,9 +103,10 @@ class BulletPhysicsConfig:
             _check_non_negative(name, getattr(self, name))
 
 
-PhysicsConfig = Union[DrakePhysicsConfig, BulletPhysicsConfig]
+PhysicsConfig = DrakePhysicsConfig | BulletPhysicsConfig
 
 
+@runtime_checkable
 class PhysicsBlock(Protocol):
     """What the builder needs of a physics backend."""
 

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from pydrake.common import MemoryFile
@@ -41,7 +42,8 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlant, ContactResults, CoulombFriction, MultibodyPlant
+from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
@@ -50,6 +52,7 @@ from hexdrake.kinematics import analytic_inverse_kinematics
 from hexdrake.physics import DrakePhysicsConfig
 from hexdrake.signals import JOINT_STATE, TORSO_STATE, declare_output
 from hexdrake.terrain import Terrain
+
 
 @dataclass
 class DrakePhysics:
@@ -82,7 +85,7 @@ def standing_state(plant: MultibodyPlant, model, params: HexapodParams, ground: 
     q_joints = analytic_inverse_kinematics(params, params.nominal_feet_B()).ravel()
     scratch = plant.CreateDefaultContext()
     for name, angle in zip(joint_names(), q_joints):
-        plant.GetJointByName(name, model).set_angle(scratch, angle)
+        cast(RevoluteJoint, plant.GetJointByName(name, model)).set_angle(scratch, angle)
     plant.SetFreeBodyPose(scratch, plant.GetBodyByName("torso", model),
                           RigidTransform([0.0, 0.0, ground + params.default_torso_height]))
     return np.concatenate([plant.GetPositions(scratch, model), plant.GetVelocities(scratch, model)])
@@ -107,7 +110,7 @@ class ContactForcesPerFoot(LeafSystem):
         declare_output(self, "foot_contact_force", self._calc)
 
     def _calc(self, context, output) -> None:
-        results = self.contact_results_port.Eval(context)
+        results = cast(ContactResults, self.contact_results_port.Eval(context))
         force = np.zeros(6)
         lookup = self._foot_geometry
         for k in range(results.num_hydroelastic_contacts()):
@@ -173,7 +176,8 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhy
     # Desired state [q_d; v_d] with v_d = 0 (actuators are in joint_names() order).
     desired = builder.AddNamedSystem("desired_state", MatrixGain(np.vstack([np.eye(18), np.zeros((18, 18))])))
     builder.Connect(desired.get_output_port(), plant.get_desired_state_input_port(model))
-    contacts = builder.AddNamedSystem("foot_contacts", ContactForcesPerFoot(plant, model))
+    contacts = ContactForcesPerFoot(plant, model)
+    builder.AddNamedSystem("foot_contacts", contacts)
     builder.Connect(plant.get_contact_results_output_port(), contacts.contact_results_port)
 
     builder.ExportInput(desired.get_input_port(), "joint_position_target")

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 POLICY_NAMES: tuple[str, ...] = ("sa", "sa_gp", "sa_th", "sa_lh", "lsa", "lua")
 
 

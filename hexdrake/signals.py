@@ -31,11 +31,11 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import InputPort, LeafSystem, OutputPort
+from pydrake.systems.framework import Context, InputPort, LeafSystem, OutputPort
 
 from hexdrake.heightmap import Heightmap
 from hexdrake.layout import Field, Layout
@@ -152,3 +152,13 @@ def declare_output(system: LeafSystem, name: str, calc: Callable, prerequisites:
     if prerequisites is None:
         return system.DeclareVectorOutputPort(name, s.size, calc)
     return system.DeclareVectorOutputPort(name, s.size, calc, prerequisites_of_calc=prerequisites)
+
+
+def eval_vector(port: InputPort | OutputPort, context: Context) -> np.ndarray:
+    """The value of a vector port as a numpy array (pydrake's stubs type `Eval` as `object`)."""
+    return cast(np.ndarray, port.Eval(context))
+
+
+def eval_heightmap(port: InputPort, context: Context) -> Heightmap:
+    """The value of a `heightmap` port."""
+    return cast(Heightmap, port.Eval(context))

@@ -121,7 +121,7 @@ def preset(name: str) -> TerrainParams:
     return presets[name]
 
 
-def make_terrain(name: str, seed: int = 0, **overrides) -> "Terrain":
+def make_terrain(name: str, seed: int = 0, **overrides) -> Terrain:
     """Builds preset `name` with `seed` and any TerrainParams field overridden."""
     params = preset(name)
     fields = {f.name for f in dataclasses.fields(TerrainParams)}
@@ -232,6 +232,7 @@ class Terrain:
         # Matches the triangulation in _vertex_field_top (diagonal from (i,j) to (i+1,j+1)).
         u, v = fx - i, fy - j
         H = self.vertex_heights
+        assert H is not None  # a terrain has cell heights or vertex heights
         h00, h10, h01, h11 = H[i, j], H[i + 1, j], H[i, j + 1], H[i + 1, j + 1]
         lower = u >= v
         return np.where(lower, h00 + u * (h10 - h00) + v * (h11 - h10), h00 + v * (h01 - h00) + u * (h11 - h01))

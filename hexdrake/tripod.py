@@ -7,7 +7,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hexdrake.hexapod import TRIPOD_GROUPS
 from hexdrake.movement import SWING_PLACE
-from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output
+from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
 
 
 class TripodController(LeafSystem):
@@ -58,5 +58,5 @@ class TripodController(LeafSystem):
         return phase.astype(float)
 
     def _calc_phase(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self.decide(self.generator_state_port.Eval(context),
-                                         self.foot_contact_force_port.Eval(context)))
+        output.SetFromVector(self.decide(eval_vector(self.generator_state_port, context),
+                                         eval_vector(self.foot_contact_force_port, context)))

@@ -11,15 +11,17 @@ pytest.importorskip("pybullet")
 
 from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
 from hexdrake.episode import Episode  # noqa: E402
-from hexdrake.plant import PHYSICS_OUTPUTS, PhysicsConfig  # noqa: E402
+from hexdrake.physics import BulletPhysicsConfig, physics_config_for  # noqa: E402
+from hexdrake.signals import PHYSICS_OUTPUTS, SIGNALS  # noqa: E402
 
-BULLET = PhysicsConfig(engine="bullet")
+BULLET = BulletPhysicsConfig()
 
 
+@pytest.mark.slow
 def test_sa_walks_forward_on_flat_on_both_engines():
     results = {}
     for engine in ("drake", "bullet"):
-        walking = build_walking_diagram(WalkConfig(terrain="flat", physics=PhysicsConfig(engine=engine)))
+        walking = build_walking_diagram(WalkConfig(terrain="flat", physics=physics_config_for(engine)))
         r = Episode(walking).run(20.0, COMMANDS["forward"])
         dx, dy = r.displacement_xy
         assert not r.fell, engine
@@ -51,10 +53,10 @@ def test_two_bullet_diagrams_in_one_process_do_not_interfere():
 
 def test_bullet_block_has_the_engine_neutral_ports_and_resets_cleanly():
     walking = build_walking_diagram(WalkConfig(terrain="bumps", physics=BULLET))
-    physics = walking.physics
+    physics = walking.physics.system
     for name in PHYSICS_OUTPUTS:
-        assert physics.GetOutputPort(name).size() == {"torso_state": 13, "joint_state": 36,
-                                                       "foot_contact_force": 6, "joint_torque": 18}[name]
+        assert physics.GetOutputPort(name).size() == SIGNALS[name].size == {
+            "torso_state": 13, "joint_state": 36, "foot_contact_force": 6, "joint_torque": 18}[name]
     episode = Episode(walking)
     first, second = episode.run(1.5), episode.run(1.5)
     np.testing.assert_array_equal(first.trajectory, second.trajectory)
@@ -68,7 +70,7 @@ def test_walk_cli_on_bullet_and_refusals():
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
-    assert run.returncode == 2 and "['drake', 'bullet']" in run.stderr
+    assert run.returncode == 2 and "['drake', 'bullet']" in run.stderr, run.stderr
     with pytest.raises(ValueError, match="Meshcat views and replays need 'drake'"):
         build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
 

@@ -1,7 +1,13 @@
 """Contact is hydroelastic against the real (non-convex) terrain surface."""
 
 import numpy as np
-from pydrake.geometry import AddCompliantHydroelasticProperties, AddContactMaterial, ProximityProperties, SceneGraph, Sphere
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    ProximityProperties,
+    SceneGraph,
+    Sphere,
+)
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import ContactModel, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import SpatialInertia, UnitInertia
@@ -11,7 +17,8 @@ from pydrake.systems.framework import DiagramBuilder
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
 from hexdrake.hexapod import HexapodParams
-from hexdrake.plant import PhysicsConfig, add_terrain
+from hexdrake.physics import DrakePhysicsConfig
+from hexdrake.plant import add_terrain
 from hexdrake.terrain import Terrain, TerrainParams
 
 
@@ -35,7 +42,7 @@ def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
     AddContactMaterial(dissipation=params.hunt_crossley_dissipation, friction=CoulombFriction(0.9, 0.9),
                        properties=props)
     plant.RegisterCollisionGeometry(foot, RigidTransform(), Sphere(r), "foot", props)
-    add_terrain(plant, terrain, PhysicsConfig())
+    add_terrain(plant, terrain, DrakePhysicsConfig())
     plant.Finalize()
     diagram = builder.Build()
     simulator = Simulator(diagram)

@@ -15,17 +15,17 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from hexdrake.config import dump_yaml
 from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
+from hexdrake.episode import Episode, Termination
 from hexdrake.evaluator import Evaluator, Scores
-from hexdrake.movement import StateLayout
+from hexdrake.files import load_parameters, save_parameters
 from hexdrake.networks import NetworkConfig
-from hexdrake.parallel import PoolEvaluator, SerialEvaluator, Task, make_evaluator
-from hexdrake.policies import load_parameters, save_parameters
+from hexdrake.parallel import PoolRunner, SerialRunner, Task, make_runner
+from hexdrake.signals import EPISODE_SUMS, GENERATOR_STATE
 from hexdrake.train import WORST_REWARD, TrainConfig, Trainer
 
 
+@pytest.mark.slow
 def test_weights_in_the_context_change_behaviour_without_rebuild():
     walking = build_walking_diagram(WalkConfig(terrain="flat", policy="sa_gp"))
     episode = Episode(walking)
@@ -41,6 +41,7 @@ def test_weights_in_the_context_change_behaviour_without_rebuild():
     np.testing.assert_array_equal(again.trajectory, walks.trajectory)
 
 
+@pytest.mark.slow
 def test_leg_lift_network_raises_the_swing_feet():
     walking = build_walking_diagram(WalkConfig(terrain="flat", policy="sa_lh"))
     episode = Episode(walking)
@@ -52,7 +53,7 @@ def test_leg_lift_network_raises_the_swing_feet():
         top = 0.0
         for k in range(60):
             episode.simulator.AdvanceTo(0.05 * (k + 1))
-            top = max(top, port.Eval(episode.context)[StateLayout.feet].reshape(6, 3)[:, 2].max())
+            top = max(top, port.Eval(episode.context)[GENERATOR_STATE.feet].reshape(6, 3)[:, 2].max())
         return top
 
     default = highest_foot(np.zeros(9))
@@ -66,9 +67,9 @@ def test_leg_lift_network_raises_the_swing_feet():
 def test_the_six_policies_build_and_simulate(policy, count):
     walking = build_walking_diagram(WalkConfig(terrain="bumps", policy=policy))
     assert walking.num_parameters == count  # Tables 2.4, 2.6, 2.8, 2.10
-    r = Episode(walking).run(1.0)
-    assert r.termination == "time_limit" and r.sim_seconds == pytest.approx(1.0)
-    assert r.episode_sums[3] == 50  # one evaluator sample per 20 ms step
+    r = Episode(walking).run(0.5)
+    assert r.termination is Termination.TIME_LIMIT and r.sim_seconds == pytest.approx(0.5)
+    assert r.episode_sums[EPISODE_SUMS.index("samples")] == 25  # one evaluator sample per 20 ms step
 
 
 def test_lua_hidden_layer_variant_has_table_2_10_size():
@@ -113,35 +114,36 @@ def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
 
 
 def _small_train_config(**overrides) -> TrainConfig:
-    base = dict(policy="sa_lh", terrain="bumps", generations=2, population=4, seconds=1.5, workers=1)
+    base = dict(generations=2, population=4, workers=1,
+                walk=WalkConfig(policy="sa_lh", terrain="bumps", seconds=1.5))
     base.update(overrides)
     return TrainConfig(**base)
 
 
-def _train(config: TrainConfig, tmp_path, evaluator) -> Trainer:
-    trainer = Trainer(config, tmp_path, evaluator, progress=False)
+def _train(config: TrainConfig, tmp_path, runner) -> Trainer:
+    trainer = Trainer(config, tmp_path, runner, progress=False)
     trainer.run()
-    evaluator.close()
+    runner.close()
     return trainer
 
 
+@pytest.mark.slow
 def test_same_seed_same_result_with_1_and_2_workers(tmp_path):
     config = _small_train_config()
-    walk_yaml = dump_yaml(config.walk)
-    one = _train(config, tmp_path / "one", SerialEvaluator(walk_yaml, config.seconds))
-    two = _train(config, tmp_path / "two", PoolEvaluator(walk_yaml, config.seconds, 2))
+    one = _train(config, tmp_path / "one", SerialRunner(config.walk))
+    two = _train(config, tmp_path / "two", PoolRunner(config.walk, 2))
     np.testing.assert_array_equal(one.best_theta, two.best_theta)
     assert (tmp_path / "one" / "log.csv").read_text() == (tmp_path / "two" / "log.csv").read_text()
-    other = _train(_small_train_config(seed=1), tmp_path / "three", SerialEvaluator(walk_yaml, config.seconds))
+    other = _train(_small_train_config(search_seed=1), tmp_path / "three", SerialRunner(config.walk))
     assert not np.array_equal(one.best_theta, other.best_theta)
 
 
+@pytest.mark.slow
 def test_same_seed_same_result_on_ray(tmp_path):
     pytest.importorskip("ray")
     config = _small_train_config()
-    walk_yaml = dump_yaml(config.walk)
-    serial = _train(config, tmp_path / "serial", SerialEvaluator(walk_yaml, config.seconds))
-    ray_run = _train(config, tmp_path / "ray", make_evaluator(walk_yaml, config.seconds, 2, ray_address=True))
+    serial = _train(config, tmp_path / "serial", SerialRunner(config.walk))
+    ray_run = _train(config, tmp_path / "ray", make_runner(config.walk, 2, backend="ray"))
     np.testing.assert_array_equal(serial.best_theta, ray_run.best_theta)
 
 
@@ -153,6 +155,7 @@ def _train_cli(out, *extra, wait=True):
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
 
+@pytest.mark.slow
 def test_resume_after_a_kill_mid_generation_gives_the_same_log(tmp_path):
     full = _train_cli(tmp_path / "full")
     assert full.returncode == 0, full.stderr
@@ -176,9 +179,10 @@ def test_resume_after_a_kill_mid_generation_gives_the_same_log(tmp_path):
     assert again.returncode == 2 and "--resume" in again.stderr
 
 
+@pytest.mark.slow
 def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, caplog):
     config = _small_train_config(generations=1)
-    trainer = Trainer(config, tmp_path, SerialEvaluator(dump_yaml(config.walk), config.seconds), progress=False)
+    trainer = Trainer(config, tmp_path, SerialRunner(config.walk), progress=False)
     good = trainer.theta0
     bad = good.copy()
     bad[0] = np.nan
@@ -190,12 +194,13 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
     assert (tmp_path / "best.npz").exists()
 
 
+@pytest.mark.slow
 def test_a_crashed_worker_is_replaced(tmp_path):
-    config = _small_train_config(seconds=5.0)  # long enough that the kill lands while every worker is busy
-    walk_yaml = dump_yaml(config.walk)
+    # 5 s episodes: long enough that the kill lands while every worker is busy.
+    walk = WalkConfig(policy="sa_lh", terrain="bumps", seconds=5.0)
     tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(4)]
-    expected = SerialEvaluator(walk_yaml, config.seconds).map(tasks)
-    pool = PoolEvaluator(walk_yaml, config.seconds, 2)
+    expected = SerialRunner(walk).map(tasks)
+    pool = PoolRunner(walk, 2)
     killed = []
     try:
         def kill_one_worker():
@@ -212,7 +217,7 @@ def test_a_crashed_worker_is_replaced(tmp_path):
         pool.close()
     assert killed and replacement != killed[0]
     for got, want in zip(results, expected):
-        assert got.status == "ok"
+        assert got.ok, got.error
         np.testing.assert_array_equal(got.sums, want.sums)
 
 
@@ -247,3 +252,22 @@ def test_train_cli_bad_input_exits_2(args, message, tmp_path):
                          capture_output=True, text=True)
     assert run.returncode == 2
     assert message in run.stderr
+
+
+def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
+    from hexdrake.config import load_yaml
+    from hexdrake.train import main
+
+    out = tmp_path / "run"
+    code = main(["--policy", "sa_lh", "--terrain", "flat", "--terrain-seeds", "0", "--generations", "1",
+                 "--population", "2", "--seconds", "0.6", "--workers", "1", "--out", str(out), "--no-compare"])
+    assert code == 0
+    config = load_yaml(TrainConfig, out / "config.yaml")
+    assert (config.walk.policy, config.walk.terrain, config.walk.seconds, config.generations) == ("sa_lh", "flat",
+                                                                                                  0.6, 1)
+    rows = (out / "log.csv").read_text().splitlines()
+    assert rows[0].startswith("generation,evaluations,best_reward") and len(rows) == 2
+    best = load_parameters(out / "best.npz", policy="sa_lh", expected_size=9)
+    assert best["reward"] == pytest.approx(float(rows[1].split(",")[2]))
+    assert best["reward"] > 0  # the lifted legs still walk forward on flat ground
+    assert sorted(p.name for p in out.iterdir()) == ["best.npz", "checkpoint.npz", "config.yaml", "log.csv"]

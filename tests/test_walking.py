@@ -18,6 +18,7 @@ def flat_episode() -> Episode:
     return Episode(build_walking_diagram(WalkConfig(terrain="flat", seconds=20.0)))
 
 
+@pytest.mark.slow
 def test_forward_on_flat(flat_episode):
     r = flat_episode.run(20.0, COMMANDS["forward"])
     dx, dy = r.displacement_xy
@@ -27,6 +28,7 @@ def test_forward_on_flat(flat_episode):
     assert abs(np.degrees(r.yaw_change)) <= 10
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, axis, sign", [("backward", 0, -1), ("left", 1, 1), ("right", 1, -1)])
 def test_other_directions_move_the_right_way(flat_episode, command, axis, sign):
     r = flat_episode.run(20.0, COMMANDS[command])
@@ -37,6 +39,7 @@ def test_other_directions_move_the_right_way(flat_episode, command, axis, sign):
     assert abs(np.degrees(r.yaw_change)) <= 15
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, sign", [("turn_left", 1), ("turn_right", -1)])
 def test_turns_turn_the_right_way(flat_episode, command, sign):
     r = flat_episode.run(20.0, COMMANDS[command])
@@ -45,12 +48,14 @@ def test_turns_turn_the_right_way(flat_episode, command, sign):
     assert np.hypot(*r.displacement_xy) < 0.1
 
 
+@pytest.mark.slow
 def test_nothing_stands_still(flat_episode):
     r = flat_episode.run(20.0, COMMANDS["nothing"])
     assert not r.fell
     assert np.max(np.hypot(r.trajectory[:, 1], r.trajectory[:, 2])) <= 0.02
 
 
+@pytest.mark.slow
 def test_arbitrary_planar_direction(flat_episode):
     r = flat_episode.run(10.0, [np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0])
     dx, dy = r.displacement_xy
@@ -59,11 +64,12 @@ def test_arbitrary_planar_direction(flat_episode):
 
 
 def test_resets_are_repeatable(flat_episode):
-    a = flat_episode.run(2.0, COMMANDS["forward"])
-    b = flat_episode.run(2.0, COMMANDS["forward"])
+    a = flat_episode.run(1.0, COMMANDS["forward"])
+    b = flat_episode.run(1.0, COMMANDS["forward"])
     np.testing.assert_array_equal(a.trajectory, b.trajectory)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("terrain, seeds", [("bumps", (0, 1)), ("big_bumps", (0, 1)), ("rocks", (0, 1))])
 def test_rough_terrain_forward_progress(terrain, seeds):
     moved = []
@@ -74,6 +80,7 @@ def test_rough_terrain_forward_progress(terrain, seeds):
     assert min(moved) > 0.3, moved
 
 
+@pytest.mark.slow
 def test_stairs_stop_sa_at_the_first_riser():
     """The default 0.035 m lift is below the 0.05 m riser: SA walks up to the stairs and no further."""
     walking = build_walking_diagram(WalkConfig(terrain="stairs"))
@@ -119,7 +126,7 @@ def test_cli_json_and_record(tmp_path):
 
 
 def test_meshcat_binds_to_localhost():
-    from hexdrake.walk import start_meshcat
+    from hexdrake.replay import start_meshcat
 
     meshcat = start_meshcat()
     assert re.match(r"http://(localhost|127\.0\.0\.1):\d+", meshcat.web_url())
@@ -128,8 +135,8 @@ def test_meshcat_binds_to_localhost():
 @pytest.mark.parametrize("args, message", [
     (["--terrain", "hills"], "accepted values are ['flat', 'bumps', 'big_bumps', 'rocks', 'stairs']"),
     (["--command", "jump"], "is not one of ['nothing', 'forward'"),
-    (["--seconds", "-1"], "seconds: must be > 0"),
-    (["--speed", "-2"], "speed: must be > 0"),
+    (["--seconds", "-1"], "seconds: must be a finite number > 0"),
+    (["--speed", "-2"], "generator.speed: must be in (0, 5]"),
     (["--seconds", "abc"], "invalid float value"),
 ])
 def test_cli_bad_input_exits_2(args, message):

@@ -1,0 +1,193 @@
+"""The movement generator's stages (hexdrake.movement), each on fixed inputs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hexdrake.frames import rpy_to_rotation
+from hexdrake.heightmap import Heightmap
+from hexdrake.kinematics import forward_kinematics
+from hexdrake.movement import (
+    SWING_LIFT,
+    SWING_PLACE,
+    SWING_TRANSLATE,
+    GeneratorConfig,
+    PlanarPose,
+    advance_torso,
+    clamp_to_range,
+    command_in_world,
+    foot_targets,
+    generator_step,
+    initial_state,
+    joint_targets,
+    move_legs,
+    range_center_motion,
+    range_centers_W,
+    register_to_measured,
+    stuck_legs,
+    tilt_toward_normal,
+)
+from hexdrake.signals import GENERATOR_STATE, TORSO_STATE
+
+
+def flat_map(height: float) -> Heightmap:
+    return Heightmap(np.array([-2.0, -2.0]), 0.05, np.full((80, 80), height))
+
+
+def torso_state(x: float, y: float, yaw: float) -> np.ndarray:
+    state = np.zeros(TORSO_STATE.size)
+    state[TORSO_STATE.p_WB] = [x, y, 0.12]
+    state[TORSO_STATE.quat_WB] = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    return state
+
+
+def test_registration_pulls_the_plan_toward_the_measured_torso_and_moves_the_feet_rigidly(params):
+    feet = params.range_centers_B().copy()
+    pose = PlanarPose(0.0, 0.0, 0.12, 0.0, 0.0, 0.0)
+    register_to_measured(pose, feet, torso_state(0.1, -0.04, 0.2), gain=0.5)
+    assert (pose.x, pose.y, pose.yaw) == pytest.approx((0.05, -0.02, 0.1))
+    before = params.range_centers_B()
+    # Rigid: pairwise foot distances unchanged; the centroid moves with the torso.
+    d_before = np.linalg.norm(before[:, None, :2] - before[None, :, :2], axis=2)
+    d_after = np.linalg.norm(feet[:, None, :2] - feet[None, :, :2], axis=2)
+    np.testing.assert_allclose(d_after, d_before, atol=1e-12)
+    np.testing.assert_allclose(feet[:, 2], before[:, 2])
+    unchanged = params.range_centers_B().copy()
+    pose0 = PlanarPose(0.0, 0.0, 0.12, 0.0, 0.0, 0.0)
+    register_to_measured(pose0, unchanged, torso_state(0.1, 0.0, 0.2), gain=0.0)
+    assert (pose0.x, pose0.yaw) == (0.0, 0.0)
+    np.testing.assert_array_equal(unchanged, params.range_centers_B())
+
+
+def test_the_command_is_limited_and_expressed_in_the_world():
+    d_W, turn = command_in_world(np.array([2.0, 0.0, 3.0]), yaw=math.pi / 2)
+    np.testing.assert_allclose(d_W, [0.0, 1.0], atol=1e-12)  # forward, turned 90 deg left, unit length
+    assert turn == 1.0
+    d_W, turn = command_in_world(np.array([0.0, 0.0, -0.4]), yaw=0.3)
+    np.testing.assert_array_equal(d_W, [0.0, 0.0])
+    assert turn == -0.4
+
+
+def test_targets_sit_on_the_range_edge_in_the_moving_direction_at_terrain_height(params):
+    centers_B = params.range_centers_B()
+    centers = range_centers_W(centers_B, 1.0, 0.5, 0.0)
+    np.testing.assert_allclose(centers, centers_B[:, :2] + [1.0, 0.5])
+    _, unit, moving = range_center_motion(centers, 1.0, 0.5, np.array([1.0, 0.0]), 0.0)
+    assert moving.all()
+    targets, ground = foot_targets(centers, unit, params.range_radius, flat_map(0.1), params.foot_radius)
+    np.testing.assert_allclose(targets[:, :2] - centers, [[params.range_radius, 0.0]] * 6)  # Eq. 2.3
+    np.testing.assert_allclose(targets[:, 2], 0.1 + params.foot_radius)
+    np.testing.assert_allclose(ground, 0.1)
+    # Nothing: every target is its range centre (Eq. 2.5 with no motion).
+    _, unit, moving = range_center_motion(centers, 1.0, 0.5, np.zeros(2), 0.0)
+    assert not moving.any()
+    still, _ = foot_targets(centers, unit, params.range_radius, flat_map(0.0), params.foot_radius)
+    np.testing.assert_allclose(still[:, :2], centers)
+    # Turning left: each centre moves tangentially, counter-clockwise about the torso.
+    motion, unit, _ = range_center_motion(centers, 1.0, 0.5, np.zeros(2), 1.0)
+    radial = centers - (1.0, 0.5)
+    assert np.all(radial[:, 0] * unit[:, 1] - radial[:, 1] * unit[:, 0] > 0)
+    np.testing.assert_allclose((radial * unit).sum(axis=1), 0.0, atol=1e-12)
+
+
+def test_torso_tilts_toward_the_targets_normal_at_a_limited_rate(params):
+    slope = math.radians(10)
+    centers = params.range_centers_B()
+    targets = centers.copy()
+    targets[:, 2] = math.tan(slope) * targets[:, 0]  # a plane rising along +x
+    pose = PlanarPose(0.0, 0.0, 0.12, 0.0, 0.0, 0.0)
+    normal = tilt_toward_normal(pose, targets, max_step=1.0)
+    np.testing.assert_allclose(normal, [-math.sin(slope), 0.0, math.cos(slope)], atol=1e-12)
+    assert pose.pitch == pytest.approx(-slope)  # nose up on the uphill (R_WB = Rz Ry Rx)
+    assert pose.roll == pytest.approx(0.0, abs=1e-12)
+    slow = PlanarPose(0.0, 0.0, 0.12, 0.0, 0.0, 0.0)
+    tilt_toward_normal(slow, targets, max_step=0.01)
+    assert slow.pitch == pytest.approx(-0.01)
+
+
+def test_a_stance_leg_at_the_rear_edge_of_its_range_is_stuck(params):
+    centers = params.range_centers_B()[:, :2]
+    r = params.range_radius
+    feet = np.column_stack([centers, np.zeros(6)])
+    feet[0, 0] -= r  # lf at the rear edge
+    feet[1, 0] += r  # lm at the front edge
+    feet[2, 0] -= 0.5 * r  # lr inside the range
+    feet[3, 0] -= r  # rf at the rear edge but swinging
+    motion, _, moving = range_center_motion(centers, 0.0, 0.0, np.array([1.0, 0.0]), 0.0)
+    phase = np.array([0, 0, 0, 1, 0, 0], dtype=float)
+    stuck = stuck_legs(feet, centers, motion, moving, phase, r, edge_margin=0.002)
+    assert stuck.tolist() == [True, False, False, False, False, False]
+
+
+def test_the_torso_holds_while_a_leg_is_stuck_and_its_height_is_rate_limited():
+    config = GeneratorConfig()
+    pose = PlanarPose(0.0, 0.0, 0.10, 0.0, 0.0, 0.0)
+    advance_torso(pose, any_stuck=True, d_W=np.array([1.0, 0.0]), turn=0.5, height_goal=0.2, config=config)
+    assert (pose.x, pose.y, pose.yaw) == (0.0, 0.0, 0.0)
+    assert pose.z == pytest.approx(0.10 + config.height_rate * config.period)
+    advance_torso(pose, any_stuck=False, d_W=np.array([1.0, 0.0]), turn=0.5, height_goal=pose.z, config=config)
+    assert pose.x == pytest.approx(config.torso_speed * config.period)
+    assert pose.yaw == pytest.approx(0.5 * config.turn_rate * config.period)
+
+
+def test_a_swing_lifts_to_the_eq_2_2_height_translates_and_places(params):
+    config = GeneratorConfig()
+    ground = 0.02
+    heightmap = flat_map(ground)
+    feet = params.range_centers_B().copy()
+    feet[:, 2] = ground + params.foot_radius
+    targets = feet.copy()
+    targets[0, 0] += 0.05
+    phase = np.zeros(6)
+    subphase = np.zeros(6)
+    lift_ground = np.zeros(6)
+    lift = np.array([0.01, 0, 0, 0, 0, 0])  # h_i of the swinging leg
+    command = np.array([1.0, 0, 0, 0, 0, 0])
+    lift_height = ground + params.default_leg_lift + 0.01 + params.foot_radius
+    heights, subphases = [], []
+    for _ in range(60):
+        phase, subphase, lift_ground = move_legs(feet, phase, subphase, lift_ground, command, lift, targets,
+                                                 heightmap, params, config)
+        heights.append(feet[0, 2])
+        subphases.append(subphase[0])
+    assert lift_ground[0] == pytest.approx(ground)  # h_t sampled under the foot at lift-off
+    assert subphases[0] == SWING_LIFT
+    assert max(heights) == pytest.approx(lift_height)  # rises to Eq. 2.2's height, no higher
+    assert SWING_TRANSLATE in subphases and subphases[-1] == SWING_PLACE
+    np.testing.assert_allclose(feet[0], targets[0], atol=1e-9)  # placed on its target
+    np.testing.assert_allclose(feet[1:], targets[1:])  # stance feet stay where they are
+    assert phase.tolist() == command.tolist()
+
+
+def test_feet_outside_their_range_are_pulled_back_to_its_edge(params):
+    centers = params.range_centers_B()[:, :2]
+    feet = np.column_stack([centers, np.zeros(6)])
+    feet[2, :2] += [2 * params.range_radius, 0.0]
+    clamp_to_range(feet, centers, params.range_radius)
+    np.testing.assert_allclose(feet[2, :2], centers[2] + [params.range_radius, 0.0])
+    np.testing.assert_allclose(feet[[0, 1, 3, 4, 5], :2], centers[[0, 1, 3, 4, 5]])
+
+
+def test_joint_targets_put_the_feet_where_asked_from_the_tilted_torso(params):
+    pose = PlanarPose(0.3, -0.1, 0.13, 0.05, -0.08, 0.4)
+    feet_B = params.range_centers_B()
+    R_WB = rpy_to_rotation(pose.roll, pose.pitch, pose.yaw)
+    feet_W = feet_B @ R_WB.T + [pose.x, pose.y, pose.z]
+    q = joint_targets(params, feet_W, pose)
+    np.testing.assert_allclose(forward_kinematics(params, q) @ R_WB.T + [pose.x, pose.y, pose.z], feet_W,
+                               atol=1e-9)
+
+
+def test_a_generator_step_from_the_initial_stance_starts_walking(params):
+    config = GeneratorConfig()
+    x0 = initial_state(params, ground=0.0)
+    x1 = generator_step(params, config, x0, np.array([1.0, 0.0, 0.0]), np.zeros(6), 0.0, np.zeros(6),
+                        flat_map(0.0), torso_state(0.0, 0.0, 0.0))
+    L = GENERATOR_STATE
+    assert x1.shape == (L.size,)
+    assert x1[L.torso_plan][0] == pytest.approx(config.torso_speed * config.period)  # nobody stuck yet
+    np.testing.assert_allclose(x1[L.normal], [0.0, 0.0, 1.0])
+    targets = x1[L.targets].reshape(6, 3)  # computed from the pose before this step's advance
+    np.testing.assert_allclose(targets[:, 0] - params.range_centers_B()[:, 0], params.range_radius)
+    np.testing.assert_array_equal(x1[L.phase], 0.0)
