@@ -19,18 +19,19 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
 from hexdrake.cli import CliParser, exits_2_on_bad_input
-from hexdrake.files import atomic_write_bytes, atomic_write_text, load_parameters
+from hexdrake.diagram import WalkConfig
+from hexdrake.files import atomic_write_bytes, atomic_write_text, check_output_dir, load_parameters
+from hexdrake.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
+from hexdrake.networks import NetworkConfig, policy_parameter_count
 from hexdrake.physics import physics_config_for
 from hexdrake.policies import POLICY_NAMES, policy_spec
 from hexdrake.signals import CONTACT_STATS, eval_vector
-from hexdrake.terrain import PRESET_NAMES
 
 ENGINES = ("drake", "bullet")
 FIELDS = ("policy", "params_from", "terrain", "seed", "engine", "time_step", "distance", "D", "S_d", "P_d",
@@ -39,7 +40,7 @@ FIELDS = ("policy", "params_from", "terrain", "seed", "engine", "time_step", "di
 
 
 def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: float, theta: np.ndarray | None):
-    from hexdrake.diagram import WalkConfig, build_walking_diagram
+    from hexdrake.diagram import build_walking_diagram
     from hexdrake.episode import Episode
 
     config = WalkConfig(terrain=terrain, seed=seed, policy=policy, seconds=seconds,
@@ -59,7 +60,6 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
 
 
 def train_on(policy: str, terrain: str, engine: str, generations: int, seconds: float, out: Path) -> np.ndarray:
-    from hexdrake.diagram import WalkConfig
     from hexdrake.train import TrainConfig, Trainer
 
     walk = WalkConfig(policy=policy, terrain=terrain, seconds=seconds, physics=physics_config_for(engine))
@@ -139,19 +139,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--transfer-generations", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path("runs/compare"))
     args = parser.parse_args(argv)
-    for p in args.policies:
-        policy_spec(p)
-    for t in args.terrains:
-        if t not in PRESET_NAMES:
-            raise ValueError(f"terrain: unknown preset {t!r}; accepted values are {list(PRESET_NAMES)}")
-    if args.seeds < 1 or not (math.isfinite(args.seconds) and args.seconds > 0) or args.transfer_generations < 0:
-        raise ValueError("--seeds must be >= 1, --seconds a finite number > 0, --transfer-generations >= 0")
+    # Every input is checked before the first episode and before --out is created.
+    check_int("--seeds", args.seeds, 1, MAX_SEEDS)
+    check_int("--transfer-generations", args.transfer_generations, 0, MAX_GENERATIONS)
+    for policy in args.policies:
+        for terrain in args.terrains:
+            WalkConfig(terrain=terrain, policy=policy, seconds=args.seconds)  # names, seconds: validated
     given = {}
     for item in args.params:
         policy, _, path = item.partition("=")
         if policy not in POLICY_NAMES or not path:
             raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
-        given[policy] = load_parameters(path, policy=policy)["theta"]
+        given[policy] = load_parameters(path, policy=policy,
+                                        expected_size=policy_parameter_count(policy, NetworkConfig()))["theta"]
+    check_output_dir(args.out, "--out")
     args.out.mkdir(parents=True, exist_ok=True)
     parameter_sets: dict[str, list[tuple[str, np.ndarray | None]]] = {}
     for policy in args.policies:

@@ -162,15 +162,54 @@ def to_plain(obj: Any) -> Any:
     return obj
 
 
+def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
+    """Nodes in the document once every alias is expanded (memoised: linear in the nodes written)."""
+    key = id(node)
+    if key not in memo:
+        memo[key] = 1  # a recursive structure counts once; yaml's constructor handles it
+        if isinstance(node, yaml.SequenceNode):
+            memo[key] += sum(_expanded_size(child, memo) for child in node.value)
+        elif isinstance(node, yaml.MappingNode):
+            memo[key] += sum(_expanded_size(k, memo) + _expanded_size(v, memo) for k, v in node.value)
+    return memo[key]
+
+
+def parse_yaml(text: str) -> Any:
+    """Safe YAML parsing that refuses documents whose aliases expand beyond MAX_YAML_NODES nodes."""
+    from hexdrake.limits import MAX_YAML_NODES
+
+    loader = yaml.SafeLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        size = _expanded_size(node, {})
+        if size > MAX_YAML_NODES:
+            raise ConfigError(f"the document expands to {size:.3g} values through its aliases (*name); "
+                              f"at most {MAX_YAML_NODES} are read")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
 def load_yaml(cls: type[T], path: str | Path) -> T:
     """Loads a dataclass from a YAML file (missing fields take their defaults)."""
+    from hexdrake.limits import MAX_YAML_BYTES
+
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise ConfigError(f"config file {path}: {size} bytes; at most {MAX_YAML_BYTES} are read")
         text = path.read_text()
     except OSError as exc:
-        raise ConfigError(f"config file {path}: {exc.strerror}") from exc
+        raise ConfigError(f"config file {path}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"config file {path}: not UTF-8 text") from exc
     try:
-        data = yaml.safe_load(text)
+        data = parse_yaml(text)
+    except ConfigError as exc:
+        raise ConfigError(f"config file {path}: {exc}") from exc
     except yaml.YAMLError as exc:
         raise ConfigError(f"config file {path}: malformed YAML: {exc}") from exc
     if data is None:

@@ -28,8 +28,6 @@ candidate.
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -43,13 +41,14 @@ from hexdrake.contact_stats import ContactStatistics
 from hexdrake.evaluator import Evaluator
 from hexdrake.generator import MovementGenerator
 from hexdrake.hexapod import HexapodParams
+from hexdrake.limits import MAX_EPISODE_SECONDS, check_number, check_seed, check_vector
 from hexdrake.movement import GeneratorConfig
 from hexdrake.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
 from hexdrake.perception import HeightmapSystem, PointCloudSource
 from hexdrake.physics import DrakePhysicsConfig, PhysicsBlock, PhysicsConfig, make_physics
 from hexdrake.policies import policy_spec
 from hexdrake.signals import PHYSICS_OUTPUTS, SIGNALS
-from hexdrake.terrain import PRESET_NAMES, Terrain, TerrainParams, make_terrain
+from hexdrake.terrain import PRESET_NAMES, Terrain, terrain_params
 from hexdrake.tripod import TripodController
 
 #: Table 2.1 control inputs: [dx, dy, turn].
@@ -101,24 +100,23 @@ class WalkConfig:
         policy_spec(self.policy)
         if self.terrain not in PRESET_NAMES:
             raise ValueError(f"terrain: unknown preset {self.terrain!r}; accepted values are {list(PRESET_NAMES)}")
+        check_seed("seed", self.seed)
         if self.direction is None and self.command not in COMMANDS:
             raise ValueError(f"command: {self.command!r} is not one of {list(COMMANDS)}")
-        if self.direction is not None and len(self.direction) != 3:
-            raise ValueError(f"direction: expected [dx, dy, turn], got {self.direction}")
-        if not (math.isfinite(self.seconds) and self.seconds > 0):
-            raise ValueError(f"seconds: must be a finite number > 0, got {self.seconds}")
-        if not 0 < self.max_tilt_deg < 90:
-            raise ValueError(f"max_tilt_deg: must be in (0, 90), got {self.max_tilt_deg}")
-        fields = {f.name for f in dataclasses.fields(TerrainParams)}
-        unknown = sorted(set(self.terrain_overrides) - fields)
-        if unknown:
-            raise ValueError(f"terrain_overrides: unknown field(s) {unknown}; accepted are {sorted(fields)}")
+        if self.direction is not None:
+            check_vector("direction", self.direction, 3, -1.0, 1.0)
+        check_number("seconds", self.seconds, 0.0, MAX_EPISODE_SECONDS, low_open=True)
+        check_number("max_tilt_deg", self.max_tilt_deg, 0.0, 90.0, low_open=True, high_open=True)
+        if not isinstance(self.terrain_overrides, dict):
+            raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
+                             f"{self.terrain_overrides!r}")
+        terrain_params(self.terrain, self.seed, self.terrain_overrides)  # types and ranges, before any mesh
 
     def command_vector(self) -> np.ndarray:
         return np.asarray(self.direction if self.direction is not None else COMMANDS[self.command], dtype=float)
 
     def make_terrain(self) -> Terrain:
-        return make_terrain(self.terrain, seed=self.seed, **self.terrain_overrides)
+        return Terrain(terrain_params(self.terrain, self.seed, self.terrain_overrides), name=self.terrain)
 
 
 @dataclass
@@ -164,6 +162,7 @@ class WalkingDiagram:
             offset += net.num_parameters
 
     def set_noise_seed(self, root_context: Context, seed: int) -> None:
+        check_seed("noise_seed", seed)
         for net in self.networks.values():
             net.set_noise_seed(net.GetMyMutableContextFromRoot(root_context), seed)
 

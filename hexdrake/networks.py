@@ -20,7 +20,6 @@ so one set of weights means the same thing for every leg.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import cast
 
@@ -31,6 +30,7 @@ from hexdrake.frames import quaternion_to_rpy
 from hexdrake.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
 from hexdrake.kinematics import analytic_inverse_kinematics
 from hexdrake.layout import Field, Layout
+from hexdrake.limits import MAX_HIDDEN_WIDTH, check_int, check_number, check_vector
 from hexdrake.signals import (
     GENERATOR_STATE,
     JOINT_STATE,
@@ -130,13 +130,18 @@ class NetworkConfig:
     lua_range: float = 0.8
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.observation_noise) and self.observation_noise >= 0):
-            raise ValueError(f"network.observation_noise: must be >= 0, got {self.observation_noise}")
+        check_number("network.observation_noise", self.observation_noise, 0.0, 1.0)
         for name in ("gp_hidden", "th_hidden", "lh_hidden", "lua_hidden"):
-            if any(int(w) <= 0 for w in getattr(self, name)):
-                raise ValueError(f"network.{name}: hidden widths must be positive integers")
-        if len(self.lh_range) != 2 or self.lh_range[0] >= self.lh_range[1]:
+            widths = getattr(self, name)
+            if not isinstance(widths, list) or len(widths) > 8:
+                raise ValueError(f"network.{name}: expected a list of at most 8 hidden widths, got {widths!r}")
+            for k, w in enumerate(widths):
+                check_int(f"network.{name}[{k}]", w, 1, MAX_HIDDEN_WIDTH)
+        check_number("network.th_range", self.th_range, 0.0, 0.5, low_open=True)
+        low, high = check_vector("network.lh_range", self.lh_range, 2, -0.5, 0.5)
+        if low >= high:
             raise ValueError(f"network.lh_range: expected [low, high] with low < high, got {self.lh_range}")
+        check_number("network.lua_range", self.lua_range, 0.0, 3.2, low_open=True)
 
 
 class PolicyNetwork(LeafSystem):
@@ -435,6 +440,23 @@ class EndToEndNetwork(PolicyNetwork):
 #: The networks by the key policies use (hexdrake.policies), with the system name the builder gives each.
 NETWORK_SYSTEM_NAMES: dict[str, str] = {"gp": "gp_network", "th": "th_network", "lh": "lh_network",
                                         "lua": "lua_network"}
+
+
+def network_sizes(kind: str, config: NetworkConfig) -> list[int]:
+    """Layer widths (input first) of network `kind`: what `make_network` builds, without building it."""
+    inputs_outputs = {"gp": (GP_OBSERVATION.size, 1), "th": (TH_OBSERVATION.size, 1), "lh": (LH_OBSERVATION.size, 1),
+                      "lua": (LUA_OBSERVATION.size, 18)}
+    if kind not in inputs_outputs:
+        raise ValueError(f"network: unknown kind {kind!r}; accepted values are {list(NETWORK_SYSTEM_NAMES)}")
+    n_in, n_out = inputs_outputs[kind]
+    return [n_in, *getattr(config, f"{kind}_hidden"), n_out]
+
+
+def policy_parameter_count(policy: str, config: NetworkConfig) -> int:
+    """The length of `policy`'s parameter vector theta (its networks' weights, hexdrake.policies order)."""
+    from hexdrake.policies import policy_spec
+
+    return sum(parameter_count(network_sizes(kind, config)) for kind in policy_spec(policy).networks)
 
 
 def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period: float) -> PolicyNetwork:

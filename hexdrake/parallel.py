@@ -25,7 +25,7 @@ import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING, Literal, cast
+from typing import TYPE_CHECKING, Literal, Protocol
 
 import numpy as np
 
@@ -217,36 +217,12 @@ class PoolRunner:
         self._workers = []
 
 
-class RayRunner:
-    """K Ray actors, each with its own episode cache (`address` None starts a local Ray)."""
+class Runner(Protocol):
+    """What the trainer needs of an episode runner (SerialRunner, PoolRunner, ray_backend.RayRunner)."""
 
-    def __init__(self, walk: WalkConfig, workers: int, address: str | None = None):
-        try:
-            import ray
-        except ImportError as exc:
-            raise RuntimeError("backend 'ray' needs the 'ray' package: pip install -e '.[ray]'") from exc
-        self.ray = ray
-        if not ray.is_initialized():
-            if address:
-                ray.init(address=address, log_to_driver=False)
-            else:
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
-        actor = ray.remote(max_restarts=3, max_task_retries=3)(EpisodeCache)
-        self.actors = [actor.remote(walk) for _ in range(workers)]
+    def map(self, tasks: Sequence[Task]) -> list[TaskResult]: ...
 
-    def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
-        from ray.util import ActorPool
-
-        pool = ActorPool(self.actors)
-        return [cast(TaskResult, r) for r in pool.map(lambda a, t: a.run.remote(t), list(tasks))]
-
-    def close(self) -> None:
-        for a in self.actors:
-            self.ray.kill(a)
-        self.actors = []
-
-
-Runner = SerialRunner | PoolRunner | RayRunner
+    def close(self) -> None: ...
 
 
 def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
@@ -255,6 +231,8 @@ def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
     if backend not in BACKENDS:
         raise ValueError(f"backend: {backend!r} is not one of {list(BACKENDS)}")
     if backend == "ray":
+        from hexdrake.ray_backend import RayRunner
+
         return RayRunner(walk, workers, ray_address)
     if ray_address is not None:
         raise ValueError("ray_address: only used with backend 'ray'")

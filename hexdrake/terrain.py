@@ -85,26 +85,44 @@ class TerrainParams:
     base_depth: float = 0.1
 
     def __post_init__(self) -> None:
+        from hexdrake.limits import (
+            MAX_TERRAIN_AREA,
+            MAX_TERRAIN_CELLS,
+            MAX_TERRAIN_POINTS,
+            check_int,
+            check_number,
+            check_seed,
+            check_vector,
+        )
+
         kinds = ("flat", "simplex", "rocks", "stairs")
         if self.kind not in kinds:
             raise ValueError(f"TerrainParams.kind: {self.kind!r} is not one of {list(kinds)}")
-        if len(self.size) != 2 or min(self.size) <= 0:
-            raise ValueError(f"TerrainParams.size: expected [length, width] > 0 m, got {self.size}")
-        if len(self.position) != 2:
-            raise ValueError(f"TerrainParams.position: expected [x, y] m, got {self.position}")
-        for name in ("scale", "point_density", "cell_size", "rock_step", "step_length", "corridor_width",
-                     "base_depth"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"TerrainParams.{name}: must be > 0, got {getattr(self, name)}")
-        for name in ("height", "point_noise", "start_pad_radius", "step_height", "wall_height"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"TerrainParams.{name}: must be >= 0, got {getattr(self, name)}")
-        if not -45.0 < self.slope < 45.0:
-            raise ValueError(f"TerrainParams.slope: must be in (-45, 45) deg, got {self.slope}")
-        if self.step_count < 0:
-            raise ValueError(f"TerrainParams.step_count: must be >= 0, got {self.step_count}")
-        if min(self.size) < 4 * self.cell_size:
+        length, width = check_vector("TerrainParams.size", self.size, 2, 0.05, 100.0)
+        check_vector("TerrainParams.position", self.position, 2, -100.0, 100.0)
+        for name, high in (("scale", 100.0), ("point_density", 1e6), ("cell_size", 1.0), ("rock_step", 1.0),
+                           ("step_length", 10.0), ("corridor_width", 100.0), ("base_depth", 10.0)):
+            check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high, low_open=True)
+        for name, high in (("height", 2.0), ("point_noise", 0.5), ("start_pad_radius", 10.0),
+                           ("step_height", 1.0), ("wall_height", 2.0)):
+            check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high)
+        check_number("TerrainParams.slope", self.slope, -45.0, 45.0, low_open=True, high_open=True)
+        check_number("TerrainParams.step_start", self.step_start, -100.0, 100.0)
+        check_int("TerrainParams.step_count", self.step_count, 0, 1000)
+        check_seed("TerrainParams.seed", self.seed)
+        if min(length, width) < 4 * self.cell_size:
             raise ValueError(f"TerrainParams.cell_size: {self.cell_size} m is too coarse for size {self.size}")
+        area = length * width
+        if area > MAX_TERRAIN_AREA:
+            raise ValueError(f"TerrainParams.size: {self.size} covers {area:g} m^2; at most {MAX_TERRAIN_AREA:g} m^2")
+        cells = (length / self.cell_size) * (width / self.cell_size)
+        if cells > MAX_TERRAIN_CELLS:
+            raise ValueError(f"TerrainParams.cell_size: {self.cell_size} m gives {cells:.3g} mesh cells on "
+                             f"{self.size}; at most {MAX_TERRAIN_CELLS:g} (a larger cell_size or a smaller size)")
+        points = self.point_density * area
+        if points > MAX_TERRAIN_POINTS:
+            raise ValueError(f"TerrainParams.point_density: {self.point_density:g} points/m^2 gives {points:.3g} "
+                             f"points on {area:g} m^2; at most {MAX_TERRAIN_POINTS:g}")
 
 
 def preset(name: str) -> TerrainParams:
@@ -121,15 +139,23 @@ def preset(name: str) -> TerrainParams:
     return presets[name]
 
 
+def terrain_params(name: str, seed: int = 0, overrides: dict | None = None,
+                   where: str = "terrain_overrides") -> TerrainParams:
+    """The checked TerrainParams of preset `name` with `seed` and `overrides` (types and ranges, before any mesh)."""
+    from hexdrake.config import load_dataclass
+    from hexdrake.limits import check_seed
+
+    check_seed("seed", seed)
+    params = preset(name)
+    data = {f.name: getattr(params, f.name) for f in dataclasses.fields(TerrainParams)}
+    data.update(overrides or {})
+    data["seed"] = seed
+    return load_dataclass(TerrainParams, data, where)
+
+
 def make_terrain(name: str, seed: int = 0, **overrides) -> Terrain:
     """Builds preset `name` with `seed` and any TerrainParams field overridden."""
-    params = preset(name)
-    fields = {f.name for f in dataclasses.fields(TerrainParams)}
-    unknown = sorted(set(overrides) - fields)
-    if unknown:
-        raise ValueError(f"make_terrain: unknown parameter(s) {unknown}; accepted are {sorted(fields)}")
-    params = dataclasses.replace(params, seed=seed, **overrides)
-    return Terrain(params, name=name)
+    return Terrain(terrain_params(name, seed, overrides), name=name)
 
 
 def _simplex(params: TerrainParams, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -410,7 +436,7 @@ def _skirt(border, z_base, xs, ys):
 # ------------------------------------------------------------------------ CLI
 def main(argv: list[str] | None = None) -> int:
     from hexdrake.cli import CliParser, fail
-    from hexdrake.files import atomic_writer
+    from hexdrake.files import atomic_writer, check_output_file
 
     parser = CliParser(prog="python -m hexdrake.terrain",
                        description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
@@ -427,6 +453,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.noise is not None:
         overrides["point_noise"] = args.noise
     try:
+        check_output_file(args.out, "--out", suffix=".obj")
+        if args.points is not None:
+            check_output_file(args.points, "--points", suffix=".npy")
         terrain = make_terrain(args.name, seed=args.seed, **overrides)
     except ValueError as exc:
         return fail(str(exc))

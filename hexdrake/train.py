@@ -27,11 +27,11 @@ seeds and writes a Meshcat HTML replay of the best held-out episode.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import dataclasses
 import io
 import logging
-import math
 import sys
 import time
 from collections.abc import Callable
@@ -44,9 +44,27 @@ from hexdrake.cli import CliParser, apply_walk_arguments, exits_2_on_bad_input, 
 from hexdrake.config import ConfigError, dump_yaml, load_yaml
 from hexdrake.diagram import WalkConfig
 from hexdrake.evaluator import Scores
-from hexdrake.files import atomic_savez, atomic_write_text, save_parameters
+from hexdrake.files import (
+    atomic_write_text,
+    check_output_dir,
+    make_dirs_undoably,
+    remove_created,
+    save_parameters,
+)
+from hexdrake.limits import (
+    MAX_EVALS,
+    MAX_GENERATIONS,
+    MAX_POPULATION,
+    MAX_WORKERS,
+    check_int,
+    check_number,
+    check_seed,
+    check_seeds,
+)
 from hexdrake.parallel import BACKENDS, Backend, Runner, Task, make_runner
 from hexdrake.policies import POLICY_NAMES
+from hexdrake.ray_backend import parse_ray_address
+from hexdrake.rundir import RESUMABLE_FIELDS, Checkpoint, RunDirectory, differences, result_yaml
 from hexdrake.terrain import PRESET_NAMES
 
 log = logging.getLogger("hexdrake.train")
@@ -89,19 +107,22 @@ class TrainConfig:
     walk: WalkConfig = field(default_factory=_default_training_walk)
 
     def __post_init__(self) -> None:
-        for name in ("generations", "population", "evals", "workers"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name}: must be >= 1, got {getattr(self, name)}")
-        if self.population < 2:
+        check_seed("search_seed", self.search_seed)
+        check_seeds("terrain_seeds", self.terrain_seeds)
+        check_seeds("heldout_seeds", self.heldout_seeds)
+        check_int("generations", self.generations, 1, MAX_GENERATIONS)
+        if isinstance(self.population, int) and not isinstance(self.population, bool) and self.population < 2:
             raise ValueError(f"population: must be >= 2 for CMA-ES, got {self.population}")
-        if not (math.isfinite(self.sigma) and self.sigma > 0):
-            raise ValueError(f"sigma: must be a finite number > 0, got {self.sigma}")
-        if not self.terrain_seeds:
-            raise ValueError("terrain_seeds: need at least one seed")
+        check_int("population", self.population, 2, MAX_POPULATION)
+        check_int("evals", self.evals, 1, MAX_EVALS)
+        check_int("workers", self.workers, 1, MAX_WORKERS)
+        check_number("sigma", self.sigma, 0.0, 10.0, low_open=True)
         if self.backend not in BACKENDS:
             raise ValueError(f"backend: {self.backend!r} is not one of {list(BACKENDS)}")
-        if self.ray_address is not None and self.backend != "ray":
-            raise ValueError("ray_address: only used with backend 'ray'")
+        if self.ray_address is not None:
+            if self.backend != "ray":
+                raise ValueError("ray_address: only used with backend 'ray'")
+            parse_ray_address(self.ray_address)
         if self.walk.policy == "sa":
             raise ValueError("policy: 'sa' has no parameters to train; choose one of "
                              f"{[p for p in POLICY_NAMES if p != 'sa']}")
@@ -131,6 +152,7 @@ class Trainer:
         self.config = config
         self.out = Path(out)
         self.out.mkdir(parents=True, exist_ok=True)
+        self.run_dir = RunDirectory(self.out)
         self.runner = runner
         self.progress = progress
         walking = build_walking_diagram(dataclasses.replace(config.walk, seed=config.terrain_seeds[0]))
@@ -142,6 +164,7 @@ class Trainer:
         self.optimizer = ng.optimizers.ParametrizedCMA(popsize=config.population)(
             parametrization=parametrization, budget=None, num_workers=config.population)
         self.config_yaml = dump_yaml(config)
+        self.result_yaml = result_yaml(config)
         self.history_z: list[np.ndarray] = []  # (J, n) per generation
         self.history_loss: list[np.ndarray] = []  # (J,)
         self.rows: list[dict] = []
@@ -154,13 +177,16 @@ class Trainer:
     # --------------------------------------------------------- checkpoints
     def resume(self) -> int:
         """Replays the checkpoint into the optimizer; returns the generations already done."""
-        path = self.out / "checkpoint.npz"
-        with np.load(path, allow_pickle=False) as data:
-            if str(data["config"]) != self.config_yaml:
-                raise ConfigError(f"{path}: the checkpoint was made with another configuration; "
-                                  "use a new --out directory or the same settings")
-            zs, losses = data["z"], data["loss"]
-            self.best_reward, self.best_theta = float(data["best_reward"]), data["best_theta"].copy()
+        path = self.run_dir.checkpoint_path
+        checkpoint = self.run_dir.load_checkpoint(self.config.population, len(self.theta0))
+        if checkpoint.result_yaml != self.result_yaml:
+            raise ConfigError(f"{path}: the checkpoint was made with other settings than {self.out / 'config.yaml'}; "
+                              "use a new --out directory")
+        if len(checkpoint.z) > self.config.generations:
+            raise ConfigError(f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for "
+                              f"{self.config.generations}")
+        zs, losses = checkpoint.z, checkpoint.loss
+        self.best_reward, self.best_theta = checkpoint.best_reward, checkpoint.best_theta.copy()
         for g in range(len(zs)):
             candidates = [self.optimizer.ask() for _ in range(self.config.population)]
             asked = np.array([c.value for c in candidates])
@@ -175,9 +201,8 @@ class Trainer:
         return len(zs)
 
     def _save(self) -> None:
-        atomic_savez(self.out / "checkpoint.npz", z=np.array(self.history_z), loss=np.array(self.history_loss),
-                     config=np.array(self.config_yaml), best_reward=np.array(self.best_reward),
-                     best_theta=self.best_theta)
+        self.run_dir.save_checkpoint(Checkpoint(np.array(self.history_z), np.array(self.history_loss),
+                                                self.result_yaml, self.best_reward, self.best_theta))
         save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
                         self.best_reward)
         buffer = io.StringIO()
@@ -288,47 +313,78 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-def resolve_config(args: argparse.Namespace) -> TrainConfig:
-    """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
-    config = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
+def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) -> TrainConfig:
+    """`base` (default: the --config file, or the defaults) with the flags applied; raises ConfigError/ValueError."""
+    if base is None:
+        base = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
     changes: dict = {name: getattr(args, name) for name in ("search_seed", "terrain_seeds", "generations",
                                                             "population", "evals", "workers", "backend",
                                                             "ray_address")
                      if getattr(args, name) is not None}
-    changes["walk"] = apply_walk_arguments(config.walk, args)
-    return dataclasses.replace(config, **changes)
+    changes["walk"] = apply_walk_arguments(base.walk, args)
+    return dataclasses.replace(base, **changes)
+
+
+def resume_config(args: argparse.Namespace, out: Path) -> TrainConfig:
+    """The run's own config.yaml, with the flags given with --resume, which must agree with it."""
+    stored_path = out / "config.yaml"
+    if not stored_path.is_file():
+        raise ConfigError(f"--resume: {out} holds no run (no config.yaml)")
+    stored = load_yaml(TrainConfig, stored_path)
+    requested = resolve_config(args, base=load_yaml(TrainConfig, args.config) if args.config else stored)
+    conflicts = differences(stored, requested, ignore=RESUMABLE_FIELDS)
+    if conflicts:
+        field, was, asked = conflicts[0]
+        raise ConfigError(f"--resume: {field} is {was!r} in {stored_path} but {asked!r} was asked; a resumed run "
+                          f"keeps its settings (only {', '.join(RESUMABLE_FIELDS)} may change)")
+    return requested
 
 
 @exits_2_on_bad_input
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)
-    config = resolve_config(args)
-    out = args.out or Path("runs") / f"{config.policy}_{config.terrain}_s{config.search_seed}"
+    flags_config = resolve_config(args)
+    out = args.out or Path("runs") / f"{flags_config.policy}_{flags_config.terrain}_s{flags_config.search_seed}"
+    check_output_dir(out, "--out")
     checkpoint = out / "checkpoint.npz"
-    if checkpoint.exists() and not args.resume:
-        return fail(f"{out} already holds a run; pass --resume to continue it or choose another --out")
-    if args.resume and not checkpoint.exists():
-        return fail(f"--resume: no checkpoint in {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    if args.resume:
+        if not checkpoint.exists():
+            return fail(f"--resume: no checkpoint in {out}")
+        config = resume_config(args, out)
+    else:
+        if checkpoint.exists():
+            return fail(f"{out} already holds a run; pass --resume to continue it or choose another --out")
+        config = flags_config
 
-    runner = config.make_runner()
+    created = make_dirs_undoably(out)
+    run_dir = RunDirectory(out)
+    started = False
     try:
-        trainer = Trainer(config, out, runner)
-        start = 0
-        if args.resume:
-            try:
-                start = trainer.resume()
-            except (ConfigError, RuntimeError) as exc:
-                return fail(str(exc))
-        else:
-            atomic_write_text(out / "config.yaml", trainer.config_yaml)
-        t0 = time.perf_counter()
-        trainer.run(start)
-        print(f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} "
-              f"after {config.generations} generations ({time.perf_counter() - t0:.0f} s) -> {out / 'best.npz'}")
+        run_dir.lock()
+        runner = config.make_runner()
+        try:
+            trainer = Trainer(config, out, runner)
+            start = trainer.resume() if args.resume else 0
+            if not args.resume:
+                atomic_write_text(out / "config.yaml", trainer.config_yaml)
+            started = True
+            t0 = time.perf_counter()
+            trainer.run(start)
+            print(f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} after "
+                  f"{config.generations} generations ({time.perf_counter() - t0:.0f} s) -> {out / 'best.npz'}")
+        finally:
+            runner.close()
+    except BaseException:
+        if not started:  # a failed start leaves nothing behind
+            run_dir.unlock()
+            if not args.resume:
+                with contextlib.suppress(OSError):
+                    (out / "config.yaml").unlink(missing_ok=True)
+            remove_created(created)
+        raise
     finally:
-        runner.close()
+        run_dir.unlock()
     if args.no_compare:
         return 0
     candidates = {"best.npz": trainer.best_theta}

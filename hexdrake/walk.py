@@ -19,7 +19,8 @@ from pathlib import Path
 from hexdrake.cli import CliParser, add_walk_arguments, apply_walk_arguments, exits_2_on_bad_input, fail
 from hexdrake.config import load_yaml
 from hexdrake.diagram import WalkConfig
-from hexdrake.files import load_parameters
+from hexdrake.files import check_output_file, load_parameters
+from hexdrake.limits import check_seed
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -45,23 +46,33 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     config = resolve_config(args)
-    if args.record is not None and args.record.suffix.lower() != ".html":
-        return fail(f"--record: expected a .html path, got {args.record}")
+    check_seed("--noise-seed", args.noise_seed)
+    if args.record is not None:
+        check_output_file(args.record, "--record", suffix=".html")
+    stored = None
+    if args.params is not None:
+        from hexdrake.networks import policy_parameter_count
+
+        try:
+            stored = load_parameters(args.params, policy=config.policy,
+                                     expected_size=policy_parameter_count(config.policy, config.network))
+        except ValueError as exc:
+            return fail(f"--params: {exc}")
 
     from hexdrake.diagram import build_walking_diagram
     from hexdrake.episode import Episode
     from hexdrake.replay import start_meshcat, write_replay
 
-    meshcat = start_meshcat(args.meshcat_host) if (args.meshcat or args.record) else None
+    meshcat = start_meshcat(args.meshcat_host if args.meshcat else "localhost") if (args.meshcat or args.record) \
+        else None
     if meshcat is not None and args.meshcat and not args.json:
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        if args.meshcat_host not in ("localhost", "127.0.0.1", "::1"):
+            print(f"warning: Meshcat listens on {args.meshcat_host!r}, not only on this machine "
+                  f"(port {meshcat.port()})", file=sys.stderr)
     walking = build_walking_diagram(config, meshcat=meshcat)
     episode = Episode(walking)
-    if args.params is not None:
-        try:
-            stored = load_parameters(args.params, policy=config.policy, expected_size=walking.num_parameters)
-        except ValueError as exc:
-            return fail(f"--params: {exc}")
+    if stored is not None:
         episode.set_parameters(stored["theta"])
     if args.record is not None:
         walking.visualizer.StartRecording()
