@@ -150,7 +150,10 @@ class WalkingDiagram:
 
     def set_parameters(self, root_context: Context, theta: np.ndarray) -> None:
         """Writes theta (layout: hexdrake.policies) into the networks' numeric parameters."""
-        theta = np.asarray(theta, dtype=float)
+        theta = np.asarray(theta)
+        if theta.dtype.kind not in "fiu":
+            raise ValueError(f"parameters: expected real numbers, got dtype {theta.dtype}")
+        theta = theta.astype(float)
         if theta.shape != (self.num_parameters,):
             raise ValueError(f"policy {self.config.policy!r} has {self.num_parameters} parameters, "
                              f"got a vector of shape {theta.shape}")

@@ -86,8 +86,8 @@ class EpisodeCache:
             episode = self.episode(task.terrain_seed)
             episode.set_parameters(task.theta)
             result = episode.run(noise_seed=task.noise_seed)
-        except (RuntimeError, ValueError) as exc:
-            return TaskResult.failed(str(exc))
+        except (RuntimeError, ValueError, SystemExit) as exc:  # Drake reports some failed checks as SystemExit
+            return TaskResult.failed(str(exc) or type(exc).__name__)
         sums = np.asarray(result.episode_sums, dtype=float)
         if result.termination is Termination.ERROR:
             return TaskResult.failed(result.error)

@@ -139,7 +139,9 @@ class RayRunner:
             else:
                 log.warning(LISTEN_WARNING)
                 self.watchdog = start_watchdog()
-                ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+                # "local": a new instance, never a cluster that `ray start` left on this machine (which ray.init()
+                # without an address would join).
+                ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False)
         actor = ray.remote(max_restarts=3, max_task_retries=3)(EpisodeCache)
         self.actors: list[Any] = [actor.remote(walk) for _ in range(workers)]
 

@@ -456,7 +456,7 @@ def main(argv: list[str] | None = None) -> int:
         check_output_file(args.out, "--out", suffix=".obj")
         if args.points is not None:
             check_output_file(args.points, "--points", suffix=".npy")
-        terrain = make_terrain(args.name, seed=args.seed, **overrides)
+        terrain = Terrain(terrain_params(args.name, args.seed, overrides, where="terrain"), name=args.name)
     except ValueError as exc:
         return fail(str(exc))
     terrain.save_obj(args.out)

@@ -69,6 +69,10 @@ from hexdrake.terrain import PRESET_NAMES
 
 log = logging.getLogger("hexdrake.train")
 
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (every episode of a generation failed)."""
+
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
 #: Search scale per network: a unit step in z moves theta by this much.
@@ -232,6 +236,9 @@ class Trainer:
                     tasks.append(Task(theta, terrain_seed, noise_seed))
                     owner.append(k)
         results = self.runner.map(tasks)
+        if not any(r.ok for r in results):
+            raise TrainingError(f"generation {generation + 1}: every episode failed ({results[0].error}); "
+                                "the setup cannot be simulated")
         rewards = np.empty(len(thetas))
         for k in range(len(thetas)):
             mine = [r for r, o in zip(results, owner) if o == k]
@@ -370,7 +377,11 @@ def main(argv: list[str] | None = None) -> int:
                 atomic_write_text(out / "config.yaml", trainer.config_yaml)
             started = True
             t0 = time.perf_counter()
-            trainer.run(start)
+            try:
+                trainer.run(start)
+            except TrainingError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 1
             print(f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} after "
                   f"{config.generations} generations ({time.perf_counter() - t0:.0f} s) -> {out / 'best.npz'}")
         finally:
