@@ -162,9 +162,9 @@ def test_training_on_a_two_node_ray_cluster_gives_the_serial_numbers(tmp_path):
                 time.sleep(0.5)
         nodes.append(subprocess.Popen([str(ray_cli), "start", "--address", address, *common],
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        count = ("import ray, time\nray.init(address=%r, log_to_driver=False)\nfor _ in range(60):\n"
+        count = (f"import ray, time\nray.init(address={address!r}, log_to_driver=False)\nfor _ in range(60):\n"
                  "    alive = sum(n['Alive'] for n in ray.nodes())\n    if alive >= 2: break\n    time.sleep(0.5)\n"
-                 "print(alive)" % address)
+                 "print(alive)")
         nodes_alive = subprocess.run([sys.executable, "-c", count], capture_output=True, text=True, timeout=120)
         assert nodes_alive.stdout.strip() == "2", nodes_alive.stderr[-2000:]
         on_ray = subprocess.run(_train_args(tmp_path / "ray", "--generations", "2", "--workers", "2", "--backend",
