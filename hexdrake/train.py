@@ -179,16 +179,11 @@ class Trainer:
         return self.theta0 + self.scale * z
 
     # --------------------------------------------------------- checkpoints
-    def resume(self) -> int:
-        """Replays the checkpoint into the optimizer; returns the generations already done."""
+    def resume(self, checkpoint: Checkpoint | None = None) -> int:
+        """Replays the checkpoint (default: the run directory's) into the optimizer; returns the generations done."""
         path = self.run_dir.checkpoint_path
-        checkpoint = self.run_dir.load_checkpoint(self.config.population, len(self.theta0))
-        if checkpoint.result_yaml != self.result_yaml:
-            raise ConfigError(f"{path}: the checkpoint was made with other settings than {self.out / 'config.yaml'}; "
-                              "use a new --out directory")
-        if len(checkpoint.z) > self.config.generations:
-            raise ConfigError(f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for "
-                              f"{self.config.generations}")
+        if checkpoint is None:
+            checkpoint = load_checked_checkpoint(self.config, self.run_dir)
         zs, losses = checkpoint.z, checkpoint.loss
         self.best_reward, self.best_theta = checkpoint.best_reward, checkpoint.best_theta.copy()
         for g in range(len(zs)):
@@ -347,6 +342,21 @@ def resume_config(args: argparse.Namespace, out: Path) -> TrainConfig:
     return requested
 
 
+def load_checked_checkpoint(config: TrainConfig, run_dir: RunDirectory) -> Checkpoint:
+    """The run directory's checkpoint, checked against `config` (shapes, settings, generations)."""
+    from hexdrake.networks import policy_parameter_count
+
+    path = run_dir.checkpoint_path
+    checkpoint = run_dir.load_checkpoint(config.population, policy_parameter_count(config.policy, config.walk.network))
+    if checkpoint.result_yaml != result_yaml(config):
+        raise ConfigError(f"{path}: the checkpoint was made with other settings than {run_dir.config_path}; "
+                          "use a new --out directory")
+    if len(checkpoint.z) > config.generations:
+        raise ConfigError(f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for "
+                          f"{config.generations}")
+    return checkpoint
+
+
 @exits_2_on_bad_input
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -355,10 +365,12 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("runs") / f"{flags_config.policy}_{flags_config.terrain}_s{flags_config.search_seed}"
     check_output_dir(out, "--out")
     checkpoint = out / "checkpoint.npz"
+    resumed = None
     if args.resume:
         if not checkpoint.exists():
             return fail(f"--resume: no checkpoint in {out}")
         config = resume_config(args, out)
+        resumed = load_checked_checkpoint(config, RunDirectory(out))
     else:
         if checkpoint.exists():
             return fail(f"{out} already holds a run; pass --resume to continue it or choose another --out")
@@ -372,7 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         runner = config.make_runner()
         try:
             trainer = Trainer(config, out, runner)
-            start = trainer.resume() if args.resume else 0
+            start = trainer.resume(resumed) if args.resume else 0
             if not args.resume:
                 atomic_write_text(out / "config.yaml", trainer.config_yaml)
             started = True

@@ -64,6 +64,7 @@ def test_bullet_block_has_the_engine_neutral_ports_and_resets_cleanly():
     assert force.sum() > 0.8 * walking.config.robot.total_mass * 9.81
 
 
+@pytest.mark.slow
 def test_walk_cli_on_bullet_and_refusals():
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "bullet",
                           "--seconds", "2", "--json"], capture_output=True, text=True)
@@ -75,6 +76,7 @@ def test_walk_cli_on_bullet_and_refusals():
         build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
 
 
+@pytest.mark.slow
 def test_compare_cli_writes_table_csv_and_plot(tmp_path):
     out = tmp_path / "cmp"
     run = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--policies", "sa", "--terrains", "flat",

@@ -137,11 +137,11 @@ def test_terrain_mesh_is_valid_for_drake_rigid_hydroelastic(tmp_path):
 
 @pytest.mark.parametrize("overrides, message", [
     ({"size": [-1.0, 2.0]}, "TerrainParams.size"),
-    ({"point_density": 0.0}, "TerrainParams.point_density: must be > 0"),
+    ({"point_density": 0.0}, r"TerrainParams.point_density: must be a finite number in \(0, 1e\+06\]"),
     ({"cell_size": 0.0}, "TerrainParams.cell_size"),
-    ({"slope": 60.0}, r"TerrainParams.slope: must be in \(-45, 45\)"),
+    ({"slope": 60.0}, r"TerrainParams.slope: must be a finite number in \(-45, 45\)"),
     ({"step_count": -2}, "TerrainParams.step_count"),
-    ({"bogus": 1}, "unknown parameter"),
+    ({"bogus": 1}, r"unknown field\(s\) \['bogus'\]"),
 ])
 def test_bad_terrain_input_is_refused(overrides, message):
     with pytest.raises(ValueError, match=message):
