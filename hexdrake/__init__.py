@@ -10,8 +10,10 @@ The layout of the package is its architecture:
                 networks (GP, TH, LH, LUA), policies (the six variants)
   scoring       evaluator (Eq. 2.26-2.29), contact_stats (engine-neutral contact statistics)
   diagram       diagram (WalkConfig, the one builder), episode (reset, simulate, terminate)
-  learning      train (CMA-ES, TrainConfig), parallel (episode runners: serial, process pool, Ray)
-  edges         config (typed YAML), files (atomic writes, parameter files), cli, replay (Meshcat), walk, compare
+  learning      train (CMA-ES, TrainConfig), rundir (lock, checkpoint, resume), parallel (episode runners:
+                serial, process pool), ray_backend (Ray actors and their watchdog)
+  edges         limits (validation and caps), config (typed YAML), files (atomic writes, checked .npz files),
+                cli, replay (Meshcat), walk, compare
 
 The public API is importable from here; importing `hexdrake` loads nothing heavy
 until a name is used.
