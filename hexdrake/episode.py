@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 
 from hexdrake.diagram import WalkingDiagram
-from hexdrake.evaluator import Scores
+from hexdrake.evaluator import Scores, planned_samples
 from hexdrake.frames import quaternion_to_rpy, wrap_angle
 from hexdrake.signals import TORSO_STATE, eval_vector
 
@@ -128,7 +128,7 @@ class Episode:
         sim_t = self.context.get_time()
         end = eval_vector(self._torso_port, self.context)
         sums = eval_vector(self._sums_port, self.context).copy()
-        scores = Scores.from_sums(sums)
+        scores = Scores.from_sums(sums, planned_samples(seconds, self.walking.config.generator.period))
         return EpisodeResult(
             displacement_xy=[float(end[0] - start_state[0]), float(end[1] - start_state[1])],
             yaw_change=float(yaw_total),

@@ -11,6 +11,10 @@ with v, w the torso's linear and angular velocity in W and tau the 18
 actuation torques from the physics block. Over E evaluation iterations:
 
     D   = sum_i d_i / (S E)                                     (Eq. 2.26, m per step)
+
+S is the configured number of samples of an episode (`planned_samples`),
+not the number an episode that fell early actually took: a fall keeps the
+distance it made, over the full S, as Eq. 2.26 divides by S.
     S_d = -(1/D) sum_i acc_sum_i / (S E) = -sum_i acc_sum_i / sum_i d_i
     P_d =  (1/D) sum_i power_sum_i / (S E) = sum_i power_sum_i / sum_i d_i
 
@@ -60,23 +64,35 @@ class Scores:
     S_d: float
     P_d: float
     distance: float  # mean d_i, m
-    steps: int  # S
+    steps: int  # S, the configured number of samples per episode
 
     @staticmethod
-    def from_sums(sums: list[np.ndarray] | np.ndarray) -> Scores:
+    def from_sums(sums: list[np.ndarray] | np.ndarray, planned_samples: int) -> Scores:
+        """Scores of E episodes' sums; S is the configured samples per episode (`planned_samples`, Eq. 2.26).
+
+        An episode that ended early (a fall) keeps the distance it made, spread over the full S, so
+        falling never raises D: D is distance per *planned* step.
+        """
+        if planned_samples < 1:
+            raise ValueError(f"planned_samples: must be >= 1, got {planned_samples}")
         sums = np.atleast_2d(np.asarray(sums, dtype=float))
         E_ = EPISODE_SUMS
-        d, acc, power, steps = (sums[:, E_.index(n)] for n in ("d", "acc_sum", "power_sum", "samples"))
-        S = float(steps.mean()) if len(steps) else 0.0
+        d, acc, power = (sums[:, E_.index(n)] for n in ("d", "acc_sum", "power_sum"))
+        S = float(planned_samples)
         E = len(sums)
         total_d = float(d.sum())
-        D = total_d / (S * E) if S > 0 else 0.0
+        D = total_d / (S * E) if E > 0 else 0.0
         if total_d > 0:
             S_d = -float(acc.sum()) / total_d
             P_d = float(power.sum()) / total_d
         else:
             S_d = P_d = float("nan")
-        return Scores(D=D, S_d=S_d, P_d=P_d, distance=total_d / E, steps=int(round(S)))
+        return Scores(D=D, S_d=S_d, P_d=P_d, distance=total_d / E if E else 0.0, steps=planned_samples)
+
+
+def planned_samples(seconds: float, period: float) -> int:
+    """S of Eq. 2.26: the evaluator samples a full episode of `seconds` takes at one sample per `period`."""
+    return max(1, int(round(seconds / period)))
 
 
 class Evaluator(LeafSystem):

@@ -52,6 +52,14 @@ def quaternion_to_rpy(quat_wxyz: np.ndarray) -> tuple[float, float, float]:
     return roll, pitch, yaw
 
 
+def quaternion_to_rotation(quat_wxyz: np.ndarray) -> np.ndarray:
+    """R_WB of a unit quaternion [w, x, y, z]."""
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
 def quaternion_yaw(quat_wxyz: np.ndarray) -> float:
     """Yaw rad of a unit quaternion [w, x, y, z] (the third angle of `quaternion_to_rpy`)."""
     w, x, y, z = (float(v) for v in quat_wxyz)

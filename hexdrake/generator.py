@@ -11,6 +11,7 @@ Ports (sizes, units and frames from hexdrake.signals)
     leg_lift_offset (6)      m, h_i of Eq. 2.2 per leg.
     heightmap                abstract `Heightmap`.
     torso_state (13)         measured, TORSO_STATE.
+    joint_state (36)         measured, JOINT_STATE (read with feedback "joint_fk").
   outputs
     joint_position_target (18)  rad, leg-major.
     generator_state (93)        the whole discrete state, GENERATOR_STATE.
@@ -24,7 +25,7 @@ from __future__ import annotations
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
 from hexdrake.hexapod import HexapodParams
-from hexdrake.movement import GeneratorConfig, generator_step, initial_state
+from hexdrake.movement import GeneratorConfig, generator_step, initial_state, turn_directions_B
 from hexdrake.signals import GENERATOR_STATE, declare_input, declare_output, eval_heightmap, eval_vector
 
 #: Extra outputs: (port name, GENERATOR_STATE field).
@@ -41,12 +42,14 @@ class MovementGenerator(LeafSystem):
         self.params = params
         self.config = config
         self._centers_B = params.range_centers_B()
+        self._turn_dirs_B = turn_directions_B(params)
         self.command_port = declare_input(self, "command")
         self.gait_phase_port = declare_input(self, "gait_phase")
         self.torso_height_offset_port = declare_input(self, "torso_height_offset")
         self.leg_lift_offset_port = declare_input(self, "leg_lift_offset")
         self.heightmap_port = declare_input(self, "heightmap")
         self.torso_state_port = declare_input(self, "torso_state")
+        self.joint_state_port = declare_input(self, "joint_state")  # used by feedback "joint_fk"
         self._state_index = self.DeclareDiscreteState(initial_state(params, 0.0))
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         self.generator_state_port = self.DeclareStateOutputPort("generator_state", self._state_index)
@@ -79,5 +82,7 @@ class MovementGenerator(LeafSystem):
             eval_heightmap(self.heightmap_port, context),
             eval_vector(self.torso_state_port, context),
             self._centers_B,
+            self._turn_dirs_B,
+            eval_vector(self.joint_state_port, context) if self.config.feedback == "joint_fk" else None,
         )
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

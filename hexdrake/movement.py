@@ -10,9 +10,9 @@ and settings only (no Drake), so it can be tested on fixed inputs:
                              move rigidly with it (posture is not disturbed);
   2. `command_in_world`      the control input (Table 2.1) in W;
   3. `foot_targets`          targets t_i on the range edge in each range
-                             centre's moving direction (Eq. 2.3, Eq. 2.4-2.5;
-                             a planar direction plus turn uses the direction
-                             each range centre moves in), z from the heightmap;
+                             centre's moving direction: d for a planar command
+                             (Eq. 2.3), w = (J_coxa - c) x z for a turn (Eq.
+                             2.4-2.5), their sum for both; z from the heightmap;
   4. `tilt_toward_normal`    surface normal of the targets (Eq. 2.6-2.7) ->
                              torso pitch and roll, rate limited;
   5. `stuck_legs`            Section 2.1.4: stance, at the edge of the range,
@@ -39,16 +39,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from hexdrake.frames import quaternion_yaw, rot_z, rpy_to_rotation, wrap_angle
+from hexdrake.frames import quaternion_to_rotation, quaternion_yaw, rot_z, rpy_to_rotation, wrap_angle
 from hexdrake.heightmap import Heightmap
 from hexdrake.hexapod import POLYGON_ORDER, HexapodParams
-from hexdrake.kinematics import analytic_inverse_kinematics
-from hexdrake.signals import GENERATOR_STATE, TORSO_STATE
+from hexdrake.kinematics import analytic_inverse_kinematics, forward_kinematics
+from hexdrake.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE
 
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
+LIFT_TERRAIN: tuple[str, ...] = ("lift_off", "under_foot", "path_max")
+FEEDBACK: tuple[str, ...] = ("registration", "joint_fk")
 
 
 @dataclass
@@ -69,6 +72,22 @@ class GeneratorConfig:
     registration_gain: fraction of the plan-to-measured planar pose error
       removed per step (0 = open loop).
     tile_size: m, heightmap tile size.
+    feedback: how the plan follows the robot (the slip feedback):
+      "registration" the plan's planar pose is pulled toward the measured
+                     torso by `registration_gain` per step, the commanded feet
+                     move rigidly with it (the default, chosen by measurement:
+                     docs/fidelity.md);
+      "joint_fk"     Algorithm 2 line 1: every step the feet are computed from
+                     the measured joint angles by forward kinematics in the
+                     measured torso pose, and the planar pose is the measured one.
+    lift_terrain: which terrain height h_t the Eq. 2.2 lift height uses:
+      "lift_off"   sampled under the foot when the swing starts and held (the
+                   default; Eq. 2.2 read literally);
+      "under_foot" sampled under the moving foot at every step, and the foot
+                   rises before it moves on whenever it is below that height
+                   (Algorithm 2's per-step "foot height < required" check);
+      "path_max"   as "under_foot", with h_t the highest heightmap point on the
+                   straight path from the foot to its target.
     """
 
     period: float = 0.02
@@ -83,6 +102,8 @@ class GeneratorConfig:
     edge_margin: float = 0.002
     registration_gain: float = 0.1
     tile_size: float = 0.03
+    feedback: Literal["registration", "joint_fk"] = "registration"
+    lift_terrain: Literal["lift_off", "under_foot", "path_max"] = "lift_off"
 
     def __post_init__(self) -> None:
         if not 0 < self.period <= 0.1:
@@ -98,6 +119,10 @@ class GeneratorConfig:
             raise ValueError(f"generator.edge_margin: must be a finite number >= 0, got {self.edge_margin}")
         if not 0 <= self.registration_gain <= 1:
             raise ValueError(f"generator.registration_gain: must be in [0, 1], got {self.registration_gain}")
+        if self.feedback not in FEEDBACK:
+            raise ValueError(f"generator.feedback: {self.feedback!r} is not one of {list(FEEDBACK)}")
+        if self.lift_terrain not in LIFT_TERRAIN:
+            raise ValueError(f"generator.lift_terrain: {self.lift_terrain!r} is not one of {list(LIFT_TERRAIN)}")
 
 
 @dataclass
@@ -145,6 +170,22 @@ def register_to_measured(pose: PlanarPose, feet_W: np.ndarray, torso_state: np.n
     pose.x, pose.y, pose.yaw = pose.x + ddx, pose.y + ddy, pose.yaw + dyaw
 
 
+def feet_from_joints(params: HexapodParams, joint_state: np.ndarray, torso_state: np.ndarray) -> np.ndarray:
+    """(6, 3) foot points in W from the measured joint angles (FK, Eq. 2.8-2.10) and the measured torso pose."""
+    feet_B = forward_kinematics(params, joint_state[JOINT_STATE.q].reshape(6, 3))
+    R_WB = quaternion_to_rotation(torso_state[TORSO_STATE.quat_WB])
+    return feet_B @ R_WB.T + torso_state[TORSO_STATE.p_WB]
+
+
+def follow_measured_joints(pose: PlanarPose, feet_W: np.ndarray, joint_state: np.ndarray,
+                           torso_state: np.ndarray, params: HexapodParams) -> None:
+    """Stage 1 with feedback "joint_fk", in place: feet from FK of the measured joints, planar pose measured."""
+    feet_W[:] = feet_from_joints(params, joint_state, torso_state)
+    p_measured = torso_state[TORSO_STATE.p_WB]
+    pose.x, pose.y = float(p_measured[0]), float(p_measured[1])
+    pose.yaw = pose.yaw + wrap_angle(quaternion_yaw(torso_state[TORSO_STATE.quat_WB]) - pose.yaw)
+
+
 def command_in_world(command: np.ndarray, yaw: float) -> tuple[np.ndarray, float]:
     """Stage 2: the planar direction d_W (2,) in W (abs(d) <= 1) and the turn in [-1, 1] of a Table 2.1 input."""
     dx, dy = float(command[0]), float(command[1])
@@ -163,12 +204,23 @@ def range_centers_W(centers_B: np.ndarray, x: float, y: float, yaw: float) -> np
                             y + sy * centers_B[:, 0] + cy * centers_B[:, 1]])
 
 
-def range_center_motion(centers_xy: np.ndarray, x: float, y: float, d_W: np.ndarray,
+def turn_directions_B(params: HexapodParams) -> np.ndarray:
+    """(6, 2) unit xy of w = (J_coxa - c) x z_world (Eq. 2.4) in B: where a range centre moves when turning left."""
+    J = np.asarray(params.coxa_positions, dtype=float)[:, :2]
+    c = params.range_centers_B()[:, :2]
+    w = np.column_stack([J[:, 1] - c[:, 1], -(J[:, 0] - c[:, 0])])
+    return w / np.maximum(np.hypot(w[:, 0], w[:, 1]), 1e-12)[:, None]
+
+
+def range_center_motion(turn_dirs_B: np.ndarray, yaw: float, d_W: np.ndarray,
                         turn: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """How each range centre moves under the command: (motion (6,2), unit direction (6,2), moving (6,) bool)."""
-    radial = centers_xy - (x, y)
-    radial_norm = np.maximum(np.hypot(radial[:, 0], radial[:, 1]), 1e-9)
-    tangential = np.column_stack([-radial[:, 1], radial[:, 0]]) / radial_norm[:, None]
+    """How each range centre moves under the command: (motion (6,2), unit direction (6,2), moving (6,) bool).
+
+    motion = d + turn * w/|w| (Eq. 2.3 and Eq. 2.4-2.5; a planar direction and a turn together add).
+    """
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    tangential = np.column_stack([cy * turn_dirs_B[:, 0] - sy * turn_dirs_B[:, 1],
+                                  sy * turn_dirs_B[:, 0] + cy * turn_dirs_B[:, 1]])
     motion = d_W[None, :] + turn * tangential
     motion_norm = np.hypot(motion[:, 0], motion[:, 1])
     moving = motion_norm > 1e-9
@@ -243,7 +295,14 @@ def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_
     starting = commanded_swing & ~(phase > 0.5)
     subphase = np.where(starting, SWING_LIFT, subphase)
     ground_under = heightmap.sample(feet_W[:, :2])
-    lift_ground = np.where(starting, ground_under, lift_ground)
+    per_step = config.lift_terrain != "lift_off"
+    if config.lift_terrain == "lift_off":
+        lift_ground = np.where(starting, ground_under, lift_ground)
+    elif config.lift_terrain == "under_foot":
+        lift_ground = np.where(commanded_swing, ground_under, lift_ground)
+    else:
+        lift_ground = np.where(commanded_swing, highest_on_path(heightmap, feet_W[:, :2], targets_W[:, :2]),
+                               lift_ground)
     phase = commanded_swing.astype(float)
     swing_step = config.speed * config.swing_speed * config.period
     lift_step = config.speed * config.lift_speed * config.period
@@ -255,6 +314,10 @@ def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_
                 foot[2] = min(foot[2] + lift_step, max(lift_height[i], foot[2]))
                 if foot[2] >= lift_height[i] - 1e-9:
                     subphase[i] = SWING_TRANSLATE
+            elif per_step and subphase[i] == SWING_TRANSLATE and foot[2] < lift_height[i] - 1e-9:
+                # Algorithm 2: below the required height, rise before moving on.
+                foot[2] = min(foot[2] + lift_step, lift_height[i])
+                continue
             if subphase[i] >= SWING_TRANSLATE:
                 dxy = targets_W[i, :2] - foot[:2]
                 dist_xy = math.hypot(dxy[0], dxy[1])
@@ -272,6 +335,15 @@ def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_
             ground = ground_under[i] + foot_r
             foot[2] += _clamp(ground - foot[2], -swing_step, swing_step)
     return phase, subphase, lift_ground
+
+
+def highest_on_path(heightmap: Heightmap, start_xy: np.ndarray, end_xy: np.ndarray) -> np.ndarray:
+    """(6,) the highest heightmap value on each straight segment start -> end, sampled every half tile."""
+    length = np.hypot(*(end_xy - start_xy).T)
+    count = int(np.ceil(length.max() / (0.5 * heightmap.tile_size))) + 1
+    s = np.linspace(0.0, 1.0, max(count, 2))
+    points = start_xy[:, None, :] + s[None, :, None] * (end_xy - start_xy)[:, None, :]
+    return heightmap.sample(points.reshape(-1, 2)).reshape(len(start_xy), -1).max(axis=1)
 
 
 def clamp_to_range(feet_W: np.ndarray, centers_xy: np.ndarray, radius: float) -> None:
@@ -311,18 +383,29 @@ def initial_state(params: HexapodParams, ground: float,
 
 def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray, command: np.ndarray,
                    gait_phase: np.ndarray, torso_height_offset: float, leg_lift_offset: np.ndarray,
-                   heightmap: Heightmap, torso_state: np.ndarray, centers_B: np.ndarray | None = None) -> np.ndarray:
-    """One generator step (Algorithm 1): the next GENERATOR_STATE from the state and the inputs."""
+                   heightmap: Heightmap, torso_state: np.ndarray, centers_B: np.ndarray | None = None,
+                   turn_dirs_B: np.ndarray | None = None, joint_state: np.ndarray | None = None) -> np.ndarray:
+    """One generator step (Algorithm 1): the next GENERATOR_STATE from the state and the inputs.
+
+    `centers_B` and `turn_dirs_B` (range centres and Eq. 2.4 directions in B) are derived from `params`
+    when not given; the LeafSystem passes them precomputed. `joint_state` is needed by feedback "joint_fk".
+    """
     L = GENERATOR_STATE
     centers_B = params.range_centers_B() if centers_B is None else centers_B
+    turn_dirs_B = turn_directions_B(params) if turn_dirs_B is None else turn_dirs_B
     radius = params.range_radius
     pose = PlanarPose(*x[L.torso_plan].tolist())
     feet = x[L.feet].reshape(6, 3).copy()
 
-    register_to_measured(pose, feet, torso_state, config.registration_gain)
+    if config.feedback == "joint_fk":
+        if joint_state is None:
+            raise ValueError("generator.feedback 'joint_fk' needs the measured joint_state")
+        follow_measured_joints(pose, feet, joint_state, torso_state, params)
+    else:
+        register_to_measured(pose, feet, torso_state, config.registration_gain)
     d_W, turn = command_in_world(command, pose.yaw)
     centers_xy = range_centers_W(centers_B, pose.x, pose.y, pose.yaw)
-    motion, unit, moving = range_center_motion(centers_xy, pose.x, pose.y, d_W, turn)
+    motion, unit, moving = range_center_motion(turn_dirs_B, pose.yaw, d_W, turn)
     targets, target_ground = foot_targets(centers_xy, unit, radius, heightmap, params.foot_radius)
     normal = tilt_toward_normal(pose, targets, config.tilt_rate * config.period)
     stuck = stuck_legs(feet, centers_xy, motion, moving, x[L.phase], radius, config.edge_margin)

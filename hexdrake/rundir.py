@@ -33,7 +33,7 @@ from hexdrake.files import ArraySpec, atomic_savez, read_npz
 RESUMABLE_FIELDS: tuple[str, ...] = ("workers", "backend", "ray_address", "generations")
 
 _CHECKPOINT = {"z": ArraySpec("f", 3), "loss": ArraySpec("f", 2), "config": ArraySpec("U", 0),
-               "best_reward": ArraySpec("f", 0), "best_theta": ArraySpec("f", 1)}
+               "best_reward": ArraySpec("f", 0), "best_theta": ArraySpec("f", 1), "episodes": ArraySpec("f", 4)}
 
 
 def result_yaml(config: Any) -> str:
@@ -65,6 +65,7 @@ class Checkpoint:
     result_yaml: str
     best_reward: float
     best_theta: np.ndarray  # (n,)
+    episodes: np.ndarray  # (G, J, K, 2): [termination code, distance m] of each of a candidate's K episodes
 
 
 class RunDirectory:
@@ -105,7 +106,7 @@ class RunDirectory:
     def save_checkpoint(self, checkpoint: Checkpoint) -> None:
         atomic_savez(self.checkpoint_path, z=checkpoint.z, loss=checkpoint.loss,
                      config=np.array(checkpoint.result_yaml), best_reward=np.array(checkpoint.best_reward),
-                     best_theta=checkpoint.best_theta)
+                     best_theta=checkpoint.best_theta, episodes=checkpoint.episodes)
 
     def load_checkpoint(self, population: int, num_parameters: int) -> Checkpoint:
         """Reads and checks the checkpoint against the run's population J and parameter count n."""
@@ -114,8 +115,8 @@ class RunDirectory:
             data = read_npz(path, _CHECKPOINT, "checkpoint")
         except ValueError as exc:
             raise ConfigError(str(exc)) from exc
-        z, loss, best_theta = data["z"], data["loss"], data["best_theta"]
-        if z.shape[:2] != loss.shape:
+        z, loss, best_theta, episodes = data["z"], data["loss"], data["best_theta"], data["episodes"]
+        if z.shape[:2] != loss.shape or episodes.shape[:2] != loss.shape or episodes.shape[3:] != (2,):
             raise ConfigError(f"{path}: inconsistent checkpoint: {z.shape[0]} x {z.shape[1]} candidates but "
                               f"{loss.shape[0]} x {loss.shape[1]} losses")
         if z.shape[1] != population or z.shape[2] != num_parameters:
@@ -126,4 +127,4 @@ class RunDirectory:
         if not (np.all(np.isfinite(z)) and np.all(np.isfinite(loss)) and np.all(np.isfinite(best_theta))):
             raise ConfigError(f"{path}: the checkpoint contains NaN or inf")
         return Checkpoint(z.astype(float), loss.astype(float), str(data["config"]), float(data["best_reward"]),
-                          best_theta.astype(float))
+                          best_theta.astype(float), episodes.astype(float))

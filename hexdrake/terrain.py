@@ -24,7 +24,9 @@ The five presets of Table 2.12, sized for the default robot (torso about
   stairs     6 steps of 0.05 m rise and 0.30 m run starting 0.5 m ahead, in a
              0.9 m wide U-shaped corridor whose side walls stand 0.2 m above the
              top step. A 0.05 m riser is higher than the default 0.035 m leg
-             lift: the stairs are climbable only with a raised lift.
+             lift: the stairs are climbable only with a raised lift. Seeds other
+             than 0 draw rise 0.04-0.06 m, run 0.25-0.35 m, first step
+             0.4-0.6 m and corridor 0.8-1.0 m (`seeded_stairs`).
 """
 
 from __future__ import annotations
@@ -148,9 +150,28 @@ def terrain_params(name: str, seed: int = 0, overrides: dict | None = None,
     check_seed("seed", seed)
     params = preset(name)
     data = {f.name: getattr(params, f.name) for f in dataclasses.fields(TerrainParams)}
+    if params.kind == "stairs":
+        data.update(seeded_stairs(seed))
     data.update(overrides or {})
     data["seed"] = seed
     return load_dataclass(TerrainParams, data, where)
+
+
+#: Ranges the stairs' dimensions are drawn from for a seed other than 0 (seed 0: the preset's values).
+STAIRS_RANGES: dict[str, tuple[float, float]] = {"step_height": (0.04, 0.06), "step_length": (0.25, 0.35),
+                                                 "step_start": (0.4, 0.6), "corridor_width": (0.8, 1.0)}
+
+
+def seeded_stairs(seed: int) -> dict[str, float]:
+    """Riser height, tread depth, first-step distance and corridor width of the stairs of `seed` (m).
+
+    Seed 0 keeps the preset (0.05 m risers, 0.30 m treads, first step 0.5 m ahead, 0.9 m corridor);
+    any other seed draws each uniformly from STAIRS_RANGES, so held-out stairs differ in their geometry.
+    """
+    if seed == 0:
+        return {}
+    rng = np.random.default_rng([seed, 0x57A1])
+    return {name: float(round(rng.uniform(low, high), 4)) for name, (low, high) in STAIRS_RANGES.items()}
 
 
 def make_terrain(name: str, seed: int = 0, **overrides) -> Terrain:

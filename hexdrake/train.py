@@ -43,7 +43,8 @@ import numpy as np
 from hexdrake.cli import CliParser, apply_walk_arguments, exits_2_on_bad_input, fail
 from hexdrake.config import ConfigError, dump_yaml, load_yaml
 from hexdrake.diagram import WalkConfig
-from hexdrake.evaluator import Scores
+from hexdrake.episode import Termination
+from hexdrake.evaluator import Scores, planned_samples
 from hexdrake.files import (
     atomic_write_text,
     check_output_dir,
@@ -65,9 +66,13 @@ from hexdrake.parallel import BACKENDS, Backend, Runner, Task, make_runner
 from hexdrake.policies import POLICY_NAMES
 from hexdrake.ray_backend import parse_ray_address
 from hexdrake.rundir import RESUMABLE_FIELDS, Checkpoint, RunDirectory, differences, result_yaml
+from hexdrake.signals import EPISODE_SUMS
 from hexdrake.terrain import PRESET_NAMES
 
 log = logging.getLogger("hexdrake.train")
+
+#: Termination codes of the checkpoint's per-episode record (index = code).
+TERMINATIONS: tuple[Termination, ...] = (Termination.TIME_LIMIT, Termination.TILT, Termination.ERROR)
 
 
 class TrainingError(RuntimeError):
@@ -168,9 +173,11 @@ class Trainer:
         self.optimizer = ng.optimizers.ParametrizedCMA(popsize=config.population)(
             parametrization=parametrization, budget=None, num_workers=config.population)
         self.config_yaml = dump_yaml(config)
+        self.planned_samples = planned_samples(config.walk.seconds, config.walk.generator.period)
         self.result_yaml = result_yaml(config)
         self.history_z: list[np.ndarray] = []  # (J, n) per generation
         self.history_loss: list[np.ndarray] = []  # (J,)
+        self.history_episodes: list[np.ndarray] = []  # (J, K, 2): [termination code, distance m] per episode
         self.rows: list[dict] = []
         self.best_reward = -np.inf
         self.best_theta = self.theta0.copy()
@@ -185,6 +192,7 @@ class Trainer:
         if checkpoint is None:
             checkpoint = load_checked_checkpoint(self.config, self.run_dir)
         zs, losses = checkpoint.z, checkpoint.loss
+        episodes = checkpoint.episodes
         self.best_reward, self.best_theta = checkpoint.best_reward, checkpoint.best_theta.copy()
         for g in range(len(zs)):
             candidates = [self.optimizer.ask() for _ in range(self.config.population)]
@@ -196,12 +204,14 @@ class Trainer:
                 self.optimizer.tell(c, float(loss))
             self.history_z.append(zs[g])
             self.history_loss.append(losses[g])
-            self.rows.append(self._row(g, -losses[g]))
+            self.history_episodes.append(episodes[g])
+            self.rows.append(self._row(g, -losses[g], episodes[g]))
         return len(zs)
 
     def _save(self) -> None:
         self.run_dir.save_checkpoint(Checkpoint(np.array(self.history_z), np.array(self.history_loss),
-                                                self.result_yaml, self.best_reward, self.best_theta))
+                                                self.result_yaml, self.best_reward, self.best_theta,
+                                                np.array(self.history_episodes)))
         save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
                         self.best_reward)
         buffer = io.StringIO()
@@ -209,18 +219,36 @@ class Trainer:
         writer.writeheader()
         writer.writerows(self.rows)
         atomic_write_text(self.out / "log.csv", buffer.getvalue())
+        atomic_write_text(self.out / "episodes.csv", self._episodes_csv())
 
-    def _row(self, generation: int, rewards: np.ndarray) -> dict:
+    def _episodes_csv(self) -> str:
+        """One row per episode: where it ran, how it ended, how far it went."""
+        cfg = self.config
+        buffer = io.StringIO()
+        writer = csv.writer(buffer)
+        writer.writerow(["generation", "candidate", "terrain_seed", "eval", "termination", "distance"])
+        for g, episodes in enumerate(self.history_episodes):
+            for k in range(episodes.shape[0]):
+                for j, (code, distance) in enumerate(episodes[k]):
+                    seed, e = cfg.terrain_seeds[j // cfg.evals], j % cfg.evals
+                    writer.writerow([g + 1, k, seed, e, TERMINATIONS[int(code)].value, f"{distance:.9g}"])
+        return buffer.getvalue()
+
+    def _row(self, generation: int, rewards: np.ndarray, episodes: np.ndarray) -> dict:
         def g9(value: float) -> float:
             return float(f"{value:.9g}")
 
         best_so_far = max([r["best_so_far"] for r in self.rows] + [g9(rewards.max())])
+        codes = episodes[..., 0].astype(int)
         return {"generation": generation + 1, "evaluations": (generation + 1) * len(rewards),
                 "best_reward": g9(rewards.max()), "mean_reward": g9(rewards.mean()),
-                "std_reward": g9(rewards.std()), "best_so_far": best_so_far}
+                "std_reward": g9(rewards.std()), "best_so_far": best_so_far,
+                "fell": int((codes == TERMINATIONS.index(Termination.TILT)).sum()),
+                "errors": int((codes == TERMINATIONS.index(Termination.ERROR)).sum())}
 
     # ------------------------------------------------------------ evaluate
-    def evaluate(self, thetas: list[np.ndarray], generation: int) -> np.ndarray:
+    def evaluate(self, thetas: list[np.ndarray], generation: int) -> tuple[np.ndarray, np.ndarray]:
+        """Rewards (J,) of the candidates and their episodes (J, K, 2): [termination code, distance m]."""
         cfg = self.config
         tasks, owner = [], []
         for k, theta in enumerate(thetas):
@@ -235,6 +263,7 @@ class Trainer:
             raise TrainingError(f"generation {generation + 1}: every episode failed ({results[0].error}); "
                                 "the setup cannot be simulated")
         rewards = np.empty(len(thetas))
+        episodes = np.array([[TERMINATIONS.index(r.termination), r.sums[EPISODE_SUMS.index("d")]] for r in results])
         for k in range(len(thetas)):
             mine = [r for r, o in zip(results, owner) if o == k]
             failed = [r.error for r in mine if not r.ok]
@@ -243,8 +272,8 @@ class Trainer:
                             failed[0], WORST_REWARD)
                 rewards[k] = WORST_REWARD
             else:
-                rewards[k] = Scores.from_sums([r.sums for r in mine]).D
-        return rewards
+                rewards[k] = Scores.from_sums([r.sums for r in mine], self.planned_samples).D
+        return rewards, episodes.reshape(len(thetas), -1, 2)
 
     def run(self, start_generation: int = 0) -> None:
         from tqdm import tqdm
@@ -257,15 +286,16 @@ class Trainer:
             t0 = time.perf_counter()
             candidates = [self.optimizer.ask() for _ in range(cfg.population)]
             zs = np.array([c.value for c in candidates])
-            rewards = self.evaluate([self.theta(z) for z in zs], g)
+            rewards, episodes = self.evaluate([self.theta(z) for z in zs], g)
             for c, r in zip(candidates, rewards):
                 self.optimizer.tell(c, float(-r))
             self.history_z.append(zs)
             self.history_loss.append(-rewards)
+            self.history_episodes.append(episodes)
             if rewards.max() > self.best_reward:
                 self.best_reward = float(rewards.max())
                 self.best_theta = self.theta(zs[int(np.argmax(rewards))])
-            self.rows.append(self._row(g, rewards))
+            self.rows.append(self._row(g, rewards, episodes))
             self._save()
             rate = episodes_per_gen / max(time.perf_counter() - t0, 1e-9) * 60
             bar.set_postfix(best=f"{rewards.max():.3g}", mean=f"{rewards.mean():.3g}",
@@ -285,9 +315,10 @@ def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
             results = runner.map([Task(parameters, s, 10_000 + s) for s in config.heldout_seeds])
         finally:
             runner.close()
-        per_seed = [Scores.from_sums(r.sums) if r.ok else None for r in results]
+        S = planned_samples(config.walk.seconds, config.walk.generator.period)
+        per_seed = [Scores.from_sums(r.sums, S) if r.ok else None for r in results]
         ok = [r.sums for r in results if r.ok]
-        total = Scores.from_sums(ok) if ok else None
+        total = Scores.from_sums(ok, S) if ok else None
         out[label] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
                       "scores": dataclasses.asdict(total) if total else None, "theta": parameters}
     return out

@@ -294,3 +294,21 @@ def test_a_failed_start_leaves_no_run_directory(workdir, capsys):
     code = train.main(["--backend", "ray", "--ray-address", "127.0.0.1:1", "--out", "deep/run", "--no-compare"])
     assert code == 2 and "nothing answers" in capsys.readouterr().err
     assert not (workdir / "deep").exists()
+
+
+def test_a_write_that_fails_midway_leaves_no_temporary_and_names_the_file(tmp_path, monkeypatch):
+    import errno
+
+    from hexdrake.files import FileWriteError, atomic_write_text
+
+    target = tmp_path / "log.csv"
+    atomic_write_text(target, "old")
+
+    def disk_full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", disk_full)
+    with pytest.raises(FileWriteError, match=r"cannot write .*log.csv: No space left on device"):
+        atomic_write_text(target, "new")
+    assert target.read_text() == "old"
+    assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]

@@ -107,7 +107,7 @@ def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
     acc_sum = np.sum(a * a)
     power_sum = np.sum(np.abs(tau[:-1])) * period
     np.testing.assert_allclose(sums, [x[-1] - x[0], acc_sum, power_sum, 50], rtol=1e-9)
-    scores = Scores.from_sums([sums, sums])
+    scores = Scores.from_sums([sums, sums], planned_samples=50)
     assert scores.D == pytest.approx((x[-1] - x[0]) / 50)  # Eq. 2.26, E = 2 identical runs
     assert scores.S_d == pytest.approx(-acc_sum / (x[-1] - x[0]))
     assert scores.P_d == pytest.approx(power_sum / (x[-1] - x[0]))
@@ -187,7 +187,7 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
     bad = good.copy()
     bad[0] = np.nan
     with caplog.at_level(logging.WARNING, logger="hexdrake.train"):
-        rewards = trainer.evaluate([good, bad], generation=0)
+        rewards, episodes = trainer.evaluate([good, bad], generation=0)
     assert rewards[1] == WORST_REWARD and rewards[0] > WORST_REWARD
     assert "worst reward" in caplog.text and "NaN" in caplog.text
     trainer.run()
@@ -270,4 +270,8 @@ def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
     best = load_parameters(out / "best.npz", policy="sa_lh", expected_size=9)
     assert best["reward"] == pytest.approx(float(rows[1].split(",")[2]))
     assert best["reward"] > 0  # the lifted legs still walk forward on flat ground
-    assert sorted(p.name for p in out.iterdir()) == ["best.npz", "checkpoint.npz", "config.yaml", "log.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["best.npz", "checkpoint.npz", "config.yaml", "episodes.csv",
+                                                     "log.csv"]
+    episodes = (out / "episodes.csv").read_text().splitlines()
+    assert episodes[0] == "generation,candidate,terrain_seed,eval,termination,distance"
+    assert len(episodes) == 1 + 2 and all(",time_limit," in row for row in episodes[1:])

@@ -27,6 +27,7 @@ from hexdrake.movement import (
     register_to_measured,
     stuck_legs,
     tilt_toward_normal,
+    turn_directions_B,
 )
 from hexdrake.signals import GENERATOR_STATE, TORSO_STATE
 
@@ -73,22 +74,30 @@ def test_targets_sit_on_the_range_edge_in_the_moving_direction_at_terrain_height
     centers_B = params.range_centers_B()
     centers = range_centers_W(centers_B, 1.0, 0.5, 0.0)
     np.testing.assert_allclose(centers, centers_B[:, :2] + [1.0, 0.5])
-    _, unit, moving = range_center_motion(centers, 1.0, 0.5, np.array([1.0, 0.0]), 0.0)
+    turn_dirs = turn_directions_B(params)
+    _, unit, moving = range_center_motion(turn_dirs, 0.0, np.array([1.0, 0.0]), 0.0)
     assert moving.all()
     targets, ground = foot_targets(centers, unit, params.range_radius, flat_map(0.1), params.foot_radius)
     np.testing.assert_allclose(targets[:, :2] - centers, [[params.range_radius, 0.0]] * 6)  # Eq. 2.3
     np.testing.assert_allclose(targets[:, 2], 0.1 + params.foot_radius)
     np.testing.assert_allclose(ground, 0.1)
     # Nothing: every target is its range centre (Eq. 2.5 with no motion).
-    _, unit, moving = range_center_motion(centers, 1.0, 0.5, np.zeros(2), 0.0)
+    _, unit, moving = range_center_motion(turn_dirs, 0.0, np.zeros(2), 0.0)
     assert not moving.any()
     still, _ = foot_targets(centers, unit, params.range_radius, flat_map(0.0), params.foot_radius)
     np.testing.assert_allclose(still[:, :2], centers)
-    # Turning left: each centre moves tangentially, counter-clockwise about the torso.
-    motion, unit, _ = range_center_motion(centers, 1.0, 0.5, np.zeros(2), 1.0)
+    # Turning left (Eq. 2.4): each target moves along w = (J_coxa - c) x z, perpendicular to the leg's
+    # coxa-to-centre line and counter-clockwise about the body.
+    motion, unit, _ = range_center_motion(turn_dirs, 0.0, np.zeros(2), 1.0)
+    coxa_to_centre = centers_B[:, :2] - np.asarray(params.coxa_positions)[:, :2]
+    np.testing.assert_allclose((coxa_to_centre * unit).sum(axis=1), 0.0, atol=1e-12)
     radial = centers - (1.0, 0.5)
     assert np.all(radial[:, 0] * unit[:, 1] - radial[:, 1] * unit[:, 0] > 0)
-    np.testing.assert_allclose((radial * unit).sum(axis=1), 0.0, atol=1e-12)
+    # On the front-left leg (mounted at 45 deg) w is the 135 deg direction: 7.9 deg off the tangent about
+    # the torso centre, which an earlier version used.
+    assert np.degrees(np.arctan2(unit[0, 1], unit[0, 0])) == pytest.approx(135.0)
+    tangent = np.degrees(np.arctan2(radial[0, 0], -radial[0, 1]))
+    assert abs(tangent - 135.0) == pytest.approx(7.9, abs=0.1)
 
 
 def test_torso_tilts_toward_the_targets_normal_at_a_limited_rate(params):
@@ -114,7 +123,7 @@ def test_a_stance_leg_at_the_rear_edge_of_its_range_is_stuck(params):
     feet[1, 0] += r  # lm at the front edge
     feet[2, 0] -= 0.5 * r  # lr inside the range
     feet[3, 0] -= r  # rf at the rear edge but swinging
-    motion, _, moving = range_center_motion(centers, 0.0, 0.0, np.array([1.0, 0.0]), 0.0)
+    motion, _, moving = range_center_motion(turn_directions_B(params), 0.0, np.array([1.0, 0.0]), 0.0)
     phase = np.array([0, 0, 0, 1, 0, 0], dtype=float)
     stuck = stuck_legs(feet, centers, motion, moving, phase, r, edge_margin=0.002)
     assert stuck.tolist() == [True, False, False, False, False, False]
@@ -191,3 +200,68 @@ def test_a_generator_step_from_the_initial_stance_starts_walking(params):
     targets = x1[L.targets].reshape(6, 3)  # computed from the pose before this step's advance
     np.testing.assert_allclose(targets[:, 0] - params.range_centers_B()[:, 0], params.range_radius)
     np.testing.assert_array_equal(x1[L.phase], 0.0)
+
+
+def step_map(height: float, x_step: float) -> Heightmap:
+    """Ground at 0 before x_step, at `height` beyond it."""
+    tiles = np.zeros((80, 80))
+    xs = -2.0 + 0.05 * (np.arange(80) + 0.5)
+    tiles[xs > x_step, :] = height
+    return Heightmap(np.array([-2.0, -2.0]), 0.05, tiles)
+
+
+@pytest.mark.parametrize("lift_terrain, clears_the_step", [("lift_off", False), ("under_foot", True),
+                                                           ("path_max", True)])
+def test_the_lift_height_follows_the_terrain_under_or_ahead_of_the_swinging_foot(params, lift_terrain,
+                                                                                  clears_the_step):
+    config = GeneratorConfig(lift_terrain=lift_terrain)
+    foot0 = params.range_centers_B()[0].copy()
+    foot0[2] = params.foot_radius
+    heightmap = step_map(0.06, foot0[0] + 0.02)  # a 6 cm step 2 cm ahead of the foot
+    feet = np.tile(foot0, (6, 1))
+    targets = feet.copy()
+    targets[0, 0] += 0.05
+    targets[0, 2] = 0.06 + params.foot_radius
+    phase, subphase, lift_ground = np.zeros(6), np.zeros(6), np.zeros(6)
+    command = np.array([1.0, 0, 0, 0, 0, 0])
+    heights_over_step = []
+    for _ in range(40):
+        phase, subphase, lift_ground = move_legs(feet, phase, subphase, lift_ground, command, np.zeros(6), targets,
+                                                 heightmap, params, config)
+        if feet[0, 0] > foot0[0] + 0.02 and subphase[0] == SWING_TRANSLATE:
+            heights_over_step.append(feet[0, 2])
+    lift = params.default_leg_lift + params.foot_radius
+    if clears_the_step:
+        # Over the step the foot rises to the default lift above the step (Algorithm 2's per-step check) ...
+        assert max(heights_over_step) == pytest.approx(0.06 + lift, abs=1e-9)
+        if lift_terrain == "path_max":  # ... and, knowing the path, before it moves over the edge at all
+            assert min(heights_over_step) == pytest.approx(0.06 + lift, abs=1e-9)
+    else:
+        # Eq. 2.2 with h_t frozen at lift-off: the foot translates at the lift-off height, below the step's top
+        # plus the default lift.
+        assert max(heights_over_step) == pytest.approx(lift, abs=1e-9)
+    if lift_terrain == "path_max":
+        # The highest point of the whole path is known at lift-off: the foot rises to it before it moves.
+        assert lift_ground[0] == pytest.approx(0.06)
+
+
+def test_joint_feedback_takes_the_feet_from_forward_kinematics_of_the_measured_joints(params):
+    from hexdrake.frames import quaternion_to_rotation, rpy_to_rotation
+    from hexdrake.kinematics import analytic_inverse_kinematics
+    from hexdrake.movement import feet_from_joints, follow_measured_joints
+    from hexdrake.signals import JOINT_STATE
+
+    yaw = 0.3
+    torso = torso_state(0.2, -0.1, yaw)
+    np.testing.assert_allclose(quaternion_to_rotation(torso[TORSO_STATE.quat_WB]), rpy_to_rotation(0, 0, yaw),
+                               atol=1e-12)
+    feet_B = params.range_centers_B() + [0.01, -0.02, 0.0]
+    joints = np.zeros(JOINT_STATE.size)
+    joints[JOINT_STATE.q] = analytic_inverse_kinematics(params, feet_B).ravel()
+    expected_W = feet_B @ rpy_to_rotation(0, 0, yaw).T + [0.2, -0.1, 0.12]
+    np.testing.assert_allclose(feet_from_joints(params, joints, torso), expected_W, atol=1e-9)
+    pose = PlanarPose(0.0, 0.0, 0.12, 0.0, 0.0, 2 * np.pi)  # the plan's yaw unwrapped one turn further
+    feet = np.zeros((6, 3))
+    follow_measured_joints(pose, feet, joints, torso, params)
+    assert (pose.x, pose.y) == (0.2, -0.1) and pose.yaw == pytest.approx(2 * np.pi + yaw)
+    np.testing.assert_allclose(feet, expected_W, atol=1e-9)

@@ -22,7 +22,8 @@ REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_before_restr
 @pytest.mark.slow
 @pytest.mark.parametrize("terrain", list(REFERENCE["walk"]))
 def test_walk_json_matches_the_code_before_the_restructuring(terrain):
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", terrain, "--seed", "3", "--seconds", "4",
+    seed = str(REFERENCE["walk_seed"][terrain])
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", terrain, "--seed", seed, "--seconds", "4",
                           "--json"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
@@ -39,7 +40,11 @@ def test_train_matches_the_code_before_the_restructuring(tmp_path):
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     with open(tmp_path / "log.csv") as f:
-        assert list(csv.DictReader(f)) == REFERENCE["train"]["log"]
+        rows = list(csv.DictReader(f))
+    # The log has gained columns since (episodes that fell, failed); the recorded ones are unchanged.
+    assert [{k: row[k] for k in want} for row, want in zip(rows, REFERENCE["train"]["log"])] == \
+        REFERENCE["train"]["log"]
+    assert len(rows) == len(REFERENCE["train"]["log"])
     best = load_parameters(tmp_path / "best.npz", policy="lsa")
     np.testing.assert_array_equal(best["theta"], REFERENCE["train"]["best_theta"])
     assert best["reward"] == REFERENCE["train"]["best_reward"]
