@@ -83,6 +83,6 @@ class MovementGenerator(LeafSystem):
             eval_vector(self.torso_state_port, context),
             self._centers_B,
             self._turn_dirs_B,
-            eval_vector(self.joint_state_port, context) if self.config.feedback == "joint_fk" else None,
+            eval_vector(self.joint_state_port, context) if self.config.feedback != "registration" else None,
         )
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

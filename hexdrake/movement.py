@@ -46,12 +46,12 @@ import numpy as np
 from hexdrake.frames import quaternion_to_rotation, quaternion_yaw, rot_z, rpy_to_rotation, wrap_angle
 from hexdrake.heightmap import Heightmap
 from hexdrake.hexapod import POLYGON_ORDER, HexapodParams
-from hexdrake.kinematics import analytic_inverse_kinematics, forward_kinematics
+from hexdrake.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
 from hexdrake.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE
 
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
 LIFT_TERRAIN: tuple[str, ...] = ("lift_off", "under_foot", "path_max")
-FEEDBACK: tuple[str, ...] = ("registration", "joint_fk")
+FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
 
 
 @dataclass
@@ -79,7 +79,12 @@ class GeneratorConfig:
                      docs/fidelity.md);
       "joint_fk"     Algorithm 2 line 1: every step the feet are computed from
                      the measured joint angles by forward kinematics in the
-                     measured torso pose, and the planar pose is the measured one.
+                     measured torso pose, and the planar pose is the measured one;
+      "joint_fk_stance" the stance feet from forward kinematics of the measured
+                     joints (where they really are, slip included), the swing
+                     feet as planned, the planar pose registered as above.
+    ik: "analytic" (the default: exact, the same branch as the thesis's CCD,
+      ~45x cheaper) or "ccd" (Algorithm 3 itself, hexdrake.kinematics).
     lift_terrain: which terrain height h_t the Eq. 2.2 lift height uses:
       "lift_off"   sampled under the foot when the swing starts and held (the
                    default; Eq. 2.2 read literally);
@@ -102,8 +107,9 @@ class GeneratorConfig:
     edge_margin: float = 0.002
     registration_gain: float = 0.1
     tile_size: float = 0.03
-    feedback: Literal["registration", "joint_fk"] = "registration"
+    feedback: Literal["registration", "joint_fk", "joint_fk_stance"] = "registration"
     lift_terrain: Literal["lift_off", "under_foot", "path_max"] = "lift_off"
+    ik: Literal["analytic", "ccd"] = "analytic"
 
     def __post_init__(self) -> None:
         if not 0 < self.period <= 0.1:
@@ -121,6 +127,8 @@ class GeneratorConfig:
             raise ValueError(f"generator.registration_gain: must be in [0, 1], got {self.registration_gain}")
         if self.feedback not in FEEDBACK:
             raise ValueError(f"generator.feedback: {self.feedback!r} is not one of {list(FEEDBACK)}")
+        if self.ik not in ("analytic", "ccd"):
+            raise ValueError(f"generator.ik: {self.ik!r} is not one of ['analytic', 'ccd']")
         if self.lift_terrain not in LIFT_TERRAIN:
             raise ValueError(f"generator.lift_terrain: {self.lift_terrain!r} is not one of {list(LIFT_TERRAIN)}")
 
@@ -355,10 +363,16 @@ def clamp_to_range(feet_W: np.ndarray, centers_xy: np.ndarray, radius: float) ->
         feet_W[too_far, :2] = centers_xy[too_far] + offset[too_far] * (radius / offset_norm[too_far])[:, None]
 
 
-def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose) -> np.ndarray:
-    """Stage 9: (6, 3) joint angles placing the feet at feet_W with the torso at the planned pose."""
+def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose, ik: str = "analytic",
+                  q_previous: np.ndarray | None = None) -> np.ndarray:
+    """Stage 9: (6, 3) joint angles placing the feet at feet_W with the torso at the planned pose.
+
+    ik "ccd" runs the thesis's CCD (Algorithm 3) from the previous targets `q_previous`.
+    """
     R_WB = rpy_to_rotation(pose.roll, pose.pitch, pose.yaw)
     feet_B = (feet_W - (pose.x, pose.y, pose.z)) @ R_WB
+    if ik == "ccd":
+        return inverse_kinematics(params, feet_B, q_init=q_previous)
     return analytic_inverse_kinematics(params, feet_B)
 
 
@@ -388,7 +402,7 @@ def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray
     """One generator step (Algorithm 1): the next GENERATOR_STATE from the state and the inputs.
 
     `centers_B` and `turn_dirs_B` (range centres and Eq. 2.4 directions in B) are derived from `params`
-    when not given; the LeafSystem passes them precomputed. `joint_state` is needed by feedback "joint_fk".
+    when not given; the LeafSystem passes them precomputed. `joint_state` is needed by the "joint_fk" feedbacks.
     """
     L = GENERATOR_STATE
     centers_B = params.range_centers_B() if centers_B is None else centers_B
@@ -397,12 +411,15 @@ def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray
     pose = PlanarPose(*x[L.torso_plan].tolist())
     feet = x[L.feet].reshape(6, 3).copy()
 
+    if config.feedback != "registration" and joint_state is None:
+        raise ValueError(f"generator.feedback {config.feedback!r} needs the measured joint_state")
     if config.feedback == "joint_fk":
-        if joint_state is None:
-            raise ValueError("generator.feedback 'joint_fk' needs the measured joint_state")
         follow_measured_joints(pose, feet, joint_state, torso_state, params)
     else:
         register_to_measured(pose, feet, torso_state, config.registration_gain)
+        if config.feedback == "joint_fk_stance":
+            stance = x[L.phase] < 0.5
+            feet[stance] = feet_from_joints(params, joint_state, torso_state)[stance]
     d_W, turn = command_in_world(command, pose.yaw)
     centers_xy = range_centers_W(centers_B, pose.x, pose.y, pose.yaw)
     motion, unit, moving = range_center_motion(turn_dirs_B, pose.yaw, d_W, turn)
@@ -415,7 +432,7 @@ def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray
                                              x[L.lift_ground].copy(), gait_phase, leg_lift_offset, targets,
                                              heightmap, params, config)
     clamp_to_range(feet, centers_xy, radius)
-    q = joint_targets(params, feet, pose)
+    q = joint_targets(params, feet, pose, config.ik, x[L.q_target].reshape(6, 3))
 
     new = x.copy()
     new[L.torso_plan] = [pose.x, pose.y, pose.z, pose.roll, pose.pitch, pose.yaw]

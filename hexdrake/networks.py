@@ -21,7 +21,7 @@ so one set of weights means the same thing for every leg.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import cast
+from typing import Literal, cast
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
@@ -118,9 +118,16 @@ class NetworkConfig:
     th_range: m, the torso-height offset is clipped to [-th_range, th_range].
     lh_range: [low, high] m, the leg-lift offset is clipped to this range.
     lua_range: rad, LUA's joint targets are nominal + clip(output, +-lua_range).
+    gp_decisions: "sequential" (legs decide in turn, each seeing the phases
+      decided before it; the default) or "simultaneous" (every leg from the
+      same observation, as a plain shared network would).
+    gp_initial_scale: the single-layer GP's initial weights are Algorithm 4's
+      imitation (`tripod_like_gp_weights`) times this: 1/30 gives O(1) logits.
     """
 
     gp_hidden: list[int] = field(default_factory=list)
+    gp_initial_scale: float = 1.0 / 30.0
+    gp_decisions: Literal["sequential", "simultaneous"] = "sequential"
     th_hidden: list[int] = field(default_factory=list)
     lh_hidden: list[int] = field(default_factory=list)
     lua_hidden: list[int] = field(default_factory=list)
@@ -138,6 +145,10 @@ class NetworkConfig:
             for k, w in enumerate(widths):
                 check_int(f"network.{name}[{k}]", w, 1, MAX_HIDDEN_WIDTH)
         check_number("network.th_range", self.th_range, 0.0, 0.5, low_open=True)
+        check_number("network.gp_initial_scale", self.gp_initial_scale, 0.0, 100.0)
+        if self.gp_decisions not in ("sequential", "simultaneous"):
+            raise ValueError(f"network.gp_decisions: {self.gp_decisions!r} is not one of ['sequential', "
+                             "'simultaneous']")
         low, high = check_vector("network.lh_range", self.lh_range, 2, -0.5, 0.5)
         if low >= high:
             raise ValueError(f"network.lh_range: expected [low, high] with low < high, got {self.lh_range}")
@@ -220,9 +231,10 @@ class GaitPhaseNetwork(PolicyNetwork):
     provides = "gait_phase"
 
     def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
-                 contact_force: float = 1.0, initial: np.ndarray | None = None):
+                 contact_force: float = 1.0, initial: np.ndarray | None = None, sequential: bool = True):
         super().__init__([GP_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
+        self.sequential = sequential
         self.radius = params.range_radius
         self.generator_state_port = declare_input(self, "generator_state")
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
@@ -244,7 +256,9 @@ class GaitPhaseNetwork(PolicyNetwork):
         return self._add_noise(context, obs)
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
-        """Legs decide in turn around the body, each seeing the phases decided before it."""
+        """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
+        if not self.sequential:
+            return (forward(theta, self.sizes, obs)[:, 0] > 0).astype(float)
         phases = GP_OBSERVATION.phases
         phase = obs[:, phases.start].copy()  # own phases (leg-relative entry 0), in leg order
         for leg in POLYGON_ORDER:
@@ -257,13 +271,16 @@ class GaitPhaseNetwork(PolicyNetwork):
         output.SetFromVector(self.decide(self.weights(context), self.observation(context)))
 
 
-def tripod_like_gp_weights() -> np.ndarray:
+def tripod_like_gp_weights(scale: float = 1.0 / 30.0) -> np.ndarray:
     """Single-layer GP weights that imitate the tripod controller: a starting mean for CMA-ES.
 
     With a = w . o + b on the leg-relative observation (distance d in range radii):
     a stance leg swings once it or a tripod mate is stuck (15 - 21 + 10 d > 0 for d > 0.6) unless a
     neighbour, i.e. the other tripod, is swinging (-30 each); a swinging leg
     keeps swinging until it is within 0.1 radii of its target (20 - 21 + 10 d).
+    Only the signs of a matter for the gait; `scale` sets the logits' size: the default 1/30 gives
+    O(1) logits (largest weight 1), so CMA-ES steps of its search scale can change the gait (an
+    earlier x5 scale put the weights at 75-150, out of reach of unit steps).
     """
     O = GP_OBSERVATION
     theta = np.zeros(O.size + 1)
@@ -273,9 +290,7 @@ def tripod_like_gp_weights() -> np.ndarray:
     theta[[stuck, stuck + 2, stuck + 4]] = 15.0  # own and tripod mates' stuck flags: the tripod lifts together
     theta[O.distance.start] = 10.0  # own distance to target, range radii
     theta[O.size] = -21.0  # bias
-    # Only the signs of a matter; a larger scale leaves CMA-ES's perturbations room before the gait breaks.
-    theta *= 5.0
-    return theta
+    return theta * scale
 
 
 class TorsoHeightNetwork(PolicyNetwork):
@@ -464,7 +479,8 @@ def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period
     noise = config.observation_noise
     if kind == "gp":
         return GaitPhaseNetwork(params, config.gp_hidden, period, noise,
-                                initial=tripod_like_gp_weights() if not config.gp_hidden else None)
+                                initial=tripod_like_gp_weights(config.gp_initial_scale) if not config.gp_hidden
+                                else None, sequential=config.gp_decisions == "sequential")
     if kind == "th":
         return TorsoHeightNetwork(params, config.th_hidden, period, noise, config.th_range)
     if kind == "lh":

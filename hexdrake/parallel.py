@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Literal, Protocol
 import numpy as np
 
 from hexdrake.episode import Termination
+from hexdrake.reward import SHAPING_FEATURES
 from hexdrake.signals import EPISODE_SUMS
 
 if TYPE_CHECKING:
@@ -56,6 +57,7 @@ class TaskResult:
     sums: np.ndarray = field(default_factory=lambda: np.zeros(EPISODE_SUMS.size))
     termination: Termination = Termination.TIME_LIMIT
     error: str = ""
+    features: np.ndarray = field(default_factory=lambda: np.zeros(SHAPING_FEATURES.size))  # for reward shaping
 
     @property
     def ok(self) -> bool:
@@ -93,7 +95,13 @@ class EpisodeCache:
             return TaskResult.failed(result.error)
         if not np.all(np.isfinite(sums)):
             return TaskResult.failed("non-finite scores")
-        return TaskResult(sums, result.termination)
+        features = np.zeros(SHAPING_FEATURES.size)
+        F = SHAPING_FEATURES
+        features[F.index("lateral")] = abs(result.displacement_xy[1])
+        features[F.index("heading")] = abs(result.yaw_change)
+        features[F.index("tilt")] = np.radians(result.max_tilt_deg)
+        features[F.index("fell")] = float(result.fell)
+        return TaskResult(sums, result.termination, features=features)
 
 
 _WORKER_CACHE: EpisodeCache | None = None

@@ -65,6 +65,7 @@ from hexdrake.limits import (
 from hexdrake.parallel import BACKENDS, Backend, Runner, Task, make_runner
 from hexdrake.policies import POLICY_NAMES
 from hexdrake.ray_backend import parse_ray_address
+from hexdrake.reward import RewardConfig
 from hexdrake.rundir import RESUMABLE_FIELDS, Checkpoint, RunDirectory, differences, result_yaml
 from hexdrake.signals import EPISODE_SUMS
 from hexdrake.terrain import PRESET_NAMES
@@ -80,8 +81,9 @@ class TrainingError(RuntimeError):
 
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
-#: Search scale per network: a unit step in z moves theta by this much.
-SEARCH_SCALE = {"gp": 2.0, "th": 0.03, "lh": 0.03, "lua": 0.05}
+#: Search scale per network (TrainConfig.search_scale): a unit step in z moves theta by this much. The GP's
+#: 0.2 is a fifth of its largest initial weight (O(1) logits, NetworkConfig.gp_initial_scale).
+DEFAULT_SEARCH_SCALE: dict[str, float] = {"gp": 0.2, "th": 0.03, "lh": 0.03, "lua": 0.05}
 
 
 def _default_training_walk() -> WalkConfig:
@@ -100,6 +102,8 @@ class TrainConfig:
     workers: parallel episode workers.
     backend: "local" (in process for 1 worker, else a process pool) or "ray".
     ray_address: the Ray cluster to join with backend "ray" (None: start a local Ray).
+    search_scale: per network ("gp", "th", "lh", "lua"), how far theta moves for a unit step in z.
+    reward: shaping of the training reward (hexdrake.reward); all weights 0, the default, is the thesis's D.
     walk: the walking setup: policy, terrain, episode seconds, robot, generator, network, physics.
     """
 
@@ -113,6 +117,8 @@ class TrainConfig:
     workers: int = 2
     backend: Backend = "local"
     ray_address: str | None = None
+    search_scale: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_SEARCH_SCALE))
+    reward: RewardConfig = field(default_factory=RewardConfig)
     walk: WalkConfig = field(default_factory=_default_training_walk)
 
     def __post_init__(self) -> None:
@@ -126,6 +132,11 @@ class TrainConfig:
         check_int("evals", self.evals, 1, MAX_EVALS)
         check_int("workers", self.workers, 1, MAX_WORKERS)
         check_number("sigma", self.sigma, 0.0, 10.0, low_open=True)
+        if not isinstance(self.search_scale, dict) or set(self.search_scale) != set(DEFAULT_SEARCH_SCALE):
+            raise ValueError(f"search_scale: expected a value for each of {sorted(DEFAULT_SEARCH_SCALE)}, got "
+                             f"{self.search_scale!r}")
+        for name, value in self.search_scale.items():
+            check_number(f"search_scale.{name}", value, 0.0, 100.0, low_open=True)
         if self.backend not in BACKENDS:
             raise ValueError(f"backend: {self.backend!r} is not one of {list(BACKENDS)}")
         if self.ray_address is not None:
@@ -166,7 +177,7 @@ class Trainer:
         self.progress = progress
         walking = build_walking_diagram(dataclasses.replace(config.walk, seed=config.terrain_seeds[0]))
         self.theta0 = walking.initial_parameters()
-        self.scale = np.concatenate([np.full(net.num_parameters, SEARCH_SCALE[name])
+        self.scale = np.concatenate([np.full(net.num_parameters, config.search_scale[name])
                                      for name, net in walking.networks.items()])
         parametrization = ng.p.Array(init=np.zeros(len(self.theta0))).set_mutation(sigma=config.sigma)
         parametrization.random_state = np.random.RandomState(config.search_seed)
@@ -272,7 +283,9 @@ class Trainer:
                             failed[0], WORST_REWARD)
                 rewards[k] = WORST_REWARD
             else:
-                rewards[k] = Scores.from_sums([r.sums for r in mine], self.planned_samples).D
+                D = Scores.from_sums([r.sums for r in mine], self.planned_samples).D
+                power = float(sum(r.sums[EPISODE_SUMS.index("power_sum")] for r in mine))
+                rewards[k] = cfg.reward.reward(D, power, np.array([r.features for r in mine]), self.planned_samples)
         return rewards, episodes.reshape(len(thetas), -1, 2)
 
     def run(self, start_generation: int = 0) -> None:

@@ -198,3 +198,17 @@ def test_urdf_cli_writes_the_default_robot(tmp_path):
     assert out.read_text().startswith('<?xml version="1.0"?>') and "lf_foot" in out.read_text()
     run = subprocess.run([sys.executable, "-m", "hexdrake.hexapod", "a", "b"], capture_output=True, text=True)
     assert run.returncode == 2 and "unrecognized arguments" in run.stderr
+
+
+def test_simultaneous_gp_decisions_cannot_break_a_symmetric_start():
+    from hexdrake.networks import GP_OBSERVATION, GaitPhaseNetwork, HexapodParams
+
+    net = GaitPhaseNetwork(HexapodParams(), [], 0.02, 0.0, sequential=False)
+    obs = np.zeros((6, GP_OBSERVATION.size))
+    obs[:, GP_OBSERVATION.stuck] = 1.0  # every leg stuck, all in stance
+    theta = np.zeros(GP_OBSERVATION.size + 1)
+    theta[GP_OBSERVATION.stuck.start] = 1.0  # own stuck flag -> swing
+    theta[GP_OBSERVATION.phases.start + 1] = -2.0  # unless the next leg swings
+    assert net.decide(theta, obs).tolist() == [1.0] * 6  # all lift at once
+    net.sequential = True
+    assert net.decide(theta, obs).tolist() != [1.0] * 6  # in turn, a neighbour's decision holds some back

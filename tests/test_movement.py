@@ -265,3 +265,11 @@ def test_joint_feedback_takes_the_feet_from_forward_kinematics_of_the_measured_j
     follow_measured_joints(pose, feet, joints, torso, params)
     assert (pose.x, pose.y) == (0.2, -0.1) and pose.yaw == pytest.approx(2 * np.pi + yaw)
     np.testing.assert_allclose(feet, expected_W, atol=1e-9)
+
+
+def test_the_thesis_ccd_ik_gives_the_analytic_solution(params):
+    pose = PlanarPose(0.0, 0.0, 0.12, 0.02, -0.03, 0.1)
+    feet_W = params.range_centers_B() @ rpy_to_rotation(0.02, -0.03, 0.1).T + [0.0, 0.0, 0.12] + [0.01, 0.0, 0.0]
+    analytic = joint_targets(params, feet_W, pose, "analytic")
+    ccd = joint_targets(params, feet_W, pose, "ccd", q_previous=analytic + 0.05)
+    np.testing.assert_allclose(forward_kinematics(params, ccd), forward_kinematics(params, analytic), atol=1e-4)

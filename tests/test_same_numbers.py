@@ -33,8 +33,11 @@ def test_walk_json_matches_the_code_before_the_restructuring(terrain):
 
 @pytest.mark.slow
 def test_train_matches_the_code_before_the_restructuring(tmp_path):
-    # The old CLI's `--seed 5` is the search seed, now `--search-seed`.
-    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--policy", "lsa", "--terrain", "bumps",
+    # The old CLI's `--seed 5` is the search seed, now `--search-seed`; the GP's start and search scale have
+    # changed since (issue 10), and the legacy file restores them.
+    legacy = Path(__file__).parent / "data" / "legacy_search.yaml"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--config", str(legacy), "--policy", "lsa",
+                          "--terrain", "bumps",
                           "--search-seed", "5", "--terrain-seeds", "0", "1", "--generations", "2", "--population", "4",
                           "--seconds", "1.5", "--workers", "1", "--out", str(tmp_path), "--no-compare"],
                          capture_output=True, text=True, timeout=600)

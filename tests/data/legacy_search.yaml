@@ -1,0 +1,9 @@
+# The GP start and search scale of the code before issue 10 (x5 tripod-like weights, search scale 2.0),
+# to reproduce numbers recorded then (tests/test_same_numbers.py).
+search_scale: {gp: 2.0, th: 0.03, lh: 0.03, lua: 0.05}
+walk:
+  policy: lsa
+  terrain: big_bumps
+  seconds: 6.0
+  network:
+    gp_initial_scale: 5.0
