@@ -10,7 +10,8 @@ The layout of the package is its architecture:
                 networks (GP, TH, LH, LUA), policies (the six variants)
   scoring       evaluator (Eq. 2.26-2.29), contact_stats (engine-neutral contact statistics)
   diagram       diagram (WalkConfig, the one builder), episode (reset, simulate, terminate)
-  learning      train (CMA-ES, TrainConfig), rundir (lock, checkpoint, resume), parallel (episode runners:
+  learning      train (TrainConfig, CLI), trainer (the CMA-ES loop), reward, heldout, gait,
+                rundir (lock, checkpoint, resume), parallel (episode runners:
                 serial, process pool), ray_backend (Ray actors and their watchdog)
   edges         limits (validation and caps), config (typed YAML), files (atomic writes, checked .npz files),
                 cli, replay (Meshcat), walk, compare
@@ -40,7 +41,7 @@ _API: dict[str, str] = {
     "DrakePhysicsConfig": "hexdrake.physics",
     "BulletPhysicsConfig": "hexdrake.physics",
     "TrainConfig": "hexdrake.train",
-    "Trainer": "hexdrake.train",
+    "Trainer": "hexdrake.trainer",
     "Scores": "hexdrake.evaluator",
     "make_terrain": "hexdrake.terrain",
     "PRESET_NAMES": "hexdrake.terrain",
@@ -73,7 +74,8 @@ if TYPE_CHECKING:
     from hexdrake.policies import POLICY_NAMES
     from hexdrake.signals import SIGNALS
     from hexdrake.terrain import PRESET_NAMES, make_terrain
-    from hexdrake.train import TrainConfig, Trainer
+    from hexdrake.train import TrainConfig
+    from hexdrake.trainer import Trainer
 
 
 def __getattr__(name: str) -> Any:

@@ -60,7 +60,8 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
 
 
 def train_on(policy: str, terrain: str, engine: str, generations: int, seconds: float, out: Path) -> np.ndarray:
-    from hexdrake.train import TrainConfig, Trainer
+    from hexdrake.train import TrainConfig
+    from hexdrake.trainer import Trainer
 
     walk = WalkConfig(policy=policy, terrain=terrain, seconds=seconds, physics=physics_config_for(engine))
     config = TrainConfig(terrain_seeds=[0], generations=generations, population=6, workers=2, walk=walk)

@@ -17,7 +17,8 @@ from hexdrake.parallel import SerialRunner
 from hexdrake.reward import SHAPING_FEATURES, RewardConfig
 from hexdrake.signals import EPISODE_SUMS
 from hexdrake.terrain import STAIRS_RANGES, make_terrain, seeded_stairs
-from hexdrake.train import TERMINATIONS, TrainConfig, Trainer
+from hexdrake.train import TrainConfig
+from hexdrake.trainer import TERMINATIONS, Trainer
 
 #: sha256 of `make_terrain("stairs", seed=0).obj_text()` from the code before stairs were seeded (9ed95a7).
 STAIRS_BEFORE = "e6589137885e4d55c5a2edf83b1320bd9c1cb45e3555dab37529f7e55e25239b"
@@ -98,7 +99,7 @@ def test_the_gp_starts_at_o1_logits_with_algorithm_4s_decisions():
 @pytest.mark.slow
 def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
     from hexdrake.gait import compare_gait
-    from hexdrake.train import compare_on_heldout, print_comparison
+    from hexdrake.heldout import compare_on_heldout, print_comparison
 
     config = TrainConfig(terrain_seeds=[0], heldout_seeds=[101, 102], generations=3, population=6, workers=2,
                          walk=WalkConfig(policy="sa_gp", terrain="bumps", seconds=3.0))

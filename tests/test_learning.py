@@ -22,7 +22,8 @@ from hexdrake.files import load_parameters, save_parameters
 from hexdrake.networks import NetworkConfig
 from hexdrake.parallel import PoolRunner, SerialRunner, Task, make_runner
 from hexdrake.signals import EPISODE_SUMS, GENERATOR_STATE
-from hexdrake.train import WORST_REWARD, TrainConfig, Trainer
+from hexdrake.train import TrainConfig
+from hexdrake.trainer import WORST_REWARD, Trainer
 
 
 @pytest.mark.slow

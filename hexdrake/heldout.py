@@ -1,0 +1,49 @@
+"""The held-out comparison after training: the trained parameters and SA on terrain seeds never trained on."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hexdrake.diagram import WalkConfig
+from hexdrake.evaluator import Scores, planned_samples
+from hexdrake.parallel import Runner, Task
+
+if TYPE_CHECKING:
+    from hexdrake.train import TrainConfig
+
+
+def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
+                       runner_factory: Callable[[WalkConfig], Runner]) -> dict:
+    """Scores of each labelled parameter set of the trained policy, and of `sa`, on the held-out seeds."""
+    out = {}
+    runs = [(label, config.policy, theta) for label, theta in candidates.items()] + [("sa", "sa", np.zeros(0))]
+    for label, policy, parameters in runs:
+        runner = runner_factory(dataclasses.replace(config.walk, policy=policy))
+        try:
+            results = runner.map([Task(parameters, s, 10_000 + s) for s in config.heldout_seeds])
+        finally:
+            runner.close()
+        S = planned_samples(config.walk.seconds, config.walk.generator.period)
+        per_seed = [Scores.from_sums(r.sums, S) if r.ok else None for r in results]
+        ok = [r.sums for r in results if r.ok]
+        total = Scores.from_sums(ok, S) if ok else None
+        out[label] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
+                      "scores": dataclasses.asdict(total) if total else None, "theta": parameters}
+    return out
+
+
+def print_comparison(config: TrainConfig, comparison: dict) -> None:
+    print(f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.walk.seconds:g} s episodes:")
+    print(f"  {'policy':22s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m")
+    for label, row in comparison.items():
+        policy = label if label == "sa" else f"{config.policy} ({label})"
+        s = row["scores"]
+        seeds = " ".join(f"{d:.3f}" if d is not None else "fail" for d in row["per_seed_distance"])
+        if s is None:
+            print(f"  {policy:22s} all episodes failed")
+            continue
+        print(f"  {policy:22s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  {seeds}")
