@@ -10,10 +10,16 @@ import numpy as np
 
 from hexdrake.diagram import WalkConfig
 from hexdrake.evaluator import Scores, planned_samples
+from hexdrake.limits import SEED_LIMIT
 from hexdrake.parallel import Runner, Task
 
 if TYPE_CHECKING:
     from hexdrake.train import TrainConfig
+
+
+def heldout_noise_seed(terrain_seed: int) -> int:
+    """The observation-noise seed of the held-out episode on `terrain_seed` (a seed, in [0, 2**32))."""
+    return (10_000 + terrain_seed) % SEED_LIMIT
 
 
 def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
@@ -24,7 +30,7 @@ def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
     for label, policy, parameters in runs:
         runner = runner_factory(dataclasses.replace(config.walk, policy=policy))
         try:
-            results = runner.map([Task(parameters, s, 10_000 + s) for s in config.heldout_seeds])
+            results = runner.map([Task(parameters, s, heldout_noise_seed(s)) for s in config.heldout_seeds])
         finally:
             runner.close()
         S = planned_samples(config.walk.seconds, config.walk.generator.period)

@@ -46,7 +46,7 @@ from hexdrake.files import (
     make_dirs_undoably,
     remove_created,
 )
-from hexdrake.heldout import compare_on_heldout, print_comparison
+from hexdrake.heldout import compare_on_heldout, heldout_noise_seed, print_comparison
 from hexdrake.limits import (
     MAX_EVALS,
     MAX_GENERATIONS,
@@ -263,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
     distances = [d if d is not None else -np.inf for d in comparison[label]["per_seed_distance"]]
     seed = config.heldout_seeds[int(np.argmax(distances))]
     replay = record_episode(dataclasses.replace(config.walk, seed=seed), candidates[label],
-                            out / "best_episode.html", noise_seed=10_000 + seed)
+                            out / "best_episode.html", noise_seed=heldout_noise_seed(seed))
     print(f"Meshcat replay of the best held-out episode ({config.policy}, {label}, seed {seed}): {replay}")
     return 0
 
