@@ -79,10 +79,11 @@ def test_meshcat_listens_on_loopback_only():
     from hexdrake.replay import start_meshcat
 
     meshcat = start_meshcat()
-    sockets = listening_sockets({os.getpid()})
+    # Only Meshcat's own port: earlier tests in this process may have started Ray, whose core worker
+    # listens too (the walk test below checks a whole process).
     port = meshcat.port()
-    assert any(p == port for _, p, _ in sockets), sockets
-    assert all(is_loopback(address) for address, _, _ in sockets), sockets
+    mine = [s for s in listening_sockets({os.getpid()}) if s[1] == port]
+    assert mine and all(is_loopback(address) for address, _, _ in mine), mine
 
 
 def test_walk_meshcat_listens_on_loopback_only(tmp_path):
