@@ -248,11 +248,12 @@ def test_parameter_files_are_checked(tmp_path):
     (["--generations", "0"], "generations: must be an integer in [1, "),
     (["--terrain", "moon"], "unknown preset 'moon'"),
 ])
-def test_train_cli_bad_input_exits_2(args, message, tmp_path):
-    run = subprocess.run([sys.executable, "-m", "hexdrake.train", *args, "--out", str(tmp_path / "r")],
-                         capture_output=True, text=True)
-    assert run.returncode == 2
-    assert message in run.stderr
+def test_train_cli_bad_input_exits_2(args, message, tmp_path, capsys):
+    from hexdrake.train import main
+
+    assert main([*args, "--out", str(tmp_path / "r")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
 
 
 def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
