@@ -11,12 +11,12 @@ with v, w the torso's linear and angular velocity in W and tau the 18
 actuation torques from the physics block. Over E evaluation iterations:
 
     D   = sum_i d_i / (S E)                                     (Eq. 2.26, m per step)
+    S_d = -(1/D) sum_i acc_sum_i / (S E) = -sum_i acc_sum_i / sum_i d_i
+    P_d =  (1/D) sum_i power_sum_i / (S E) = sum_i power_sum_i / sum_i d_i
 
 S is the configured number of samples of an episode (`planned_samples`),
 not the number an episode that fell early actually took: a fall keeps the
 distance it made, over the full S, as Eq. 2.26 divides by S.
-    S_d = -(1/D) sum_i acc_sum_i / (S E) = -sum_i acc_sum_i / sum_i d_i
-    P_d =  (1/D) sum_i power_sum_i / (S E) = sum_i power_sum_i / sum_i d_i
 
 The per-distance scores are undefined (NaN) without forward progress
 (sum_i d_i <= 0). The constant c = `angular_weight` (m) turns angular
