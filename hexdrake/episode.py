@@ -79,7 +79,10 @@ class Episode:
         self._torso_port = walking.diagram.GetOutputPort("torso_state")
         self._sums_port = walking.diagram.GetOutputPort("episode_sums")
 
-    def reset(self) -> None:
+    def reset(self, noise_seed: int | None = None) -> None:
+        """Back to the clean initial context (with `noise_seed` for the observation noise, if given)."""
+        if noise_seed is not None:
+            self.walking.set_noise_seed(self._clean, noise_seed)
         self.context.SetTimeStateAndParametersFrom(self._clean)
         self.simulator.Initialize()
 
@@ -92,8 +95,7 @@ class Episode:
         """One episode of `seconds` (default: the config's) under `command` [dx, dy, turn] (default: the config's)."""
         seconds = self.walking.config.seconds if seconds is None else seconds
         max_tilt = np.radians(self.walking.config.max_tilt_deg)
-        self.walking.set_noise_seed(self._clean, noise_seed)
-        self.reset()
+        self.reset(noise_seed)
         command = self.walking.config.command_vector() if command is None else np.asarray(command, dtype=float)
         self.walking.diagram.GetInputPort("command").FixValue(self.context, command)
         start_state = eval_vector(self._torso_port, self.context).copy()

@@ -50,8 +50,7 @@ def compare_gait(walking: WalkingDiagram, theta: np.ndarray, seconds: float | No
     gp, controller = walking.networks["gp"], walking.controller
     episode = Episode(walking)
     episode.set_parameters(theta)
-    walking.set_noise_seed(episode._clean, noise_seed)
-    episode.reset()
+    episode.reset(noise_seed)
     period = walking.config.generator.period
     steps = int(round((walking.config.seconds if seconds is None else seconds) / period))
     learned, reference = [], []
