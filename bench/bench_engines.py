@@ -1,57 +1,189 @@
-"""Engine benchmark: closed-loop real-time factor of Drake (several time steps) and Bullet (240 Hz).
+"""Engine benchmark: Drake at its defaults against Bullet at 240 Hz, with convergence and the time budget.
 
-Run: python bench/bench_engines.py [--terrain flat] [--seconds 10] [--steps 0.004 0.008 0.01 0.02]
+Run: python bench/bench_engines.py [--presets flat bumps ...] [--policies sa lsa] [--seconds 10]
+                                   [--seeds 0 1 2] [--skip-convergence]
 
-The same SA controller and terrain in one run. For every Drake setting (time
-step, resolution hint of the robot's compliant meshes) the episode is also run
-at a 4x smaller step with the default 2 cm hint: the convergence check
-(forward distance, lateral drift, yaw). Goal (issue): a Drake setting at least as
-fast as Bullet at 240 Hz whose results stay converged.
+Measured side by side in one run, per preset (seed 0, forward):
+  speed      closed-loop real-time factor of Bullet (1/240 s, the thesis's rate, the
+             concave terrain mesh) and of Drake at the defaults (DrakePhysicsConfig(),
+             HexapodParams()), and their ratio, for each policy (untrained weights: the
+             simulation's cost does not depend on them);
+  budget     where Drake's closed-loop time per simulated second goes (SA): the
+             multibody floor (the plant replaying the closed loop's joint targets with
+             robot-terrain contact filtered out), contact (the same replay with contact,
+             minus the floor), and the Python systems and their events (closed loop minus
+             the replay); "floor RTF" is the closed loop with contact disabled -- what
+             Drake could approach if contact were free;
+  converged  per seed (SA, forward): distance and final yaw at the defaults against a
+             reference at a 4x smaller time step and 2x finer resolution hints; and the
+             reference's own sensitivity -- the reference rerun at a 4 % smaller step. Where
+             the sensitivity is as large as the difference, the episode is chaotic at that
+             seed (a foot catching a riser or not) and no finer step converges it; the
+             distribution over seeds is then what converges (mean over the seeds).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import time
+
+import numpy as np
+from pydrake.geometry import CollisionFilterDeclaration
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
-from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsConfig
+from hexdrake.episode import Episode, EpisodeResult
+from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig
+from hexdrake.plant import DrakePhysics, make_drake_physics
+from hexdrake.terrain import PRESET_NAMES
 
 
-def run(terrain: str, seconds: float, physics: PhysicsConfig, resolution_hint: float | None = None):
-    config = WalkConfig(terrain=terrain, physics=physics)
-    if resolution_hint is not None:
-        config = dataclasses.replace(config, robot=dataclasses.replace(config.robot, resolution_hint=resolution_hint))
+def episode(config: WalkConfig, seconds: float) -> EpisodeResult:
     walking = build_walking_diagram(config)
-    episode = Episode(walking)
-    episode.run(0.5)  # warm caches outside the timing
-    return episode.run(seconds)
+    runner = Episode(walking)
+    runner.run(0.5)  # warm caches outside the timing
+    return runner.run(seconds)
+
+
+def refined(config: WalkConfig, step_factor: float = 0.25) -> WalkConfig:
+    """The reference: `step_factor` x the time step and half the resolution hints."""
+    physics = config.physics
+    assert isinstance(physics, DrakePhysicsConfig)
+    robot = dataclasses.replace(config.robot, resolution_hint=config.robot.resolution_hint / 2,
+                                foot_resolution_hint=config.robot.foot_resolution_hint / 2)
+    return dataclasses.replace(config, robot=robot,
+                               physics=dataclasses.replace(physics, time_step=physics.time_step * step_factor))
+
+
+def _disable_contact(physics: DrakePhysics, root_context) -> None:
+    plant, scene_graph = physics.plant, physics.scene_graph
+    robot = plant.CollectRegisteredGeometries([plant.get_body(b) for b in plant.GetBodyIndices(physics.model)])
+    terrain = plant.CollectRegisteredGeometries([plant.world_body()])
+    scene_graph.collision_filter_manager(scene_graph.GetMyMutableContextFromRoot(root_context)).Apply(
+        CollisionFilterDeclaration().ExcludeBetween(robot, terrain))
+
+
+def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
+    """Wall seconds per simulated second: closed loop, replay with and without contact; floor RTF."""
+    walking = build_walking_diagram(config)
+    simulator = Simulator(walking.diagram)
+    context = simulator.get_mutable_context()
+    walking.set_initial_conditions(context)
+    walking.diagram.GetInputPort("command").FixValue(context, config.command_vector())
+    simulator.Initialize()
+    period = config.generator.period
+    targets_port = walking.diagram.GetOutputPort("joint_position_target")
+    times, targets = [], []
+    steps = int(round(seconds / period))
+    t0 = time.perf_counter()
+    for k in range(steps):
+        simulator.AdvanceTo(k * period + 0.5 * period)  # just after generator step k
+        times.append(k * period)
+        targets.append(targets_port.Eval(context).copy())
+    simulator.AdvanceTo(steps * period)
+    closed = (time.perf_counter() - t0) / seconds
+    trajectory = PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]),
+                                                   np.array(targets + [targets[-1]]).T)
+
+    def replay(contact: bool) -> float:
+        physics = make_drake_physics(config.robot, walking.terrain, config.physics)
+        builder = DiagramBuilder()
+        block = builder.AddNamedSystem("physics", physics.diagram)
+        source = builder.AddNamedSystem("targets", TrajectorySource(trajectory))
+        builder.Connect(source.get_output_port(), block.GetInputPort("joint_position_target"))
+        replay_simulator = Simulator(builder.Build())
+        replay_context = replay_simulator.get_mutable_context()
+        physics.set_standing_state(replay_context, float(walking.terrain.height_at(np.zeros(2))))
+        if not contact:
+            _disable_contact(physics, replay_context)
+        replay_simulator.Initialize()
+        start = time.perf_counter()
+        replay_simulator.AdvanceTo(seconds)
+        return (time.perf_counter() - start) / seconds
+
+    with_contact, without_contact = replay(True), replay(False)
+    # The closed loop with contact disabled: the robot falls, the controller keeps running.
+    floor_simulator = Simulator(walking.diagram)
+    floor_context = floor_simulator.get_mutable_context()
+    walking.set_initial_conditions(floor_context)
+    walking.diagram.GetInputPort("command").FixValue(floor_context, config.command_vector())
+    assert isinstance(walking.physics, DrakePhysics)
+    _disable_contact(walking.physics, floor_context)
+    floor_simulator.Initialize()
+    start = time.perf_counter()
+    floor_simulator.AdvanceTo(seconds)
+    floor = (time.perf_counter() - start) / seconds
+    return {"closed": closed, "replay": with_contact, "multibody": without_contact, "floor_rtf": 1.0 / floor}
+
+
+def speed_table(presets: list[str], policies: list[str], seconds: float) -> None:
+    print(f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig() = "
+          f"{DrakePhysicsConfig().time_step * 1e3:g} ms, pieces; Bullet 1/240 s, terrain mesh")
+    print(f"{'preset':10s} {'policy':6s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
+    for name in presets:
+        for policy in policies:
+            base = WalkConfig(terrain=name, policy=policy, seconds=seconds)
+            bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
+            drake = episode(base, seconds)
+            print(f"{name:10s} {policy:6s} {bullet.real_time_factor:10.2f} {drake.real_time_factor:10.2f} "
+                  f"{drake.real_time_factor / bullet.real_time_factor:13.2f}", flush=True)
+
+
+def budget_table(presets: list[str], seconds: float) -> None:
+    print(f"\nDrake time budget, SA, ms of wall time per simulated second ({seconds:g} s episodes)")
+    print(f"{'preset':10s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} {'floor RTF':>10s}")
+    for name in presets:
+        b = time_budget(WalkConfig(terrain=name, seconds=seconds), seconds)
+        print(f"{name:10s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
+              f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
+              f"{b['floor_rtf']:10.1f}", flush=True)
+
+
+def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> None:
+    reference = refined(WalkConfig())
+    assert isinstance(reference.physics, DrakePhysicsConfig)
+    print(f"\nconvergence, SA forward {seconds:g} s: defaults against the reference "
+          f"({reference.physics.time_step * 1e3:g} ms, hints {reference.robot.foot_resolution_hint * 100:g} cm feet / "
+          f"{reference.robot.resolution_hint * 100:g} cm legs); sensitivity = reference at a 4 % smaller step")
+    print(f"{'preset':10s} {'seed':>4s} {'dx default':>10s} {'dx ref':>7s} {'diff %':>7s} {'sens %':>7s} "
+          f"{'yaw default':>11s} {'yaw ref':>8s} {'diff deg':>8s} {'sens deg':>8s} {'verdict':>10s}")
+    for name in presets:
+        rows = []
+        for seed in seeds:
+            base = WalkConfig(terrain=name, seed=seed, seconds=seconds)
+            a, b = episode(base, seconds), episode(refined(base), seconds)
+            c = episode(refined(base, 0.24), seconds)
+            dx, ref, sens = a.displacement_xy[0], b.displacement_xy[0], c.displacement_xy[0]
+            diff, sens_diff = abs(dx - ref) / abs(ref) * 100, abs(sens - ref) / abs(ref) * 100
+            dyaw, sens_yaw = np.degrees(abs(a.yaw_change - b.yaw_change)), np.degrees(abs(c.yaw_change - b.yaw_change))
+            ok = diff <= 2.0 and dyaw <= 1.0
+            verdict = "converged" if ok else ("chaotic" if sens_diff >= 0.5 * diff or sens_yaw >= 0.5 * dyaw
+                                              else "NOT")
+            rows.append((dx, ref))
+            print(f"{name:10s} {seed:4d} {dx:10.4f} {ref:7.4f} {diff:7.2f} {sens_diff:7.2f} "
+                  f"{np.degrees(a.yaw_change):11.2f} {np.degrees(b.yaw_change):8.2f} {dyaw:8.2f} {sens_yaw:8.2f} "
+                  f"{verdict:>10s}", flush=True)
+        mean_default, mean_ref = np.mean([r[0] for r in rows]), np.mean([r[1] for r in rows])
+        print(f"{name:10s} mean {mean_default:10.4f} {mean_ref:7.4f} "
+              f"{abs(mean_default - mean_ref) / abs(mean_ref) * 100:7.2f}", flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--terrain", default="flat")
+    parser.add_argument("--presets", nargs="+", default=list(PRESET_NAMES))
+    parser.add_argument("--policies", nargs="+", default=["sa", "lsa"])
     parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--steps", type=float, nargs="+", default=[0.004, 0.008, 0.01, 0.02])
-    parser.add_argument("--resolution-hints", type=float, nargs="+", default=[0.02, 0.04],
-                        help="robot compliant-mesh resolution hints (m) to try with each Drake step")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()
-    bullet = run(args.terrain, args.seconds, BulletPhysicsConfig())
-    print(f"SA forward on {args.terrain}, {args.seconds:g} s, generator period 20 ms")
-    print(f"bullet            step {BulletPhysicsConfig().time_step * 1e3:6.2f} ms: "
-          f"RTF {bullet.real_time_factor:6.2f}x, "
-          f"dx {bullet.displacement_xy[0]:.3f} m")
-    for hint, dt in [(h, d) for h in args.resolution_hints for d in args.steps]:
-        coarse = run(args.terrain, args.seconds, DrakePhysicsConfig(time_step=dt), hint)
-        fine = run(args.terrain, args.seconds, DrakePhysicsConfig(time_step=dt / 4), 0.02)
-        diff = abs(coarse.displacement_xy[0] - fine.displacement_xy[0])
-        print(f"drake hint {hint * 100:.0f} cm step {dt * 1e3:6.2f} ms: RTF {coarse.real_time_factor:6.2f}x "
-              f"({coarse.real_time_factor / bullet.real_time_factor:.2f} x Bullet), "
-              f"dx {coarse.displacement_xy[0]:.3f} m"
-              f" | at {dt / 4 * 1e3:.2f} ms: dx {fine.displacement_xy[0]:.3f} m, difference {diff * 100:.1f} cm "
-              f"({diff / max(abs(fine.displacement_xy[0]), 1e-9) * 100:.1f} %), dy {coarse.displacement_xy[1]:+.3f}/"
-              f"{fine.displacement_xy[1]:+.3f} m, yaw {coarse.yaw_change:+.3f}/{fine.yaw_change:+.3f} rad")
+    speed_table(args.presets, args.policies, args.seconds)
+    budget_table(args.presets, args.seconds)
+    if not args.skip_convergence:
+        convergence_table(args.presets, args.seeds, args.seconds)
 
 
 if __name__ == "__main__":

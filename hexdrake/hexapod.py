@@ -71,7 +71,13 @@ class HexapodParams:
         inertia rotor_inertia * gear_ratio^2 (4e-3 kg*m^2 by default).
     Contact (compliant hydroelastic robot geometry):
       hydroelastic_modulus: Pa; hunt_crossley_dissipation: s/m; friction: mu.
-      resolution_hint: m, mesh resolution of the compliant shapes.
+      resolution_hint: m, mesh resolution of the compliant leg cylinders (the
+        box torso's mesh does not depend on it).
+      foot_resolution_hint: m, mesh resolution of the compliant foot spheres,
+        which carry almost all contact: it sets both the foot's shape and the
+        contact cost. At 4 cm the 1.5 cm sphere is an octahedron that slips off
+        a rock's edge where a sphere rests on it (tests/test_collision.py); 2 cm
+        keeps it a sphere to within 9 mm at edges, for 10 % more time per step.
     """
 
     coxa_positions: list[list[float]] = field(default_factory=_default_coxa_positions)
@@ -105,7 +111,8 @@ class HexapodParams:
     hydroelastic_modulus: float = 5e6
     hunt_crossley_dissipation: float = 5.0
     friction: float = 0.9
-    resolution_hint: float = 0.02
+    resolution_hint: float = 0.04
+    foot_resolution_hint: float = 0.02
 
     def __post_init__(self) -> None:
         self.validate()
@@ -128,7 +135,8 @@ class HexapodParams:
             shape("range_centers", self.range_centers, (6, 3))
         positive = ("range_radius", "default_torso_height", "torso_mass", "coxa_mass", "femur_mass",
                     "tibia_mass", "foot_mass", "link_radius", "foot_radius", "effort_limit",
-                    "velocity_limit", "kp", "hydroelastic_modulus", "resolution_hint", "gear_ratio",
+                    "velocity_limit", "kp", "hydroelastic_modulus", "resolution_hint", "foot_resolution_hint",
+                    "gear_ratio",
                     "range_center_distance")
         for name in positive:
             if not getattr(self, name) > 0:
@@ -205,13 +213,14 @@ class _UrdfWriter:
         rpy = (0.0, 0.0, 0.0) if R is None else rotation_to_rpy(R)
         return f'<origin xyz="{_fmt(xyz)}" rpy="{_fmt(rpy)}"/>'
 
-    def _proximity(self) -> str:
+    def _proximity(self, resolution_hint: float | None = None) -> str:
         p = self.p
+        hint = p.resolution_hint if resolution_hint is None else resolution_hint
         return (
             "<drake:proximity_properties>"
             "<drake:compliant_hydroelastic/>"
             f'<drake:hydroelastic_modulus value="{p.hydroelastic_modulus:.12g}"/>'
-            f'<drake:mesh_resolution_hint value="{p.resolution_hint:.12g}"/>'
+            f'<drake:mesh_resolution_hint value="{hint:.12g}"/>'
             f'<drake:hunt_crossley_dissipation value="{p.hunt_crossley_dissipation:.12g}"/>'
             f'<drake:mu_dynamic value="{p.friction:.12g}"/>'
             f'<drake:mu_static value="{p.friction:.12g}"/>'
@@ -323,7 +332,8 @@ class _UrdfWriter:
                      f'<visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="{r:.12g}"/>'
                      f'</geometry><material name="foot"/></visual>'
                      f'<collision name="{foot}_collision"><origin xyz="0 0 0" rpy="0 0 0"/><geometry>'
-                     f'<sphere radius="{r:.12g}"/></geometry>{self._proximity()}</collision></link>')
+                     f'<sphere radius="{r:.12g}"/></geometry>{self._proximity(p.foot_resolution_hint)}'
+                     "</collision></link>")
         L.append("</robot>")
         return "\n".join(L) + "\n"
 

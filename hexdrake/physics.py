@@ -41,23 +41,28 @@ def _check_non_negative(name: str, value: float) -> None:
 class DrakePhysicsConfig:
     """MultibodyPlant settings (engine "drake").
 
-    time_step: s, the plant's discrete step (chosen by the convergence study
-      in bench/bench_walking.py).
+    time_step: s, the plant's discrete step: 20 ms, the generator's period
+      (the convergence and speed study is bench/bench_engines.py; docs/physics.md).
     discrete_contact_approximation: "lagged" or "sap" (both SAP-family, as the
       implicit PD actuators need), as in Drake's MultibodyPlantConfig.
     contact_surface_representation: "polygon" or "triangle" hydroelastic
       contact surfaces, as in MultibodyPlantConfig.
     terrain_friction: Coulomb friction of the terrain (combined with the robot's).
     terrain_dissipation: s/m, Hunt-Crossley dissipation of the terrain.
+    terrain_collision: "pieces" (a HalfSpace for flat ground, Boxes for the
+      stairs, tiles of the surface mesh for bumps and rocks: the same solid,
+      far cheaper contact) or "mesh" (the one closed triangle mesh);
+      hexdrake.collision.
     The contact model is always strict hydroelastic (hexdrake.plant explains why).
     """
 
     engine: Literal["drake"] = "drake"
-    time_step: float = 0.004
+    time_step: float = 0.02
     discrete_contact_approximation: Literal["lagged", "sap"] = "lagged"
     contact_surface_representation: Literal["polygon", "triangle"] = "polygon"
     terrain_friction: float = 0.9
     terrain_dissipation: float = 5.0
+    terrain_collision: Literal["pieces", "mesh"] = "pieces"
 
     def __post_init__(self) -> None:
         if self.engine != "drake":
@@ -71,6 +76,9 @@ class DrakePhysicsConfig:
                              "is not one of ['polygon', 'triangle']")
         _check_non_negative("terrain_friction", self.terrain_friction)
         _check_non_negative("terrain_dissipation", self.terrain_dissipation)
+        if self.terrain_collision not in ("pieces", "mesh"):
+            raise ValueError(f"physics.terrain_collision: {self.terrain_collision!r} "
+                             "is not one of ['pieces', 'mesh']")
 
     def plant_config(self) -> MultibodyPlantConfig:
         """Drake's own config of the plant these settings describe."""

@@ -1,8 +1,10 @@
 """The Drake physics block: a discrete MultibodyPlant hexapod on a terrain mesh.
 
 Contact is hydroelastic everywhere and strict (`ContactModel.kHydroelastic`):
-the terrain is a rigid hydroelastic triangle mesh (non-convex, used as is), and
-every robot collision shape (box torso, cylinder femurs and tibias, sphere
+the terrain is rigid hydroelastic -- a HalfSpace, a union of Boxes or the
+non-convex triangle surface (in tiles or whole), as hexdrake.collision chooses (config
+`terrain_collision`; the visual is always the mesh) -- and every robot
+collision shape (box torso, cylinder femurs and tibias, sphere
 feet) is compliant hydroelastic. The strict model throws rather than silently
 falling back to point contact against the terrain's convex hull. Robot
 self-collision is filtered out.
@@ -34,7 +36,9 @@ from pydrake.common import MemoryFile
 from pydrake.geometry import (
     AddContactMaterial,
     AddRigidHydroelasticProperties,
+    Box,
     CollisionFilterDeclaration,
+    HalfSpace,
     InMemoryMesh,
     Mesh,
     ProximityProperties,
@@ -47,6 +51,7 @@ from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import MatrixGain
 
+from hexdrake.collision import terrain_collision
 from hexdrake.hexapod import LEG_NAMES, HexapodParams, joint_names
 from hexdrake.kinematics import analytic_inverse_kinematics
 from hexdrake.physics import DrakePhysicsConfig
@@ -134,17 +139,37 @@ def terrain_mesh_shape(terrain: Terrain) -> Mesh:
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(terrain.obj_text(), ".obj", f"terrain_{terrain.name}")))
 
 
+def _obj_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> Mesh:
+    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]  # as Terrain.obj_text
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    return Mesh(InMemoryMesh(mesh_file=MemoryFile("\n".join(lines) + "\n", ".obj", name)))
+
+
 def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: DrakePhysicsConfig) -> None:
-    """Registers the terrain as a rigid hydroelastic mesh welded to the world."""
-    shape = terrain_mesh_shape(terrain)
+    """Registers the terrain welded to the world: rigid hydroelastic collision shapes and the visual mesh."""
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(dissipation=config.terrain_dissipation,
                        friction=CoulombFriction(config.terrain_friction, config.terrain_friction),
                        properties=props)
-    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), shape, "terrain", props)
-    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform(), shape, "terrain_visual",
-                                 np.array([0.55, 0.5, 0.42, 1.0]))
+    world = plant.world_body()
+    mesh = terrain_mesh_shape(terrain)
+    collision = terrain_collision(terrain, config.terrain_collision)
+    if collision.shape == "half_space":
+        plant.RegisterCollisionGeometry(world, RigidTransform(HalfSpace.MakePose(collision.normal_W,
+                                                                                 collision.point_W)),
+                                        HalfSpace(), "terrain", props)
+    elif collision.shape == "boxes":
+        for k, (x0, y0, z0, x1, y1, z1) in enumerate(collision.boxes):
+            plant.RegisterCollisionGeometry(world, RigidTransform([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]),
+                                            Box(x1 - x0, y1 - y0, z1 - z0), f"terrain_box_{k}", props)
+    elif collision.shape == "mesh_tiles":
+        for k, (vertices, faces) in enumerate(collision.tiles):
+            plant.RegisterCollisionGeometry(world, RigidTransform(), _obj_mesh(vertices, faces, f"terrain_tile_{k}"),
+                                            f"terrain_tile_{k}", props)
+    else:
+        plant.RegisterCollisionGeometry(world, RigidTransform(), mesh, "terrain", props)
+    plant.RegisterVisualGeometry(world, RigidTransform(), mesh, "terrain_visual", np.array([0.55, 0.5, 0.42, 1.0]))
 
 
 def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhysicsConfig) -> DrakePhysics:

@@ -14,6 +14,7 @@ from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from hexdrake.collision import terrain_collision as terrain_collision_of
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
 from hexdrake.hexapod import HexapodParams
@@ -22,12 +23,15 @@ from hexdrake.plant import add_terrain
 from hexdrake.terrain import Terrain, TerrainParams
 
 
-def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
+def drop_foot_into_trench(terrain_collision: str = "pieces", expected_shape: str | None = None) -> None:
+    """A compliant foot dropped into a trench must rest on its floor, not on the convex hull's top."""
     params = HexapodParams()
     # A U-shaped trench: floor at z = 0 between walls 0.2 m high; its convex hull's top is at 0.2 m.
     terrain = Terrain(TerrainParams(kind="stairs", step_count=0, corridor_width=0.2, wall_height=0.2,
                                     size=[1.0, 1.0], position=[0.0, 0.0], start_pad_radius=0.0))
     assert terrain.height_at(np.array([0.0, 0.0])) == 0.0 and terrain.mesh.bounds[1, 2] == 0.2
+    if expected_shape is not None:
+        assert terrain_collision_of(terrain, terrain_collision).shape == expected_shape
     builder = DiagramBuilder()
     plant = builder.AddSystem(MultibodyPlant(0.002))
     scene_graph = builder.AddSystem(SceneGraph())
@@ -38,11 +42,11 @@ def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
     r = params.foot_radius
     foot = plant.AddRigidBody("foot", SpatialInertia(0.3, np.zeros(3), UnitInertia.SolidSphere(r)))
     props = ProximityProperties()
-    AddCompliantHydroelasticProperties(params.resolution_hint, params.hydroelastic_modulus, props)
+    AddCompliantHydroelasticProperties(params.foot_resolution_hint, params.hydroelastic_modulus, props)
     AddContactMaterial(dissipation=params.hunt_crossley_dissipation, friction=CoulombFriction(0.9, 0.9),
                        properties=props)
     plant.RegisterCollisionGeometry(foot, RigidTransform(), Sphere(r), "foot", props)
-    add_terrain(plant, terrain, DrakePhysicsConfig())
+    add_terrain(plant, terrain, DrakePhysicsConfig(terrain_collision=terrain_collision))
     plant.Finalize()
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -54,6 +58,10 @@ def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
     assert abs(z - r) < 0.004  # on the trench floor (small hydroelastic penetration)
     results = plant.get_contact_results_output_port().Eval(plant_context)
     assert results.num_hydroelastic_contacts() >= 1 and results.num_point_pair_contacts() == 0
+
+
+def test_a_foot_dropped_into_a_dip_rests_on_the_real_surface_not_the_hull():
+    drop_foot_into_trench("mesh", "mesh")
 
 
 def test_standing_robot_touches_the_terrain_through_hydroelastic_contacts_only():

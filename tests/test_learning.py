@@ -197,15 +197,16 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
 
 @pytest.mark.slow
 def test_a_crashed_worker_is_replaced(tmp_path):
-    # 5 s episodes: long enough that the kill lands while every worker is busy.
-    walk = WalkConfig(policy="sa_lh", terrain="bumps", seconds=5.0)
-    tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(4)]
+    # 6 episodes of 20 s (about 1.7 s of wall time each at the 20 ms step, three per worker after a 2-3 s
+    # start): the kill at 4 s lands while every worker is busy.
+    walk = WalkConfig(policy="sa_lh", terrain="bumps", seconds=20.0)
+    tasks = [Task(np.zeros(9) + 0.005 * k, 0, 0) for k in range(6)]
     expected = SerialRunner(walk).map(tasks)
     pool = PoolRunner(walk, 2)
     killed = []
     try:
         def kill_one_worker():
-            time.sleep(3.0)
+            time.sleep(4.0)
             killed.append(pool.processes[0].pid)
             os.kill(killed[0], signal.SIGKILL)
 

@@ -23,8 +23,10 @@ REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_before_restr
 @pytest.mark.parametrize("terrain", list(REFERENCE["walk"]))
 def test_walk_json_matches_the_code_before_the_restructuring(terrain):
     seed = str(REFERENCE["walk_seed"][terrain])
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", terrain, "--seed", seed, "--seconds", "4",
-                          "--json"], capture_output=True, text=True, timeout=300)
+    # Issue 11 changed the physics defaults; the legacy file restores the physics of the recording.
+    legacy = Path(__file__).parent / "data" / "legacy_physics_walk.yaml"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--config", str(legacy), "--terrain", terrain,
+                          "--seed", seed, "--seconds", "4", "--json"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
     want = REFERENCE["walk"][terrain]
@@ -34,7 +36,7 @@ def test_walk_json_matches_the_code_before_the_restructuring(terrain):
 @pytest.mark.slow
 def test_train_matches_the_code_before_the_restructuring(tmp_path):
     # The old CLI's `--seed 5` is the search seed, now `--search-seed`; the GP's start and search scale have
-    # changed since (issue 10), and the legacy file restores them.
+    # changed since (issue 10) and the physics defaults (issue 11); the legacy file restores them.
     legacy = Path(__file__).parent / "data" / "legacy_search.yaml"
     run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--config", str(legacy), "--policy", "lsa",
                           "--terrain", "bumps",
