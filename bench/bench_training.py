@@ -1,15 +1,18 @@
-"""Training benchmark: candidate evaluations per minute (1 vs 2 workers), reset vs rebuild cost.
+"""Training benchmark: episodes per minute (1 vs 2 workers) at the defaults and the previous physics, reset cost.
 
-Run: python bench/bench_training.py [--policy lsa] [--terrain big_bumps] [--seconds 4] [--candidates 8]
+Run: python bench/bench_training.py [--policy lsa] [--terrain big_bumps] [--seconds 6] [--candidates 12]
 
-Both worker counts evaluate the same candidates, in one run; the pool's
-start-up (spawn + one diagram build per worker) is timed separately and
-left out of the throughput. Target (issue): 2 workers >= 1.8x one.
+Both worker counts evaluate the same candidates, in one run, at the current
+defaults and at the physics defaults before issue 11 (4 ms step, one terrain
+mesh, 2 cm hints); the pool's start-up (spawn + one diagram build per worker)
+is timed separately and left out of the throughput. Targets: 2 workers >=
+1.8x one; the defaults' throughput up by the factor the real-time factor rose.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -17,28 +20,28 @@ import numpy as np
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode
 from hexdrake.parallel import PoolRunner, SerialRunner, Task
+from hexdrake.physics import DrakePhysicsConfig
+
+#: The physics defaults before issue 11 (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
+PREVIOUS_PHYSICS = DrakePhysicsConfig(time_step=0.004, edge_time_step=None, terrain_collision="mesh")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--policy", default="lsa")
-    parser.add_argument("--terrain", default="big_bumps")
-    parser.add_argument("--seconds", type=float, default=4.0)
-    parser.add_argument("--candidates", type=int, default=8)
-    args = parser.parse_args()
-    config = WalkConfig(terrain=args.terrain, policy=args.policy, seconds=args.seconds)
+def previous_defaults(config: WalkConfig) -> WalkConfig:
+    robot = dataclasses.replace(config.robot, resolution_hint=0.02, foot_resolution_hint=0.02)
+    return dataclasses.replace(config, physics=PREVIOUS_PHYSICS, robot=robot)
 
+
+def throughput(config: WalkConfig, candidates: int) -> tuple[float, float, float, bool]:
+    """Episodes per minute with 1 and 2 workers, the pool's start-up (s), and whether both gave the same sums."""
     walking = build_walking_diagram(config)
     theta0 = walking.initial_parameters()
     rng = np.random.default_rng(0)
-    tasks = [Task(theta0 + 0.01 * rng.normal(size=theta0.shape), 0, k) for k in range(args.candidates)]
-
+    tasks = [Task(theta0 + 0.01 * rng.normal(size=theta0.shape), 0, k) for k in range(candidates)]
     serial = SerialRunner(config)
     serial.map(tasks[:1])  # build its diagram outside the timing
     t0 = time.perf_counter()
     one = serial.map(tasks)
     t_one = time.perf_counter() - t0
-
     t0 = time.perf_counter()
     pool = PoolRunner(config, 2)
     pool.map([Task(theta0, 0, 0)] * 2)  # spawn and build in both workers
@@ -48,18 +51,35 @@ def main() -> None:
     t_two = time.perf_counter() - t0
     pool.close()
     same = all(np.array_equal(a.sums, b.sums) for a, b in zip(one, two))
-    per_min_one = len(tasks) / t_one * 60
-    per_min_two = len(tasks) / t_two * 60
-    print(f"{args.policy} on {args.terrain}, {args.seconds:g} s episodes, {len(tasks)} candidates")
-    print(f"  1 worker : {per_min_one:6.1f} candidate evaluations/min")
-    print(f"  2 workers: {per_min_two:6.1f} candidate evaluations/min  -> {per_min_two / per_min_one:.2f}x "
-          f"(target >= 1.8x); pool start-up {t_start:.1f} s; identical results: {same}")
+    return len(tasks) / t_one * 60, len(tasks) / t_two * 60, t_start, same
 
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--policy", default="lsa")
+    parser.add_argument("--terrain", default="big_bumps")
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--candidates", type=int, default=12)
+    args = parser.parse_args()
+    config = WalkConfig(terrain=args.terrain, policy=args.policy, seconds=args.seconds)
+    print(f"{args.policy} on {args.terrain}, {args.seconds:g} s episodes, {args.candidates} candidates")
+    rates = {}
+    for label, cfg in (("defaults", config), ("previous (4 ms, mesh)", previous_defaults(config))):
+        one, two, t_start, same = throughput(cfg, args.candidates)
+        rates[label] = (one, two)
+        print(f"  {label:22s} 1 worker {one:6.1f} episodes/min, 2 workers {two:6.1f} episodes/min "
+              f"({two / one:.2f}x, target >= 1.8x); pool start-up {t_start:.1f} s; identical results: {same}",
+              flush=True)
+    (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["previous (4 ms, mesh)"]
+    print(f"  defaults / previous: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
+
+    walking = build_walking_diagram(config)
+    theta0 = walking.initial_parameters()
     # Per-candidate reset (parameters + clean context) versus building the diagram again.
     episode = Episode(walking)
     t0 = time.perf_counter()
     for k in range(50):
-        episode.set_parameters(tasks[k % len(tasks)].theta)
+        episode.set_parameters(theta0 + 0.001 * k)
         episode.reset()
     t_reset = (time.perf_counter() - t0) / 50
     t0 = time.perf_counter()

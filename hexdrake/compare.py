@@ -29,7 +29,7 @@ from hexdrake.diagram import WalkConfig
 from hexdrake.files import atomic_write_bytes, atomic_write_text, check_output_dir, load_parameters
 from hexdrake.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
 from hexdrake.networks import NetworkConfig, policy_parameter_count
-from hexdrake.physics import physics_config_for
+from hexdrake.physics import DrakePhysicsConfig, physics_config_for
 from hexdrake.policies import POLICY_NAMES, policy_spec
 from hexdrake.signals import CONTACT_STATS, eval_vector
 
@@ -52,7 +52,9 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
     r = episode.run()
     stats = eval_vector(walking.diagram.GetOutputPort("contact_stats"), episode.context)
     C = CONTACT_STATS
-    row = {"time_step": config.physics.time_step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
+    step = (config.physics.time_step_for(walking.terrain) if isinstance(config.physics, DrakePhysicsConfig)
+            else config.physics.time_step)
+    row = {"time_step": step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
            "real_time_factor": r.real_time_factor, "fell": r.fell}
     row.update({name: float(stats[C.index(name)]) for name in C.names()})
     row["stances"] = int(row["stances"])

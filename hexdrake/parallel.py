@@ -1,7 +1,9 @@
 """Running episodes for candidate parameter vectors: in process, on a local process pool, or on Ray.
 
-A task is (theta, terrain_seed, noise_seed); its result is the evaluator's
-episode sums (EPISODE_SUMS), how the episode ended and, if it failed, why.
+A task is (theta, terrain_seed, noise_seed), optionally with its own
+WalkConfig (`walk`, e.g. another policy or terrain in an evaluation grid;
+None: the runner's); its result is the evaluator's episode sums
+(EPISODE_SUMS), how the episode ended and, if it failed, why.
 Runners receive the WalkConfig object (dataclasses pickle; no YAML in
 between). Each worker builds the walking diagram once per terrain seed and
 reuses it (diagrams do not pickle; only configs and numpy vectors cross
@@ -23,6 +25,7 @@ import multiprocessing.connection as mp_connection
 import os
 import threading
 import time
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Literal, Protocol
@@ -48,6 +51,7 @@ class Task:
     theta: np.ndarray
     terrain_seed: int
     noise_seed: int
+    walk: WalkConfig | None = None  # None: the runner's own WalkConfig
 
 
 @dataclass
@@ -69,23 +73,36 @@ class TaskResult:
 
 
 class EpisodeCache:
-    """Per-process cache: one built diagram and Episode per terrain seed of one WalkConfig."""
+    """Per-process cache: one built diagram and Episode per terrain seed of the runner's WalkConfig, and the
+    `OTHER_CONFIGS_KEPT` most recently used (WalkConfig, terrain seed) pairs of tasks that bring their own."""
+
+    OTHER_CONFIGS_KEPT = 4
 
     def __init__(self, walk: WalkConfig):
         self.config = walk
         self._episodes: dict[int, Episode] = {}
+        self._others: OrderedDict[tuple[str, int], Episode] = OrderedDict()
 
-    def episode(self, terrain_seed: int) -> Episode:
+    def episode(self, terrain_seed: int, walk: WalkConfig | None = None) -> Episode:
         from hexdrake.diagram import build_walking_diagram
         from hexdrake.episode import Episode
 
+        if walk is not None and walk != self.config:
+            key = (repr(walk), terrain_seed)
+            if key in self._others:
+                self._others.move_to_end(key)
+            else:
+                self._others[key] = Episode(build_walking_diagram(replace(walk, seed=terrain_seed)))
+                while len(self._others) > self.OTHER_CONFIGS_KEPT:
+                    self._others.popitem(last=False)
+            return self._others[key]
         if terrain_seed not in self._episodes:
             self._episodes[terrain_seed] = Episode(build_walking_diagram(replace(self.config, seed=terrain_seed)))
         return self._episodes[terrain_seed]
 
     def run(self, task: Task) -> TaskResult:
         try:
-            episode = self.episode(task.terrain_seed)
+            episode = self.episode(task.terrain_seed, task.walk)
             episode.set_parameters(task.theta)
             result = episode.run(noise_seed=task.noise_seed)
         except (RuntimeError, ValueError, SystemExit) as exc:  # Drake reports some failed checks as SystemExit

@@ -41,8 +41,12 @@ def _check_non_negative(name: str, value: float) -> None:
 class DrakePhysicsConfig:
     """MultibodyPlant settings (engine "drake").
 
-    time_step: s, the plant's discrete step: 20 ms, the generator's period
-      (the convergence and speed study is bench/bench_engines.py; docs/physics.md).
+    time_step: s, the plant's discrete step on smooth terrain (flat, bumps,
+      big_bumps): 20 ms, the generator's period.
+    edge_time_step: s, the step on terrains with vertical edges (cell height
+      fields: rocks, stairs), where a swing foot meets a wall: 20 ms did not
+      converge there, 10 ms did (None: `time_step` everywhere; the smaller of
+      the two is used). The study is bench/bench_engines.py, docs/physics.md.
     discrete_contact_approximation: "lagged" or "sap" (both SAP-family, as the
       implicit PD actuators need), as in Drake's MultibodyPlantConfig.
     contact_surface_representation: "polygon" or "triangle" hydroelastic
@@ -58,6 +62,7 @@ class DrakePhysicsConfig:
 
     engine: Literal["drake"] = "drake"
     time_step: float = 0.02
+    edge_time_step: float | None = 0.01
     discrete_contact_approximation: Literal["lagged", "sap"] = "lagged"
     contact_surface_representation: Literal["polygon", "triangle"] = "polygon"
     terrain_friction: float = 0.9
@@ -68,6 +73,8 @@ class DrakePhysicsConfig:
         if self.engine != "drake":
             raise ValueError(f"physics.engine: {self.engine!r} is not 'drake'")
         _check_step("time_step", self.time_step)
+        if self.edge_time_step is not None:
+            _check_step("edge_time_step", self.edge_time_step)
         if self.discrete_contact_approximation not in ("lagged", "sap"):
             raise ValueError(f"physics.discrete_contact_approximation: {self.discrete_contact_approximation!r} "
                              "is not one of ['lagged', 'sap']")
@@ -80,9 +87,16 @@ class DrakePhysicsConfig:
             raise ValueError(f"physics.terrain_collision: {self.terrain_collision!r} "
                              "is not one of ['pieces', 'mesh']")
 
-    def plant_config(self) -> MultibodyPlantConfig:
-        """Drake's own config of the plant these settings describe."""
-        return MultibodyPlantConfig(time_step=self.time_step, contact_model="hydroelastic",
+    def time_step_for(self, terrain: Terrain) -> float:
+        """The plant step on `terrain`: `edge_time_step` on a cell height field (vertical edges), else `time_step`."""
+        if self.edge_time_step is not None and terrain.cell_heights is not None:
+            return min(self.time_step, self.edge_time_step)
+        return self.time_step
+
+    def plant_config(self, time_step: float | None = None) -> MultibodyPlantConfig:
+        """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`)."""
+        return MultibodyPlantConfig(time_step=self.time_step if time_step is None else time_step,
+                                    contact_model="hydroelastic",
                                     discrete_contact_approximation=self.discrete_contact_approximation,
                                     contact_surface_representation=self.contact_surface_representation)
 
