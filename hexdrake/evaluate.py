@@ -54,8 +54,18 @@ MAX_HELDOUT_SEEDS = 100
 
 
 def policy_file_name(policy: str, terrain: str, speed: float = 1.0) -> str:
-    """`<policy>_<terrain>.npz`, or `<policy>_<terrain>_speed<V>.npz` for a generator speed other than 1."""
-    return f"{policy}_{terrain}.npz" if speed == 1.0 else f"{policy}_{terrain}_speed{speed:g}.npz"
+    """`<policy>_<terrain>.npz`, or `<policy>_<terrain>_speed<V>.npz` for a generator speed other than 1.
+
+    LUA has no movement generator, so the speed changes nothing for it and its file has no speed in its name
+    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers).
+    """
+    if speed == 1.0 or not uses_generator(policy):
+        return f"{policy}_{terrain}.npz"
+    return f"{policy}_{terrain}_speed{speed:g}.npz"
+
+
+def uses_generator(policy: str) -> bool:
+    return policy_spec(policy).structured
 
 
 def noise_seed(terrain_seed: int, evaluation: int) -> int:
@@ -142,7 +152,7 @@ def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str], Poli
                 if trained.walk.robot != robot:
                     raise ValueError(f"{path}: trained for another robot (its HexapodParams differ from the "
                                      "default robot this evaluation uses)")
-                if trained.walk.generator.speed != config.speed:
+                if uses_generator(policy) and trained.walk.generator.speed != config.speed:
                     raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not "
                                      f"the requested --speed {config.speed:g}")
             out[policy, terrain] = PolicyParameters(data["theta"], str(path),

@@ -1,0 +1,262 @@
+"""`python -m hexdrake.experiment`: the Chapter-3 campaign -- train every learnable policy, evaluate, report.
+
+    python -m hexdrake.experiment [--out DIR] [--budget small|full] [--workers K]
+        [--config FILE.yaml] [--policies P ...] [--terrains T ...] [--ship DIR]
+
+Trains each learnable policy (sa_gp, sa_th, sa_lh, lsa, lua) on each terrain at
+generator speed 1.0, and on flat at speed 0.3 (Table 3.1; LUA once, having
+no movement generator), with the chosen
+budget of `--config` (default models/configs/experiment.yaml: generations and
+population per policy -- CMA-ES's 4 + 3 ln(n) for n parameters, so LUA's 936
+weights get a larger population and more generations than the structured
+policies' 9-61 -- episode length, training terrain seeds); then evaluates every
+policy (SA too) on held-out terrain seeds (hexdrake.evaluate) and writes the
+report (hexdrake.findings).
+
+DIR/train/<name>/ is each training's run directory (hexdrake.train: config,
+log, checkpoint after every generation); DIR/policies/<name>.npz and
+<name>.log.csv the finished policies (also copied to --ship, e.g.
+models/policies); DIR/evaluation/speed1 and speed0.3 the evaluations;
+DIR/results.md the report. Rerunning the same command skips finished trainings
+and resumes an interrupted one from its checkpoint (a kill loses at most the
+generation in progress, and the result equals an uninterrupted campaign's).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hexdrake.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.config import dump_yaml, load_yaml, to_plain
+from hexdrake.diagram import WalkConfig
+from hexdrake.evaluate import HELDOUT_SEED_BASE, EvaluationConfig, evaluate, policy_file_name
+from hexdrake.files import atomic_write_bytes, atomic_write_text, check_output_dir
+from hexdrake.limits import (
+    MAX_EVALS,
+    MAX_GENERATIONS,
+    MAX_POPULATION,
+    MAX_WORKERS,
+    check_int,
+    check_number,
+    check_seeds,
+)
+from hexdrake.reward import RewardConfig
+from hexdrake.terrain import PRESET_NAMES
+
+LEARNABLE: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa", "lua")
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "models" / "configs" / "experiment.yaml"
+SLOW_SPEED = 0.3  # Table 3.1
+
+
+@dataclass
+class PolicyBudget:
+    generations: int = 10
+    population: int = 10
+
+    def __post_init__(self) -> None:
+        check_int("generations", self.generations, 1, MAX_GENERATIONS)
+        check_int("population", self.population, 2, MAX_POPULATION)
+
+
+@dataclass
+class EvaluationBudget:
+    seeds: int = 5
+    evals: int = 2
+    seconds: float = 10.0
+    speed_sweep: list[float] = field(default_factory=lambda: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2])
+
+
+@dataclass
+class Budget:
+    """One budget: training settings shared by every policy, the per-policy loops, the evaluation.
+
+    seconds: training episode length (s); terrain_seeds: training terrains per terrain kind (kept below the
+    held-out seeds); evals: noise repetitions per training episode; search_seed: CMA-ES seed;
+    lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D).
+    """
+
+    seconds: float = 6.0
+    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
+    evals: int = 1
+    search_seed: int = 0
+    sa_gp: PolicyBudget = field(default_factory=PolicyBudget)
+    sa_th: PolicyBudget = field(default_factory=PolicyBudget)
+    sa_lh: PolicyBudget = field(default_factory=PolicyBudget)
+    lsa: PolicyBudget = field(default_factory=PolicyBudget)
+    lua: PolicyBudget = field(default_factory=PolicyBudget)
+    lua_reward: RewardConfig = field(default_factory=RewardConfig)
+    evaluation: EvaluationBudget = field(default_factory=EvaluationBudget)
+
+    def __post_init__(self) -> None:
+        check_number("seconds", self.seconds, 0.0, 600.0, low_open=True)
+        check_seeds("terrain_seeds", self.terrain_seeds)
+        if any(s >= HELDOUT_SEED_BASE for s in self.terrain_seeds):
+            raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({HELDOUT_SEED_BASE} and up), "
+                             f"got {self.terrain_seeds}")
+        check_int("evals", self.evals, 1, MAX_EVALS)
+
+    def for_policy(self, policy: str) -> PolicyBudget:
+        return getattr(self, policy)
+
+
+@dataclass
+class ExperimentConfig:
+    small: Budget = field(default_factory=Budget)
+    full: Budget = field(default_factory=Budget)
+
+
+@dataclass(frozen=True)
+class Job:
+    policy: str
+    terrain: str
+    speed: float
+
+    @property
+    def name(self) -> str:
+        return policy_file_name(self.policy, self.terrain, self.speed)[: -len(".npz")]
+
+
+def plan(policies: list[str], terrains: list[str]) -> list[Job]:
+    """The trainings: every learnable policy on every terrain at speed 1, and on flat at SLOW_SPEED (LUA, which
+    has no movement generator, once: the speed changes nothing for it)."""
+    from hexdrake.evaluate import uses_generator
+
+    learnable = [p for p in policies if p in LEARNABLE]
+    jobs = [Job(p, t, 1.0) for t in terrains for p in learnable]
+    if "flat" in terrains:
+        jobs += [Job(p, "flat", SLOW_SPEED) for p in learnable if uses_generator(p)]
+    return jobs
+
+
+def train_config(job: Job, budget: Budget, workers: int):
+    from hexdrake.train import TrainConfig
+
+    walk = WalkConfig(policy=job.policy, terrain=job.terrain, seconds=budget.seconds)
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed))
+    loops = budget.for_policy(job.policy)
+    seeds, evals = list(budget.terrain_seeds), budget.evals
+    if job.terrain == "flat":
+        # Every seed is the same flat ground: as many episodes, told apart by their observation noise instead.
+        seeds, evals = seeds[:1], evals * len(seeds)
+    return TrainConfig(search_seed=budget.search_seed, terrain_seeds=seeds,
+                       heldout_seeds=[HELDOUT_SEED_BASE], generations=loops.generations, population=loops.population,
+                       evals=evals, workers=workers,
+                       reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
+
+
+def finished(run_dir: Path, generations: int) -> bool:
+    log = run_dir / "log.csv"
+    if not (run_dir / "best.npz").is_file() or not log.is_file():
+        return False
+    return len(log.read_text().strip().splitlines()) - 1 >= generations
+
+
+def run_training(job: Job, budget: Budget, out: Path, workers: int) -> float:
+    """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
+    from hexdrake import train
+
+    config = train_config(job, budget, workers)
+    run_dir = out / "train" / job.name
+    if finished(run_dir, config.generations):
+        return 0.0
+    t0 = time.perf_counter()
+    if (run_dir / "checkpoint.npz").is_file():
+        code = train.main(["--out", str(run_dir), "--resume", "--workers", str(workers), "--no-compare"])
+    else:
+        config_path = out / "configs" / f"{job.name}.yaml"
+        config_path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(config_path, dump_yaml(to_plain(config)))
+        code = train.main(["--config", str(config_path), "--out", str(run_dir), "--no-compare"])
+    if code != 0:
+        raise RuntimeError(f"training {job.name} failed with exit code {code} (see its output above)")
+    return time.perf_counter() - t0
+
+
+def publish(job: Job, out: Path, destinations: list[Path]) -> None:
+    """Copies a finished training's best parameters and log to every destination as <name>.npz/.log.csv."""
+    run_dir = out / "train" / job.name
+    for destination in destinations:
+        destination.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
+        atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = CliParser(prog="python -m hexdrake.experiment", description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--out", type=Path, default=Path("runs/experiment"), help="campaign directory")
+    p.add_argument("--budget", default="full", help="small or full (default full)")
+    p.add_argument("--workers", type=int, default=2, help="parallel episode processes (default 2)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="budget file (default %(default)s)")
+    p.add_argument("--policies", nargs="+", help="subset of sa, sa_gp, sa_th, sa_lh, lsa, lua (default all)")
+    p.add_argument("--terrains", nargs="+", help=f"subset of {', '.join(PRESET_NAMES)} (default all)")
+    p.add_argument("--ship", type=Path, help="also copy each finished policy here (e.g. models/policies)")
+    p.add_argument("--no-plots", action="store_true")
+    return p
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    if args.budget not in ("small", "full"):
+        return fail(f"--budget: {args.budget!r} is not one of ['small', 'full']")
+    check_int("--workers", args.workers, 1, MAX_WORKERS)
+    experiment = load_yaml(ExperimentConfig, args.config)
+    budget: Budget = getattr(experiment, args.budget)
+    policies = args.policies or ["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"]
+    terrains = args.terrains or list(PRESET_NAMES)
+    evaluation = EvaluationConfig(policies=policies, terrains=terrains, seeds=budget.evaluation.seeds,
+                                  evals=budget.evaluation.evals, seconds=budget.evaluation.seconds,
+                                  params_dir=str(args.out / "policies"), workers=args.workers,
+                                  speed_sweep=list(budget.evaluation.speed_sweep))  # checks the names
+    check_output_dir(args.out, "--out")
+    if args.ship is not None:
+        check_output_dir(args.ship, "--ship")
+    jobs = plan(policies, terrains)
+    args.out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out / "experiment.yaml", dump_yaml(to_plain(budget)))
+    destinations = [args.out / "policies"] + ([args.ship] if args.ship is not None else [])
+    timings = _read_timings(args.out / "timings.csv")
+    for k, job in enumerate(jobs, 1):
+        print(f"[{k}/{len(jobs)}] {job.name}", flush=True)
+        seconds = run_training(job, budget, args.out, args.workers)
+        if seconds > 0:
+            timings[job.name] = seconds
+            _write_timings(args.out / "timings.csv", timings)
+        publish(job, args.out, destinations)
+    t0 = time.perf_counter()
+    from hexdrake.report import training_logs_in
+
+    policies_dir = args.out / "policies"
+    evaluate(evaluation, args.out / "evaluation" / "speed1", plots=not args.no_plots,
+             training_logs=lambda: training_logs_in(policies_dir))
+    slow = None
+    if "flat" in terrains:
+        slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
+        evaluate(slow, args.out / "evaluation" / f"speed{SLOW_SPEED:g}", plots=not args.no_plots)
+    timings["evaluation"] = time.perf_counter() - t0
+    _write_timings(args.out / "timings.csv", timings)
+    from hexdrake.findings import write_report
+
+    report = write_report(args.out, evaluation, slow, timings)
+    print(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
+    return 0
+
+
+def _read_timings(path: Path) -> dict[str, float]:
+    if not path.is_file():
+        return {}
+    rows = [line.split(",") for line in path.read_text().strip().splitlines()[1:]]
+    return {name: float(value) for name, value in rows}
+
+
+def _write_timings(path: Path, timings: dict[str, float]) -> None:
+    atomic_write_text(path, "part,wall_seconds\n" + "".join(f"{k},{v:.1f}\n" for k, v in timings.items()))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

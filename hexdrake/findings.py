@@ -1,0 +1,202 @@
+"""The Chapter-3 report: tables, plots and the thesis's findings checked one by one against an evaluation.
+
+    python -m hexdrake.findings --evaluation DIR [--slow DIR] [--timings FILE] [--discussion FILE]
+        [--replays DIR] --out FILE.md
+
+Every number comes from the episodes in the evaluations' `results.csv`
+(hexdrake.evaluate). Each finding of the thesis is a directional claim about two
+policies (or two speeds) on a terrain; it is tested by pairing the per-seed
+values over the held-out terrain seeds both ran on (hexdrake.statistics.paired:
+paired t-test, bootstrap 95 % interval of the mean difference) and judged
+"reproduced" (significant, p < 0.05, in the thesis's direction), "reversed"
+(significant, the other way) or "not reproduced" (no significant difference).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from hexdrake.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.files import atomic_write_text
+from hexdrake.statistics import METRICS, Paired, paired
+
+STRUCTURED = ("lsa", "sa", "sa_gp", "sa_th", "sa_lh")
+
+
+@dataclass(frozen=True)
+class Check:
+    """One comparison: metric of `a` minus metric of `b` on `terrain` (at speeds `speed_a`, `speed_b`)."""
+
+    finding: str
+    claim: str  # the thesis's statement, with its table
+    a: str
+    b: str
+    terrain: str
+    metric: str
+    speed_a: float = 1.0
+    speed_b: float = 1.0
+
+    def label(self) -> str:
+        speeds = "" if self.speed_a == self.speed_b == 1.0 else f" ({self.speed_a:g} vs {self.speed_b:g})"
+        return f"{self.metric}: {self.a} vs {self.b} on {self.terrain}{speeds}"
+
+
+def thesis_checks(terrains: list[str], policies: list[str], has_slow: bool) -> list[Check]:
+    """The findings of Chapter 3 and 4 as checks ('a better than b' in each), for what was evaluated."""
+    checks: list[Check] = []
+    have = set(policies)
+
+    def add(finding, claim, a, b, terrain, metric, speed_a=1.0, speed_b=1.0):
+        if {a, b} <= have and terrain in terrains:
+            checks.append(Check(finding, claim, a, b, terrain, metric, speed_a, speed_b))
+
+    for t in terrains:
+        add("LSA vs SA", "LSA reaches further than SA on every terrain (Tables 3.2-3.6)", "lsa", "sa", t, "D")
+    for t in terrains:
+        for p in STRUCTURED:
+            add("structured vs LUA: smoothness", "every structured policy is smoother than LUA on every terrain "
+                "(Tables 3.1-3.6)", p, "lua", t, "S_d")
+    for t in ("flat", "bumps"):
+        for p in STRUCTURED:
+            add("LUA's distance on flat and bumps", "LUA reaches the furthest on flat and on bumps "
+                "(Tables 3.2, 3.3)", "lua", p, t, "D")
+    for p in STRUCTURED:
+        add("LUA fails on rocks", "on rocks LUA's distance drops below every structured policy's (Table 3.5)",
+            p, "lua", "rocks", "D")
+    add("SA+GP vs SA at speed 1.0", "on flat at speed 1.0 SA+GP reaches further than SA (Table 3.2)",
+        "sa_gp", "sa", "flat", "D")
+    add("SA+GP vs SA at speed 1.0", "... and uses less power per distance (Table 3.2)", "sa_gp", "sa", "flat", "P_d")
+    for p in ("lsa", "sa", "sa_gp", "sa_th", "lua"):
+        add("SA+LH on stairs", "on stairs SA+LH reaches the furthest of all policies (Table 3.6)",
+            "sa_lh", p, "stairs", "D")
+    if has_slow and "sa" in have and "flat" in terrains:
+        checks.append(Check("speed 1.0 vs 0.3 on flat", "at speed 1.0 the structured policies reach further than "
+                            "at 0.3 (Tables 3.1, 3.2)", "sa", "sa", "flat", "D", 1.0, 0.3))
+        checks.append(Check("speed 1.0 vs 0.3 on flat", "... use less power per distance", "sa", "sa", "flat",
+                            "P_d", 1.0, 0.3))
+        checks.append(Check("speed 1.0 vs 0.3 on flat", "... and are less smooth (Section 3.1, Chapter 4)", "sa",
+                            "sa", "flat", "S_d", 0.3, 1.0))
+    return checks
+
+
+def judge(check: Check, summary: dict) -> tuple[str, Paired]:
+    """The verdict of one check and its paired comparison ('a better than b' is the claim)."""
+    cell_a = summary.get((check.a, check.terrain, check.speed_a))
+    cell_b = summary.get((check.b, check.terrain, check.speed_b))
+    if cell_a is None or cell_b is None:
+        return "not evaluated", Paired(math.nan, math.nan, math.nan, math.nan, 0)
+    result = paired(cell_a["per_seed"][check.metric], cell_b["per_seed"][check.metric])
+    better = result.mean > 0 if METRICS[check.metric] else result.mean < 0
+    if not result.significant:
+        return "not reproduced", result
+    return ("reproduced" if better else "reversed"), result
+
+
+def findings_markdown(checks: list[Check], summary: dict) -> str:
+    lines = ["| finding | comparison | difference (a - b) [bootstrap 95 %] | p (paired t) | seeds | verdict |",
+             "| --- | --- | --- | --- | --- | --- |"]
+    tally: dict[str, dict[str, int]] = {}
+    for check in checks:
+        verdict, r = judge(check, summary)
+        scale = 1000.0 if check.metric == "D" else 1.0
+        diff = "n/a" if not math.isfinite(r.mean) else (
+            f"{r.mean * scale:+.4g} [{r.low * scale:+.3g}, {r.high * scale:+.3g}]" if math.isfinite(r.low)
+            else f"{r.mean * scale:+.4g}")
+        p = f"{r.p_value:.3g}" if math.isfinite(r.p_value) else "n/a"
+        lines.append(f"| {check.finding} | {check.label()} | {diff} | {p} | {r.n} | {verdict} |")
+        tally.setdefault(check.finding, {}).setdefault(verdict, 0)
+        tally[check.finding][verdict] += 1
+    head = ["| finding (thesis) | claim | verdicts |", "| --- | --- | --- |"]
+    claims = {}
+    for check in checks:
+        claims.setdefault(check.finding, check.claim)
+    for finding, counts in tally.items():
+        text = ", ".join(f"{n} {v}" for v, n in sorted(counts.items()))
+        head.append(f"| {finding} | {claims[finding]} | {text} |")
+    return "\n".join(head) + "\n\nEvery comparison (D x 1000 for D):\n\n" + "\n".join(lines) + "\n"
+
+
+def write_report(out: Path, evaluation, slow, timings: dict[str, float] | None = None) -> Path:
+    """results.md from the evaluation directories under `out` (hexdrake.experiment's layout)."""
+    slow_dir = out / "evaluation" / f"speed{slow.speed:g}" if slow is not None else None
+    return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings)
+
+
+def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
+                   discussion: Path | None = None, figures: Path | None = None) -> Path:
+    """The report at `report` from the evaluations in `speed1` (and `slow_dir`); plots copied to `figures`."""
+    from hexdrake.evaluate import read_results_csv, summarize
+
+    rows = read_results_csv(speed1 / "results.csv")
+    slow_rows = read_results_csv(slow_dir / "results.csv") if slow_dir is not None else []
+    summary = summarize(rows + slow_rows)
+    policies = list(dict.fromkeys(r["policy"] for r in rows if r["group"] == "grid"))
+    terrains = list(dict.fromkeys(r["terrain"] for r in rows if r["group"] == "grid"))
+    checks = thesis_checks(terrains, policies, bool(slow_rows))
+    figure_dir = figures if figures is not None else speed1
+    if figures is not None:
+        figures.mkdir(parents=True, exist_ok=True)
+        for name in ("bars.png", "speed.png", "training.png"):
+            if (speed1 / name).is_file():
+                shutil.copyfile(speed1 / name, figures / name)
+    rel = Path(os.path.relpath(figure_dir.resolve(), report.parent.resolve()))
+    parts = ["# Chapter 3 reproduced: results", "",
+             f"Generated by `python -m hexdrake.findings` from {len(rows) + len(slow_rows)} episodes "
+             "(`results.csv` of each evaluation). Regenerate: see the commands at the end.", ""]
+    if timings:
+        train = sum(v for k, v in timings.items() if k != "evaluation")
+        parts += ["## Wall time (this machine, 2 cores)", "",
+                  f"Trainings: {train / 60:.1f} min in {sum(1 for k in timings if k != 'evaluation')} parts; "
+                  f"evaluation grid: {timings.get('evaluation', float('nan')) / 60:.1f} min.", ""]
+    parts += ["## Tables", "", (speed1 / "tables.md").read_text()]
+    if slow_dir is not None:
+        parts += [(slow_dir / "tables.md").read_text()]
+    parts += ["## Plots", ""]
+    for name, caption in (("bars.png", "D, S_d and P_d per policy and terrain"),
+                          ("speed.png", "SA's speed characteristic on flat (Fig. 2.7)"),
+                          ("training.png", "training curves (Fig. 2.25)")):
+        if (figure_dir / name).is_file():
+            parts.append(f"![{caption}]({(rel / name).as_posix()})")
+            parts.append("")
+    parts += ["## The thesis's findings, one by one", "", findings_markdown(checks, summary)]
+    if discussion is not None and discussion.is_file():
+        parts += [discussion.read_text()]
+    atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
+    return report
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = CliParser(prog="python -m hexdrake.findings", description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--evaluation", type=Path, required=True, help="evaluation directory (speed 1.0)")
+    p.add_argument("--slow", type=Path, help="evaluation directory at speed 0.3 (flat)")
+    p.add_argument("--timings", type=Path, help="an experiment's timings.csv")
+    p.add_argument("--discussion", type=Path, help="a markdown section appended to the report")
+    p.add_argument("--figures", type=Path, help="copy the plots here and link them from the report")
+    p.add_argument("--out", type=Path, required=True, help="report file (.md)")
+    return p
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    for directory in [args.evaluation] + ([args.slow] if args.slow else []):
+        if not (directory / "results.csv").is_file():
+            return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
+    timings = None
+    if args.timings is not None:
+        from hexdrake.experiment import _read_timings
+
+        timings = _read_timings(args.timings)
+    report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures)
+    print(f"report -> {report}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

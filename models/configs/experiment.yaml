@@ -1,0 +1,30 @@
+# Budgets of the Chapter-3 campaign (python -m hexdrake.experiment --budget small|full).
+# Population per policy: CMA-ES's default 4 + floor(3 ln n) for n parameters (sa_lh 9, sa_gp and
+# sa_th 26, lsa 61, lua 936), so LUA searches with the population its size asks for and gets twice
+# the structured policies' generations: 1152 training episodes per terrain against 240-384.
+# Training terrain seeds stay below the held-out seeds (1000 and up) the evaluation uses.
+full:
+  seconds: 6.0
+  terrain_seeds: [0, 1]
+  evals: 1
+  search_seed: 0
+  sa_gp: {generations: 12, population: 13}
+  sa_th: {generations: 12, population: 13}
+  sa_lh: {generations: 12, population: 10}
+  lsa: {generations: 12, population: 16}
+  lua: {generations: 24, population: 24}
+  lua_reward: {lateral: 0.5, heading: 0.1, tilt: 0.1, power: 0.0, fall: 0.002}  # as models/configs/train_lua.yaml
+  evaluation: {seeds: 5, evals: 2, seconds: 10.0, speed_sweep: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]}
+# Minutes, not hours: for trying the pipeline and for the tests.
+small:
+  seconds: 2.0
+  terrain_seeds: [0]
+  evals: 1
+  search_seed: 0
+  sa_gp: {generations: 2, population: 4}
+  sa_th: {generations: 2, population: 4}
+  sa_lh: {generations: 2, population: 4}
+  lsa: {generations: 2, population: 4}
+  lua: {generations: 2, population: 4}
+  lua_reward: {lateral: 0.5, heading: 0.1, tilt: 0.1, power: 0.0, fall: 0.002}
+  evaluation: {seeds: 2, evals: 1, seconds: 3.0, speed_sweep: [0.5, 1.0]}
