@@ -55,9 +55,9 @@ def refined(config: WalkConfig, step_factor: float = 0.25) -> WalkConfig:
     assert isinstance(physics, DrakePhysicsConfig)
     robot = dataclasses.replace(config.robot, resolution_hint=config.robot.resolution_hint / 2,
                                 foot_resolution_hint=config.robot.foot_resolution_hint / 2)
-    edge = None if physics.edge_time_step is None else physics.edge_time_step * step_factor
+    steps = {name: step * step_factor for name, step in physics.terrain_time_steps.items()}
     return dataclasses.replace(config, robot=robot, physics=dataclasses.replace(
-        physics, time_step=physics.time_step * step_factor, edge_time_step=edge))
+        physics, time_step=physics.time_step * step_factor, terrain_time_steps=steps))
 
 
 def _disable_contact(physics: DrakePhysics, root_context) -> None:
@@ -123,9 +123,9 @@ def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
 
 def speed_table(presets: list[str], policies: list[str], seconds: float) -> None:
     physics = DrakePhysicsConfig()
+    special = ", ".join(f"{k} {v * 1e3:g} ms" for k, v in physics.terrain_time_steps.items())
     print(f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig(): {physics.time_step * 1e3:g} ms "
-          f"({physics.edge_time_step * 1e3 if physics.edge_time_step else physics.time_step * 1e3:g} ms on rocks and "
-          "stairs), terrain pieces; Bullet 1/240 s, terrain mesh")
+          f"({special}), terrain pieces; Bullet 1/240 s, terrain mesh")
     print(f"{'preset':10s} {'policy':6s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
     for name in presets:
         for policy in policies:
@@ -150,7 +150,8 @@ def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> N
     reference = refined(WalkConfig())
     assert isinstance(reference.physics, DrakePhysicsConfig)
     print(f"\nconvergence, SA forward {seconds:g} s: defaults against the reference "
-          f"({reference.physics.time_step * 1e3:g} ms / {(reference.physics.edge_time_step or 0) * 1e3:g} ms on edges, "
+          f"({reference.physics.time_step * 1e3:g} ms, "
+          f"{', '.join(f'{k} {v * 1e3:g} ms' for k, v in reference.physics.terrain_time_steps.items())}, "
           f"hints {reference.robot.foot_resolution_hint * 100:g} cm feet / "
           f"{reference.robot.resolution_hint * 100:g} cm legs); sensitivity = reference at a 4 % smaller step")
     print(f"{'preset':10s} {'seed':>4s} {'dx default':>10s} {'dx ref':>7s} {'diff %':>7s} {'sens %':>7s} "

@@ -23,7 +23,7 @@ from hexdrake.parallel import PoolRunner, SerialRunner, Task
 from hexdrake.physics import DrakePhysicsConfig
 
 #: The physics defaults before issue 11 (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
-PREVIOUS_PHYSICS = DrakePhysicsConfig(time_step=0.004, edge_time_step=None, terrain_collision="mesh")
+PREVIOUS_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_collision="mesh")
 
 
 def previous_defaults(config: WalkConfig) -> WalkConfig:

@@ -89,13 +89,13 @@ class EvaluationConfig:
     speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
 
     def __post_init__(self) -> None:
-        for name, accepted in (("policies", POLICY_NAMES), ("terrains", PRESET_NAMES)):
+        for name, one, accepted in (("policies", "policy", POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
             values = getattr(self, name)
             if not values:
                 raise ValueError(f"--{name}: give at least one of {list(accepted)}")
             for value in values:
                 if value not in accepted:
-                    raise ValueError(f"--{name}: unknown {name[:-1]} {value!r}; accepted values are {list(accepted)}")
+                    raise ValueError(f"--{name}: unknown {one} {value!r}; accepted values are {list(accepted)}")
         check_int("--seeds", self.seeds, 1, MAX_HELDOUT_SEEDS)
         check_int("--evals", self.evals, 1, MAX_EVALS)
         check_int("--workers", self.workers, 1, MAX_WORKERS)

@@ -15,7 +15,7 @@ one branch in `make_physics`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -41,12 +41,14 @@ def _check_non_negative(name: str, value: float) -> None:
 class DrakePhysicsConfig:
     """MultibodyPlant settings (engine "drake").
 
-    time_step: s, the plant's discrete step on smooth terrain (flat, bumps,
-      big_bumps): 20 ms, the generator's period.
-    edge_time_step: s, the step on terrains with vertical edges (cell height
-      fields: rocks, stairs), where a swing foot meets a wall: 20 ms did not
-      converge there, 10 ms did (None: `time_step` everywhere; the smaller of
-      the two is used). The study is bench/bench_engines.py, docs/physics.md.
+    time_step: s, the plant's discrete step: 20 ms, the generator's period,
+      on the smooth presets (flat, bumps, big_bumps).
+    terrain_time_steps: s per preset name, a smaller step where feet meet
+      vertical edges: rocks 10 ms (its 3 cm edges are below the leg lift; 20 ms
+      did not converge), stairs 5 ms (its 5 cm risers stop the swing feet;
+      10 ms let them ride up). The smaller of this and `time_step` is used;
+      {} uses `time_step` everywhere. The study: bench/bench_engines.py,
+      docs/physics.md.
     discrete_contact_approximation: "lagged" or "sap" (both SAP-family, as the
       implicit PD actuators need), as in Drake's MultibodyPlantConfig.
     contact_surface_representation: "polygon" or "triangle" hydroelastic
@@ -62,7 +64,7 @@ class DrakePhysicsConfig:
 
     engine: Literal["drake"] = "drake"
     time_step: float = 0.02
-    edge_time_step: float | None = 0.01
+    terrain_time_steps: dict[str, float] = field(default_factory=lambda: {"rocks": 0.01, "stairs": 0.005})
     discrete_contact_approximation: Literal["lagged", "sap"] = "lagged"
     contact_surface_representation: Literal["polygon", "triangle"] = "polygon"
     terrain_friction: float = 0.9
@@ -73,8 +75,17 @@ class DrakePhysicsConfig:
         if self.engine != "drake":
             raise ValueError(f"physics.engine: {self.engine!r} is not 'drake'")
         _check_step("time_step", self.time_step)
-        if self.edge_time_step is not None:
-            _check_step("edge_time_step", self.edge_time_step)
+        from hexdrake.terrain import PRESET_NAMES
+
+        if not isinstance(self.terrain_time_steps, dict):
+            raise ValueError(f"physics.terrain_time_steps: expected a mapping of preset names to steps, got "
+                             f"{self.terrain_time_steps!r}")
+        for name, step in self.terrain_time_steps.items():
+            if not isinstance(step, (int, float)) or isinstance(step, bool):
+                raise ValueError(f"physics.terrain_time_steps.{name}: expected a number of seconds, got {step!r}")
+            if name not in PRESET_NAMES:
+                raise ValueError(f"physics.terrain_time_steps: {name!r} is not one of {list(PRESET_NAMES)}")
+            _check_step(f"terrain_time_steps.{name}", step)
         if self.discrete_contact_approximation not in ("lagged", "sap"):
             raise ValueError(f"physics.discrete_contact_approximation: {self.discrete_contact_approximation!r} "
                              "is not one of ['lagged', 'sap']")
@@ -88,10 +99,8 @@ class DrakePhysicsConfig:
                              "is not one of ['pieces', 'mesh']")
 
     def time_step_for(self, terrain: Terrain) -> float:
-        """The plant step on `terrain`: `edge_time_step` on a cell height field (vertical edges), else `time_step`."""
-        if self.edge_time_step is not None and terrain.cell_heights is not None:
-            return min(self.time_step, self.edge_time_step)
-        return self.time_step
+        """The plant step on `terrain`: its preset's entry of `terrain_time_steps` if smaller, else `time_step`."""
+        return min(self.time_step, self.terrain_time_steps.get(terrain.name, self.time_step))
 
     def plant_config(self, time_step: float | None = None) -> MultibodyPlantConfig:
         """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`)."""

@@ -27,6 +27,7 @@ interface every physics backend provides (hexdrake.signals `PHYSICS_INPUTS`,
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import cast
@@ -139,6 +140,19 @@ def terrain_mesh_shape(terrain: Terrain) -> Mesh:
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(terrain.obj_text(), ".obj", f"terrain_{terrain.name}")))
 
 
+class _DropHalfSpaceDeformableWarning(logging.Filter):
+    """Drake warns that deformable bodies cannot touch a rigid HalfSpace; hexdrake has no deformable bodies."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "half spaces are not currently supported for deformable contact" not in record.getMessage()
+
+
+def _quiet_half_space_warning() -> None:
+    drake_log = logging.getLogger("drake")
+    if not any(isinstance(f, _DropHalfSpaceDeformableWarning) for f in drake_log.filters):
+        drake_log.addFilter(_DropHalfSpaceDeformableWarning())
+
+
 def _obj_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> Mesh:
     lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]  # as Terrain.obj_text
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
@@ -156,6 +170,7 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: DrakePhysicsCon
     mesh = terrain_mesh_shape(terrain)
     collision = terrain_collision(terrain, config.terrain_collision)
     if collision.shape == "half_space":
+        _quiet_half_space_warning()
         plant.RegisterCollisionGeometry(world, RigidTransform(HalfSpace.MakePose(collision.normal_W,
                                                                                  collision.point_W)),
                                         HalfSpace(), "terrain", props)

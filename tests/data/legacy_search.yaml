@@ -7,5 +7,5 @@ walk:
   seconds: 6.0
   network:
     gp_initial_scale: 5.0
-  physics: {engine: drake, time_step: 0.004, edge_time_step: null, terrain_collision: mesh}
+  physics: {engine: drake, time_step: 0.004, terrain_time_steps: {}, terrain_collision: mesh}
   robot: {resolution_hint: 0.02, foot_resolution_hint: 0.02}

@@ -1,0 +1,180 @@
+"""The Chapter-3 pipeline: evaluation grid, statistics, report, the campaign and its resumption."""
+
+import csv
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexdrake.config import dump_yaml
+from hexdrake.diagram import WalkConfig
+from hexdrake.evaluate import EvaluationConfig, read_results_csv, summarize
+from hexdrake.evaluate import main as evaluate_main
+from hexdrake.experiment import main as experiment_main
+from hexdrake.experiment import plan
+from hexdrake.files import load_parameters, save_parameters
+from hexdrake.hexapod import HexapodParams
+from hexdrake.networks import policy_parameter_count
+from hexdrake.statistics import Summary, paired
+from hexdrake.train import TrainConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _parameter_file(path: Path, policy: str = "sa_lh", terrain: str = "flat", robot: HexapodParams | None = None,
+                    speed: float = 1.0) -> Path:
+    walk = WalkConfig(policy=policy, terrain=terrain)
+    walk = dataclasses.replace(walk, robot=robot or walk.robot,
+                               generator=dataclasses.replace(walk.generator, speed=speed))
+    theta = np.full(policy_parameter_count(policy, walk.network), 0.001)
+    return save_parameters(path, theta, policy, dump_yaml(TrainConfig(walk=walk)))
+
+
+def _run_evaluate(argv: list[str], capsys) -> tuple[int, str]:
+    code = evaluate_main(argv)
+    return code, capsys.readouterr().err
+
+
+# ---------------------------------------------------------- statistics
+def test_interval_and_paired_comparison_follow_the_t_distribution():
+    s = Summary.of([1.0, 2.0, 3.0, 4.0])
+    assert s.mean == 2.5 and s.n == 4
+    assert s.high - s.mean == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
+    better = paired({0: 2.0, 1: 3.1, 2: 4.0, 3: 5.2}, {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0})
+    assert better.significant and better.mean == pytest.approx(1.075) and better.low > 0
+    noise = paired({0: 1.0, 1: 0.0, 2: 1.0}, {0: 0.0, 1: 1.0, 2: 1.0})
+    assert not noise.significant
+    assert paired({0: 1.0}, {5: 1.0}).n == 0  # nothing in common: nothing to compare
+
+
+def test_the_plan_trains_every_learnable_policy_and_flat_at_the_slow_speed_once_for_lua():
+    jobs = plan(["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"], ["flat", "bumps", "big_bumps", "rocks", "stairs"])
+    names = [j.name for j in jobs]
+    assert len(names) == 5 * 5 + 4 and len(set(names)) == len(names)
+    assert "lsa_flat_speed0.3" in names and "lua_flat_speed0.3" not in names and "sa_rocks" not in names
+
+
+# ---------------------------------------------------------- refusals
+def test_unknown_policy_or_terrain_is_refused_before_any_episode(tmp_path, capsys):
+    code, err = _run_evaluate(["--policies", "sa", "tripod", "--out", str(tmp_path / "e")], capsys)
+    assert code == 2 and "unknown policy 'tripod'" in err and "sa_gp" in err
+    code, err = _run_evaluate(["--terrains", "moon", "--out", str(tmp_path / "e")], capsys)
+    assert code == 2 and "unknown terrain 'moon'" in err and "big_bumps" in err
+    assert not (tmp_path / "e").exists()
+
+
+def test_missing_or_mismatched_parameter_files_are_refused_by_name(tmp_path, capsys):
+    params = tmp_path / "policies"
+    params.mkdir()
+    base = ["--terrains", "flat", "--params-dir", str(params), "--out", str(tmp_path / "e"), "--speed-sweep"]
+    code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
+    assert code == 2 and "sa_lh_flat.npz is missing" in err
+    _parameter_file(params / "sa_lh_flat.npz", policy="sa_th")  # trained for another policy
+    code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
+    assert code == 2 and "parameters are for policy 'sa_th', not 'sa_lh'" in err
+    _parameter_file(params / "sa_lh_flat.npz", robot=HexapodParams(dh_a=[0.063, 0.12, 0.18]))
+    code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
+    assert code == 2 and "trained for another robot" in err
+    _parameter_file(params / "sa_lh_flat_speed0.3.npz", speed=1.0)
+    code, err = _run_evaluate(["--policies", "sa_lh", "--speed", "0.3", *base], capsys)
+    assert code == 2 and "trained at generator speed 1, not the requested --speed 0.3" in err
+    (params / "sa_lh_flat.npz").write_bytes(b"not a parameter file")
+    code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
+    assert code == 2 and "sa_lh_flat.npz" in err
+    assert not (tmp_path / "e").exists()
+
+
+def test_a_budget_file_with_unknown_keys_is_refused(tmp_path, capsys):
+    budget = tmp_path / "budget.yaml"
+    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
+        "  search_seed: 0\n", "  search_seed: 0\n  generatoins: 3\n", 1))
+    code = experiment_main(["--config", str(budget), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert code == 2 and "generatoins" in err and "generations" not in err.split("generatoins")[0][-5:]
+    assert experiment_main(["--budget", "huge", "--out", str(tmp_path / "x")]) == 2
+    assert "'huge' is not one of ['small', 'full']" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+# ---------------------------------------------------------- the grid
+@pytest.mark.slow
+def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twice(tmp_path):
+    params = tmp_path / "policies"
+    params.mkdir()
+    _parameter_file(params / "sa_lh_flat.npz")
+    _parameter_file(params / "sa_lh_bumps.npz", terrain="bumps")
+    argv = ["--policies", "sa", "sa_lh", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",
+            "--seconds", "2", "--params-dir", str(params), "--workers", "2", "--speed-sweep", "0.5", "1.0"]
+    assert evaluate_main([*argv, "--out", str(tmp_path / "a")]) == 0
+    assert evaluate_main([*argv, "--workers", "1", "--out", str(tmp_path / "b"), "--no-plots"]) == 0
+    rows = read_results_csv(tmp_path / "a" / "results.csv")
+    assert len(rows) == 2 * 2 * 2 + 2 * 2  # grid + the speed sweep
+    assert {r["terrain_seed"] for r in rows} == {1000, 1001}
+    assert all(r["command"].startswith("python -m hexdrake.walk --policy ") for r in rows)
+    # The same numbers with 2 workers and with 1.
+    with open(tmp_path / "a" / "results.csv") as fa, open(tmp_path / "b" / "results.csv") as fb:
+        assert list(csv.reader(fa)) == list(csv.reader(fb))
+    # Every table number is recomputed from the episode rows.
+    summary = summarize(rows)
+    tables = (tmp_path / "a" / "tables.md").read_text()
+    assert "### Table 3.2: terrain (a) flat, speed 1" in tables and "### Table 3.3: terrain (b) bumps" in tables
+    assert "| policy | D x 1000 | S_d | P_d | distance m | falls |" in tables
+    for (policy, terrain, _), cell in summary.items():
+        mean_D = cell["summary"]["D"].mean * 1000
+        assert f"{mean_D:.4g}" in tables, (policy, terrain)
+        line = next(x for x in tables.splitlines() if x.startswith(f"| {policy} ") and f"{mean_D:.4g}" in x)
+        assert line.count("|") == 7
+    assert tables.count("**") >= 2 * 2  # best of each column marked on each terrain
+    for name in ("bars.png", "speed.png"):
+        assert (tmp_path / "a" / name).read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.slow
+def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
+    budget = tmp_path / "budget.yaml"
+    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
+        "  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 6, population: 4}"))
+    argv = [sys.executable, "-m", "hexdrake.experiment", "--budget", "small", "--config", str(budget),
+            "--policies", "sa", "sa_lh", "--terrains", "flat", "--workers", "2", "--no-plots"]
+    whole = subprocess.run([*argv, "--out", str(tmp_path / "whole")], capture_output=True, text=True, timeout=900)
+    assert whole.returncode == 0, whole.stderr[-2000:]
+
+    out = tmp_path / "killed"
+    log = out / "train" / "sa_lh_flat" / "log.csv"
+    process = subprocess.Popen([*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               start_new_session=True)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not (log.is_file() and len(log.read_text().splitlines()) >= 3):
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)  # the campaign and its workers, mid-training
+    process.wait()
+    done = len(log.read_text().splitlines()) - 1
+    assert 2 <= done < 6
+    again = subprocess.run([*argv, "--out", str(out)], capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr[-2000:]
+    for name in ("sa_lh_flat", "sa_lh_flat_speed0.3"):
+        a = load_parameters(tmp_path / "whole" / "policies" / f"{name}.npz")
+        b = load_parameters(out / "policies" / f"{name}.npz")
+        np.testing.assert_array_equal(a["theta"], b["theta"])
+        assert (tmp_path / "whole" / "train" / name / "log.csv").read_text() == \
+            (out / "train" / name / "log.csv").read_text()
+    for speed in ("speed1", "speed0.3"):
+        # The same episodes and numbers; only the parameter files' paths (in the rerun commands) differ.
+        a, b = (read_results_csv(d / "evaluation" / speed / "results.csv") for d in (tmp_path / "whole", out))
+        drop = ("params", "command")
+        assert [{k: v for k, v in r.items() if k not in drop} for r in a] == \
+            [{k: v for k, v in r.items() if k not in drop} for r in b]
+    assert "## The thesis's findings, one by one" in (out / "results.md").read_text()
+
+
+def test_evaluation_config_checks_its_ranges():
+    with pytest.raises(ValueError, match="--seeds"):
+        EvaluationConfig(seeds=0)
+    with pytest.raises(ValueError, match=r"--physics: 'ode' is not one of \['drake', 'bullet'\]"):
+        EvaluationConfig(physics="ode")
