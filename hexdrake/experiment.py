@@ -177,13 +177,48 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int) -> float:
     return time.perf_counter() - t0
 
 
-def publish(job: Job, out: Path, destinations: list[Path]) -> None:
-    """Copies a finished training's best parameters and log to every destination as <name>.npz/.log.csv."""
+def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, timings: dict[str, float]) -> None:
+    """Copies a finished training's best parameters and log to every destination as <name>.npz/.log.csv, and
+    records how it was trained in the destination's README.md."""
     run_dir = out / "train" / job.name
     for destination in destinations:
         destination.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
         atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
+        _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
+
+
+_README_HEAD = """# Trained policies
+
+Written by `python -m hexdrake.experiment` as each training finished: `<name>.npz` (parameters,
+policy, the resolved training config; no pickle) and `<name>.log.csv` (one row per generation).
+Load one with `python -m hexdrake.walk --policy P --terrain T --params models/policies/<name>.npz`,
+or all with `python -m hexdrake.evaluate`. Wall time is the training's own (a resumed training:
+the sum of its parts), on the machine named.
+
+| policy file | command | budget | G x J x episodes per candidate | best reward | wall time | machine |
+| --- | --- | --- | --- | --- | --- | --- |
+"""
+
+
+def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, seconds: float | None) -> None:
+    import os
+    import platform
+
+    from hexdrake.train import TrainConfig
+
+    config = load_yaml(TrainConfig, run_dir / "config.yaml")
+    rows = run_dir / "log.csv"
+    best = max(float(line.split(",")[5]) for line in rows.read_text().strip().splitlines()[1:])
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    command = f"python -m hexdrake.experiment --budget {budget_name}"
+    wall = f"{seconds / 60:.1f} min" if seconds else "n/a"
+    episodes = len(config.terrain_seeds) * config.evals
+    line = (f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
+            f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {wall} | {machine} |")
+    lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
+    lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")] + [line]
+    atomic_write_text(readme, "\n".join(lines) + "\n")
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -227,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         if seconds > 0:
             timings[job.name] = seconds
             _write_timings(args.out / "timings.csv", timings)
-        publish(job, args.out, destinations)
+        publish(job, args.out, destinations, args.budget, timings)
     t0 = time.perf_counter()
     from hexdrake.report import training_logs_in
 

@@ -129,7 +129,7 @@ def write_report(out: Path, evaluation, slow, timings: dict[str, float] | None =
 
 
 def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
-                   discussion: Path | None = None, figures: Path | None = None) -> Path:
+                   discussion: Path | None = None, figures: Path | None = None, replays: Path | None = None) -> Path:
     """The report at `report` from the evaluations in `speed1` (and `slow_dir`); plots copied to `figures`."""
     from hexdrake.evaluate import read_results_csv, summarize
 
@@ -165,10 +165,54 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
             parts.append(f"![{caption}]({(rel / name).as_posix()})")
             parts.append("")
     parts += ["## The thesis's findings, one by one", "", findings_markdown(checks, summary)]
+    if replays is not None:
+        parts += [replays_markdown(record_replays(rows, replays), report)]
     if discussion is not None and discussion.is_file():
         parts += [discussion.read_text()]
     atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
     return report
+
+
+def pick_replays(rows: list[dict]) -> dict[str, dict]:
+    """A success and a failure of the structured algorithm: its longest walk on rough ground and its shortest."""
+    structured = [r for r in rows if r["group"] == "grid" and r["policy"] in STRUCTURED and not r["error"]]
+    rough = [r for r in structured if r["terrain"] != "flat"] or structured
+    if not structured:
+        return {}
+    return {"success": max(rough, key=lambda r: r["distance"]),
+            "failure": min(structured, key=lambda r: (r["distance"], -r["fell"]))}
+
+
+def record_replays(rows: list[dict], directory: Path) -> dict[str, tuple[dict, Path]]:
+    """Meshcat HTML replays of `pick_replays`' episodes (the same settings as their results.csv rows)."""
+    import dataclasses
+
+    import numpy as np
+
+    from hexdrake.diagram import WalkConfig
+    from hexdrake.files import load_parameters
+    from hexdrake.replay import record_episode
+
+    out = {}
+    directory.mkdir(parents=True, exist_ok=True)
+    for label, row in pick_replays(rows).items():
+        walk = WalkConfig(terrain=row["terrain"], seed=row["terrain_seed"], policy=row["policy"],
+                          seconds=row["seconds"])
+        walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=row["speed"]))
+        theta = load_parameters(row["params"])["theta"] if row["params"] else np.zeros(0)
+        path = directory / f"{label}_{row['policy']}_{row['terrain']}_seed{row['terrain_seed']}.html"
+        out[label] = (row, record_episode(walk, theta, path, noise_seed=row["noise_seed"]))
+    return out
+
+
+def replays_markdown(replays: dict[str, tuple[dict, Path]], report: Path) -> str:
+    lines = ["## Replays", ""]
+    for label, (row, path) in replays.items():
+        rel = Path(os.path.relpath(path.resolve(), report.parent.resolve())).as_posix()
+        lines.append(f"- {label}: [{row['policy']} on {row['terrain']}, seed {row['terrain_seed']}]({rel}) -- "
+                     f"{row['distance']:.3f} m in {row['seconds']:g} s, {row['termination']} "
+                     f"(`{row['command']}`)")
+    return "\n".join(lines) + "\n"
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -178,6 +222,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--timings", type=Path, help="an experiment's timings.csv")
     p.add_argument("--discussion", type=Path, help="a markdown section appended to the report")
     p.add_argument("--figures", type=Path, help="copy the plots here and link them from the report")
+    p.add_argument("--replays", type=Path, help="record a success and a failure as Meshcat HTML here")
     p.add_argument("--out", type=Path, required=True, help="report file (.md)")
     return p
 
@@ -193,7 +238,8 @@ def main(argv: list[str] | None = None) -> int:
         from hexdrake.experiment import _read_timings
 
         timings = _read_timings(args.timings)
-    report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures)
+    report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures,
+                            args.replays)
     print(f"report -> {report}")
     return 0
 
