@@ -169,13 +169,17 @@ class WalkingDiagram:
         for net in self.networks.values():
             net.set_noise_seed(net.GetMyMutableContextFromRoot(root_context), seed)
 
-    def set_initial_conditions(self, root_context: Context) -> None:
-        """Standing pose over the terrain at the origin, generator state to match, command fixed."""
+    def set_initial_conditions(self, root_context: Context, fix_command: bool = True) -> None:
+        """Standing pose over the terrain at the origin, generator state to match, and (unless the command input
+        is connected, `fix_command` False) the config's command fixed. `root_context` may be an enclosing
+        diagram's."""
         ground = float(self.terrain.height_at(np.zeros(2)))
         self.physics.set_standing_state(root_context, terrain_height=ground)
         if self.generator is not None:
             self.generator.set_initial_state(self.generator.GetMyMutableContextFromRoot(root_context), ground)
-        self.diagram.GetInputPort("command").FixValue(root_context, self.config.command_vector())
+        if fix_command:
+            self.diagram.GetInputPort("command").FixValue(self.diagram.GetMyMutableContextFromRoot(root_context),
+                                                          self.config.command_vector())
 
 
 def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],

@@ -2,7 +2,7 @@
 
     python -m hexdrake.walk [--terrain NAME] [--seed S] [--command C] [--speed V]
         [--seconds T] [--physics drake|bullet] [--policy NAME] [--params FILE.npz]
-        [--noise-seed N] [--meshcat] [--record PATH.html] [--json] [--config FILE.yaml]
+        [--noise-seed N] [--meshcat [--teleop]] [--record PATH.html] [--json] [--config FILE.yaml]
 
 `--config` loads a WalkConfig from YAML; flags given on the command line
 override it. `--json` prints one JSON object (see EpisodeResult). Bad input
@@ -31,6 +31,9 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running")
     parser.add_argument("--meshcat-host", default="localhost",
                         help="interface Meshcat binds to (default localhost; '*' for all)")
+    parser.add_argument("--teleop", action="store_true",
+                        help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
+                             "space) for --seconds of simulated time, in real time")
     parser.add_argument("--record", type=Path, help="write a self-contained Meshcat HTML replay here")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     return parser
@@ -70,6 +73,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.meshcat_host not in ("localhost", "127.0.0.1", "::1"):
             print(f"warning: Meshcat listens on {args.meshcat_host!r}, not only on this machine "
                   f"(port {meshcat.port()})", file=sys.stderr)
+    if args.teleop:
+        if not args.meshcat or args.json:
+            return fail("--teleop: needs --meshcat (the buttons live there) and no --json")
+        from hexdrake.teleop import TELEOP_KEYS, run_teleop
+
+        assert meshcat is not None
+        keys = ", ".join(f"{key.removeprefix('Key')} {command}" for command, key in TELEOP_KEYS.items())
+        print(f"teleoperation for {config.seconds:g} s of simulated time; keys: {keys}", file=sys.stderr)
+        run_teleop(config, meshcat, config.seconds, stored["theta"] if stored is not None else None)
+        return 0
     walking = build_walking_diagram(config, meshcat=meshcat)
     episode = Episode(walking)
     if stored is not None:
