@@ -17,7 +17,8 @@ DIR/train/<name>/ is each training's run directory (hexdrake.train: config,
 log, checkpoint after every generation); DIR/policies/<name>.npz and
 <name>.log.csv the finished policies (also copied to --ship, e.g.
 models/policies); DIR/evaluation/speed1 and speed0.3 the evaluations;
-DIR/results.md the report. Rerunning the same command skips finished trainings
+DIR/results.md the report (with --ship, the evaluation reads the shipped
+copies, so results.csv names those files). Rerunning the same command skips finished trainings
 and resumes an interrupted one from its checkpoint (a kill loses at most the
 generation in progress, and the result equals an uninterrupted campaign's).
 """
@@ -249,7 +250,8 @@ def main(argv: list[str] | None = None) -> int:
     terrains = args.terrains or list(PRESET_NAMES)
     evaluation = EvaluationConfig(policies=policies, terrains=terrains, seeds=budget.evaluation.seeds,
                                   evals=budget.evaluation.evals, seconds=budget.evaluation.seconds,
-                                  params_dir=str(args.out / "policies"), workers=args.workers,
+                                  params_dir=str(args.ship if args.ship is not None else args.out / "policies"),
+                                  workers=args.workers,
                                   speed_sweep=list(budget.evaluation.speed_sweep))  # checks the names
     check_output_dir(args.out, "--out")
     if args.ship is not None:
@@ -269,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     from hexdrake.report import training_logs_in
 
-    policies_dir = args.out / "policies"
+    policies_dir = Path(evaluation.params_dir)
     evaluate(evaluation, args.out / "evaluation" / "speed1", plots=not args.no_plots,
              training_logs=lambda: training_logs_in(policies_dir))
     slow = None
