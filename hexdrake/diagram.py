@@ -15,7 +15,7 @@ LUA: lua_network (observation of Table 2.11) -> physics directly.
 Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics),
 "evaluator", "point_cloud", "heightmap", "generator", "controller",
 "gp_network", "th_network", "lh_network", "lua_network", optionally
-"contact_stats" and "meshcat_visualizer". Every port is named after a signal
+"contact_stats", and with Meshcat "meshcat_visualizer" and "camera_follower". Every port is named after a signal
 of the contract (hexdrake.signals) and `connect_by_name` wires each input to
 the system providing the output of the same name; where two systems provide
 one signal, the later one feeds it (a network replaces the tripod
@@ -260,6 +260,10 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, te
         visualizer = MeshcatVisualizer.AddToBuilder(builder, physics_system.GetOutputPort("query_object"),
                                                     meshcat, MeshcatVisualizerParams(publish_period=1 / 30))
         visualizer.set_name("meshcat_visualizer")
+        from hexdrake.camera import CameraFollower
+
+        camera = builder.AddNamedSystem("camera_follower", CameraFollower(meshcat))
+        builder.Connect(physics_system.GetOutputPort("torso_state"), camera.GetInputPort("torso_state"))
     diagram = builder.Build()
     diagram.set_name("hexdrake_walk")
     return WalkingDiagram(diagram, config, terrain, physics, generator, controller, heightmap, evaluator, networks,

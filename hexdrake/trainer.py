@@ -15,6 +15,7 @@ import io
 import logging
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -185,7 +186,8 @@ class Trainer:
                 rewards[k] = cfg.reward.reward(D, power, np.array([r.features for r in mine]), self.planned_samples)
         return rewards, episodes.reshape(len(thetas), -1, 2)
 
-    def run(self, start_generation: int = 0) -> None:
+    def run(self, start_generation: int = 0, on_generation: Callable[[list[dict]], None] | None = None) -> None:
+        """Generations `start_generation`..G-1, saving after each; `on_generation(rows)` sees log.csv's rows so far."""
         from tqdm import tqdm
 
         cfg = self.config
@@ -211,4 +213,6 @@ class Trainer:
             bar.set_postfix(best=f"{rewards.max():.3g}", mean=f"{rewards.mean():.3g}",
                             best_ever=f"{self.best_reward:.3g}", episodes_per_min=f"{rate:.0f}")
             bar.update(1)
+            if on_generation is not None:
+                on_generation(list(self.rows))
         bar.close()
