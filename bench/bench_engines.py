@@ -29,11 +29,11 @@ import dataclasses
 import time
 
 import numpy as np
+from bench_walking import run_recording_targets  # bench/ is the script's directory
 from pydrake.geometry import CollisionFilterDeclaration
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from hexdrake.diagram import WalkConfig, build_walking_diagram
 from hexdrake.episode import Episode, EpisodeResult
@@ -76,19 +76,8 @@ def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
     walking.set_initial_conditions(context)
     walking.diagram.GetInputPort("command").FixValue(context, config.command_vector())
     simulator.Initialize()
-    period = config.generator.period
-    targets_port = walking.diagram.GetOutputPort("joint_position_target")
-    times, targets = [], []
-    steps = int(round(seconds / period))
-    t0 = time.perf_counter()
-    for k in range(steps):
-        simulator.AdvanceTo(k * period + 0.5 * period)  # just after generator step k
-        times.append(k * period)
-        targets.append(targets_port.Eval(context).copy())
-    simulator.AdvanceTo(steps * period)
-    closed = (time.perf_counter() - t0) / seconds
-    trajectory = PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]),
-                                                   np.array(targets + [targets[-1]]).T)
+    wall, trajectory = run_recording_targets(walking, simulator, seconds)
+    closed = wall / seconds
 
     def replay(contact: bool) -> float:
         physics = make_drake_physics(config.robot, walking.terrain, config.physics)

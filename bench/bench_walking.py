@@ -45,31 +45,38 @@ def _physics_alone(config: WalkConfig, terrain, source) -> tuple[Simulator, obje
     return simulator, block, diagram
 
 
-def real_time_factors(terrain_name: str, seconds: float, time_step: float) -> dict[str, float]:
-    config = WalkConfig(terrain=terrain_name, physics=DrakePhysicsConfig(time_step=time_step))
-    walking = build_walking_diagram(config)
-    episode = Episode(walking)
-    episode.reset()
-    period = config.generator.period
+def run_recording_targets(walking, simulator: Simulator, seconds: float) -> tuple[float, PiecewisePolynomial]:
+    """Runs the closed loop from the simulator's current state for `seconds`, sampling the joint targets just after
+    each generator step; returns the wall seconds and the targets as a zero-order hold (for replays)."""
+    context = simulator.get_mutable_context()
+    period = walking.config.generator.period
     targets_port = walking.diagram.GetOutputPort("joint_position_target")
     times, targets = [], []
     steps = int(round(seconds / period))
     t0 = time.perf_counter()
     for k in range(steps):
-        # Sample each generator step's output just after it is computed.
-        episode.simulator.AdvanceTo(k * period + 0.5 * period)
+        simulator.AdvanceTo(k * period + 0.5 * period)
         times.append(k * period)
-        targets.append(targets_port.Eval(episode.context).copy())
-    episode.simulator.AdvanceTo(steps * period)
-    closed = seconds / (time.perf_counter() - t0)
+        targets.append(targets_port.Eval(context).copy())
+    simulator.AdvanceTo(steps * period)
+    wall = time.perf_counter() - t0
+    return wall, PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]), np.array(targets + [targets[-1]]).T)
+
+
+def real_time_factors(terrain_name: str, seconds: float, time_step: float) -> dict[str, float]:
+    config = WalkConfig(terrain=terrain_name, physics=DrakePhysicsConfig(time_step=time_step))
+    walking = build_walking_diagram(config)
+    episode = Episode(walking)
+    episode.reset()
+    wall, trajectory = run_recording_targets(walking, episode.simulator, seconds)
+    closed = seconds / wall
     x_closed = walking.diagram.GetOutputPort("torso_state").Eval(episode.context)[0]
 
-    hold_sim, _, _ = _physics_alone(config, walking.terrain, ConstantVectorSource(targets[0]))
+    hold_sim, _, _ = _physics_alone(config, walking.terrain, ConstantVectorSource(trajectory.value(0.0).ravel()))
     t0 = time.perf_counter()
     hold_sim.AdvanceTo(seconds)
     hold = seconds / (time.perf_counter() - t0)
 
-    trajectory = PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]), np.array(targets + [targets[-1]]).T)
     replay_sim, block, _ = _physics_alone(config, walking.terrain, TrajectorySource(trajectory))
     t0 = time.perf_counter()
     replay_sim.AdvanceTo(seconds)
