@@ -20,7 +20,9 @@ models/policies); DIR/evaluation/speed1 and speed0.3 the evaluations;
 DIR/results.md the report (with --ship, the evaluation reads the shipped
 copies, so results.csv names those files). Rerunning the same command skips finished trainings
 and resumes an interrupted one from its checkpoint (a kill loses at most the
-generation in progress, and the result equals an uninterrupted campaign's).
+generation in progress, and the result equals an uninterrupted campaign's); with
+--ship, a training whose policy the ship directory already holds (trained with
+the same config) counts as finished even if DIR was lost.
 """
 
 from __future__ import annotations
@@ -160,13 +162,40 @@ def finished(run_dir: Path, generations: int) -> bool:
     return len(log.read_text().strip().splitlines()) - 1 >= generations
 
 
-def run_training(job: Job, budget: Budget, out: Path, workers: int) -> float:
+def shipped_result(job: Job, config, ship: Path | None) -> bool:
+    """Whether `ship` already holds this job's finished policy: its file was trained with this very config (all but
+    the worker count) for all its generations. A campaign whose run directories were lost resumes from its ship."""
+    from hexdrake.config import load_dataclass, parse_yaml
+    from hexdrake.files import load_parameters
+    from hexdrake.train import TrainConfig
+
+    if ship is None:
+        return False
+    npz, log = ship / f"{job.name}.npz", ship / f"{job.name}.log.csv"
+    if not (npz.is_file() and log.is_file()):
+        return False
+    try:
+        stored = load_dataclass(TrainConfig, parse_yaml(load_parameters(npz, policy=job.policy)["config"]), str(npz))
+    except ValueError:
+        return False
+    same = dataclasses.replace(stored, workers=config.workers) == config
+    return same and len(log.read_text().strip().splitlines()) - 1 >= config.generations
+
+
+def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path | None = None) -> float:
     """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
     from hexdrake import train
 
     config = train_config(job, budget, workers)
     run_dir = out / "train" / job.name
     if finished(run_dir, config.generations):
+        return 0.0
+    if not (run_dir / "checkpoint.npz").is_file() and shipped_result(job, config, ship):
+        assert ship is not None
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(run_dir / "best.npz", (ship / f"{job.name}.npz").read_bytes())
+        atomic_write_bytes(run_dir / "log.csv", (ship / f"{job.name}.log.csv").read_bytes())
+        atomic_write_text(run_dir / "config.yaml", dump_yaml(config))
         return 0.0
     t0 = time.perf_counter()
     if (run_dir / "checkpoint.npz").is_file():
@@ -221,6 +250,8 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
     line = (f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
             f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {wall} | {machine} |")
     lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
+    if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
+        return  # skipped this time: the row written when it was trained stays
     lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")] + [line]
     atomic_write_text(readme, "\n".join(lines) + "\n")
 
@@ -263,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     timings = _read_timings(args.out / "timings.csv")
     for k, job in enumerate(jobs, 1):
         print(f"[{k}/{len(jobs)}] {job.name}", flush=True)
-        seconds = run_training(job, budget, args.out, args.workers)
+        seconds = run_training(job, budget, args.out, args.workers, args.ship)
         if seconds > 0:
             timings[job.name] = seconds
             _write_timings(args.out / "timings.csv", timings)

@@ -178,3 +178,20 @@ def test_evaluation_config_checks_its_ranges():
         EvaluationConfig(seeds=0)
     with pytest.raises(ValueError, match=r"--physics: 'ode' is not one of \['drake', 'bullet'\]"):
         EvaluationConfig(physics="ode")
+
+
+@pytest.mark.slow
+def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_policies(tmp_path):
+    argv = [sys.executable, "-m", "hexdrake.experiment", "--budget", "small", "--policies", "sa", "sa_lh",
+            "--terrains", "flat", "--workers", "1", "--no-plots", "--ship", str(tmp_path / "ship")]
+    first = subprocess.run([*argv, "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert first.stdout.count("trained sa_lh") == 2
+    shipped = {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir()}
+    again = subprocess.run([*argv, "--out", str(tmp_path / "b")], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "trained sa_lh" not in again.stdout  # nothing retrained
+    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name != "README.md"} == \
+        {k: v for k, v in shipped.items() if k != "README.md"}
+    assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
+        (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
