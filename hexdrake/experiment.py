@@ -226,8 +226,8 @@ _README_HEAD = """# Trained policies
 Written by `python -m hexdrake.experiment` as each training finished: `<name>.npz` (parameters,
 policy, the resolved training config; no pickle) and `<name>.log.csv` (one row per generation).
 Load one with `python -m hexdrake.walk --policy P --terrain T --params models/policies/<name>.npz`,
-or all with `python -m hexdrake.evaluate`. Wall time is the training's own (a resumed training:
-the sum of its parts), on the machine named.
+or all with `python -m hexdrake.evaluate`. Wall time is the training's own on the machine named;
+for a training that was interrupted and resumed, only the part after the resume.
 
 | policy file | command | budget | G x J x episodes per candidate | best reward | wall time | machine |
 | --- | --- | --- | --- | --- | --- | --- |
@@ -291,13 +291,18 @@ def main(argv: list[str] | None = None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "experiment.yaml", dump_yaml(to_plain(budget)))
     destinations = [args.out / "policies"] + ([args.ship] if args.ship is not None else [])
-    timings = _read_timings(args.out / "timings.csv")
+    # Wall times of the trainings, kept with the shipped policies too (they outlive a lost campaign directory).
+    timing_files = [args.out / "timings.csv"] + ([args.ship / "timings.csv"] if args.ship is not None else [])
+    timings = {}
+    for path in reversed(timing_files):
+        timings.update(_read_timings(path))
     for k, job in enumerate(jobs, 1):
         print(f"[{k}/{len(jobs)}] {job.name}", flush=True)
         seconds = run_training(job, budget, args.out, args.workers, args.ship)
         if seconds > 0:
-            timings[job.name] = seconds
-            _write_timings(args.out / "timings.csv", timings)
+            timings[job.name] = seconds  # for a resumed training, the part after the resume
+            for path in timing_files:
+                _write_timings(path, timings)
         publish(job, args.out, destinations, args.budget, timings)
     t0 = time.perf_counter()
     from hexdrake.report import training_logs_in
@@ -310,7 +315,8 @@ def main(argv: list[str] | None = None) -> int:
         slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
         evaluate(slow, args.out / "evaluation" / f"speed{SLOW_SPEED:g}", plots=not args.no_plots)
     timings["evaluation"] = time.perf_counter() - t0
-    _write_timings(args.out / "timings.csv", timings)
+    for path in timing_files:
+        _write_timings(path, timings)
     from hexdrake.findings import write_report
 
     report = write_report(args.out, evaluation, slow, timings)
