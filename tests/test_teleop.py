@@ -21,6 +21,7 @@ def meshcat():
     return start_meshcat()
 
 
+@pytest.mark.slow
 def test_clicks_drive_the_robot_forward_then_turn_it(meshcat):
     diagram, walking, teleop = build_teleop(WalkConfig(terrain="flat"), meshcat)
     simulator = Simulator(diagram)
