@@ -293,8 +293,8 @@ def main(argv: list[str] | None = None) -> int:
     destinations = [args.out / "policies"] + ([args.ship] if args.ship is not None else [])
     # Wall times of the trainings, kept with the shipped policies too (they outlive a lost campaign directory).
     timing_files = [args.out / "timings.csv"] + ([args.ship / "timings.csv"] if args.ship is not None else [])
-    timings = {}
-    for path in reversed(timing_files):
+    timings: dict[str, float] = {}
+    for path in timing_files:  # the ship's copy last: it is the one kept with the policies (and corrected by hand)
         timings.update(_read_timings(path))
     for k, job in enumerate(jobs, 1):
         print(f"[{k}/{len(jobs)}] {job.name}", flush=True)
