@@ -287,6 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     check_output_dir(args.out, "--out")
     if args.ship is not None:
         check_output_dir(args.ship, "--ship")
+        args.ship.mkdir(parents=True, exist_ok=True)
     jobs = plan(policies, terrains)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / "experiment.yaml", dump_yaml(to_plain(budget)))

@@ -191,7 +191,9 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     again = subprocess.run([*argv, "--out", str(tmp_path / "b")], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr[-2000:]
     assert "trained sa_lh" not in again.stdout  # nothing retrained
-    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name != "README.md"} == \
-        {k: v for k, v in shipped.items() if k != "README.md"}
+    measured = ("README.md", "timings.csv")  # wall times; the policies and logs themselves must be untouched
+    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured} == \
+        {k: v for k, v in shipped.items() if k not in measured}
+    assert "sa_lh_flat" in (tmp_path / "ship" / "timings.csv").read_text()
     assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
         (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
