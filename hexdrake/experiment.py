@@ -252,7 +252,9 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
     lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
     if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
         return  # skipped this time: the row written when it was trained stays
-    lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")] + [line]
+    lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")]
+    last_row = max(i for i, x in enumerate(lines) if x.startswith("| "))
+    lines.insert(last_row + 1, line)  # inside the table, whatever notes follow it
     atomic_write_text(readme, "\n".join(lines) + "\n")
 
 
