@@ -211,22 +211,28 @@ def pick_replays(rows: list[dict]) -> dict[str, dict]:
             "failure": min(structured, key=lambda r: (r["distance"], -r["fell"]))}
 
 
-def record_replays(rows: list[dict], directory: Path) -> dict[str, tuple[dict, Path]]:
-    """Meshcat HTML replays of `pick_replays`' episodes (the same settings as their results.csv rows)."""
+def walk_of_row(row: dict, seconds: float | None = None):
+    """The WalkConfig of a results.csv row's episode (its length `seconds` if given)."""
     import dataclasses
 
+    from hexdrake.diagram import WalkConfig
+
+    walk = WalkConfig(terrain=row["terrain"], seed=row["terrain_seed"], policy=row["policy"],
+                      seconds=row["seconds"] if seconds is None else seconds)
+    return dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=row["speed"]))
+
+
+def record_replays(rows: list[dict], directory: Path) -> dict[str, tuple[dict, Path]]:
+    """Meshcat HTML replays of `pick_replays`' episodes (the same settings as their results.csv rows)."""
     import numpy as np
 
-    from hexdrake.diagram import WalkConfig
     from hexdrake.files import load_parameters
     from hexdrake.replay import record_episode
 
     out = {}
     directory.mkdir(parents=True, exist_ok=True)
     for label, row in pick_replays(rows).items():
-        walk = WalkConfig(terrain=row["terrain"], seed=row["terrain_seed"], policy=row["policy"],
-                          seconds=row["seconds"])
-        walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=row["speed"]))
+        walk = walk_of_row(row)
         theta = load_parameters(row["params"])["theta"] if row["params"] else np.zeros(0)
         path = directory / f"{label}_{row['policy']}_{row['terrain']}_seed{row['terrain_seed']}.html"
         out[label] = (row, record_episode(walk, theta, path, noise_seed=row["noise_seed"]))
