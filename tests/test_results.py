@@ -14,9 +14,6 @@ from hexdrake.findings import tables_from_rows
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
 EPISODES = sorted((ROOT / "docs" / "results").glob("results_speed*.csv"))
-# The report is written once the Chapter-3 campaign has trained every policy (python -m hexdrake.experiment);
-# until then there is nothing to check.
-pytestmark = pytest.mark.skipif(not REPORT.is_file(), reason="docs/results.md not generated yet (campaign running)")
 
 
 def test_the_report_tables_are_recomputed_from_its_episodes():
@@ -26,6 +23,23 @@ def test_the_report_tables_are_recomputed_from_its_episodes():
         tables = tables_from_rows(read_results_csv(path))
         for block in tables.split("### ")[1:]:
             assert "### " + block.strip() in text, f"{path.name}: a table of docs/results.md differs from its episodes"
+
+
+def test_the_reports_evaluate_commands_rerun_the_grid_its_episodes_came_from():
+    from hexdrake.evaluate import config_from_args, make_parser
+    from hexdrake.findings import evaluation_config_of
+
+    commands = [line for line in REPORT.read_text().splitlines() if line.startswith("python -m hexdrake.evaluate ")]
+    assert len(commands) == len(EPISODES), "one evaluate command per shipped evaluation"
+    for path in EPISODES:
+        rows = read_results_csv(path)
+        expected = evaluation_config_of(rows)
+        speed = f"--speed {expected.speed:g} "
+        (command,) = [c for c in commands if speed in c]
+        got = config_from_args(make_parser().parse_args(shlex.split(command)[3:]))
+        assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {got.params_dir}
+        for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep"):
+            assert getattr(got, name) == getattr(expected, name), (path.name, name)
 
 
 def test_every_policy_in_the_report_is_the_committed_file():
