@@ -240,6 +240,11 @@ def pick_replays(rows: list[dict]) -> dict[str, dict]:
             "failure": min(structured, key=lambda r: (r["distance"], -r["fell"]))}
 
 
+def replay_file_name(label: str, row: dict) -> str:
+    """The HTML replay's file name of a results.csv row's episode, labelled `label` ("success", "failure")."""
+    return f"{label}_{row['policy']}_{row['terrain']}_seed{row['terrain_seed']}.html"
+
+
 def walk_of_row(row: dict, seconds: float | None = None):
     """The WalkConfig of a results.csv row's episode (its length `seconds` if given)."""
     import dataclasses
@@ -263,7 +268,7 @@ def record_replays(rows: list[dict], directory: Path) -> dict[str, tuple[dict, P
     for label, row in pick_replays(rows).items():
         walk = walk_of_row(row)
         theta = load_parameters(row["params"])["theta"] if row["params"] else np.zeros(0)
-        path = directory / f"{label}_{row['policy']}_{row['terrain']}_seed{row['terrain_seed']}.html"
+        path = directory / replay_file_name(label, row)
         out[label] = (row, record_episode(walk, theta, path, noise_seed=row["noise_seed"]))
     return out
 

@@ -197,3 +197,43 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     assert "sa_lh_flat" in (tmp_path / "ship" / "timings.csv").read_text()
     assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
         (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
+
+
+@pytest.mark.slow
+def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_path, capsys):
+    import shlex
+
+    from hexdrake.findings import main as findings_main
+
+    evaluation = tmp_path / "evaluation"
+    code, err = _run_evaluate(["--policies", "sa", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",
+                               "--seconds", "1", "--workers", "1", "--speed-sweep", "--no-plots",
+                               "--out", str(evaluation)], capsys)
+    assert code == 0, err
+    discussion = tmp_path / "discussion.md"
+    discussion.write_text("## Discussion\n\nSA walks.\n")
+    report = tmp_path / "report.md"
+    assert findings_main(["--evaluation", str(evaluation), "--replays", str(tmp_path / "replays"),
+                          "--discussion", str(discussion), "--out", str(report)]) == 0
+    text = report.read_text()
+    assert "## Discussion\n\nSA walks." in text
+    replays = sorted((tmp_path / "replays").glob("*.html"))
+    assert [p.name.split("_")[0] for p in replays] == ["failure", "success"]
+    assert all("meshcat" in p.read_text()[:200_000].lower() for p in replays)
+    # The command printed after a replay rebuilds it.
+    line = next(x for x in text.splitlines() if x.startswith("- success:"))
+    command = shlex.split(line[line.index("(`") + 2: line.rindex("`)")])
+    assert command[:3] == ["python", "-m", "hexdrake.walk"] and "--record" in command
+    rebuilt = tmp_path / "rebuilt.html"
+    command[command.index("--record") + 1] = str(rebuilt)
+    run = subprocess.run([sys.executable, *command[1:]], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert rebuilt.stat().st_size > 100_000
+    # The Regenerate section's evaluate command reproduces the grid.
+    (regenerate,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.evaluate ")]
+    args = shlex.split(regenerate)[3:]
+    args[args.index("--out") + 1] = str(tmp_path / "again")
+    code, err = _run_evaluate([*args, "--workers", "1", "--no-plots"], capsys)
+    assert code == 0, err
+    assert [r["D"] for r in read_results_csv(tmp_path / "again" / "results.csv")] == \
+        [r["D"] for r in read_results_csv(evaluation / "results.csv")]
