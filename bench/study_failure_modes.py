@@ -107,6 +107,11 @@ def anatomy(job: tuple[dict, int]) -> dict:
             "longest_swing": longest_swing * period if halted else float("nan")}
 
 
+def _or_dash(value: float, spec: str) -> str:
+    """`value` formatted, or "-" where it does not apply (NaN: a policy without a generator, no stall)."""
+    return format(value, spec) if np.isfinite(value) else "-"
+
+
 def main(argv: list[str] | None = None) -> int:
     from hexdrake.evaluate import read_results_csv
 
@@ -140,10 +145,11 @@ def main(argv: list[str] | None = None) -> int:
     for (policy, terrain), rs in groups.items():
         def mean(key: str, rs: list[dict] = rs) -> float:
             return float(np.mean([r[key] for r in rs]))
+        stall_x = [r["stall_x"] for r in rs if np.isfinite(r["stall_x"])]
         print(f"| {policy} | {terrain} | {mean('distance'):.3f} | {mean('stalled'):.0%} | {mean('y'):.3f} | "
               f"{mean('yaw'):.1f} | {mean('tilt'):.1f} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
-              f"{mean('belly'):.0%} | {mean('halted'):.0%} | {mean('longest_swing'):.2f} | "
-              f"{np.nanmean([r['stall_x'] for r in rs]):.2f} |")
+              f"{mean('belly'):.0%} | {_or_dash(mean('halted'), '.0%')} | {_or_dash(mean('longest_swing'), '.2f')} | "
+              f"{_or_dash(float(np.mean(stall_x)) if stall_x else float('nan'), '.2f')} |")
     return 0
 
 
