@@ -322,7 +322,7 @@ def main(argv: list[str] | None = None) -> int:
         _write_timings(path, timings)
     from hexdrake.findings import write_report
 
-    report = write_report(args.out, evaluation, slow, timings)
+    report = write_report(args.out, slow, timings)
     print(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
     return 0
 

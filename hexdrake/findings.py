@@ -21,10 +21,14 @@ import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hexdrake.cli import CliParser, exits_2_on_bad_input, fail
 from hexdrake.files import atomic_write_text
 from hexdrake.statistics import METRICS, Paired, paired
+
+if TYPE_CHECKING:
+    from hexdrake.evaluate import EvaluationConfig
 
 STRUCTURED = ("lsa", "sa", "sa_gp", "sa_th", "sa_lh")
 
@@ -174,7 +178,7 @@ def tables_from_rows(rows: list[dict]) -> str:
     return tables_markdown(summarize(rows), evaluation_config_of(rows))
 
 
-def write_report(out: Path, evaluation, slow, timings: dict[str, float] | None = None) -> Path:
+def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, float] | None = None) -> Path:
     """results.md from the evaluation directories under `out` (hexdrake.experiment's layout)."""
     slow_dir = out / "evaluation" / f"speed{slow.speed:g}" if slow is not None else None
     return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings)
