@@ -28,6 +28,7 @@ from hexdrake.files import atomic_write_text
 from hexdrake.statistics import METRICS, Paired, paired
 
 if TYPE_CHECKING:
+    from hexdrake.diagram import WalkConfig
     from hexdrake.evaluate import EvaluationConfig
 
 STRUCTURED = ("lsa", "sa", "sa_gp", "sa_th", "sa_lh")
@@ -155,8 +156,10 @@ def evaluate_command(rows: list[dict], out: str) -> str:
     return " ".join(parts)
 
 
-def regenerate_markdown(rows: list[dict], slow_rows: list[dict]) -> str:
-    """The commands that rebuild the report: the evaluations, then this module."""
+def regenerate_markdown(rows: list[dict], slow_rows: list[dict], report: Path, timings_file: Path | None = None,
+                        discussion: Path | None = None, figures: Path | None = None,
+                        replays: Path | None = None) -> str:
+    """The commands that rebuild the report at `report`: the evaluations, then this module with its options."""
     lines = ["## Regenerate", "", "From the shipped policies (the tables must come out identical; "
              "tests/test_results.py checks the committed ones against their episodes):", "", "```",
              evaluate_command(rows, "runs/evaluation/speed1")]
@@ -164,8 +167,10 @@ def regenerate_markdown(rows: list[dict], slow_rows: list[dict]) -> str:
     if slow_rows:
         lines.append(evaluate_command(slow_rows, f"runs/evaluation/speed{slow_rows[0]['speed']:g}"))
         findings.append(f"--slow runs/evaluation/speed{slow_rows[0]['speed']:g}")
-    findings += ["--timings models/policies/timings.csv --figures docs/results --replays docs/replays",
-                 "--discussion docs/results_discussion.md --out docs/results.md"]
+    for flag, path in (("--timings", timings_file), ("--figures", figures), ("--replays", replays),
+                       ("--discussion", discussion), ("--out", report)):
+        if path is not None:
+            findings.append(f"{flag} {path.as_posix()}")
     lines += [" ".join(findings), "```", ""]
     return "\n".join(lines)
 
@@ -181,11 +186,13 @@ def tables_from_rows(rows: list[dict]) -> str:
 def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, float] | None = None) -> Path:
     """results.md from the evaluation directories under `out` (hexdrake.experiment's layout)."""
     slow_dir = out / "evaluation" / f"speed{slow.speed:g}" if slow is not None else None
-    return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings)
+    return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings,
+                          timings_file=out / "timings.csv")
 
 
 def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
-                   discussion: Path | None = None, figures: Path | None = None, replays: Path | None = None) -> Path:
+                   discussion: Path | None = None, figures: Path | None = None, replays: Path | None = None,
+                   timings_file: Path | None = None) -> Path:
     """The report at `report` from the evaluations in `speed1` (and `slow_dir`); plots copied to `figures`."""
     from hexdrake.evaluate import read_results_csv, summarize
 
@@ -229,7 +236,7 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         parts += [replays_markdown(record_replays(rows, replays), report)]
     if discussion is not None and discussion.is_file():
         parts += [discussion.read_text()]
-    parts += [regenerate_markdown(rows, slow_rows)]
+    parts += [regenerate_markdown(rows, slow_rows, report, timings_file, discussion, figures, replays)]
     atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
     return report
 
@@ -249,7 +256,7 @@ def replay_file_name(label: str, row: dict) -> str:
     return f"{label}_{row['policy']}_{row['terrain']}_seed{row['terrain_seed']}.html"
 
 
-def walk_of_row(row: dict, seconds: float | None = None):
+def walk_of_row(row: dict, seconds: float | None = None) -> WalkConfig:
     """The WalkConfig of a results.csv row's episode (its length `seconds` if given)."""
     import dataclasses
 
@@ -312,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
 
         timings = _read_timings(args.timings)
     report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures,
-                            args.replays)
+                            args.replays, args.timings)
     print(f"report -> {report}")
     return 0
 

@@ -229,6 +229,8 @@ def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_p
     run = subprocess.run([sys.executable, *command[1:]], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     assert rebuilt.stat().st_size > 100_000
+    (rebuild,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.findings ")]
+    assert f"--discussion {discussion.as_posix()}" in rebuild and rebuild.endswith(f"--out {report.as_posix()}")
     # The Regenerate section's evaluate command reproduces the grid.
     (regenerate,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.evaluate ")]
     args = shlex.split(regenerate)[3:]
