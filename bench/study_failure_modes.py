@@ -37,22 +37,19 @@ BELLY_CLEARANCE = 0.005  # m
 STALL_PROGRESS = 0.02  # m per 1 s window
 
 
-def anatomy(job: tuple[dict, int]) -> dict:
+def anatomy(row: dict) -> dict:
     """The measurements of one results.csv row's episode (see the module docstring)."""
-    import dataclasses
-
-    from hexdrake.diagram import WalkConfig, build_walking_diagram
+    from hexdrake.diagram import build_walking_diagram
     from hexdrake.episode import Episode
     from hexdrake.evaluator import Scores, planned_samples
     from hexdrake.files import load_parameters
+    from hexdrake.findings import walk_of_row
     from hexdrake.frames import quaternion_to_rpy, rpy_to_rotation, wrap_angle
     from hexdrake.signals import GENERATOR_STATE as G
     from hexdrake.signals import TORSO_STATE as T
     from hexdrake.signals import eval_vector
 
-    row, _ = job
-    walk = WalkConfig(terrain=row["terrain"], seed=row["terrain_seed"], policy=row["policy"], seconds=row["seconds"])
-    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=row["speed"]))
+    walk = walk_of_row(row)
     walking = build_walking_diagram(walk)
     episode = Episode(walking)
     if row["params"]:
@@ -132,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     chosen = [r for r in chosen if r["terrain_seed"] in seeds]
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-        results = pool.map(anatomy, [(r, k) for k, r in enumerate(chosen)], chunksize=1)
+        results = pool.map(anatomy, chosen, chunksize=1)
     mismatched = [r for r in results if abs(r["distance"] - r["expected"]) > 1e-6]
     print(f"{len(results)} episodes rerun in {time.perf_counter() - t0:.0f} s; "
           f"{len(mismatched)} differ from results.csv" + (f": {mismatched[:2]}" if mismatched else ""))

@@ -155,11 +155,13 @@ def train_config(job: Job, budget: Budget, workers: int):
                        reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
 
 
+def _logged_generations(log: Path) -> int:
+    """Generations a training's log.csv records (0 if there is none)."""
+    return len(log.read_text().strip().splitlines()) - 1 if log.is_file() else 0
+
+
 def finished(run_dir: Path, generations: int) -> bool:
-    log = run_dir / "log.csv"
-    if not (run_dir / "best.npz").is_file() or not log.is_file():
-        return False
-    return len(log.read_text().strip().splitlines()) - 1 >= generations
+    return (run_dir / "best.npz").is_file() and _logged_generations(run_dir / "log.csv") >= generations
 
 
 def shipped_result(job: Job, config, ship: Path | None) -> bool:
@@ -172,14 +174,14 @@ def shipped_result(job: Job, config, ship: Path | None) -> bool:
     if ship is None:
         return False
     npz, log = ship / f"{job.name}.npz", ship / f"{job.name}.log.csv"
-    if not (npz.is_file() and log.is_file()):
+    if not npz.is_file():
         return False
     try:
         stored = load_dataclass(TrainConfig, parse_yaml(load_parameters(npz, policy=job.policy)["config"]), str(npz))
     except ValueError:
         return False
     same = dataclasses.replace(stored, workers=config.workers) == config
-    return same and len(log.read_text().strip().splitlines()) - 1 >= config.generations
+    return same and _logged_generations(log) >= config.generations
 
 
 def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path | None = None) -> float:

@@ -19,16 +19,16 @@ def test_a_replay_opens_with_the_robot_framed_in_the_middle(tmp_path):
 
     html = record_episode(WalkConfig(terrain="flat", seconds=2.0), np.zeros(0), tmp_path / "replay.html")
     png = tmp_path / "shot.png"
-    command = [BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-               "--enable-unsafe-swiftshader", "--disable-dev-shm-usage", "--no-first-run", "--disable-extensions",
-               f"--user-data-dir={tmp_path / 'profile'}", "--window-size=960,540", "--virtual-time-budget=4000",
-               f"--screenshot={png}", html.as_uri()]
-    for _attempt in range(2):  # a browser start can stall on a loaded machine; one retry with a fresh profile
+    for attempt in range(2):  # a browser start can stall on a loaded machine; one retry with a fresh profile
+        command = [BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
+                   "--enable-unsafe-swiftshader", "--disable-dev-shm-usage", "--no-first-run", "--disable-extensions",
+                   f"--user-data-dir={tmp_path / f'profile{attempt}'}", "--window-size=960,540",
+                   "--virtual-time-budget=4000", f"--screenshot={png}", html.as_uri()]
         try:
             run = subprocess.run(command, capture_output=True, text=True, timeout=120)
             break
         except subprocess.TimeoutExpired:
-            command[command.index(f"--user-data-dir={tmp_path / 'profile'}")] = f"--user-data-dir={tmp_path / 'p2'}"
+            pass
     else:
         pytest.fail("the headless browser did not finish a screenshot in 2 x 120 s")
     assert png.is_file(), run.stderr[-2000:]
