@@ -35,11 +35,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode, EpisodeResult
-from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig
-from hexdrake.plant import DrakePhysics, make_drake_physics
-from hexdrake.terrain import PRESET_NAMES
+from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig
+from hexdrake.physics.drake_plant import DrakePhysics, make_drake_physics
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode, EpisodeResult
+from hexdrake.world.terrain import PRESET_NAMES
 
 
 def episode(config: WalkConfig, seconds: float) -> EpisodeResult:

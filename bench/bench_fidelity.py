@@ -15,10 +15,10 @@ import dataclasses
 
 import numpy as np
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
-from hexdrake.signals import EPISODE_SUMS
-from hexdrake.terrain import PRESET_NAMES
+from hexdrake.contract.signals import EPISODE_SUMS
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
+from hexdrake.world.terrain import PRESET_NAMES
 
 
 def episode(terrain: str, seed: int, seconds: float, command: str = "forward", **generator):

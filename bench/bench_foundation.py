@@ -10,9 +10,9 @@ import time
 
 import numpy as np
 
-from hexdrake.heightmap import Heightmap
-from hexdrake.hexapod import HexapodParams
-from hexdrake.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
+from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.robot.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
+from hexdrake.world.heightmap import Heightmap
 
 
 def best_of(fn, repeats: int) -> float:

@@ -17,10 +17,10 @@ import time
 
 import numpy as np
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
-from hexdrake.parallel import PoolRunner, SerialRunner, Task
-from hexdrake.physics import DrakePhysicsConfig
+from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
+from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task
 
 #: The physics defaults before issue 11 (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
 PREVIOUS_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_collision="mesh")

@@ -25,11 +25,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
-from hexdrake.physics import DrakePhysicsConfig
-from hexdrake.plant import make_drake_physics
-from hexdrake.terrain import PRESET_NAMES
+from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.physics.drake_plant import make_drake_physics
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
+from hexdrake.world.terrain import PRESET_NAMES
 
 
 def _physics_alone(config: WalkConfig, terrain, source) -> tuple[Simulator, object, object]:

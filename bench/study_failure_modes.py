@@ -39,15 +39,15 @@ STALL_PROGRESS = 0.02  # m per 1 s window
 
 def anatomy(row: dict) -> dict:
     """The measurements of one results.csv row's episode (see the module docstring)."""
-    from hexdrake.diagram import build_walking_diagram
-    from hexdrake.episode import Episode
-    from hexdrake.evaluator import Scores, planned_samples
-    from hexdrake.files import load_parameters
-    from hexdrake.findings import walk_of_row
-    from hexdrake.frames import quaternion_to_rpy, rpy_to_rotation, wrap_angle
-    from hexdrake.signals import GENERATOR_STATE as G
-    from hexdrake.signals import TORSO_STATE as T
-    from hexdrake.signals import eval_vector
+    from hexdrake.common.files import load_parameters
+    from hexdrake.contract.frames import quaternion_to_rpy, rpy_to_rotation, wrap_angle
+    from hexdrake.contract.signals import GENERATOR_STATE as G
+    from hexdrake.contract.signals import TORSO_STATE as T
+    from hexdrake.contract.signals import eval_vector
+    from hexdrake.experiment.findings import walk_of_row
+    from hexdrake.scoring.evaluator import Scores, planned_samples
+    from hexdrake.simulation.diagram import build_walking_diagram
+    from hexdrake.simulation.episode import Episode
 
     walk = walk_of_row(row)
     walking = build_walking_diagram(walk)
@@ -110,7 +110,7 @@ def _or_dash(value: float, spec: str) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hexdrake.evaluate import read_results_csv
+    from hexdrake.experiment.results import read_results_csv
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", default="docs/results/results_speed1.csv")

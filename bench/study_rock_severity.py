@@ -23,10 +23,10 @@ import time
 
 import numpy as np
 
-from hexdrake.evaluate import EvaluationConfig, load_grid_parameters, noise_seed
-from hexdrake.evaluator import Scores, planned_samples
-from hexdrake.parallel import Task, make_runner
-from hexdrake.terrain import terrain_params
+from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, noise_seed
+from hexdrake.scoring.evaluator import Scores, planned_samples
+from hexdrake.simulation.runners import Task, make_runner
+from hexdrake.world.terrain import terrain_params
 
 
 def rough_rocks(scale: float) -> dict[str, float]:

@@ -28,29 +28,29 @@ from typing import TYPE_CHECKING, Any
 __version__ = "0.1.0"
 
 _API: dict[str, str] = {
-    "HexapodParams": "hexdrake.hexapod",
-    "WalkConfig": "hexdrake.diagram",
-    "WalkingDiagram": "hexdrake.diagram",
-    "build_walking_diagram": "hexdrake.diagram",
-    "COMMANDS": "hexdrake.diagram",
-    "Episode": "hexdrake.episode",
-    "EpisodeResult": "hexdrake.episode",
-    "Termination": "hexdrake.episode",
-    "GeneratorConfig": "hexdrake.movement",
-    "NetworkConfig": "hexdrake.networks",
-    "DrakePhysicsConfig": "hexdrake.physics",
-    "BulletPhysicsConfig": "hexdrake.physics",
-    "TrainConfig": "hexdrake.train",
-    "Trainer": "hexdrake.trainer",
-    "Scores": "hexdrake.evaluator",
-    "make_terrain": "hexdrake.terrain",
-    "PRESET_NAMES": "hexdrake.terrain",
-    "POLICY_NAMES": "hexdrake.policies",
-    "SIGNALS": "hexdrake.signals",
-    "load_parameters": "hexdrake.files",
-    "save_parameters": "hexdrake.files",
-    "load_yaml": "hexdrake.config",
-    "dump_yaml": "hexdrake.config",
+    "HexapodParams": "hexdrake.robot.hexapod",
+    "WalkConfig": "hexdrake.simulation.diagram",
+    "WalkingDiagram": "hexdrake.simulation.diagram",
+    "build_walking_diagram": "hexdrake.simulation.diagram",
+    "COMMANDS": "hexdrake.simulation.diagram",
+    "Episode": "hexdrake.simulation.episode",
+    "EpisodeResult": "hexdrake.simulation.episode",
+    "Termination": "hexdrake.simulation.episode",
+    "GeneratorConfig": "hexdrake.control.movement",
+    "NetworkConfig": "hexdrake.control.networks",
+    "DrakePhysicsConfig": "hexdrake.physics.config",
+    "BulletPhysicsConfig": "hexdrake.physics.config",
+    "TrainConfig": "hexdrake.learning.run",
+    "Trainer": "hexdrake.learning.trainer",
+    "Scores": "hexdrake.scoring.evaluator",
+    "make_terrain": "hexdrake.world.terrain",
+    "PRESET_NAMES": "hexdrake.world.terrain",
+    "POLICY_NAMES": "hexdrake.control.policies",
+    "SIGNALS": "hexdrake.contract.signals",
+    "load_parameters": "hexdrake.common.files",
+    "save_parameters": "hexdrake.common.files",
+    "load_yaml": "hexdrake.common.config",
+    "dump_yaml": "hexdrake.common.config",
 }
 
 __all__ = [
@@ -62,20 +62,20 @@ __all__ = [
 assert sorted(__all__) == sorted(_API)
 
 if TYPE_CHECKING:
-    from hexdrake.config import dump_yaml, load_yaml
-    from hexdrake.diagram import COMMANDS, WalkConfig, WalkingDiagram, build_walking_diagram
-    from hexdrake.episode import Episode, EpisodeResult, Termination
-    from hexdrake.evaluator import Scores
-    from hexdrake.files import load_parameters, save_parameters
-    from hexdrake.hexapod import HexapodParams
-    from hexdrake.movement import GeneratorConfig
-    from hexdrake.networks import NetworkConfig
-    from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig
-    from hexdrake.policies import POLICY_NAMES
-    from hexdrake.signals import SIGNALS
-    from hexdrake.terrain import PRESET_NAMES, make_terrain
-    from hexdrake.train import TrainConfig
-    from hexdrake.trainer import Trainer
+    from hexdrake.common.config import dump_yaml, load_yaml
+    from hexdrake.common.files import load_parameters, save_parameters
+    from hexdrake.contract.signals import SIGNALS
+    from hexdrake.control.movement import GeneratorConfig
+    from hexdrake.control.networks import NetworkConfig
+    from hexdrake.control.policies import POLICY_NAMES
+    from hexdrake.learning.run import TrainConfig
+    from hexdrake.learning.trainer import Trainer
+    from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig
+    from hexdrake.robot.hexapod import HexapodParams
+    from hexdrake.scoring.evaluator import Scores
+    from hexdrake.simulation.diagram import COMMANDS, WalkConfig, WalkingDiagram, build_walking_diagram
+    from hexdrake.simulation.episode import Episode, EpisodeResult, Termination
+    from hexdrake.world.terrain import PRESET_NAMES, make_terrain
 
 
 def __getattr__(name: str) -> Any:

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from hexdrake.hexapod import HexapodParams
+from hexdrake.robot.hexapod import HexapodParams
 
 
 @pytest.fixture(scope="session")

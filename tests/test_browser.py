@@ -6,8 +6,8 @@ import subprocess
 import numpy as np
 import pytest
 
-from hexdrake.diagram import WalkConfig
-from hexdrake.replay import record_episode
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.replay import record_episode
 
 BROWSER = next((shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
 

@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
-from hexdrake.episode import Episode  # noqa: E402
-from hexdrake.physics import BulletPhysicsConfig, physics_config_for  # noqa: E402
-from hexdrake.signals import PHYSICS_OUTPUTS, SIGNALS  # noqa: E402
+from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS  # noqa: E402
+from hexdrake.physics.config import BulletPhysicsConfig, physics_config_for  # noqa: E402
+from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
+from hexdrake.simulation.episode import Episode  # noqa: E402
 
 BULLET = BulletPhysicsConfig()
 

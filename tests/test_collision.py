@@ -15,12 +15,12 @@ from pydrake.multibody.tree import PrismaticJoint, SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-import hexdrake.collision as collision
-from hexdrake.collision import merged_cell_boxes, surface_tiles, terrain_collision
-from hexdrake.hexapod import HexapodParams
-from hexdrake.physics import DrakePhysicsConfig
-from hexdrake.plant import add_terrain
-from hexdrake.terrain import PRESET_NAMES, Terrain, TerrainParams, make_terrain
+import hexdrake.physics.collision as collision
+from hexdrake.physics.collision import merged_cell_boxes, surface_tiles, terrain_collision
+from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.physics.drake_plant import add_terrain
+from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.world.terrain import PRESET_NAMES, Terrain, TerrainParams, make_terrain
 
 FOOT = HexapodParams()
 PROBE_MASS = 0.5  # kg: about one stance foot's share of the robot's weight

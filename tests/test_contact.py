@@ -14,13 +14,13 @@ from pydrake.multibody.tree import SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from hexdrake.collision import terrain_collision as terrain_collision_of
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
-from hexdrake.hexapod import HexapodParams
-from hexdrake.physics import DrakePhysicsConfig
-from hexdrake.plant import add_terrain
-from hexdrake.terrain import Terrain, TerrainParams
+from hexdrake.physics.collision import terrain_collision as terrain_collision_of
+from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.physics.drake_plant import add_terrain
+from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
+from hexdrake.world.terrain import Terrain, TerrainParams
 
 
 def drop_foot_into_trench(terrain_collision: str = "pieces", expected_shape: str | None = None) -> None:

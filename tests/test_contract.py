@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from hexdrake.config import ConfigError, dump_yaml, load_dataclass
-from hexdrake.diagram import WalkConfig, build_walking_diagram, connect_by_name
-from hexdrake.files import atomic_write_text
-from hexdrake.layout import Field, Layout
-from hexdrake.networks import (
+from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass
+from hexdrake.common.files import atomic_write_text
+from hexdrake.contract.layout import Field, Layout
+from hexdrake.contract.signals import PHYSICS_INPUTS, PHYSICS_OUTPUTS, SIGNALS, declare_input
+from hexdrake.control.networks import (
     GP_OBSERVATION,
     LH_OBSERVATION,
     LUA_OBSERVATION,
@@ -24,9 +24,9 @@ from hexdrake.networks import (
     NetworkConfig,
     TorsoHeightNetwork,
 )
-from hexdrake.physics import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsBlock
-from hexdrake.signals import PHYSICS_INPUTS, PHYSICS_OUTPUTS, SIGNALS, declare_input
-from hexdrake.train import TrainConfig
+from hexdrake.learning.run import TrainConfig
+from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsBlock
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram, connect_by_name
 
 
 def test_a_layout_names_its_slices_and_refuses_what_it_does_not_have():
@@ -170,7 +170,7 @@ def test_a_train_config_round_trips_through_yaml_and_overrides_are_validated():
 
 
 def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temporary(tmp_path):
-    from hexdrake.files import atomic_writer
+    from hexdrake.common.files import atomic_writer
 
     path = tmp_path / "result.txt"
     atomic_write_text(path, "old")
@@ -201,7 +201,7 @@ def test_urdf_cli_writes_the_default_robot(tmp_path):
 
 
 def test_simultaneous_gp_decisions_cannot_break_a_symmetric_start():
-    from hexdrake.networks import GP_OBSERVATION, GaitPhaseNetwork, HexapodParams
+    from hexdrake.control.networks import GP_OBSERVATION, GaitPhaseNetwork, HexapodParams
 
     net = GaitPhaseNetwork(HexapodParams(), [], 0.02, 0.0, sequential=False)
     obs = np.zeros((6, GP_OBSERVATION.size))

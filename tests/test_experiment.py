@@ -12,17 +12,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexdrake.config import dump_yaml
-from hexdrake.diagram import WalkConfig
-from hexdrake.evaluate import EvaluationConfig, read_results_csv, summarize
-from hexdrake.evaluate import main as evaluate_main
-from hexdrake.experiment import main as experiment_main
-from hexdrake.experiment import plan
-from hexdrake.files import load_parameters, save_parameters
-from hexdrake.hexapod import HexapodParams
-from hexdrake.networks import policy_parameter_count
-from hexdrake.statistics import Summary, paired
-from hexdrake.train import TrainConfig
+from hexdrake.commands.evaluate import main as evaluate_main
+from hexdrake.commands.experiment import main as experiment_main
+from hexdrake.common.config import dump_yaml
+from hexdrake.common.files import load_parameters, save_parameters
+from hexdrake.control.networks import policy_parameter_count
+from hexdrake.experiment.campaign import plan
+from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.experiment.results import read_results_csv, summarize
+from hexdrake.experiment.statistics import Summary, paired
+from hexdrake.learning.run import TrainConfig
+from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.simulation.diagram import WalkConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -203,7 +204,7 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
 def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_path, capsys):
     import shlex
 
-    from hexdrake.findings import main as findings_main
+    from hexdrake.commands.findings import main as findings_main
 
     evaluation = tmp_path / "evaluation"
     code, err = _run_evaluate(["--policies", "sa", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",

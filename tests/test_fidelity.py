@@ -9,16 +9,16 @@ import sys
 import numpy as np
 import pytest
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Termination
-from hexdrake.evaluator import Scores, planned_samples
-from hexdrake.networks import NetworkConfig, tripod_like_gp_weights
-from hexdrake.parallel import SerialRunner
-from hexdrake.reward import SHAPING_FEATURES, RewardConfig
-from hexdrake.signals import EPISODE_SUMS
-from hexdrake.terrain import STAIRS_RANGES, make_terrain, seeded_stairs
-from hexdrake.train import TrainConfig
-from hexdrake.trainer import TERMINATIONS, Trainer
+from hexdrake.contract.signals import EPISODE_SUMS
+from hexdrake.control.networks import NetworkConfig, tripod_like_gp_weights
+from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.trainer import TERMINATIONS, Trainer
+from hexdrake.scoring.evaluator import Scores, planned_samples
+from hexdrake.scoring.reward import SHAPING_FEATURES, RewardConfig
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Termination
+from hexdrake.simulation.runners import SerialRunner
+from hexdrake.world.terrain import STAIRS_RANGES, make_terrain, seeded_stairs
 
 #: sha256 of `make_terrain("stairs", seed=0).obj_text()` from the code before stairs were seeded (9ed95a7).
 STAIRS_BEFORE = "e6589137885e4d55c5a2edf83b1320bd9c1cb45e3555dab37529f7e55e25239b"
@@ -98,24 +98,21 @@ def test_the_gp_starts_at_o1_logits_with_algorithm_4s_decisions():
 
 @pytest.mark.slow
 def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
-    from hexdrake.gait import compare_gait
-    from hexdrake.heldout import compare_on_heldout, print_comparison
+    from hexdrake.learning.gait import compare_gait
+    from hexdrake.learning.heldout import compare_on_heldout, format_comparison
 
     config = TrainConfig(terrain_seeds=[0], heldout_seeds=[101, 102], generations=3, population=6, workers=2,
                          walk=WalkConfig(policy="sa_gp", terrain="bumps", seconds=3.0))
-    runner = config.make_runner()
-    try:
+    with config.make_runner() as runner:
         trainer = Trainer(config, tmp_path, runner, progress=False)
         trainer.run()
-    finally:
-        runner.close()
     walking = build_walking_diagram(dataclasses.replace(config.walk, seed=101))
     start = compare_gait(walking, trainer.theta0)
     best = compare_gait(walking, trainer.best_theta)
     print(f"GP decisions differing from Algorithm 4: initial {start.differing_leg_steps:.1%} of leg-steps, "
           f"best {best.differing_leg_steps:.1%} ({best.differing_steps:.1%} of steps); swing share "
           f"{best.swing_share[0]:.2f} vs {best.swing_share[1]:.2f}")
-    print_comparison(config, compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner))
+    print(format_comparison(config, compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner)))
     # Some candidate of three generations changed the gait (with the old x5 start none could).
     rates = [compare_gait(walking, trainer.theta(z)).differing_leg_steps for z in trainer.history_z[-1]]
     assert max(rates) > 0.0

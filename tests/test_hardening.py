@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexdrake import compare, hexapod, terrain, train, walk
-from hexdrake.files import load_parameters, save_parameters
-from hexdrake.limits import MAX_WORKERS
-from hexdrake.rundir import RunDirectory
+from hexdrake.commands import compare, hexapod, terrain, train, walk
+from hexdrake.common.files import load_parameters, save_parameters
+from hexdrake.common.limits import MAX_WORKERS
+from hexdrake.learning.rundir import RunDirectory
 
 
 def listing(root: Path) -> list[str]:
@@ -211,8 +211,8 @@ def test_refusing_an_oversized_parameter_file_or_terrain_takes_little_memory(tmp
     _npz_with_header(tmp_path / "huge.npz", (10**12,))
     code = f"""
 import resource
-from hexdrake.files import load_parameters
-from hexdrake.terrain import terrain_params
+from hexdrake.common.files import load_parameters
+from hexdrake.world.terrain import terrain_params
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 for attempt in (lambda: load_parameters({str(tmp_path / "huge.npz")!r}),
                 lambda: terrain_params("bumps", 0, {{"size": [99, 99], "cell_size": 0.001}}),
@@ -273,7 +273,7 @@ def test_a_second_trainer_is_refused_while_the_first_holds_the_directory(finishe
     holder.lock()
     try:
         refused(train.main, ["--resume", "--out", str(run), "--generations", "2", "--no-compare"], tmp_path,
-                capsys, "another training is running in this directory")
+                capsys, "another training or campaign is running in this directory")
     finally:
         holder.unlock()
 
@@ -299,7 +299,7 @@ def test_a_failed_start_leaves_no_run_directory(workdir, capsys):
 def test_a_write_that_fails_midway_leaves_no_temporary_and_names_the_file(tmp_path, monkeypatch):
     import errno
 
-    from hexdrake.files import FileWriteError, atomic_write_text
+    from hexdrake.common.files import FileWriteError, atomic_write_text
 
     target = tmp_path / "log.csv"
     atomic_write_text(target, "old")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexdrake.heightmap import Heightmap
+from hexdrake.world.heightmap import Heightmap
 
 
 def test_tiles_hold_the_highest_point():

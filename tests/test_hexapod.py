@@ -7,8 +7,8 @@ import pytest
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 
-from hexdrake.hexapod import LEG_NAMES, HexapodParams, joint_names
-from hexdrake.kinematics import forward_kinematics
+from hexdrake.robot.hexapod import LEG_NAMES, HexapodParams, joint_names
+from hexdrake.robot.kinematics import forward_kinematics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hexdrake.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
+from hexdrake.robot.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
 from tests.conftest import reachable_configurations
 
 

@@ -15,15 +15,15 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from hexdrake.diagram import WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode, Termination
-from hexdrake.evaluator import Evaluator, Scores
-from hexdrake.files import load_parameters, save_parameters
-from hexdrake.networks import NetworkConfig
-from hexdrake.parallel import PoolRunner, SerialRunner, Task, make_runner
-from hexdrake.signals import EPISODE_SUMS, GENERATOR_STATE
-from hexdrake.train import TrainConfig
-from hexdrake.trainer import WORST_REWARD, Trainer
+from hexdrake.common.files import load_parameters, save_parameters
+from hexdrake.contract.signals import EPISODE_SUMS, GENERATOR_STATE
+from hexdrake.control.networks import NetworkConfig
+from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.trainer import WORST_REWARD, Trainer
+from hexdrake.scoring.evaluator import Evaluator, Scores
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode, Termination
+from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task, make_runner
 
 
 @pytest.mark.slow
@@ -187,7 +187,7 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
     good = trainer.theta0
     bad = good.copy()
     bad[0] = np.nan
-    with caplog.at_level(logging.WARNING, logger="hexdrake.train"):
+    with caplog.at_level(logging.WARNING, logger="hexdrake.learning.run"):
         rewards, episodes = trainer.evaluate([good, bad], generation=0)
     assert rewards[1] == WORST_REWARD and rewards[0] > WORST_REWARD
     assert "worst reward" in caplog.text and "NaN" in caplog.text
@@ -250,7 +250,7 @@ def test_parameter_files_are_checked(tmp_path):
     (["--terrain", "moon"], "unknown preset 'moon'"),
 ])
 def test_train_cli_bad_input_exits_2(args, message, tmp_path, capsys):
-    from hexdrake.train import main
+    from hexdrake.commands.train import main
 
     assert main([*args, "--out", str(tmp_path / "r")]) == 2
     assert message in capsys.readouterr().err
@@ -258,8 +258,8 @@ def test_train_cli_bad_input_exits_2(args, message, tmp_path, capsys):
 
 
 def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
-    from hexdrake.config import load_yaml
-    from hexdrake.train import main
+    from hexdrake.commands.train import main
+    from hexdrake.common.config import load_yaml
 
     out = tmp_path / "run"
     code = main(["--policy", "sa_lh", "--terrain", "flat", "--terrain-seeds", "0", "--generations", "1",

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexdrake.ray_backend import LISTEN_WARNING, check_reachable, descendants
+from hexdrake.simulation.ray_runner import LISTEN_WARNING, check_reachable
+from hexdrake.simulation.watchdog import descendants
 
 LOOPBACK = ("127.", "::1", "::ffff:127.")
 
@@ -76,7 +77,7 @@ def kill_tree(root: int) -> None:
 
 
 def test_meshcat_listens_on_loopback_only():
-    from hexdrake.replay import start_meshcat
+    from hexdrake.simulation.replay import start_meshcat
 
     meshcat = start_meshcat()
     # Only Meshcat's own port: earlier tests in this process may have started Ray, whose core worker

@@ -1,14 +1,13 @@
-"""The movement generator's stages (hexdrake.movement), each on fixed inputs."""
+"""The movement generator's stages (hexdrake.control.movement), each on fixed inputs."""
 
 import math
 
 import numpy as np
 import pytest
 
-from hexdrake.frames import rpy_to_rotation
-from hexdrake.heightmap import Heightmap
-from hexdrake.kinematics import forward_kinematics
-from hexdrake.movement import (
+from hexdrake.contract.frames import rpy_to_rotation
+from hexdrake.contract.signals import GENERATOR_STATE, TORSO_STATE
+from hexdrake.control.movement import (
     SWING_LIFT,
     SWING_PLACE,
     SWING_TRANSLATE,
@@ -29,7 +28,8 @@ from hexdrake.movement import (
     tilt_toward_normal,
     turn_directions_B,
 )
-from hexdrake.signals import GENERATOR_STATE, TORSO_STATE
+from hexdrake.robot.kinematics import forward_kinematics
+from hexdrake.world.heightmap import Heightmap
 
 
 def flat_map(height: float) -> Heightmap:
@@ -246,10 +246,10 @@ def test_the_lift_height_follows_the_terrain_under_or_ahead_of_the_swinging_foot
 
 
 def test_joint_feedback_takes_the_feet_from_forward_kinematics_of_the_measured_joints(params):
-    from hexdrake.frames import quaternion_to_rotation, rpy_to_rotation
-    from hexdrake.kinematics import analytic_inverse_kinematics
-    from hexdrake.movement import feet_from_joints, follow_measured_joints
-    from hexdrake.signals import JOINT_STATE
+    from hexdrake.contract.frames import quaternion_to_rotation, rpy_to_rotation
+    from hexdrake.contract.signals import JOINT_STATE
+    from hexdrake.control.movement import feet_from_joints, follow_measured_joints
+    from hexdrake.robot.kinematics import analytic_inverse_kinematics
 
     yaw = 0.3
     torso = torso_state(0.2, -0.1, yaw)

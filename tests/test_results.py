@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from hexdrake.evaluate import read_results_csv
-from hexdrake.findings import tables_from_rows
+from hexdrake.experiment.findings import tables_from_rows
+from hexdrake.experiment.results import read_results_csv
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
@@ -26,8 +26,8 @@ def test_the_report_tables_are_recomputed_from_its_episodes():
 
 
 def test_the_reports_evaluate_commands_rerun_the_grid_its_episodes_came_from():
-    from hexdrake.evaluate import config_from_args, make_parser
-    from hexdrake.findings import evaluation_config_of
+    from hexdrake.commands.evaluate import config_from_args, make_parser
+    from hexdrake.experiment.findings import evaluation_config_of
 
     commands = [line for line in REPORT.read_text().splitlines() if line.startswith("python -m hexdrake.evaluate ")]
     assert len(commands) == len(EPISODES), "one evaluate command per shipped evaluation"

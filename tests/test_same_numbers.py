@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexdrake.files import load_parameters
+from hexdrake.common.files import load_parameters
 
 REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_before_restructure.json").read_text())
 

@@ -5,10 +5,11 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from hexdrake.diagram import WalkConfig
-from hexdrake.frames import quaternion_to_rpy
-from hexdrake.replay import start_meshcat
-from hexdrake.teleop import SCALE_SLIDER, MeshcatTeleop, build_teleop, button_name
+from hexdrake.contract.frames import quaternion_to_rpy
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.live import build_teleop
+from hexdrake.simulation.replay import start_meshcat
+from hexdrake.viewing.teleop import SCALE_SLIDER, MeshcatTeleop, button_name
 
 
 def click(meshcat, command: str) -> None:

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from hexdrake.heightmap import Heightmap
-from hexdrake.terrain import PRESET_NAMES, make_terrain
+from hexdrake.world.heightmap import Heightmap
+from hexdrake.world.terrain import PRESET_NAMES, make_terrain
 
 SEEDS = (0, 1, 17, 12345)
 

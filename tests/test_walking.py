@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from hexdrake.diagram import COMMANDS, WalkConfig, build_walking_diagram
-from hexdrake.episode import Episode
+from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
 
 
 @pytest.fixture(scope="module")
@@ -126,7 +126,7 @@ def test_cli_json_and_record(tmp_path):
 
 
 def test_meshcat_binds_to_localhost():
-    from hexdrake.replay import start_meshcat
+    from hexdrake.simulation.replay import start_meshcat
 
     meshcat = start_meshcat()
     assert re.match(r"http://(localhost|127\.0\.0\.1):\d+", meshcat.web_url())

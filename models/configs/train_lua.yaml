@@ -1,7 +1,7 @@
 # LUA, the end-to-end network (936 parameters), trained on a shaped reward with a budget for its size.
 #   python -m hexdrake.train --config models/configs/train_lua.yaml
 # The evaluation (held-out D, S_d, P_d) is unshaped; only the training reward has penalties
-# (hexdrake/reward.py). Population: CMA-ES's default 4 + 3 ln(936) ~ 24.
+# (hexdrake/scoring/reward.py). Population: CMA-ES's default 4 + 3 ln(936) ~ 24.
 search_seed: 0
 terrain_seeds: [0, 1]
 generations: 60

@@ -1,0 +1,88 @@
+"""What every command line of hexdrake shares: the parser, the common walking flags, the error exit.
+
+Bad input exits with status 2 and one line `error: ...` on stderr that names
+the field and the accepted values; usage errors from argparse do the same.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import NoReturn
+
+from hexdrake.common.config import ConfigError
+from hexdrake.contract.commands import COMMANDS
+from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.physics.config import physics_config_for
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.world.terrain import PRESET_NAMES
+
+#: Exit status of every bad-input error.
+BAD_INPUT = 2
+
+
+class CliParser(argparse.ArgumentParser):
+    """argparse whose usage errors print `error: ...` and exit 2, like every other bad input."""
+
+    def error(self, message: str) -> NoReturn:
+        self.print_usage(sys.stderr)
+        print(f"error: {message}", file=sys.stderr)
+        raise SystemExit(BAD_INPUT)
+
+
+def fail(message: str) -> int:
+    """Prints `error: message` to stderr and returns the bad-input exit status."""
+    print(f"error: {message}", file=sys.stderr)
+    return BAD_INPUT
+
+
+#: Exit status of a command stopped by Ctrl-C or SIGTERM (128 + SIGINT, the shell's convention).
+INTERRUPTED = 130
+
+
+def interrupted(resume_command: str | None = None) -> int:
+    """Prints `interrupted` (and how to resume) to stderr and returns the interrupted exit status."""
+    print("interrupted" + (f": resume with `{resume_command}`" if resume_command else ""), file=sys.stderr)
+    return INTERRUPTED
+
+
+def exits_2_on_bad_input(main: Callable[..., int]) -> Callable[..., int]:
+    """Wraps a CLI `main` so a ConfigError/ValueError raised while it checks input becomes `fail(...)`."""
+
+    def wrapped(*args, **kwargs) -> int:
+        try:
+            return main(*args, **kwargs)
+        except (ConfigError, ValueError) as exc:
+            return fail(str(exc))
+
+    wrapped.__doc__ = main.__doc__
+    wrapped.__name__ = main.__name__
+    return wrapped
+
+
+def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkConfig) -> None:
+    """The flags that set a WalkConfig's common fields (each defaulting to the config's value)."""
+    parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default: {defaults.terrain})")
+    parser.add_argument("--seed", type=int, help=f"terrain seed (default {defaults.seed})")
+    parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default: {defaults.command})")
+    parser.add_argument("--speed", type=float, help="movement generator speed (default 1.0)")
+    parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
+    parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
+    parser.add_argument("--policy", help=f"one of {', '.join(POLICY_NAMES)} (default: {defaults.policy})")
+    parser.add_argument("--config", type=Path, help="YAML config file (flags override it)")
+
+
+def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConfig:
+    """`walk` with the flags of `add_walk_arguments` applied (validated again by `dataclasses.replace`)."""
+    changes: dict = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy")
+                     if getattr(args, k, None) is not None}
+    if getattr(args, "command", None) is not None:
+        changes["direction"] = None
+    if getattr(args, "speed", None) is not None:
+        changes["generator"] = dataclasses.replace(walk.generator, speed=args.speed)
+    if getattr(args, "physics", None) is not None:
+        changes["physics"] = physics_config_for(args.physics, walk.physics)
+    return dataclasses.replace(walk, **changes)

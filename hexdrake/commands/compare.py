@@ -1,0 +1,56 @@
+"""`python -m hexdrake.compare`: the same policies on MultibodyPlant and on Bullet, side by side.
+
+    python -m hexdrake.compare [--policies sa sa_lh ...] [--terrains flat bumps ...] [--seeds K]
+        [--seconds T] [--params POLICY=FILE ...] [--transfer-generations G] [--out DIR]
+
+What it runs and writes: hexdrake.experiment.compare (`compare_engines`).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input
+from hexdrake.common.files import check_output_dir, load_parameters
+from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
+from hexdrake.control.networks import NetworkConfig, policy_parameter_count
+from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.experiment.compare import compare_engines
+from hexdrake.simulation.diagram import WalkConfig
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    parser = CliParser(prog="python -m hexdrake.compare", description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])
+    parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"])
+    parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--params", nargs="*", default=[], help="POLICY=FILE.npz (trained parameters)")
+    parser.add_argument("--transfer-generations", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=Path("runs/compare"))
+    args = parser.parse_args(argv)
+    # Every input is checked before the first episode and before --out is created.
+    check_int("--seeds", args.seeds, 1, MAX_SEEDS)
+    check_int("--transfer-generations", args.transfer_generations, 0, MAX_GENERATIONS)
+    for policy in args.policies:
+        for terrain in args.terrains:
+            WalkConfig(terrain=terrain, policy=policy, seconds=args.seconds)  # names, seconds: validated
+    given = {}
+    for item in args.params:
+        policy, _, path = item.partition("=")
+        if policy not in POLICY_NAMES or not path:
+            raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
+        given[policy] = load_parameters(path, policy=policy,
+                                        expected_size=policy_parameter_count(policy, NetworkConfig()))["theta"]
+    check_output_dir(args.out, "--out")
+    summary = compare_engines(args.policies, args.terrains, args.seeds, args.seconds, given,
+                              args.transfer_generations, args.out,
+                              progress=lambda line: print(line, file=sys.stderr))
+    print(summary)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

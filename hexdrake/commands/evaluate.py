@@ -1,0 +1,70 @@
+"""`python -m hexdrake.evaluate`: every policy on every terrain, on held-out seeds, with statistics (Chapter 3).
+
+    python -m hexdrake.evaluate [--policies P ...] [--terrains T ...] [--seeds K] [--evals E]
+        [--speed V] [--seconds T] [--params-dir DIR] [--physics drake|bullet] [--workers K]
+        [--speed-sweep V ...] [--out DIR]
+
+The grid is hexdrake.experiment.grid; what is written into --out,
+hexdrake.experiment.evaluation (`evaluate`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.common.files import check_output_dir
+from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.experiment.evaluation import evaluate
+from hexdrake.experiment.grid import DEFAULT_PARAMS_DIR, EvaluationConfig, load_grid_parameters
+from hexdrake.experiment.report import training_logs_in
+from hexdrake.world.terrain import PRESET_NAMES
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = CliParser(prog="python -m hexdrake.evaluate", description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--policies", nargs="+", help=f"of {', '.join(POLICY_NAMES)} (default: all)")
+    p.add_argument("--terrains", nargs="+", help=f"of {', '.join(PRESET_NAMES)} (default: all)")
+    p.add_argument("--seeds", type=int, help="held-out terrain seeds per terrain (default 5)")
+    p.add_argument("--evals", type=int, help="observation-noise seeds per terrain seed (default 2)")
+    p.add_argument("--speed", type=float, help="movement generator speed (default 1.0; 0.3 for Table 3.1)")
+    p.add_argument("--seconds", type=float, help="episode length in s (default 10)")
+    p.add_argument("--params-dir", type=Path, help=f"parameter files (default {DEFAULT_PARAMS_DIR})")
+    p.add_argument("--physics", help="drake or bullet (default drake)")
+    p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
+    p.add_argument("--speed-sweep", type=float, nargs="*", help="SA speeds on flat for Fig. 2.7 (none: skip)")
+    p.add_argument("--out", type=Path, default=Path("runs/evaluation"), help="output directory")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    return p
+
+
+def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
+    changes = {name: getattr(args, name) for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds",
+                                                      "physics", "workers", "speed_sweep")
+               if getattr(args, name) is not None}
+    if args.params_dir is not None:
+        changes["params_dir"] = str(args.params_dir)
+    return EvaluationConfig(**changes)
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    config = config_from_args(args)
+    check_output_dir(args.out, "--out")
+    try:
+        load_grid_parameters(config)  # every file checked before any episode
+    except ValueError as exc:
+        return fail(str(exc))
+    evaluate(config, args.out, plots=not args.no_plots,
+             training_logs=lambda: training_logs_in(Path(config.params_dir)))
+    print(f"{len(config.policies)} policies x {len(config.terrains)} terrains x {config.seeds} seeds x "
+          f"{config.evals} evals -> {args.out / 'results.csv'}, {args.out / 'tables.md'}")
+    print((args.out / "tables.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,50 @@
+"""`python -m hexdrake.experiment`: the Chapter-3 campaign -- train every learnable policy, evaluate, report.
+
+    python -m hexdrake.experiment [--out DIR] [--budget small|full] [--workers K]
+        [--config FILE.yaml] [--policies P ...] [--terrains T ...] [--ship DIR]
+
+What it trains, where it writes and how it resumes: hexdrake.experiment.campaign
+(`run_campaign`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, interrupted
+from hexdrake.common.config import load_yaml
+from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign
+from hexdrake.world.terrain import PRESET_NAMES
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = CliParser(prog="python -m hexdrake.experiment", description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--out", type=Path, default=Path("runs/experiment"), help="campaign directory")
+    p.add_argument("--budget", default="full", help="small or full (default full)")
+    p.add_argument("--workers", type=int, default=2, help="parallel episode processes (default 2)")
+    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="budget file (default %(default)s)")
+    p.add_argument("--policies", nargs="+", help="subset of sa, sa_gp, sa_th, sa_lh, lsa, lua (default all)")
+    p.add_argument("--terrains", nargs="+", help=f"subset of {', '.join(PRESET_NAMES)} (default all)")
+    p.add_argument("--ship", type=Path, help="also copy each finished policy here (e.g. models/policies)")
+    p.add_argument("--no-plots", action="store_true")
+    return p
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    if args.budget not in ("small", "full"):
+        return fail(f"--budget: {args.budget!r} is not one of ['small', 'full']")
+    budget: Budget = getattr(load_yaml(ExperimentConfig, args.config), args.budget)
+    try:
+        run_campaign(budget, args.budget, args.out, args.policies, args.terrains, args.workers, args.ship,
+                     plots=not args.no_plots, progress=lambda line: print(line, flush=True))
+    except KeyboardInterrupt:
+        return interrupted(" ".join(["python -m hexdrake.experiment", *(argv if argv is not None else sys.argv[1:])]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""`python -m hexdrake.findings`: the Chapter-3 report from evaluations -- tables, plots, the thesis's findings.
+
+    python -m hexdrake.findings --evaluation DIR [--slow DIR] [--timings FILE] [--discussion FILE]
+        [--figures DIR] [--replays DIR] --out FILE.md
+
+How each finding is judged: hexdrake.experiment.findings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.experiment.findings import write_findings
+from hexdrake.experiment.timings import read_timings
+
+
+def make_parser() -> argparse.ArgumentParser:
+    p = CliParser(prog="python -m hexdrake.findings", description=(__doc__ or "").splitlines()[0])
+    p.add_argument("--evaluation", type=Path, required=True, help="evaluation directory (speed 1.0)")
+    p.add_argument("--slow", type=Path, help="evaluation directory at speed 0.3 (flat)")
+    p.add_argument("--timings", type=Path, help="an experiment's timings.csv")
+    p.add_argument("--discussion", type=Path, help="a markdown section appended to the report")
+    p.add_argument("--figures", type=Path, help="copy the plots here and link them from the report")
+    p.add_argument("--replays", type=Path, help="record a success and a failure as Meshcat HTML here")
+    p.add_argument("--out", type=Path, required=True, help="report file (.md)")
+    return p
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    for directory in [args.evaluation] + ([args.slow] if args.slow else []):
+        if not (directory / "results.csv").is_file():
+            return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
+    timings = None
+    if args.timings is not None:
+        timings = read_timings(args.timings)
+    report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures,
+                            args.replays, args.timings)
+    print(f"report -> {report}")
+    return 0
+
+
+
+if __name__ == "__main__":
+    sys.exit(main())

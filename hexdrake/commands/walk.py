@@ -1,0 +1,122 @@
+"""`python -m hexdrake.walk`: one walking episode of the structured algorithm (or any policy).
+
+    python -m hexdrake.walk [--terrain NAME] [--seed S] [--command C] [--speed V]
+        [--seconds T] [--physics drake|bullet] [--policy NAME] [--params FILE.npz]
+        [--noise-seed N] [--meshcat [--teleop]] [--record PATH.html] [--json] [--config FILE.yaml]
+
+`--config` loads a WalkConfig from YAML; flags given on the command line
+override it. `--json` prints one JSON object (see EpisodeResult). Bad input
+exits with status 2 and a message naming the field and the accepted values.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from hexdrake.commands.cli import (
+    CliParser,
+    add_walk_arguments,
+    apply_walk_arguments,
+    exits_2_on_bad_input,
+    fail,
+    interrupted,
+)
+from hexdrake.common.config import load_yaml
+from hexdrake.common.files import check_output_file, check_temporary_name, load_parameters
+from hexdrake.common.limits import check_seed
+from hexdrake.control.networks import policy_parameter_count
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.live import run_teleop
+from hexdrake.simulation.replay import run_episode
+from hexdrake.viewing.meshcat import start_meshcat
+from hexdrake.viewing.teleop import TELEOP_KEYS
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = CliParser(prog="python -m hexdrake.walk", description=(__doc__ or "").splitlines()[0])
+    add_walk_arguments(parser, WalkConfig())
+    parser.add_argument("--params", type=Path, help="trained parameters (.npz from hexdrake.learning.run)")
+    parser.add_argument("--noise-seed", type=int, default=0, help="observation-noise seed of the episode")
+    parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running")
+    parser.add_argument("--meshcat-host", default="localhost",
+                        help="interface Meshcat binds to (default localhost; '*' for all)")
+    parser.add_argument("--teleop", action="store_true",
+                        help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
+                             "space) for --seconds of simulated time, in real time")
+    parser.add_argument("--record", type=Path, help="write a self-contained Meshcat HTML replay here")
+    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    return parser
+
+
+def resolve_config(args: argparse.Namespace) -> WalkConfig:
+    """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
+    config = load_yaml(WalkConfig, args.config) if args.config else WalkConfig()
+    return apply_walk_arguments(config, args)
+
+
+@exits_2_on_bad_input
+def main(argv: list[str] | None = None) -> int:
+    args = make_parser().parse_args(argv)
+    config = resolve_config(args)
+    check_seed("--noise-seed", args.noise_seed)
+    if args.meshcat_host != "localhost" and not args.meshcat:
+        return fail("--meshcat-host: only used with --meshcat")
+    if args.teleop and (not args.meshcat or args.json):
+        return fail("--teleop: needs --meshcat (the buttons live there) and no --json")
+    if args.teleop and args.record is not None:
+        return fail("--record: not with --teleop (a live session is not recorded; record a scripted walk instead)")
+    if args.record is not None:
+        check_output_file(args.record, "--record", suffix=".html")
+        check_temporary_name(args.record, "--record")
+    stored = None
+    if args.params is not None:
+        try:
+            stored = load_parameters(args.params, policy=config.policy,
+                                     expected_size=policy_parameter_count(config.policy, config.network))
+        except ValueError as exc:
+            return fail(f"--params: {exc}")
+    theta = stored["theta"] if stored is not None else None
+    meshcat = None
+    if args.meshcat:
+        try:
+            meshcat = start_meshcat(args.meshcat_host)
+        except RuntimeError as exc:
+            return fail(f"--meshcat-host: Meshcat could not listen on {args.meshcat_host!r} "
+                        f"({str(exc).splitlines()[0]}); give a local interface's name or address")
+        if not args.json:
+            print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        if args.meshcat_host not in ("localhost", "127.0.0.1", "::1"):
+            print(f"warning: Meshcat listens on {args.meshcat_host!r}, not only on this machine "
+                  f"(port {meshcat.port()})", file=sys.stderr)
+    if args.teleop:
+        assert meshcat is not None
+        keys = ", ".join(f"{key.removeprefix('Key')} {command}" for command, key in TELEOP_KEYS.items())
+        print(f"teleoperation for {config.seconds:g} s of simulated time; keys: {keys}", file=sys.stderr)
+        try:
+            run_teleop(config, meshcat, config.seconds, theta)
+        except KeyboardInterrupt:
+            return interrupted()
+        return 0
+    try:
+        result = run_episode(config, theta, args.noise_seed, meshcat, args.record)
+    except KeyboardInterrupt:
+        return interrupted()
+    out = result.to_json()
+    out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed,
+               policy=config.policy)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        dx, dy = result.displacement_xy
+        print(f"{config.terrain} seed {config.seed} {config.command}: moved ({dx:+.3f}, {dy:+.3f}) m, "
+              f"yaw {result.yaw_change:+.3f} rad, {result.termination.value} after {result.sim_seconds:.1f} s "
+              f"(real-time factor {result.real_time_factor:.2f}); D {result.D:.4g}, S_d {result.S_d:.4g}, "
+              f"P_d {result.P_d:.4g}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

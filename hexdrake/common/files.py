@@ -1,0 +1,253 @@
+"""Files hexdrake writes and reads: atomic writes, and the policies' parameter files.
+
+Every file is written to a hidden temporary beside its destination, flushed
+and fsynced, then renamed over it: a reader (or a run killed mid-write) sees
+the old file or the new one, never half of one. The temporary is removed if
+writing fails.
+
+Parameter files are `.npz` without pickle: `theta` (float64), `policy` (str),
+`config` (the resolved training config as YAML text), `reward` (float). Every
+.npz read goes through `read_npz`, which checks each array's header (dtype,
+dimensions, element count) before loading it. Output paths are checked
+before the work that produces them (`check_output_file`, `check_output_dir`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import secrets
+import tempfile
+import zipfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from hexdrake.common.limits import MAX_FILE_ELEMENTS
+
+
+class FileWriteError(ValueError):
+    """A file could not be written (disk full, permissions, a directory in the way); the message names it."""
+
+
+def _temporary_name(name: str) -> str:
+    return f".{name}.{os.getpid()}.{secrets.token_hex(4)}.part"
+
+
+#: The longest file name most file systems take (bytes).
+NAME_MAX = 255
+
+
+def check_temporary_name(path: str | Path, what: str) -> None:
+    """Refuses, before any work, an output whose atomic-write temporary name would be too long for the file
+    system (the temporary adds about 25 characters to the name)."""
+    name = Path(path).name
+    longest = len(_temporary_name(name).encode()) + 2  # the pid may grow by a digit or two
+    if longest > NAME_MAX:
+        raise ValueError(f"{what}: the file name {name[:40]}... is {len(name.encode())} bytes; at most "
+                         f"{len(name.encode()) - (longest - NAME_MAX)} fit (files are written through a temporary "
+                         "name beside them)")
+
+
+@contextlib.contextmanager
+def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Opens a temporary beside `path` for writing ("w" text, "wb" bytes); renames it over `path` on success."""
+    if mode not in ("w", "wb"):
+        raise ValueError(f"atomic_writer: mode must be 'w' or 'wb', got {mode!r}")
+    path = Path(path)
+    # Unique per writer: two processes (or threads) writing one file never share a temporary.
+    tmp = path.with_name(_temporary_name(path.name))
+    try:
+        with open(tmp, mode) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        if isinstance(exc, OSError):
+            raise FileWriteError(f"cannot write {path}: {exc.strerror or exc}") from exc
+        raise
+
+
+def atomic_write_text(path: str | Path, text: str) -> Path:
+    with atomic_writer(path, "w") as f:
+        f.write(text)
+    return Path(path)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    with atomic_writer(path, "wb") as f:
+        f.write(data)
+    return Path(path)
+
+
+def atomic_savez(path: str | Path, **arrays: Any) -> Path:
+    """`np.savez` into `path` atomically (no pickled objects: every value must be a plain array)."""
+    with atomic_writer(path, "wb") as f:
+        np.savez(f, **arrays)
+    return Path(path)
+
+
+def save_parameters(path: str | Path, theta: np.ndarray, policy: str, config_yaml: str = "",
+                    reward: float = float("nan")) -> Path:
+    """Writes a parameter file atomically (a killed write leaves the old file intact)."""
+    return atomic_savez(path, theta=np.asarray(theta, dtype=np.float64), policy=np.array(policy),
+                        config=np.array(config_yaml), reward=np.array(reward))
+
+
+@dataclass(frozen=True)
+class ArraySpec:
+    """What one member of an .npz file must be: dtype kinds ("f" float, "U" text, ...) and dimensions."""
+
+    kinds: str
+    ndim: int | None = None
+    required: bool = True
+
+
+def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[str, np.ndarray]:
+    """Reads the members `spec` names from an .npz file, checking each header before loading any data.
+
+    Refuses, with a ValueError naming the file and the problem: a file that is
+    not a zip archive, a member holding Python objects (pickle), an unexpected
+    dtype or dimension, or more than MAX_FILE_ELEMENTS elements.
+    """
+    path = Path(path)
+    try:
+        archive = zipfile.ZipFile(path)
+    except FileNotFoundError as exc:
+        raise ValueError(f"{path}: no such {what}") from exc
+    except IsADirectoryError as exc:
+        raise ValueError(f"{path}: is a directory, not a {what}") from exc
+    except zipfile.BadZipFile as exc:
+        raise ValueError(f"{path}: not a {what} (not an .npz archive, or truncated)") from exc
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from exc
+    out: dict[str, np.ndarray] = {}
+    with archive:
+        members = {name[:-4]: name for name in archive.namelist() if name.endswith(".npy")}
+        for key, member_spec in spec.items():
+            if key not in members:
+                if member_spec.required:
+                    raise ValueError(f"{path}: not a hexdrake {what} (no '{key}' array; it has {sorted(members)})")
+                continue
+            try:
+                with archive.open(members[key]) as f:
+                    version = np.lib.format.read_magic(f)
+                    if version == (1, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                    elif version == (2, 0):
+                        shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                    else:
+                        raise ValueError(f"{path}: '{key}' uses .npy format {version}; 1.0 and 2.0 are read")
+                    if dtype.hasobject:
+                        raise ValueError(f"{path}: '{key}' holds Python objects (pickle), which are refused")
+                    count = math.prod(shape)
+                    if count > MAX_FILE_ELEMENTS:
+                        raise ValueError(f"{path}: '{key}' declares {count:.3g} elements; at most "
+                                         f"{MAX_FILE_ELEMENTS:g} are read")
+                    if dtype.kind not in member_spec.kinds:
+                        raise ValueError(f"{path}: '{key}' has dtype {dtype}; expected "
+                                         f"{' or '.join(_KIND_NAMES[k] for k in member_spec.kinds)}")
+                    if member_spec.ndim is not None and len(shape) != member_spec.ndim:
+                        raise ValueError(f"{path}: '{key}' has shape {shape}; expected {member_spec.ndim} "
+                                         "dimension(s)")
+                with archive.open(members[key]) as f:
+                    out[key] = np.lib.format.read_array(f, allow_pickle=False)
+            except (zipfile.BadZipFile, EOFError, OSError) as exc:
+                raise ValueError(f"{path}: '{key}' is truncated or corrupt ({exc})") from exc
+            except ValueError as exc:
+                if str(exc).startswith(str(path)):
+                    raise
+                raise ValueError(f"{path}: '{key}' is not a valid array ({exc})") from exc
+    return out
+
+
+_KIND_NAMES = {"f": "floating point", "i": "integer", "u": "unsigned integer", "U": "text", "b": "boolean",
+               "c": "complex"}
+
+_PARAMETER_FILE = {"theta": ArraySpec("f", 1), "policy": ArraySpec("U", 0), "config": ArraySpec("U", 0, False),
+                   "reward": ArraySpec("fi", 0, False)}
+
+
+def load_parameters(path: str | Path, policy: str | None = None, expected_size: int | None = None) -> dict:
+    """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length."""
+    path = Path(path)
+    data = read_npz(path, _PARAMETER_FILE, "parameter file")
+    theta = data["theta"].astype(np.float64)
+    stored_policy = str(data["policy"])
+    config = str(data["config"]) if "config" in data else ""
+    reward = float(data["reward"]) if "reward" in data else float("nan")
+    if not np.all(np.isfinite(theta)):
+        raise ValueError(f"{path}: theta contains NaN or inf")
+    if policy is not None and stored_policy != policy:
+        raise ValueError(f"{path}: parameters are for policy {stored_policy!r}, not {policy!r}")
+    if expected_size is not None and theta.size != expected_size:
+        raise ValueError(f"{path}: policy {stored_policy!r} needs {expected_size} parameters, the file has "
+                         f"{theta.size}")
+    return {"theta": theta, "policy": stored_policy, "config": config, "reward": reward}
+
+
+# ------------------------------------------------------------ output paths
+def check_output_file(path: str | Path, what: str, suffix: str | None = None) -> Path:
+    """Refuses, before any work, an output file that cannot be written: a directory, a missing or
+    unwritable parent directory, or the wrong suffix."""
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise ValueError(f"{what}: expected a {suffix} path, got {path}")
+    if path.is_dir():
+        raise ValueError(f"{what}: {path} is a directory; give a file path")
+    parent = path.parent
+    if not parent.is_dir():
+        raise ValueError(f"{what}: the directory {parent} does not exist")
+    _probe_writable(parent, what)
+    return path
+
+
+def check_output_dir(path: str | Path, what: str) -> Path:
+    """Refuses a run directory that is a file, or whose nearest existing ancestor is not a writable directory."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{what}: {path} exists and is not a directory")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ValueError(f"{what}: {existing} is not a directory")
+    _probe_writable(existing, what)
+    return path
+
+
+def _probe_writable(directory: Path, what: str) -> None:
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".hexdrake-write-test-", dir=directory)
+    except OSError as exc:
+        raise ValueError(f"{what}: cannot write in {directory} ({exc.strerror or exc})") from exc
+    os.close(fd)
+    os.unlink(probe)
+
+
+def make_dirs_undoably(path: Path) -> list[Path]:
+    """Creates `path` and its missing parents; returns those it created (deepest last) for `remove_created`."""
+    created: list[Path] = []
+    missing = []
+    p = path
+    while not p.exists():
+        missing.append(p)
+        p = p.parent
+    for d in reversed(missing):
+        d.mkdir()
+        created.append(d)
+    return created
+
+
+def remove_created(created: list[Path]) -> None:
+    """Removes directories `make_dirs_undoably` created, if they are still empty."""
+    for d in reversed(created):
+        with contextlib.suppress(OSError):
+            d.rmdir()

@@ -1,0 +1,490 @@
+"""Policy networks (thesis Section 2.2) as Drake LeafSystems whose weights are numeric parameters.
+
+A network is a stack of affine layers f(x) = W x + b = Q [x; 1] (Eq. 2.22-2.23)
+with ReLU (Eq. 2.24) between hidden layers and none on the output. All layers'
+Q matrices, row-major, concatenated, form the parameter vector theta. theta
+lives in the system's context as a numeric parameter, so one built diagram
+serves every CMA-ES candidate: set the parameter, reset, simulate.
+
+Observations are assembled from the movement generator's state and the
+physics outputs, normalised to O(1) (the scale of each entry is given in each
+system's docstring), plus optional Gaussian observation noise that is a
+deterministic function of (noise_seed, step index), so an episode is
+repeatable bit for bit.
+
+For the networks shared by all six legs (GP, LH), each leg sees the six-leg
+vectors (phases, stuck flags, contacts) in leg-relative order: itself first,
+then the others counter-clockwise around the body (lf, lm, lr, rr, rm, rf),
+so one set of weights means the same thing for every leg.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, cast
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from hexdrake.common.limits import MAX_HIDDEN_WIDTH, check_int, check_number, check_vector
+from hexdrake.contract.frames import quaternion_to_rpy
+from hexdrake.contract.layout import Field, Layout
+from hexdrake.contract.signals import (
+    GENERATOR_STATE,
+    JOINT_STATE,
+    TORSO_STATE,
+    declare_input,
+    declare_output,
+    eval_heightmap,
+    eval_vector,
+)
+from hexdrake.control.policies import policy_spec
+from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
+from hexdrake.robot.kinematics import analytic_inverse_kinematics
+
+#: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
+GP_OBSERVATION = Layout(
+    "gp_observation",
+    Field("phases", 6, "-", "gait phases, 1 swing", noisy=False),
+    Field("stuck", 6, "-", "stuck flags", noisy=False),
+    Field("contacts", 6, "-", "foot contacts (force > contact_force)", noisy=False),
+    Field("distance", 1, "range radii", "own distance to target", noisy=True),
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("joint_angles", 3, "rad", "own joint angles", noisy=True),
+)
+
+#: TH's observation (Table 2.7).
+TH_OBSERVATION = Layout(
+    "th_observation",
+    Field("phases", 6, "-", "gait phases, 1 swing", noisy=False),
+    Field("stuck", 6, "-", "stuck flags", noisy=False),
+    Field("contacts", 6, "-", "foot contacts", noisy=False),
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("rpy", 3, "rad", "torso roll, pitch, yaw", noisy=True),
+    Field("height", 1, "default torso heights", "torso height above the heightmap", noisy=True),
+)
+
+#: LH's observation of one leg (Table 2.9).
+LH_OBSERVATION = Layout(
+    "lh_observation",
+    Field("normal", 3, "-", "surface normal, unit", noisy=True),
+    Field("joint_angles", 3, "rad", "own joint angles", noisy=True),
+    Field("contact", 1, "-", "own foot contact", noisy=False),
+    Field("foot_height", 1, "default leg lifts", "own foot height above the heightmap", noisy=True),
+)
+
+#: LUA's observation (Table 2.11).
+LUA_OBSERVATION = Layout(
+    "lua_observation",
+    Field("v_WB", 3, "m/s", "torso velocity in W", noisy=True),
+    Field("rpy", 3, "rad", "torso roll, pitch, yaw", noisy=True),
+    Field("w_WB", 3, "rad/s", "torso angular velocity in W", noisy=True),
+    Field("joint_angles", 18, "rad", "joint angles, leg-major", noisy=True),
+    Field("joint_velocities", 18, "10 rad/s", "joint velocities, leg-major", noisy=True),
+    Field("contacts", 6, "-", "foot contacts", noisy=False),
+)
+
+
+def layer_shapes(sizes: list[int]) -> list[tuple[int, int]]:
+    """[(rows, cols)] of each layer's Q = [W b] for layer widths `sizes` (input first)."""
+    return [(sizes[k + 1], sizes[k] + 1) for k in range(len(sizes) - 1)]
+
+
+def parameter_count(sizes: list[int]) -> int:
+    return sum(r * c for r, c in layer_shapes(sizes))
+
+
+def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
+    """Network output for inputs x (..., sizes[0]) (Eq. 2.22-2.24)."""
+    offset = 0
+    shapes = layer_shapes(sizes)
+    for k, (rows, cols) in enumerate(shapes):
+        Q = theta[offset:offset + rows * cols].reshape(rows, cols)
+        offset += rows * cols
+        x = x @ Q[:, :-1].T + Q[:, -1]
+        if k < len(shapes) - 1:
+            x = np.maximum(x, 0.0)
+    return x
+
+
+@dataclass
+class NetworkConfig:
+    """Network architectures and observation noise.
+
+    gp_hidden, th_hidden, lh_hidden, lua_hidden: hidden layer widths (empty =
+      single-layer perceptron, the thesis's choice; Table 2.10's LUA variant
+      with a hidden layer is lua_hidden=[20]).
+    observation_noise: standard deviation of the Gaussian noise added to the
+      normalised continuous observation entries.
+    th_range: m, the torso-height offset is clipped to [-th_range, th_range].
+    lh_range: [low, high] m, the leg-lift offset is clipped to this range.
+    lua_range: rad, LUA's joint targets are nominal + clip(output, +-lua_range).
+    gp_decisions: "sequential" (legs decide in turn, each seeing the phases
+      decided before it; the default) or "simultaneous" (every leg from the
+      same observation, as a plain shared network would).
+    gp_initial_scale: the single-layer GP's initial weights are Algorithm 4's
+      imitation (`tripod_like_gp_weights`) times this: 1/30 gives O(1) logits.
+    """
+
+    gp_hidden: list[int] = field(default_factory=list)
+    gp_initial_scale: float = 1.0 / 30.0
+    gp_decisions: Literal["sequential", "simultaneous"] = "sequential"
+    th_hidden: list[int] = field(default_factory=list)
+    lh_hidden: list[int] = field(default_factory=list)
+    lua_hidden: list[int] = field(default_factory=list)
+    observation_noise: float = 0.01
+    th_range: float = 0.04
+    lh_range: list[float] = field(default_factory=lambda: [-0.025, 0.08])
+    lua_range: float = 0.8
+
+    def __post_init__(self) -> None:
+        check_number("network.observation_noise", self.observation_noise, 0.0, 1.0)
+        for name in ("gp_hidden", "th_hidden", "lh_hidden", "lua_hidden"):
+            widths = getattr(self, name)
+            if not isinstance(widths, list) or len(widths) > 8:
+                raise ValueError(f"network.{name}: expected a list of at most 8 hidden widths, got {widths!r}")
+            for k, w in enumerate(widths):
+                check_int(f"network.{name}[{k}]", w, 1, MAX_HIDDEN_WIDTH)
+        check_number("network.th_range", self.th_range, 0.0, 0.5, low_open=True)
+        check_number("network.gp_initial_scale", self.gp_initial_scale, 0.0, 100.0)
+        if self.gp_decisions not in ("sequential", "simultaneous"):
+            raise ValueError(f"network.gp_decisions: {self.gp_decisions!r} is not one of ['sequential', "
+                             "'simultaneous']")
+        low, high = check_vector("network.lh_range", self.lh_range, 2, -0.5, 0.5)
+        if low >= high:
+            raise ValueError(f"network.lh_range: expected [low, high] with low < high, got {self.lh_range}")
+        check_number("network.lua_range", self.lua_range, 0.0, 3.2, low_open=True)
+
+
+class PolicyNetwork(LeafSystem):
+    """Common part: the weight parameter, the noise, and the step index from time.
+
+    Subclasses set `observation_layout` (whose noisy fields get the noise) and
+    `provides`, the contract signal their output feeds.
+    """
+
+    observation_layout: Layout
+    provides: str
+
+    def __init__(self, sizes: list[int], period: float, noise: float, initial: np.ndarray | None = None):
+        super().__init__()
+        self.sizes = [int(s) for s in sizes]
+        self.num_parameters = parameter_count(self.sizes)
+        self.period = period
+        self.noise = noise
+        self._noisy = self.observation_layout.noisy_columns()
+        self._num_noisy = int(self.observation_layout.noisy_mask().sum())
+        initial = np.zeros(self.num_parameters) if initial is None else np.asarray(initial, dtype=float)
+        if initial.shape != (self.num_parameters,):
+            raise ValueError(f"initial weights: expected {self.num_parameters} values, got {initial.shape}")
+        self.weights_index = self.DeclareNumericParameter(BasicVector(initial))
+        self.noise_seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
+
+    def weights(self, context: Context) -> np.ndarray:
+        return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
+
+    def set_weights(self, context: Context, theta: np.ndarray) -> None:
+        theta = np.asarray(theta, dtype=float)
+        if theta.shape != (self.num_parameters,):
+            raise ValueError(f"{self.get_name()}: expected {self.num_parameters} weights, got {theta.shape}")
+        context.get_mutable_numeric_parameter(self.weights_index).SetFromVector(theta)
+
+    def set_noise_seed(self, context: Context, seed: int) -> None:
+        context.get_mutable_numeric_parameter(self.noise_seed_index).SetFromVector([float(seed)])
+
+    def _add_noise(self, context: Context, obs: np.ndarray) -> np.ndarray:
+        """Adds the observation noise to the layout's noisy entries (last axis), in place."""
+        if self.noise <= 0:
+            return obs
+        seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
+        step = int(round(context.get_time() / self.period))
+        shape = (*obs.shape[:-1], self._num_noisy)
+        obs[..., self._noisy] += np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise,
+                                                                                                 shape)
+        return obs
+
+
+class GaitPhaseNetwork(PolicyNetwork):
+    """GP: one network shared by the six legs; leg i swings if its output > 0 (Table 2.4, arch. 2).
+
+    The legs decide in turn (lf, lm, lr, rr, rm, rf), each seeing the phases
+    already decided this step, as Algorithm 4 decides one tripod before the
+    other: with one shared network and six identical legs at the start, a
+    simultaneous decision could never break the symmetry (all six would lift,
+    or none).
+
+    Inputs: generator_state (93), foot_contact_force (6) N, joint_state (36).
+    Output: gait_phase (6), 1 swing / 0 stance.
+    Observation per leg (25, Table 2.5, `GP_OBSERVATION`), six-leg blocks in
+    leg-relative order (own leg first, then counter-clockwise):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-5 | phases | 6 | - | no | gait phases, 1 swing |
+    | 6-11 | stuck | 6 | - | no | stuck flags |
+    | 12-17 | contacts | 6 | - | no | foot contacts (force > contact_force) |
+    | 18 | distance | 1 | range radii | yes | own distance to target |
+    | 19-21 | normal | 3 | - | yes | surface normal, unit |
+    | 22-24 | joint_angles | 3 | rad | yes | own joint angles |
+    """
+
+    observation_layout = GP_OBSERVATION
+    provides = "gait_phase"
+
+    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
+                 contact_force: float = 1.0, initial: np.ndarray | None = None, sequential: bool = True):
+        super().__init__([GP_OBSERVATION.size, *hidden, 1], period, noise, initial)
+        self.contact_force = contact_force
+        self.sequential = sequential
+        self.radius = params.range_radius
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.joint_state_port = declare_input(self, "joint_state")
+        declare_output(self, "gait_phase", self._calc)
+
+    def observation(self, context: Context) -> np.ndarray:
+        L, O = GENERATOR_STATE, GP_OBSERVATION
+        x = eval_vector(self.generator_state_port, context)
+        contact = (eval_vector(self.foot_contact_force_port, context) > self.contact_force).astype(float)
+        q = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
+        obs = np.empty((6, O.size))
+        obs[:, O.phases] = x[L.phase][LEG_RELATIVE_ORDER]
+        obs[:, O.stuck] = x[L.stuck][LEG_RELATIVE_ORDER]
+        obs[:, O.contacts] = contact[LEG_RELATIVE_ORDER]
+        obs[:, O.distance.start] = x[L.distance] / self.radius
+        obs[:, O.normal] = x[L.normal]
+        obs[:, O.joint_angles] = q
+        return self._add_noise(context, obs)
+
+    def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
+        """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
+        if not self.sequential:
+            return (forward(theta, self.sizes, obs)[:, 0] > 0).astype(float)
+        phases = GP_OBSERVATION.phases
+        phase = obs[:, phases.start].copy()  # own phases (leg-relative entry 0), in leg order
+        for leg in POLYGON_ORDER:
+            o = obs[leg].copy()
+            o[phases] = phase[LEG_RELATIVE_ORDER[leg]]
+            phase[leg] = float(forward(theta, self.sizes, o)[0] > 0)
+        return phase
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.decide(self.weights(context), self.observation(context)))
+
+
+def tripod_like_gp_weights(scale: float = 1.0 / 30.0) -> np.ndarray:
+    """Single-layer GP weights that imitate the tripod controller: a starting mean for CMA-ES.
+
+    With a = w . o + b on the leg-relative observation (distance d in range radii):
+    a stance leg swings once it or a tripod mate is stuck (15 - 21 + 10 d > 0 for d > 0.6) unless a
+    neighbour, i.e. the other tripod, is swinging (-30 each); a swinging leg
+    keeps swinging until it is within 0.1 radii of its target (20 - 21 + 10 d).
+    Only the signs of a matter for the gait; `scale` sets the logits' size: the default 1/30 gives
+    O(1) logits (largest weight 1), so CMA-ES steps of its search scale can change the gait (an
+    earlier x5 scale put the weights at 75-150, out of reach of unit steps).
+    """
+    O = GP_OBSERVATION
+    theta = np.zeros(O.size + 1)
+    phases, stuck = O.phases.start, O.stuck.start
+    theta[phases] = 20.0  # own phase (swinging)
+    theta[[phases + 1, phases + 3, phases + 5]] = -30.0  # the other tripod's phases
+    theta[[stuck, stuck + 2, stuck + 4]] = 15.0  # own and tripod mates' stuck flags: the tripod lifts together
+    theta[O.distance.start] = 10.0  # own distance to target, range radii
+    theta[O.size] = -21.0  # bias
+    return theta * scale
+
+
+class TorsoHeightNetwork(PolicyNetwork):
+    """TH: torso-height offset h_i of Eq. 2.1 (Table 2.6).
+
+    Inputs: generator_state (93), foot_contact_force (6) N, torso_state (13), heightmap.
+    Output: torso_height_offset (1) m, clipped to [-th_range, th_range].
+    Observation (25, Table 2.7, `TH_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-5 | phases | 6 | - | no | gait phases, 1 swing |
+    | 6-11 | stuck | 6 | - | no | stuck flags |
+    | 12-17 | contacts | 6 | - | no | foot contacts |
+    | 18-20 | normal | 3 | - | yes | surface normal, unit |
+    | 21-23 | rpy | 3 | rad | yes | torso roll, pitch, yaw |
+    | 24 | height | 1 | default torso heights | yes | torso height above the heightmap |
+    """
+
+    observation_layout = TH_OBSERVATION
+    provides = "torso_height_offset"
+
+    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, th_range: float,
+                 contact_force: float = 1.0, initial: np.ndarray | None = None):
+        super().__init__([TH_OBSERVATION.size, *hidden, 1], period, noise, initial)
+        self.contact_force = contact_force
+        self.height_scale = params.default_torso_height
+        self.th_range = th_range
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.heightmap_port = declare_input(self, "heightmap")
+        declare_output(self, "torso_height_offset", self._calc)
+
+    def observation(self, context: Context) -> np.ndarray:
+        L, O, T = GENERATOR_STATE, TH_OBSERVATION, TORSO_STATE
+        x = eval_vector(self.generator_state_port, context)
+        torso = eval_vector(self.torso_state_port, context)
+        heightmap = eval_heightmap(self.heightmap_port, context)
+        p_WB = torso[T.p_WB]
+        obs = np.empty(O.size)
+        obs[O.phases] = x[L.phase]
+        obs[O.stuck] = x[L.stuck]
+        obs[O.contacts] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
+        obs[O.normal] = x[L.normal]
+        obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
+        obs[O.height.start] = (p_WB[2] - heightmap.sample_one(p_WB[0], p_WB[1])) / self.height_scale
+        return self._add_noise(context, obs)
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        a = forward(self.weights(context), self.sizes, self.observation(context))
+        output.SetFromVector(np.clip(a, -self.th_range, self.th_range))
+
+
+class LegLiftNetwork(PolicyNetwork):
+    """LH: leg-lift offsets h_i of Eq. 2.2, one network shared by the six legs (Table 2.8).
+
+    Inputs: generator_state (93), foot_contact_force (6) N, joint_state (36), heightmap.
+    Output: leg_lift_offset (6) m, clipped to lh_range.
+    Observation per leg (8, Table 2.9, `LH_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-2 | normal | 3 | - | yes | surface normal, unit |
+    | 3-5 | joint_angles | 3 | rad | yes | own joint angles |
+    | 6 | contact | 1 | - | no | own foot contact |
+    | 7 | foot_height | 1 | default leg lifts | yes | own foot height above the heightmap |
+    """
+
+    observation_layout = LH_OBSERVATION
+    provides = "leg_lift_offset"
+
+    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
+                 lh_range: list[float], contact_force: float = 1.0, initial: np.ndarray | None = None):
+        super().__init__([LH_OBSERVATION.size, *hidden, 1], period, noise, initial)
+        self.contact_force = contact_force
+        self.lift_scale = max(params.default_leg_lift, 1e-3)
+        self.foot_radius = params.foot_radius
+        self.lh_range = lh_range
+        self.generator_state_port = declare_input(self, "generator_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self.joint_state_port = declare_input(self, "joint_state")
+        self.heightmap_port = declare_input(self, "heightmap")
+        declare_output(self, "leg_lift_offset", self._calc)
+
+    def observation(self, context: Context) -> np.ndarray:
+        L, O = GENERATOR_STATE, LH_OBSERVATION
+        x = eval_vector(self.generator_state_port, context)
+        feet = x[L.feet].reshape(6, 3)
+        ground = eval_heightmap(self.heightmap_port, context).sample(feet[:, :2])
+        obs = np.empty((6, O.size))
+        obs[:, O.normal] = x[L.normal]
+        obs[:, O.joint_angles] = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
+        obs[:, O.contact.start] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
+        obs[:, O.foot_height.start] = (feet[:, 2] - self.foot_radius - ground) / self.lift_scale
+        return self._add_noise(context, obs)
+
+    def _calc(self, context: Context, output: BasicVector) -> None:
+        a = forward(self.weights(context), self.sizes, self.observation(context))[:, 0]
+        output.SetFromVector(np.clip(a, self.lh_range[0], self.lh_range[1]))
+
+
+class EndToEndNetwork(PolicyNetwork):
+    """LUA: the end-to-end network, observation (51) -> 18 joint targets (Section 2.3.3, Table 2.10).
+
+    Inputs: torso_state (13), joint_state (36), foot_contact_force (6) N.
+    Output: joint_position_target (18) rad = q_nominal + clip(a, +-lua_range),
+      clipped to the joint limits; held between network steps (discrete
+      state, updated every `period` s), so the plant reads a zero-order hold.
+    Observation (51, Table 2.11, `LUA_OBSERVATION`):
+
+    | index | field | size | unit | noisy | meaning |
+    |---|---|---|---|---|---|
+    | 0-2 | v_WB | 3 | m/s | yes | torso velocity in W |
+    | 3-5 | rpy | 3 | rad | yes | torso roll, pitch, yaw |
+    | 6-8 | w_WB | 3 | rad/s | yes | torso angular velocity in W |
+    | 9-26 | joint_angles | 18 | rad | yes | joint angles, leg-major |
+    | 27-44 | joint_velocities | 18 | 10 rad/s | yes | joint velocities, leg-major |
+    | 45-50 | contacts | 6 | - | no | foot contacts |
+    """
+
+    observation_layout = LUA_OBSERVATION
+    provides = "joint_position_target"
+
+    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, lua_range: float,
+                 q_nominal: np.ndarray, contact_force: float = 1.0, initial: np.ndarray | None = None):
+        super().__init__([LUA_OBSERVATION.size, *hidden, 18], period, noise, initial)
+        self.contact_force = contact_force
+        self.lua_range = lua_range
+        self.q_nominal = np.asarray(q_nominal, dtype=float).ravel()
+        self.lower = np.tile(params.joint_lower, 6)
+        self.upper = np.tile(params.joint_upper, 6)
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.joint_state_port = declare_input(self, "joint_state")
+        self.foot_contact_force_port = declare_input(self, "foot_contact_force")
+        self._target_index = self.DeclareDiscreteState(self.q_nominal.copy())
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.DeclareStateOutputPort("joint_position_target", self._target_index)
+
+    def observation(self, context: Context) -> np.ndarray:
+        O, T, J = LUA_OBSERVATION, TORSO_STATE, JOINT_STATE
+        torso = eval_vector(self.torso_state_port, context)
+        joints = eval_vector(self.joint_state_port, context)
+        obs = np.empty(O.size)
+        obs[O.v_WB] = torso[T.v_WB]
+        obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
+        obs[O.w_WB] = torso[T.w_WB]
+        obs[O.joint_angles] = joints[J.q]
+        obs[O.joint_velocities] = joints[J.v] / 10.0
+        obs[O.contacts] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
+        return self._add_noise(context, obs)
+
+    def reset_targets(self, context: Context) -> None:
+        context.SetDiscreteState(self._target_index, self.q_nominal.copy())
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        a = forward(self.weights(context), self.sizes, self.observation(context))
+        q = self.q_nominal + np.clip(a, -self.lua_range, self.lua_range)
+        discrete_state.get_mutable_vector(self._target_index).SetFromVector(np.clip(q, self.lower, self.upper))
+
+
+#: The networks by the key policies use (hexdrake.control.policies), with the system name the builder gives each.
+NETWORK_SYSTEM_NAMES: dict[str, str] = {"gp": "gp_network", "th": "th_network", "lh": "lh_network",
+                                        "lua": "lua_network"}
+
+
+def network_sizes(kind: str, config: NetworkConfig) -> list[int]:
+    """Layer widths (input first) of network `kind`: what `make_network` builds, without building it."""
+    inputs_outputs = {"gp": (GP_OBSERVATION.size, 1), "th": (TH_OBSERVATION.size, 1), "lh": (LH_OBSERVATION.size, 1),
+                      "lua": (LUA_OBSERVATION.size, 18)}
+    if kind not in inputs_outputs:
+        raise ValueError(f"network: unknown kind {kind!r}; accepted values are {list(NETWORK_SYSTEM_NAMES)}")
+    n_in, n_out = inputs_outputs[kind]
+    return [n_in, *getattr(config, f"{kind}_hidden"), n_out]
+
+
+def policy_parameter_count(policy: str, config: NetworkConfig) -> int:
+    """The length of `policy`'s parameter vector theta (its networks' weights, hexdrake.control.policies order)."""
+    return sum(parameter_count(network_sizes(kind, config)) for kind in policy_spec(policy).networks)
+
+
+def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period: float) -> PolicyNetwork:
+    """The network `kind` ("gp", "th", "lh" or "lua") for a robot, with its configured architecture."""
+    noise = config.observation_noise
+    if kind == "gp":
+        return GaitPhaseNetwork(params, config.gp_hidden, period, noise,
+                                initial=tripod_like_gp_weights(config.gp_initial_scale) if not config.gp_hidden
+                                else None, sequential=config.gp_decisions == "sequential")
+    if kind == "th":
+        return TorsoHeightNetwork(params, config.th_hidden, period, noise, config.th_range)
+    if kind == "lh":
+        return LegLiftNetwork(params, config.lh_hidden, period, noise, config.lh_range)
+    if kind == "lua":
+        q_nominal = analytic_inverse_kinematics(params, params.nominal_feet_B())
+        return EndToEndNetwork(params, config.lua_hidden, period, noise, config.lua_range, q_nominal)
+    raise ValueError(f"network: unknown kind {kind!r}; accepted values are {list(NETWORK_SYSTEM_NAMES)}")

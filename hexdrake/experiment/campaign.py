@@ -1,0 +1,326 @@
+"""The Chapter-3 campaign (`python -m hexdrake.experiment`) -- train every learnable policy, evaluate, report.
+
+    python -m hexdrake.experiment [--out DIR] [--budget small|full] [--workers K]
+        [--config FILE.yaml] [--policies P ...] [--terrains T ...] [--ship DIR]
+
+Trains each learnable policy (sa_gp, sa_th, sa_lh, lsa, lua) on each terrain at
+generator speed 1.0, and on flat at speed 0.3 (Table 3.1; LUA once, having
+no movement generator), with the chosen
+budget of `--config` (default models/configs/experiment.yaml: generations and
+population per policy -- CMA-ES's 4 + 3 ln(n) for n parameters, so LUA's 936
+weights get a larger population and more generations than the structured
+policies' 9-61 -- episode length, training terrain seeds); then evaluates every
+policy (SA too) on held-out terrain seeds (hexdrake.experiment.grid) and writes the
+report (hexdrake.experiment.findings).
+
+DIR/train/<name>/ is each training's run directory (hexdrake.learning.run: config,
+log, checkpoint after every generation); DIR/policies/<name>.npz and
+<name>.log.csv the finished policies (also copied to --ship, e.g.
+models/policies); DIR/evaluation/speed1 and speed0.3 the evaluations;
+DIR/results.md the report (with --ship, the evaluation reads the shipped
+copies, so results.csv names those files). Rerunning the same command skips finished trainings
+and resumes an interrupted one from its checkpoint (a kill loses at most the
+generation in progress, and the result equals an uninterrupted campaign's); with
+--ship, a training whose policy the ship directory already holds (trained with
+the same config) counts as finished even if DIR was lost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
+from hexdrake.common.files import (
+    atomic_write_bytes,
+    atomic_write_text,
+    check_output_dir,
+    load_parameters,
+    make_dirs_undoably,
+    remove_created,
+)
+from hexdrake.common.limits import (
+    MAX_EVALS,
+    MAX_GENERATIONS,
+    MAX_POPULATION,
+    MAX_WORKERS,
+    check_int,
+    check_number,
+    check_seeds,
+)
+from hexdrake.experiment.evaluation import evaluate
+from hexdrake.experiment.findings import write_report
+from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
+from hexdrake.experiment.report import training_logs_in
+from hexdrake.experiment.timings import read_timings, write_timings
+from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.run import stored_config, train_run
+from hexdrake.learning.rundir import RunDirectory
+from hexdrake.scoring.reward import RewardConfig
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.world.terrain import PRESET_NAMES
+
+LEARNABLE: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa", "lua")
+#: The budget file: models/configs/experiment.yaml of the checkout (an editable install), else of the working directory.
+DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[1] / "models" / "configs" / "experiment.yaml",
+                                   Path("models") / "configs" / "experiment.yaml") if p.is_file()),
+                      Path("models") / "configs" / "experiment.yaml")
+SLOW_SPEED = 0.3  # Table 3.1
+
+
+@dataclass
+class PolicyBudget:
+    generations: int = 10
+    population: int = 10
+
+    def __post_init__(self) -> None:
+        check_int("generations", self.generations, 1, MAX_GENERATIONS)
+        check_int("population", self.population, 2, MAX_POPULATION)
+
+
+@dataclass
+class EvaluationBudget:
+    seeds: int = 5
+    evals: int = 2
+    seconds: float = 10.0
+    speed_sweep: list[float] = field(default_factory=lambda: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2])
+
+
+@dataclass
+class Budget:
+    """One budget: training settings shared by every policy, the per-policy loops, the evaluation.
+
+    seconds: training episode length (s); terrain_seeds: training terrains per terrain kind (kept below the
+    held-out seeds); evals: noise repetitions per training episode; search_seed: CMA-ES seed;
+    lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D).
+    """
+
+    seconds: float = 6.0
+    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
+    evals: int = 1
+    search_seed: int = 0
+    sa_gp: PolicyBudget = field(default_factory=PolicyBudget)
+    sa_th: PolicyBudget = field(default_factory=PolicyBudget)
+    sa_lh: PolicyBudget = field(default_factory=PolicyBudget)
+    lsa: PolicyBudget = field(default_factory=PolicyBudget)
+    lua: PolicyBudget = field(default_factory=PolicyBudget)
+    lua_reward: RewardConfig = field(default_factory=RewardConfig)
+    evaluation: EvaluationBudget = field(default_factory=EvaluationBudget)
+
+    def __post_init__(self) -> None:
+        check_number("seconds", self.seconds, 0.0, 600.0, low_open=True)
+        check_seeds("terrain_seeds", self.terrain_seeds)
+        if any(s >= HELDOUT_SEED_BASE for s in self.terrain_seeds):
+            raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({HELDOUT_SEED_BASE} and up), "
+                             f"got {self.terrain_seeds}")
+        check_int("evals", self.evals, 1, MAX_EVALS)
+
+    def for_policy(self, policy: str) -> PolicyBudget:
+        return getattr(self, policy)
+
+
+@dataclass
+class ExperimentConfig:
+    small: Budget = field(default_factory=Budget)
+    full: Budget = field(default_factory=Budget)
+
+
+@dataclass(frozen=True)
+class Job:
+    policy: str
+    terrain: str
+    speed: float
+
+    @property
+    def name(self) -> str:
+        return policy_file_name(self.policy, self.terrain, self.speed)[: -len(".npz")]
+
+
+def plan(policies: list[str], terrains: list[str]) -> list[Job]:
+    """The trainings: every learnable policy on every terrain at speed 1, and on flat at SLOW_SPEED (LUA, which
+    has no movement generator, once: the speed changes nothing for it)."""
+    learnable = [p for p in policies if p in LEARNABLE]
+    jobs = [Job(p, t, 1.0) for t in terrains for p in learnable]
+    if "flat" in terrains:
+        jobs += [Job(p, "flat", SLOW_SPEED) for p in learnable if uses_generator(p)]
+    return jobs
+
+
+def train_config(job: Job, budget: Budget, workers: int) -> TrainConfig:
+    walk = WalkConfig(policy=job.policy, terrain=job.terrain, seconds=budget.seconds)
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed))
+    loops = budget.for_policy(job.policy)
+    seeds, evals = list(budget.terrain_seeds), budget.evals
+    if job.terrain == "flat":
+        # Every seed is the same flat ground: as many episodes, told apart by their observation noise instead.
+        seeds, evals = seeds[:1], evals * len(seeds)
+    return TrainConfig(search_seed=budget.search_seed, terrain_seeds=seeds,
+                       heldout_seeds=[HELDOUT_SEED_BASE], generations=loops.generations, population=loops.population,
+                       evals=evals, workers=workers,
+                       reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
+
+
+def _logged_generations(log: Path) -> int:
+    """Generations a training's log.csv records (0 if there is none)."""
+    return len(log.read_text().strip().splitlines()) - 1 if log.is_file() else 0
+
+
+def finished(run_dir: Path, generations: int) -> bool:
+    return (run_dir / "best.npz").is_file() and _logged_generations(run_dir / "log.csv") >= generations
+
+
+def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
+    """Whether `ship` already holds this job's finished policy: its file was trained with this very config (all but
+    the worker count) for all its generations. A campaign whose run directories were lost resumes from its ship."""
+    if ship is None:
+        return False
+    npz, log = ship / f"{job.name}.npz", ship / f"{job.name}.log.csv"
+    if not npz.is_file():
+        return False
+    try:
+        stored = load_dataclass(TrainConfig, parse_yaml(load_parameters(npz, policy=job.policy)["config"]), str(npz))
+    except ValueError:
+        return False
+    same = dataclasses.replace(stored, workers=config.workers) == config
+    return same and _logged_generations(log) >= config.generations
+
+
+def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path | None = None,
+                 progress: Callable[[str], None] | None = None) -> float:
+    """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
+    config = train_config(job, budget, workers)
+    run_dir = out / "train" / job.name
+    if finished(run_dir, config.generations):
+        return 0.0
+    if not (run_dir / "checkpoint.npz").is_file() and shipped_result(job, config, ship):
+        assert ship is not None
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(run_dir / "best.npz", (ship / f"{job.name}.npz").read_bytes())
+        atomic_write_bytes(run_dir / "log.csv", (ship / f"{job.name}.log.csv").read_bytes())
+        atomic_write_text(run_dir / "config.yaml", dump_yaml(config))
+        return 0.0
+    t0 = time.perf_counter()
+    if (run_dir / "checkpoint.npz").is_file():
+        train_run(dataclasses.replace(stored_config(run_dir), workers=workers), run_dir, resume=True, compare=False,
+                  progress=progress)
+    else:
+        train_run(config, run_dir, compare=False, progress=progress)
+    return time.perf_counter() - t0
+
+
+def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, timings: dict[str, float]) -> None:
+    """Copies a finished training's best parameters and log to every destination as <name>.npz/.log.csv, and
+    records how it was trained in the destination's README.md."""
+    run_dir = out / "train" / job.name
+    for destination in destinations:
+        destination.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
+        atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
+        _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
+
+
+_README_HEAD = """# Trained policies
+
+Written by `python -m hexdrake.experiment` as each training finished: `<name>.npz` (parameters,
+policy, the resolved training config; no pickle) and `<name>.log.csv` (one row per generation).
+Load one with `python -m hexdrake.walk --policy P --terrain T --params models/policies/<name>.npz`,
+or all with `python -m hexdrake.evaluate`. Wall time is the training's own on the machine named;
+for a training that was interrupted and resumed, only the part after the resume.
+
+| policy file | command | budget | G x J x episodes per candidate | best reward | wall time | machine |
+| --- | --- | --- | --- | --- | --- | --- |
+"""
+
+
+def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, seconds: float | None) -> None:
+    config = load_yaml(TrainConfig, run_dir / "config.yaml")
+    rows = run_dir / "log.csv"
+    best = max(float(line.split(",")[5]) for line in rows.read_text().strip().splitlines()[1:])
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    command = f"python -m hexdrake.experiment --budget {budget_name}"
+    wall = f"{seconds / 60:.1f} min" if seconds else "n/a"
+    episodes = len(config.terrain_seeds) * config.evals
+    line = (f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
+            f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {wall} | {machine} |")
+    lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
+    if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
+        return  # skipped this time: the row written when it was trained stays
+    lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")]
+    last_row = max(i for i, x in enumerate(lines) if x.startswith("| "))
+    lines.insert(last_row + 1, line)  # inside the table, whatever notes follow it
+    atomic_write_text(readme, "\n".join(lines) + "\n")
+
+
+
+
+def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str] | None = None,
+                 terrains: list[str] | None = None, workers: int = 2, ship: Path | None = None, plots: bool = True,
+                 progress: Callable[[str], None] | None = None) -> Path:
+    """Trains every job of `plan` (skipping finished ones, resuming interrupted ones), evaluates every policy on
+    held-out seeds and writes the report; returns its path (`out`/results.md). See the module docstring."""
+    say = progress if progress is not None else (lambda line: None)
+    check_int("--workers", workers, 1, MAX_WORKERS)
+    policies = policies or ["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"]
+    terrains = terrains or list(PRESET_NAMES)
+    evaluation = EvaluationConfig(policies=policies, terrains=terrains, seeds=budget.evaluation.seeds,
+                                  evals=budget.evaluation.evals, seconds=budget.evaluation.seconds,
+                                  params_dir=str(ship if ship is not None else out / "policies"),
+                                  workers=workers,
+                                  speed_sweep=list(budget.evaluation.speed_sweep))  # checks the names
+    check_output_dir(out, "--out")
+    if ship is not None:
+        check_output_dir(ship, "--ship")
+    # Wall times of the trainings, kept with the shipped policies too (they outlive a lost campaign directory).
+    timing_files = [out / "timings.csv"] + ([ship / "timings.csv"] if ship is not None else [])
+    timings: dict[str, float] = {}
+    for path in timing_files:  # the ship's copy last: it is the one kept with the policies (and corrected by hand)
+        timings.update(read_timings(path))
+    jobs = plan(policies, terrains)
+    created = make_dirs_undoably(out)
+    campaign_dir = RunDirectory(out)
+    try:
+        campaign_dir.lock()
+    except ConfigError:
+        remove_created(created)
+        raise
+    try:
+        return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
+                           timing_files, timings, say)
+    finally:
+        campaign_dir.unlock()
+
+
+def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], terrains: list[str],
+                evaluation: EvaluationConfig, workers: int, ship: Path | None, plots: bool, timing_files: list[Path],
+                timings: dict[str, float], say: Callable[[str], None]) -> Path:
+    if ship is not None:
+        ship.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / "experiment.yaml", dump_yaml(to_plain(budget)))
+    destinations = [out / "policies"] + ([ship] if ship is not None else [])
+    for k, job in enumerate(jobs, 1):
+        say(f"[{k}/{len(jobs)}] {job.name}")
+        seconds = run_training(job, budget, out, workers, ship, say)
+        if seconds > 0:
+            timings[job.name] = seconds  # for a resumed training, the part after the resume
+            for path in timing_files:
+                write_timings(path, timings)
+        publish(job, out, destinations, budget_name, timings)
+    t0 = time.perf_counter()
+    policies_dir = Path(evaluation.params_dir)
+    evaluate(evaluation, out / "evaluation" / "speed1", plots=plots,
+             training_logs=lambda: training_logs_in(policies_dir))
+    slow = None
+    if "flat" in terrains:
+        slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
+        evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", plots=plots)
+    timings["evaluation"] = time.perf_counter() - t0
+    for path in timing_files:
+        write_timings(path, timings)
+    report = write_report(out, slow, timings)
+    say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
+    return report

@@ -1,0 +1,194 @@
+"""The Chapter-3 grid: every policy on every terrain, on held-out seeds (thesis Section 3.1).
+
+For each policy x terrain it runs K held-out terrain seeds (HELDOUT_SEED_BASE + k,
+never trained on) x E observation-noise seeds, forward, and scores D, S_d, P_d
+(Section 2.6), distance and falls per episode. The parameters of a learned policy
+come from `DIR/<policy>_<terrain>[_speed<V>].npz` (`policy_file_name`); every file
+is read and checked -- policy, length, robot, speed -- before any episode runs
+(`load_grid_parameters`). SA needs no file. The speed sweep runs SA on flat at each
+speed (Fig. 2.7). Episodes run in parallel; the numbers depend only on the
+settings, never on the worker count. Rows are hexdrake.experiment.results's
+RESULT_COLUMNS; hexdrake.experiment.evaluation writes them and their tables.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from hexdrake.common.config import ConfigError, load_dataclass, parse_yaml
+from hexdrake.common.files import load_parameters
+from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number
+from hexdrake.control.networks import policy_parameter_count
+from hexdrake.control.policies import POLICY_NAMES, policy_spec
+from hexdrake.learning.config import TrainConfig
+from hexdrake.physics.config import ENGINES, physics_config_for
+from hexdrake.scoring.evaluator import Scores, planned_samples
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.runners import make_runner
+from hexdrake.simulation.tasks import Task, TaskResult
+from hexdrake.world.terrain import PRESET_NAMES
+
+#: Held-out terrain seeds are HELDOUT_SEED_BASE + k: training uses small seeds, and the experiment's budgets
+#: keep them below this.
+HELDOUT_SEED_BASE = 1000
+DEFAULT_PARAMS_DIR = Path("models/policies")
+DEFAULT_SPEED_SWEEP: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+MAX_HELDOUT_SEEDS = 100
+
+
+def policy_file_name(policy: str, terrain: str, speed: float = 1.0) -> str:
+    """`<policy>_<terrain>.npz`, or `<policy>_<terrain>_speed<V>.npz` for a generator speed other than 1.
+
+    LUA has no movement generator, so the speed changes nothing for it and its file has no speed in its name
+    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers).
+    """
+    if speed == 1.0 or not uses_generator(policy):
+        return f"{policy}_{terrain}.npz"
+    return f"{policy}_{terrain}_speed{speed:g}.npz"
+
+
+def uses_generator(policy: str) -> bool:
+    return policy_spec(policy).structured
+
+
+def noise_seed(terrain_seed: int, evaluation: int) -> int:
+    """The observation-noise seed of evaluation `evaluation` on held-out terrain `terrain_seed`."""
+    return (30_000 + 64 * terrain_seed + evaluation) % SEED_LIMIT
+
+
+@dataclass
+class EvaluationConfig:
+    """The grid: policies x terrains x `seeds` held-out terrains x `evals` noise seeds, `seconds` each."""
+
+    policies: list[str] = field(default_factory=lambda: list(POLICY_NAMES))
+    terrains: list[str] = field(default_factory=lambda: list(PRESET_NAMES))
+    seeds: int = 5
+    evals: int = 2
+    speed: float = 1.0
+    seconds: float = 10.0
+    params_dir: str = str(DEFAULT_PARAMS_DIR)
+    physics: str = "drake"
+    workers: int = 2
+    speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
+
+    def __post_init__(self) -> None:
+        for name, one, accepted in (("policies", "policy", POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
+            values = getattr(self, name)
+            if not values:
+                raise ValueError(f"--{name}: give at least one of {list(accepted)}")
+            for value in values:
+                if value not in accepted:
+                    raise ValueError(f"--{name}: unknown {one} {value!r}; accepted values are {list(accepted)}")
+        check_int("--seeds", self.seeds, 1, MAX_HELDOUT_SEEDS)
+        check_int("--evals", self.evals, 1, MAX_EVALS)
+        check_int("--workers", self.workers, 1, MAX_WORKERS)
+        check_number("--speed", self.speed, 0.0, 5.0, low_open=True)
+        check_number("--seconds", self.seconds, 0.0, 600.0, low_open=True)
+        for v in self.speed_sweep:
+            check_number("--speed-sweep", v, 0.0, 5.0, low_open=True)
+        if self.physics not in ENGINES:
+            raise ValueError(f"--physics: {self.physics!r} is not one of {list(ENGINES)}")
+
+    def terrain_seeds(self) -> list[int]:
+        return [HELDOUT_SEED_BASE + k for k in range(self.seeds)]
+
+    def walk(self, policy: str, terrain: str, speed: float | None = None) -> WalkConfig:
+        base = WalkConfig(terrain=terrain, policy=policy, seconds=self.seconds)
+        return dataclasses.replace(base, physics=physics_config_for(self.physics),
+                                   generator=dataclasses.replace(base.generator,
+                                                                 speed=self.speed if speed is None else speed))
+
+
+@dataclass(frozen=True)
+class PolicyParameters:
+    theta: np.ndarray
+    path: str  # "" for SA
+    sha256: str
+
+
+def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str], PolicyParameters]:
+    """Every parameter file the grid needs, read and checked (raises ValueError naming the file and problem)."""
+    out: dict[tuple[str, str], PolicyParameters] = {}
+    robot = WalkConfig().robot
+    for policy in config.policies:
+        for terrain in config.terrains:
+            if not policy_spec(policy).networks:
+                out[policy, terrain] = PolicyParameters(np.zeros(0), "", "")
+                continue
+            path = Path(config.params_dir) / policy_file_name(policy, terrain, config.speed)
+            if not path.is_file():
+                raise ValueError(f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
+                                 f"{config.speed:g} needs it (train it with python -m hexdrake.experiment or "
+                                 f"python -m hexdrake.train, or leave {policy!r} out of --policies)")
+            walk = config.walk(policy, terrain)
+            data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
+            if data["config"]:
+                try:
+                    trained = load_dataclass(TrainConfig, parse_yaml(data["config"]), f"{path}: config")
+                except (ConfigError, ValueError) as exc:
+                    raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc
+                if trained.walk.robot != robot:
+                    raise ValueError(f"{path}: trained for another robot (its HexapodParams differ from the "
+                                     "default robot this evaluation uses)")
+                if uses_generator(policy) and trained.walk.generator.speed != config.speed:
+                    raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not "
+                                     f"the requested --speed {config.speed:g}")
+            out[policy, terrain] = PolicyParameters(data["theta"], str(path),
+                                                    hashlib.sha256(path.read_bytes()).hexdigest()[:16])
+    return out
+
+
+def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int, noise: int) -> str:
+    parts = ["python -m hexdrake.walk", f"--policy {walk.policy}", f"--terrain {walk.terrain}",
+             f"--seed {terrain_seed}", f"--speed {walk.generator.speed:g}", f"--seconds {walk.seconds:g}",
+             f"--physics {walk.physics.engine}", f"--noise-seed {noise}"]
+    if params.path:
+        parts.append(f"--params {params.path}")
+    return " ".join(parts)
+
+
+def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str], PolicyParameters],
+             progress: bool = True) -> list[dict]:
+    """Every episode of the grid (and the speed sweep), one row each (RESULT_COLUMNS)."""
+    groups: list[tuple[str, WalkConfig, PolicyParameters]] = []
+    for policy in config.policies:
+        for terrain in config.terrains:
+            groups.append(("grid", config.walk(policy, terrain), parameters[policy, terrain]))
+    if config.speed_sweep and "flat" in config.terrains:
+        for speed in config.speed_sweep:
+            groups.append(("speed_sweep", config.walk("sa", "flat", speed), PolicyParameters(np.zeros(0), "", "")))
+    seeds = config.terrain_seeds()
+    total = len(groups) * len(seeds) * config.evals
+    rows: list[dict] = []
+    with make_runner(groups[0][1], config.workers) as runner, \
+            tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
+        for group, walk, params in groups:
+            tasks = [Task(params.theta, s, noise_seed(s, e), walk) for s in seeds for e in range(config.evals)]
+            for task, result in zip(tasks, runner.map(tasks)):
+                rows.append(_row(group, walk, params, task, result))
+            bar.update(len(tasks))
+    return rows
+
+
+def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, result: TaskResult) -> dict:
+    S = planned_samples(walk.seconds, walk.generator.period)
+    scores = Scores.from_sums(result.sums, S)
+    d, acc, power, samples = (float(v) for v in result.sums)
+    return {"group": group, "policy": walk.policy, "terrain": walk.terrain, "speed": walk.generator.speed,
+            "terrain_seed": task.terrain_seed, "noise_seed": task.noise_seed, "seconds": walk.seconds,
+            "physics": walk.physics.engine, "params": params.path, "params_sha256": params.sha256,
+            "D": scores.D if result.ok else float("nan"), "S_d": scores.S_d if result.ok else float("nan"),
+            "P_d": scores.P_d if result.ok else float("nan"),
+            "distance": scores.distance if result.ok else float("nan"),
+            "fell": int(result.termination.value == "tilt"), "termination": result.termination.value,
+            "error": result.error, "d": d, "acc_sum": acc, "power_sum": power, "samples": samples,
+            "command": rerun_command(walk, params, task.terrain_seed, task.noise_seed)}
+
+

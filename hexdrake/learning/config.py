@@ -1,0 +1,103 @@
+"""A training run's settings: the search (CMA-ES, seeds, loops, workers, backend) and the walk it scores.
+
+`TrainConfig` is what `config.yaml` in every run directory holds; `train_run`
+(hexdrake.learning.run) and the campaign (hexdrake.experiment.campaign) take one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hexdrake.common.limits import (
+    MAX_EVALS,
+    MAX_GENERATIONS,
+    MAX_POPULATION,
+    MAX_WORKERS,
+    check_int,
+    check_number,
+    check_seed,
+    check_seeds,
+)
+from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.scoring.reward import RewardConfig
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.ray_runner import parse_ray_address
+from hexdrake.simulation.runners import BACKENDS, Backend, Runner, make_runner
+
+#: Search scale per network (TrainConfig.search_scale): a unit step in z moves theta by this much. The GP's
+#: 0.2 is a fifth of its largest initial weight (O(1) logits, NetworkConfig.gp_initial_scale).
+DEFAULT_SEARCH_SCALE: dict[str, float] = {"gp": 0.2, "th": 0.03, "lh": 0.03, "lua": 0.05}
+
+
+def _default_training_walk() -> WalkConfig:
+    return WalkConfig(policy="lsa", terrain="big_bumps", seconds=6.0)
+
+
+@dataclass
+class TrainConfig:
+    """A training run: the search settings and the walking setup every candidate is scored in.
+
+    search_seed: CMA-ES and observation-noise seed.
+    terrain_seeds: terrains every candidate is evaluated on (the walk's `seed` is replaced by each).
+    heldout_seeds: terrains for the final comparison (never trained on).
+    generations (G), population (J), evals (E): Algorithm 5's loops.
+    sigma: CMA-ES initial step size in the scaled search space.
+    workers: parallel episode workers.
+    backend: "local" (in process for 1 worker, else a process pool) or "ray".
+    ray_address: the Ray cluster to join with backend "ray" (None: start a local Ray).
+    search_scale: per network ("gp", "th", "lh", "lua"), how far theta moves for a unit step in z.
+    reward: shaping of the training reward (hexdrake.scoring.reward); all weights 0, the default, is the thesis's D.
+    walk: the walking setup: policy, terrain, episode seconds, robot, generator, network, physics.
+    """
+
+    search_seed: int = 0
+    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
+    heldout_seeds: list[int] = field(default_factory=lambda: [101, 102, 103, 104])
+    generations: int = 10
+    population: int = 10
+    evals: int = 1
+    sigma: float = 0.5
+    workers: int = 2
+    backend: Backend = "local"
+    ray_address: str | None = None
+    search_scale: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_SEARCH_SCALE))
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    walk: WalkConfig = field(default_factory=_default_training_walk)
+
+    def __post_init__(self) -> None:
+        check_seed("search_seed", self.search_seed)
+        check_seeds("terrain_seeds", self.terrain_seeds)
+        check_seeds("heldout_seeds", self.heldout_seeds)
+        check_int("generations", self.generations, 1, MAX_GENERATIONS)
+        if isinstance(self.population, int) and not isinstance(self.population, bool) and self.population < 2:
+            raise ValueError(f"population: must be >= 2 for CMA-ES, got {self.population}")
+        check_int("population", self.population, 2, MAX_POPULATION)
+        check_int("evals", self.evals, 1, MAX_EVALS)
+        check_int("workers", self.workers, 1, MAX_WORKERS)
+        check_number("sigma", self.sigma, 0.0, 10.0, low_open=True)
+        if not isinstance(self.search_scale, dict) or set(self.search_scale) != set(DEFAULT_SEARCH_SCALE):
+            raise ValueError(f"search_scale: expected a value for each of {sorted(DEFAULT_SEARCH_SCALE)}, got "
+                             f"{self.search_scale!r}")
+        for name, value in self.search_scale.items():
+            check_number(f"search_scale.{name}", value, 0.0, 100.0, low_open=True)
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend: {self.backend!r} is not one of {list(BACKENDS)}")
+        if self.ray_address is not None:
+            if self.backend != "ray":
+                raise ValueError("ray_address: only used with backend 'ray'")
+            parse_ray_address(self.ray_address)
+        if self.walk.policy == "sa":
+            raise ValueError("policy: 'sa' has no parameters to train; choose one of "
+                             f"{[p for p in POLICY_NAMES if p != 'sa']}")
+
+    @property
+    def policy(self) -> str:
+        return self.walk.policy
+
+    @property
+    def terrain(self) -> str:
+        return self.walk.terrain
+
+    def make_runner(self, walk: WalkConfig | None = None) -> Runner:
+        """The episode runner these settings ask for (for `walk`, default: the training walk)."""
+        return make_runner(self.walk if walk is None else walk, self.workers, self.backend, self.ray_address)

@@ -1,0 +1,260 @@
+"""The walking diagram: one builder from a typed config to a named Drake Diagram.
+
+Structured policies (sa, sa_gp, sa_th, sa_lh, lsa):
+
+    point_cloud -> heightmap ------------------------------+----------------+
+    command (exported input) ------------------------------+                |
+    gait phases:       controller (tripod) | gp_network --->+--> generator --+--> physics
+    torso-height offs: controller (0)      | th_network --->+    ^   | state       |
+    leg-lift offsets:  controller (0)      | lh_network --->+    |   v             |
+         ^ generator_state, foot contacts, joint/torso state      +-- torso_state <+
+                                               evaluator <-- torso_state, joint_torque
+
+LUA: lua_network (observation of Table 2.11) -> physics directly.
+
+Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics.config),
+"evaluator", "point_cloud", "heightmap", "generator", "controller",
+"gp_network", "th_network", "lh_network", "lua_network", optionally
+"contact_stats", and with Meshcat "meshcat_visualizer" and "camera_follower". Every port is named after a signal
+of the contract (hexdrake.contract.signals) and `connect_by_name` wires each input to
+the system providing the output of the same name; where two systems provide
+one signal, the later one feeds it (a network replaces the tripod
+controller's default for the signal it provides). The diagram is named
+"hexdrake_walk" and exports the input `command` (3) and the outputs
+`EXPORTED_OUTPUTS` it has. Network weights are numeric parameters in the
+context (`WalkingDiagram.set_parameters`): one built diagram serves every
+candidate.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
+from pydrake.systems.primitives import PassThrough
+
+from hexdrake.common.limits import MAX_EPISODE_SECONDS, check_number, check_seed, check_vector
+from hexdrake.contract.commands import COMMANDS
+from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS
+from hexdrake.control.generator import MovementGenerator
+from hexdrake.control.movement import GeneratorConfig
+from hexdrake.control.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
+from hexdrake.control.policies import policy_spec
+from hexdrake.control.tripod import TripodController
+from hexdrake.physics.backend import make_physics
+from hexdrake.physics.config import DrakePhysicsConfig, PhysicsBlock, PhysicsConfig
+from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.scoring.contact_stats import ContactStatistics
+from hexdrake.scoring.evaluator import Evaluator
+from hexdrake.viewing.camera import CameraFollower
+from hexdrake.world.perception import HeightmapSystem, PointCloudSource
+from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
+
+#: Inputs the diagram exports rather than feeds (by contract name).
+EXPORTED_INPUTS: tuple[str, ...] = ("command",)
+#: Outputs the diagram exports, in this order, when some system provides them.
+EXPORTED_OUTPUTS: tuple[str, ...] = ("generator_state", "joint_position_target", *PHYSICS_OUTPUTS, "episode_sums",
+                                     "contact_stats")
+
+
+@dataclass
+class WalkConfig:
+    """One walking episode's setup.
+
+    terrain: preset name (Table 2.12); seed: the terrain's seed;
+    terrain_overrides: TerrainParams fields to change (e.g. {"point_noise": 0.005}).
+    command: a Table 2.1 name, or `direction` [dx, dy, turn] for an arbitrary one.
+    seconds: episode length (s).
+    max_tilt_deg: the episode ends when torso pitch or roll exceeds it (deg).
+    policy: one of hexdrake.control.policies.POLICY_NAMES.
+    robot, generator, network: the parts' own configs.
+    physics: the engine's config, DrakePhysicsConfig or BulletPhysicsConfig (tagged by `engine`).
+    """
+
+    terrain: str = "bumps"
+    seed: int = 0
+    terrain_overrides: dict[str, Any] = field(default_factory=dict)
+    command: str = "forward"
+    direction: list[float] | None = None
+    seconds: float = 20.0
+    max_tilt_deg: float = 45.0
+    policy: str = "sa"
+    robot: HexapodParams = field(default_factory=HexapodParams)
+    generator: GeneratorConfig = field(default_factory=GeneratorConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    physics: PhysicsConfig = field(default_factory=DrakePhysicsConfig)
+
+    def __post_init__(self) -> None:
+        policy_spec(self.policy)
+        if self.terrain not in PRESET_NAMES:
+            raise ValueError(f"terrain: unknown preset {self.terrain!r}; accepted values are {list(PRESET_NAMES)}")
+        check_seed("seed", self.seed)
+        if self.direction is None and self.command not in COMMANDS:
+            raise ValueError(f"command: {self.command!r} is not one of {list(COMMANDS)}")
+        if self.direction is not None:
+            check_vector("direction", self.direction, 3, -1.0, 1.0)
+        check_number("seconds", self.seconds, 0.0, MAX_EPISODE_SECONDS, low_open=True)
+        check_number("max_tilt_deg", self.max_tilt_deg, 0.0, 90.0, low_open=True, high_open=True)
+        if not isinstance(self.terrain_overrides, dict):
+            raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
+                             f"{self.terrain_overrides!r}")
+        terrain_params(self.terrain, self.seed, self.terrain_overrides)  # types and ranges, before any mesh
+
+    def command_vector(self) -> np.ndarray:
+        return np.asarray(self.direction if self.direction is not None else COMMANDS[self.command], dtype=float)
+
+    def make_terrain(self) -> Terrain:
+        return Terrain(terrain_params(self.terrain, self.seed, self.terrain_overrides), name=self.terrain)
+
+
+@dataclass
+class WalkingDiagram:
+    """The built diagram and handles to its systems (generator/controller/heightmap are None for lua)."""
+
+    diagram: Diagram
+    config: WalkConfig
+    terrain: Terrain
+    physics: PhysicsBlock
+    generator: MovementGenerator | None
+    controller: TripodController | None
+    heightmap: HeightmapSystem | None
+    evaluator: Evaluator
+    networks: dict[str, PolicyNetwork]
+    meshcat: Meshcat | None = None
+    visualizer: Any = None
+
+    @property
+    def num_parameters(self) -> int:
+        return sum(net.num_parameters for net in self.networks.values())
+
+    def initial_parameters(self) -> np.ndarray:
+        """The default parameter vector (each network's declared initial weights)."""
+        context = self.diagram.CreateDefaultContext()
+        return self.get_parameters(context)
+
+    def get_parameters(self, root_context: Context) -> np.ndarray:
+        parts = [net.weights(net.GetMyContextFromRoot(root_context)) for net in self.networks.values()]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def set_parameters(self, root_context: Context, theta: np.ndarray) -> None:
+        """Writes theta (layout: hexdrake.control.policies) into the networks' numeric parameters."""
+        theta = np.asarray(theta)
+        if theta.dtype.kind not in "fiu":
+            raise ValueError(f"parameters: expected real numbers, got dtype {theta.dtype}")
+        theta = theta.astype(float)
+        if theta.shape != (self.num_parameters,):
+            raise ValueError(f"policy {self.config.policy!r} has {self.num_parameters} parameters, "
+                             f"got a vector of shape {theta.shape}")
+        if not np.all(np.isfinite(theta)):
+            raise ValueError("parameters contain NaN or inf")
+        offset = 0
+        for net in self.networks.values():
+            net.set_weights(net.GetMyMutableContextFromRoot(root_context), theta[offset:offset + net.num_parameters])
+            offset += net.num_parameters
+
+    def set_noise_seed(self, root_context: Context, seed: int) -> None:
+        check_seed("noise_seed", seed)
+        for net in self.networks.values():
+            net.set_noise_seed(net.GetMyMutableContextFromRoot(root_context), seed)
+
+    def set_initial_conditions(self, root_context: Context, fix_command: bool = True) -> None:
+        """Standing pose over the terrain at the origin, generator state to match, and (unless the command input
+        is connected, `fix_command` False) the config's command fixed. `root_context` may be an enclosing
+        diagram's."""
+        ground = float(self.terrain.height_at(np.zeros(2)))
+        self.physics.set_standing_state(root_context, terrain_height=ground)
+        if self.generator is not None:
+            self.generator.set_initial_state(self.generator.GetMyMutableContextFromRoot(root_context), ground)
+        if fix_command:
+            self.diagram.GetInputPort("command").FixValue(self.diagram.GetMyMutableContextFromRoot(root_context),
+                                                          self.config.command_vector())
+
+
+def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
+                    exported_inputs: Sequence[str] = EXPORTED_INPUTS) -> dict[str, OutputPort]:
+    """Connects every input port of `systems` to the output port of the same name; returns the providers.
+
+    Providers are taken in `systems` order and a later one replaces an earlier
+    one. Inputs named in `exported_inputs` that nothing provides are exported
+    under their name (once: the first such port). Any other unfed input is an error.
+    """
+    providers: dict[str, OutputPort] = {}
+    for system in systems:
+        for k in range(system.num_output_ports()):
+            port = system.get_output_port(k)
+            providers[port.get_name()] = port
+    exported: set[str] = set()
+    for system in systems:
+        for k in range(system.num_input_ports()):
+            port = system.get_input_port(k)
+            name = port.get_name()
+            if name not in SIGNALS:
+                raise ValueError(f"{system.get_name()}.{name}: not a signal of the contract "
+                                 "(hexdrake.contract.signals)")
+            if name in providers:
+                builder.Connect(providers[name], port)
+            elif name in exported_inputs and name not in exported:
+                builder.ExportInput(port, name)
+                exported.add(name)
+            else:
+                raise ValueError(f"{system.get_name()}.{name}: no system provides this signal")
+    return providers
+
+
+def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, terrain: Terrain | None = None,
+                          contact_stats: bool = False) -> WalkingDiagram:
+    """Builds the diagram of `config.policy` (see hexdrake.control.policies) from `config`.
+
+    `contact_stats` adds a "contact_stats" system (hexdrake.scoring.contact_stats) and exports its output.
+    """
+    terrain = terrain or config.make_terrain()
+    spec = policy_spec(config.policy)
+    period = config.generator.period
+    physics = make_physics(config.physics, config.robot, terrain)
+    if meshcat is not None and not physics.has_scene_graph:
+        raise ValueError(f"physics.engine: Meshcat views and replays need 'drake' ({config.physics.engine!r} "
+                         "has no SceneGraph)")
+    builder = DiagramBuilder()
+    systems: list[System] = []
+
+    def add(name: str, system):
+        systems.append(builder.AddNamedSystem(name, system))
+        return system
+
+    physics_system = add("physics", physics.system)
+    evaluator = add("evaluator", Evaluator(period))
+    generator = controller = heightmap = None
+    if spec.structured:
+        add("point_cloud", PointCloudSource(terrain.points))
+        heightmap = add("heightmap", HeightmapSystem(config.generator.tile_size, bounds_xy=terrain.bounds_xy))
+        generator = add("generator", MovementGenerator(config.robot, config.generator))
+        controller = add("controller", TripodController())
+    networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
+                for kind in spec.networks}
+    if contact_stats:
+        add("contact_stats", ContactStatistics(config.robot, terrain, period))
+    providers = connect_by_name(builder, systems)
+    if not spec.structured:
+        # LUA walks forward by construction of its reward; the command input is kept for a uniform interface.
+        command = builder.AddNamedSystem("command_sink", PassThrough(SIGNALS["command"].size))
+        builder.ExportInput(command.get_input_port(), "command")
+    for name in EXPORTED_OUTPUTS:
+        if name in providers:
+            builder.ExportOutput(providers[name], name)
+
+    visualizer = None
+    if meshcat is not None:
+
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, physics_system.GetOutputPort("query_object"),
+                                                    meshcat, MeshcatVisualizerParams(publish_period=1 / 30))
+        visualizer.set_name("meshcat_visualizer")
+        camera = builder.AddNamedSystem("camera_follower", CameraFollower(meshcat))
+        builder.Connect(physics_system.GetOutputPort("torso_state"), camera.GetInputPort("torso_state"))
+    diagram = builder.Build()
+    diagram.set_name("hexdrake_walk")
+    return WalkingDiagram(diagram, config, terrain, physics, generator, controller, heightmap, evaluator, networks,
+                          meshcat, visualizer)

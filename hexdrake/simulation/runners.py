@@ -1,0 +1,173 @@
+"""Running episodes for candidate parameter vectors: in process, on a local process pool, or on Ray.
+
+A task is (theta, terrain_seed, noise_seed), optionally with its own
+WalkConfig (`walk`, e.g. another policy or terrain in an evaluation grid;
+None: the runner's); its result is the evaluator's episode sums
+(EPISODE_SUMS), how the episode ended and, if it failed, why.
+Runners receive the WalkConfig object (dataclasses pickle; no YAML in
+between). Each worker builds the walking diagram once per terrain seed and
+reuses it (diagrams do not pickle; only configs and numpy vectors cross
+process boundaries). A task's result depends only on the task, never on
+which worker ran it, so the same seed gives the same numbers with 1 worker,
+K workers or Ray.
+
+  make_runner(walk, workers=1)                 SerialRunner, in this process
+  make_runner(walk, workers=K)                 PoolRunner, K spawned processes
+  make_runner(walk, K, backend="ray")          RayRunner, K actors on a local Ray
+  make_runner(walk, K, "ray", ray_address=A)   ... on the Ray cluster at A
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import multiprocessing.connection as mp_connection
+import os
+import threading
+import time
+from collections.abc import Sequence
+from typing import Literal
+
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.ray_runner import RayRunner
+from hexdrake.simulation.tasks import ClosingRunner, EpisodeCache, Runner, Task, TaskResult
+
+Backend = Literal["local", "ray"]
+BACKENDS: tuple[str, ...] = ("local", "ray")
+
+log = logging.getLogger("hexdrake.simulation.runners")
+
+
+_WORKER_CACHE: EpisodeCache | None = None
+
+
+def _exit_with_parent(parent: int) -> None:
+    while True:
+        time.sleep(1.0)
+        if os.getppid() != parent:  # the trainer was killed: do not linger as an orphan
+            os._exit(0)
+
+
+def _init_worker(walk: WalkConfig) -> None:
+    global _WORKER_CACHE
+    threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
+    _WORKER_CACHE = EpisodeCache(walk)
+
+
+def _run_in_worker(task: Task) -> TaskResult:
+    assert _WORKER_CACHE is not None
+    return _WORKER_CACHE.run(task)
+
+
+class SerialRunner(ClosingRunner):
+    """Runs tasks in this process."""
+
+    def __init__(self, walk: WalkConfig):
+        self.cache = EpisodeCache(walk)
+
+    def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
+        return [self.cache.run(t) for t in tasks]
+
+    def close(self) -> None:
+        pass
+
+
+def _worker_main(connection, walk: WalkConfig) -> None:
+    """A pool worker: build the cache once, then run tasks from the pipe until told to stop."""
+    _init_worker(walk)
+    while True:
+        try:
+            task = connection.recv()
+        except EOFError:
+            return
+        if task is None:
+            return
+        connection.send(_run_in_worker(task))
+
+
+class PoolRunner(ClosingRunner):
+    """K local worker processes (spawned), fed one task at a time over pipes.
+
+    A worker that dies (crash, kill) is noticed through its process sentinel:
+    its task goes back to the queue and a fresh worker replaces it.
+    """
+
+    def __init__(self, walk: WalkConfig, workers: int, max_restarts: int = 5):
+        self.walk, self.workers = walk, workers
+        self.max_restarts = max_restarts
+        self._context = multiprocessing.get_context("spawn")
+        self._workers = [self._start_worker() for _ in range(workers)]
+
+    def _start_worker(self):
+        parent, child = self._context.Pipe()
+        process = self._context.Process(target=_worker_main, args=(child, self.walk),
+                                        daemon=True)
+        process.start()
+        child.close()
+        return process, parent
+
+    @property
+    def processes(self) -> list:
+        return [process for process, _ in self._workers]
+
+    def map(self, tasks: Sequence[Task]) -> list[TaskResult]:
+        results: list[TaskResult | None] = [None] * len(tasks)
+        queue = list(range(len(tasks)))
+        busy: dict[int, int] = {}  # worker slot -> task index
+        restarts = 0
+        while queue or busy:
+            for slot in range(len(self._workers)):
+                if slot not in busy and queue:
+                    i = queue.pop(0)
+                    self._workers[slot][1].send(tasks[i])
+                    busy[slot] = i
+            ready = mp_connection.wait([c for _, c in self._workers] + [p.sentinel for p, _ in self._workers])
+            for slot, (process, connection) in enumerate(list(self._workers)):
+                if slot not in busy:
+                    continue
+                if connection in ready and connection.poll():
+                    try:
+                        results[busy.pop(slot)] = connection.recv()
+                        continue
+                    except (EOFError, OSError):
+                        pass
+                if process.sentinel in ready or not process.is_alive():
+                    i = busy.pop(slot)
+                    restarts += 1
+                    process.join(timeout=1.0)
+                    log.warning("a worker process died (exit code %s); replacing it and rerunning its task",
+                                process.exitcode)
+                    connection.close()
+                    self._workers[slot] = self._start_worker()
+                    if restarts > self.max_restarts:
+                        results[i] = TaskResult.failed("worker crashed repeatedly")
+                    else:
+                        queue.insert(0, i)
+        return results  # type: ignore[return-value]
+
+    def close(self) -> None:
+        for _, connection in self._workers:
+            try:
+                connection.send(None)
+            except OSError:
+                pass
+        for process, connection in self._workers:
+            process.join(timeout=10)
+            if process.is_alive():
+                process.terminate()
+            connection.close()
+        self._workers = []
+
+
+def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
+                ray_address: str | None = None) -> Runner:
+    """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend: {backend!r} is not one of {list(BACKENDS)}")
+    if backend == "ray":
+        return RayRunner(walk, workers, ray_address)
+    if ray_address is not None:
+        raise ValueError("ray_address: only used with backend 'ray'")
+    if workers <= 1:
+        return SerialRunner(walk)
+    return PoolRunner(walk, workers)
