@@ -1,10 +1,10 @@
-"""Training benchmark: episodes per minute (1 vs 2 workers) at the defaults and the previous physics, reset cost.
+"""Training benchmark: episodes per minute (1 vs 2 workers), defaults vs the 4 ms single-mesh physics, reset cost.
 
 Run: python bench/bench_training.py [--policy lsa] [--terrain big_bumps] [--seconds 6] [--candidates 12]
 
 Both worker counts evaluate the same candidates, in one run, at the current
-defaults and at the physics defaults before issue 11 (4 ms step, one terrain
-mesh, 2 cm hints); the pool's start-up (spawn + one diagram build per worker)
+defaults and on the 4 ms single-mesh physics (4 ms step everywhere, the terrain as
+one closed mesh, 2 cm hints); the pool's start-up (spawn + one diagram build per worker)
 is timed separately and left out of the throughput. Targets: 2 workers >=
 1.8x one; the defaults' throughput up by the factor the real-time factor rose.
 """
@@ -22,13 +22,13 @@ from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task
 
-#: The physics defaults before issue 11 (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
-PREVIOUS_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_collision="mesh")
+#: The 4 ms single-mesh physics (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
+SINGLE_MESH_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_collision="mesh")
 
 
-def previous_defaults(config: WalkConfig) -> WalkConfig:
+def on_single_mesh_physics(config: WalkConfig) -> WalkConfig:
     robot = dataclasses.replace(config.robot, resolution_hint=0.02, foot_resolution_hint=0.02)
-    return dataclasses.replace(config, physics=PREVIOUS_PHYSICS, robot=robot)
+    return dataclasses.replace(config, physics=SINGLE_MESH_PHYSICS, robot=robot)
 
 
 def throughput(config: WalkConfig, candidates: int) -> tuple[float, float, float, bool]:
@@ -64,14 +64,14 @@ def main() -> None:
     config = WalkConfig(terrain=args.terrain, policy=args.policy, seconds=args.seconds)
     print(f"{args.policy} on {args.terrain}, {args.seconds:g} s episodes, {args.candidates} candidates")
     rates = {}
-    for label, cfg in (("defaults", config), ("previous (4 ms, mesh)", previous_defaults(config))):
+    for label, cfg in (("defaults", config), ("4 ms single-mesh", on_single_mesh_physics(config))):
         one, two, t_start, same = throughput(cfg, args.candidates)
         rates[label] = (one, two)
         print(f"  {label:22s} 1 worker {one:6.1f} episodes/min, 2 workers {two:6.1f} episodes/min "
               f"({two / one:.2f}x, target >= 1.8x); pool start-up {t_start:.1f} s; identical results: {same}",
               flush=True)
-    (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["previous (4 ms, mesh)"]
-    print(f"  defaults / previous: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
+    (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["4 ms single-mesh"]
+    print(f"  defaults / 4 ms single-mesh: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
 
     walking = build_walking_diagram(config)
     theta0 = walking.initial_parameters()

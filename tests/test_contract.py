@@ -12,7 +12,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass
 from hexdrake.common.files import atomic_write_text
 from hexdrake.contract.layout import Field, Layout
-from hexdrake.contract.signals import PHYSICS_INPUTS, PHYSICS_OUTPUTS, SIGNALS, declare_input
+from hexdrake.contract.signals import PHYSICS_INPUTS, PHYSICS_OUTPUTS, SIGNALS
 from hexdrake.control.networks import (
     GP_OBSERVATION,
     LH_OBSERVATION,
@@ -24,9 +24,10 @@ from hexdrake.control.networks import (
     NetworkConfig,
     TorsoHeightNetwork,
 )
-from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.config import TrainConfig
 from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsBlock
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram, connect_by_name
+from hexdrake.world.perception import declare_heightmap_input
 
 
 def test_a_layout_names_its_slices_and_refuses_what_it_does_not_have():
@@ -97,7 +98,7 @@ def test_wiring_by_name_refuses_an_input_nothing_provides():
     class NeedsHeightmap(LeafSystem):
         def __init__(self):
             super().__init__()
-            declare_input(self, "heightmap")
+            declare_heightmap_input(self)
 
     class Odd(LeafSystem):
         def __init__(self):

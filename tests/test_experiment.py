@@ -21,7 +21,7 @@ from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
 from hexdrake.experiment.results import read_results_csv, summarize
 from hexdrake.experiment.statistics import Summary, paired
-from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.config import TrainConfig
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.simulation.diagram import WalkConfig
 

@@ -11,7 +11,7 @@ import pytest
 
 from hexdrake.contract.signals import EPISODE_SUMS
 from hexdrake.control.networks import NetworkConfig, tripod_like_gp_weights
-from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.trainer import TERMINATIONS, Trainer
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.scoring.reward import SHAPING_FEATURES, RewardConfig
@@ -89,8 +89,8 @@ def test_stairs_are_seeded_and_seed_0_keeps_the_stairs_of_before():
 def test_the_gp_starts_at_o1_logits_with_algorithm_4s_decisions():
     theta = tripod_like_gp_weights()
     assert np.abs(theta).max() == pytest.approx(1.0)
-    legacy = tripod_like_gp_weights(5.0)
-    np.testing.assert_array_equal(np.sign(theta), np.sign(legacy))
+    x5_start = tripod_like_gp_weights(5.0)
+    np.testing.assert_array_equal(np.sign(theta), np.sign(x5_start))
     walking = build_walking_diagram(WalkConfig(terrain="flat", policy="sa_gp", seconds=3.0))
     np.testing.assert_array_equal(walking.initial_parameters(), theta)
     assert NetworkConfig().gp_initial_scale == pytest.approx(1 / 30)

@@ -18,7 +18,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.contract.signals import EPISODE_SUMS, GENERATOR_STATE
 from hexdrake.control.networks import NetworkConfig
-from hexdrake.learning.run import TrainConfig
+from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.trainer import WORST_REWARD, Trainer
 from hexdrake.scoring.evaluator import Evaluator, Scores
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
@@ -187,7 +187,7 @@ def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, 
     good = trainer.theta0
     bad = good.copy()
     bad[0] = np.nan
-    with caplog.at_level(logging.WARNING, logger="hexdrake.learning.run"):
+    with caplog.at_level(logging.WARNING, logger="hexdrake.learning.trainer"):
         rewards, episodes = trainer.evaluate([good, bad], generation=0)
     assert rewards[1] == WORST_REWARD and rewards[0] > WORST_REWARD
     assert "worst reward" in caplog.text and "NaN" in caplog.text

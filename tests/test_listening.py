@@ -77,7 +77,7 @@ def kill_tree(root: int) -> None:
 
 
 def test_meshcat_listens_on_loopback_only():
-    from hexdrake.simulation.replay import start_meshcat
+    from hexdrake.viewing.meshcat import start_meshcat
 
     meshcat = start_meshcat()
     # Only Meshcat's own port: earlier tests in this process may have started Ray, whose core worker

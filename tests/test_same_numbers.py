@@ -1,8 +1,9 @@
-"""The restructuring of issue 8 changed no number: the CLIs reproduce values recorded from the code before it.
+"""Golden numbers: the commands reproduce recorded walks and a recorded training bit for bit.
 
-The reference file was written by the landed code at commit 9ed95a7 (its `_about` says with which
-commands); the restructured code must give the same values to the printed precision (JSON floats
-are printed with 17 significant digits, so this is equality).
+`tests/data/golden_walks_and_training.json` (its `_about` says with which commands) holds the values; the
+settings they were recorded with are the two YAML files beside it (the 4 ms single-mesh physics, the x5
+tripod-like GP start). JSON floats are printed with 17 significant digits, so this is equality: any change
+to the floating-point path shows here.
 """
 
 import csv
@@ -16,16 +17,15 @@ import pytest
 
 from hexdrake.common.files import load_parameters
 
-REFERENCE = json.loads((Path(__file__).parent / "data" / "reference_before_restructure.json").read_text())
+REFERENCE = json.loads((Path(__file__).parent / "data" / "golden_walks_and_training.json").read_text())
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("terrain", list(REFERENCE["walk"]))
-def test_walk_json_matches_the_code_before_the_restructuring(terrain):
+def test_walk_json_matches_the_golden_walks(terrain):
     seed = str(REFERENCE["walk_seed"][terrain])
-    # Issue 11 changed the physics defaults; the legacy file restores the physics of the recording.
-    legacy = Path(__file__).parent / "data" / "legacy_physics_walk.yaml"
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--config", str(legacy), "--terrain", terrain,
+    physics = Path(__file__).parent / "data" / "physics_4ms_single_mesh.yaml"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--config", str(physics), "--terrain", terrain,
                           "--seed", seed, "--seconds", "4", "--json"], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
@@ -34,11 +34,10 @@ def test_walk_json_matches_the_code_before_the_restructuring(terrain):
 
 
 @pytest.mark.slow
-def test_train_matches_the_code_before_the_restructuring(tmp_path):
-    # The old CLI's `--seed 5` is the search seed, now `--search-seed`; the GP's start and search scale have
-    # changed since (issue 10) and the physics defaults (issue 11); the legacy file restores them.
-    legacy = Path(__file__).parent / "data" / "legacy_search.yaml"
-    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--config", str(legacy), "--policy", "lsa",
+def test_train_matches_the_golden_training(tmp_path):
+    # The recording's GP start, search scale and physics are not the defaults; the settings file restores them.
+    settings = Path(__file__).parent / "data" / "search_x5_tripod_gp_start.yaml"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--config", str(settings), "--policy", "lsa",
                           "--terrain", "bumps",
                           "--search-seed", "5", "--terrain-seeds", "0", "1", "--generations", "2", "--population", "4",
                           "--seconds", "1.5", "--workers", "1", "--out", str(tmp_path), "--no-compare"],
@@ -46,7 +45,7 @@ def test_train_matches_the_code_before_the_restructuring(tmp_path):
     assert run.returncode == 0, run.stderr
     with open(tmp_path / "log.csv") as f:
         rows = list(csv.DictReader(f))
-    # The log has gained columns since (episodes that fell, failed); the recorded ones are unchanged.
+    # The log has more columns than were recorded (episodes that fell, failed); the recorded ones must match.
     assert [{k: row[k] for k in want} for row, want in zip(rows, REFERENCE["train"]["log"])] == \
         REFERENCE["train"]["log"]
     assert len(rows) == len(REFERENCE["train"]["log"])

@@ -8,7 +8,7 @@ from pydrake.systems.analysis import Simulator
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.live import build_teleop
-from hexdrake.simulation.replay import start_meshcat
+from hexdrake.viewing.meshcat import start_meshcat
 from hexdrake.viewing.teleop import SCALE_SLIDER, MeshcatTeleop, button_name
 
 

@@ -126,7 +126,7 @@ def test_cli_json_and_record(tmp_path):
 
 
 def test_meshcat_binds_to_localhost():
-    from hexdrake.simulation.replay import start_meshcat
+    from hexdrake.viewing.meshcat import start_meshcat
 
     meshcat = start_meshcat()
     assert re.match(r"http://(localhost|127\.0\.0\.1):\d+", meshcat.web_url())

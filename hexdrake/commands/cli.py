@@ -33,6 +33,13 @@ class CliParser(argparse.ArgumentParser):
         raise SystemExit(BAD_INPUT)
 
 
+def path_argument(text: str) -> Path:
+    """An argparse `type` for paths: refuses the empty string (which Path would read as the current directory)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("an empty path; give a file or directory name")
+    return Path(text)
+
+
 def fail(message: str) -> int:
     """Prints `error: message` to stderr and returns the bad-input exit status."""
     print(f"error: {message}", file=sys.stderr)
@@ -72,7 +79,7 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkConfig) ->
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
     parser.add_argument("--policy", help=f"one of {', '.join(POLICY_NAMES)} (default: {defaults.policy})")
-    parser.add_argument("--config", type=Path, help="YAML config file (flags override it)")
+    parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it)")
 
 
 def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConfig:

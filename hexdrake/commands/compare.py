@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, path_argument
 from hexdrake.common.files import check_output_dir, load_parameters
 from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
 from hexdrake.control.networks import NetworkConfig, policy_parameter_count
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--params", nargs="*", default=[], help="POLICY=FILE.npz (trained parameters)")
     parser.add_argument("--transfer-generations", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=Path("runs/compare"))
+    parser.add_argument("--out", type=path_argument, default=Path("runs/compare"))
     args = parser.parse_args(argv)
     # Every input is checked before the first episode and before --out is created.
     check_int("--seeds", args.seeds, 1, MAX_SEEDS)

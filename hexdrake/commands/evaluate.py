@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, path_argument
 from hexdrake.common.files import check_output_dir
 from hexdrake.control.policies import POLICY_NAMES
 from hexdrake.experiment.evaluation import evaluate
@@ -31,11 +31,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--evals", type=int, help="observation-noise seeds per terrain seed (default 2)")
     p.add_argument("--speed", type=float, help="movement generator speed (default 1.0; 0.3 for Table 3.1)")
     p.add_argument("--seconds", type=float, help="episode length in s (default 10)")
-    p.add_argument("--params-dir", type=Path, help=f"parameter files (default {DEFAULT_PARAMS_DIR})")
+    p.add_argument("--params-dir", type=path_argument, help=f"parameter files (default {DEFAULT_PARAMS_DIR})")
     p.add_argument("--physics", help="drake or bullet (default drake)")
     p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
     p.add_argument("--speed-sweep", type=float, nargs="*", help="SA speeds on flat for Fig. 2.7 (none: skip)")
-    p.add_argument("--out", type=Path, default=Path("runs/evaluation"), help="output directory")
+    p.add_argument("--out", type=path_argument, default=Path("runs/evaluation"), help="output directory")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     return p
 

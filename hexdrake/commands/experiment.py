@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, interrupted
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, interrupted, path_argument
 from hexdrake.common.config import load_yaml
 from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign
 from hexdrake.world.terrain import PRESET_NAMES
@@ -21,13 +21,13 @@ from hexdrake.world.terrain import PRESET_NAMES
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.experiment", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--out", type=Path, default=Path("runs/experiment"), help="campaign directory")
+    p.add_argument("--out", type=path_argument, default=Path("runs/experiment"), help="campaign directory")
     p.add_argument("--budget", default="full", help="small or full (default full)")
     p.add_argument("--workers", type=int, default=2, help="parallel episode processes (default 2)")
-    p.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="budget file (default %(default)s)")
+    p.add_argument("--config", type=path_argument, default=DEFAULT_CONFIG, help="budget file (default %(default)s)")
     p.add_argument("--policies", nargs="+", help="subset of sa, sa_gp, sa_th, sa_lh, lsa, lua (default all)")
     p.add_argument("--terrains", nargs="+", help=f"subset of {', '.join(PRESET_NAMES)} (default all)")
-    p.add_argument("--ship", type=Path, help="also copy each finished policy here (e.g. models/policies)")
+    p.add_argument("--ship", type=path_argument, help="also copy each finished policy here (e.g. models/policies)")
     p.add_argument("--no-plots", action="store_true")
     return p
 

@@ -10,22 +10,21 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail
+from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, path_argument
 from hexdrake.experiment.findings import write_findings
 from hexdrake.experiment.timings import read_timings
 
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.findings", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--evaluation", type=Path, required=True, help="evaluation directory (speed 1.0)")
-    p.add_argument("--slow", type=Path, help="evaluation directory at speed 0.3 (flat)")
-    p.add_argument("--timings", type=Path, help="an experiment's timings.csv")
-    p.add_argument("--discussion", type=Path, help="a markdown section appended to the report")
-    p.add_argument("--figures", type=Path, help="copy the plots here and link them from the report")
-    p.add_argument("--replays", type=Path, help="record a success and a failure as Meshcat HTML here")
-    p.add_argument("--out", type=Path, required=True, help="report file (.md)")
+    p.add_argument("--evaluation", type=path_argument, required=True, help="evaluation directory (speed 1.0)")
+    p.add_argument("--slow", type=path_argument, help="evaluation directory at speed 0.3 (flat)")
+    p.add_argument("--timings", type=path_argument, help="an experiment's timings.csv")
+    p.add_argument("--discussion", type=path_argument, help="a markdown section appended to the report")
+    p.add_argument("--figures", type=path_argument, help="copy the plots here and link them from the report")
+    p.add_argument("--replays", type=path_argument, help="record a success and a failure as Meshcat HTML here")
+    p.add_argument("--out", type=path_argument, required=True, help="report file (.md)")
     return p
 
 

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, fail
+from hexdrake.commands.cli import CliParser, fail, path_argument
 from hexdrake.common.files import atomic_write_text, check_output_file
 from hexdrake.robot.hexapod import HexapodParams
 
@@ -13,7 +12,7 @@ from hexdrake.robot.hexapod import HexapodParams
 def main(argv: list[str] | None = None) -> int:
     """Writes the default robot's URDF: `python -m hexdrake.hexapod [PATH]` (stdout without PATH)."""
     parser = CliParser(prog="python -m hexdrake.hexapod", description=main.__doc__)
-    parser.add_argument("path", nargs="?", type=Path, help="where to write the URDF (default: stdout)")
+    parser.add_argument("path", nargs="?", type=path_argument, help="where to write the URDF (default: stdout)")
     args = parser.parse_args(argv)
     text = HexapodParams().to_urdf()
     if args.path is None:

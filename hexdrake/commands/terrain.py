@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import numpy as np
 
-from hexdrake.commands.cli import CliParser, fail
+from hexdrake.commands.cli import CliParser, fail, path_argument
 from hexdrake.common.files import atomic_writer, check_output_file
 from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
 
@@ -17,8 +16,8 @@ def make_parser() -> CliParser:
                        description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
     parser.add_argument("name", help=f"preset: one of {', '.join(PRESET_NAMES)}")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, required=True, help="output .obj path")
-    parser.add_argument("--points", type=Path, default=None, help="optional output .npy of the point cloud")
+    parser.add_argument("--out", type=path_argument, required=True, help="output .obj path")
+    parser.add_argument("--points", type=path_argument, default=None, help="optional output .npy of the point cloud")
     parser.add_argument("--density", type=float, default=None, help="points per m^2 (default: preset's)")
     parser.add_argument("--noise", type=float, default=None, help="point noise std in m (default: preset's)")
     return parser

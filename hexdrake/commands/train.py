@@ -26,7 +26,14 @@ import logging
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, apply_walk_arguments, exits_2_on_bad_input, fail, interrupted
+from hexdrake.commands.cli import (
+    CliParser,
+    apply_walk_arguments,
+    exits_2_on_bad_input,
+    fail,
+    interrupted,
+    path_argument,
+)
 from hexdrake.common.config import load_yaml
 from hexdrake.control.policies import POLICY_NAMES
 from hexdrake.learning.config import TrainConfig
@@ -51,9 +58,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int)
     p.add_argument("--backend", help=f"one of {', '.join(BACKENDS)} (default local)")
     p.add_argument("--ray-address", help="with --backend ray: the cluster to join (default: start a local Ray)")
-    p.add_argument("--out", type=Path, help="run directory (default runs/<policy>_<terrain>_s<search seed>)")
+    p.add_argument("--out", type=path_argument, help="run directory (default runs/<policy>_<terrain>_s<search seed>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
-    p.add_argument("--config", type=Path, help="TrainConfig YAML")
+    p.add_argument("--config", type=path_argument, help="TrainConfig YAML")
     p.add_argument("--no-compare", action="store_true", help="skip the held-out comparison and replay")
     return p
 
@@ -74,12 +81,10 @@ def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) ->
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)
-    if args.out is not None and str(args.out) == "":
-        return fail("--out: an empty path; give a run directory")
-    if args.resume and args.out is None:
-        return fail("--resume: give the run directory with --out")
     if args.resume:
-        out = args.out
+        if args.out is None:
+            return fail("--resume: give the run directory with --out")
+        out: Path = args.out
         if not (out / "checkpoint.npz").exists():
             return fail(f"--resume: no checkpoint in {out}")
         stored = stored_config(out)

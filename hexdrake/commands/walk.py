@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 from hexdrake.commands.cli import (
     CliParser,
@@ -23,6 +22,7 @@ from hexdrake.commands.cli import (
     exits_2_on_bad_input,
     fail,
     interrupted,
+    path_argument,
 )
 from hexdrake.common.config import load_yaml
 from hexdrake.common.files import check_output_file, check_temporary_name, load_parameters
@@ -38,7 +38,8 @@ from hexdrake.viewing.teleop import TELEOP_KEYS
 def make_parser() -> argparse.ArgumentParser:
     parser = CliParser(prog="python -m hexdrake.walk", description=(__doc__ or "").splitlines()[0])
     add_walk_arguments(parser, WalkConfig())
-    parser.add_argument("--params", type=Path, help="trained parameters (.npz from hexdrake.learning.run)")
+    parser.add_argument("--params", type=path_argument,
+                        help="trained parameters (.npz written by python -m hexdrake.train)")
     parser.add_argument("--noise-seed", type=int, default=0, help="observation-noise seed of the episode")
     parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running")
     parser.add_argument("--meshcat-host", default="localhost",
@@ -46,7 +47,7 @@ def make_parser() -> argparse.ArgumentParser:
     parser.add_argument("--teleop", action="store_true",
                         help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
                              "space) for --seconds of simulated time, in real time")
-    parser.add_argument("--record", type=Path, help="write a self-contained Meshcat HTML replay here")
+    parser.add_argument("--record", type=path_argument, help="write a self-contained Meshcat HTML replay here")
     parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
     return parser
 

@@ -38,7 +38,6 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, InputPort, LeafSystem, OutputPort
 
 from hexdrake.contract.layout import Field, Layout
-from hexdrake.world.heightmap import Heightmap
 
 TORSO_STATE = Layout(
     "torso_state",
@@ -98,10 +97,6 @@ class Signal:
     model: Callable[[], Any] | None = None  # a default value for abstract signals
 
 
-def _empty_heightmap() -> Heightmap:
-    return Heightmap(np.zeros(2), 1.0, np.zeros((1, 1)))
-
-
 SIGNALS: dict[str, Signal] = {s.name: s for s in (
     Signal("command", 3, "-", "torso yaw frame", "[dx, dy, turn], Table 2.1"),
     Signal("gait_phase", 6, "-", "-", "per leg, > 0.5 swing"),
@@ -115,7 +110,7 @@ SIGNALS: dict[str, Signal] = {s.name: s for s in (
     Signal("generator_state", GENERATOR_STATE.size, "SI", "W", "GENERATOR_STATE"),
     Signal("episode_sums", EPISODE_SUMS.size, "SI", "-", "EPISODE_SUMS"),
     Signal("contact_stats", CONTACT_STATS.size, "SI", "-", "CONTACT_STATS"),
-    Signal("heightmap", None, "m", "W", "Heightmap", _empty_heightmap),
+    Signal("heightmap", None, "m", "W", "Heightmap (hexdrake.world.heightmap; its systems pass the model value)"),
     Signal("point_cloud", None, "m", "W", "(N, 3) points", lambda: np.zeros((1, 3))),
 )}
 
@@ -130,17 +125,20 @@ def signal(name: str) -> Signal:
     return SIGNALS[name]
 
 
-def model_value(name: str) -> AbstractValue:
+def model_value(name: str, model: Callable[[], Any] | None = None) -> AbstractValue:
+    """The abstract model value of signal `name`: `model()` if given, else the contract's default."""
     s = signal(name)
-    assert s.model is not None, f"{name} is a vector signal"
-    return AbstractValue.Make(s.model())
+    make = model if model is not None else s.model
+    if make is None:
+        raise ValueError(f"{name}: an abstract signal without a default model value; pass `model`")
+    return AbstractValue.Make(make())
 
 
-def declare_input(system: LeafSystem, name: str) -> InputPort:
-    """Declares the input port `name` with the contract's size (or abstract model value)."""
+def declare_input(system: LeafSystem, name: str, model: Callable[[], Any] | None = None) -> InputPort:
+    """Declares the input port `name` with the contract's size (or abstract model value, `model` if given)."""
     s = signal(name)
     if s.size is None:
-        return system.DeclareAbstractInputPort(name, model_value(name))
+        return system.DeclareAbstractInputPort(name, model_value(name, model))
     return system.DeclareVectorInputPort(name, s.size)
 
 
@@ -157,8 +155,3 @@ def declare_output(system: LeafSystem, name: str, calc: Callable, prerequisites:
 def eval_vector(port: InputPort | OutputPort, context: Context) -> np.ndarray:
     """The value of a vector port as a numpy array (pydrake's stubs type `Eval` as `object`)."""
     return cast(np.ndarray, port.Eval(context))
-
-
-def eval_heightmap(port: InputPort, context: Context) -> Heightmap:
-    """The value of a `heightmap` port."""
-    return cast(Heightmap, port.Eval(context))

@@ -24,9 +24,10 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
-from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_heightmap, eval_vector
+from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
 from hexdrake.control.movement import GeneratorConfig, generator_step, initial_state, turn_directions_B
 from hexdrake.robot.hexapod import HexapodParams
+from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
 #: Extra outputs: (port name, GENERATOR_STATE field).
 _STATE_SLICE_OUTPUTS = (("gait_phase_state", "phase"), ("stuck", "stuck"), ("distance_to_target", "distance"),
@@ -47,7 +48,7 @@ class MovementGenerator(LeafSystem):
         self.gait_phase_port = declare_input(self, "gait_phase")
         self.torso_height_offset_port = declare_input(self, "torso_height_offset")
         self.leg_lift_offset_port = declare_input(self, "leg_lift_offset")
-        self.heightmap_port = declare_input(self, "heightmap")
+        self.heightmap_port = declare_heightmap_input(self)
         self.torso_state_port = declare_input(self, "torso_state")
         self.joint_state_port = declare_input(self, "joint_state")  # used by feedback "joint_fk"
         self._state_index = self.DeclareDiscreteState(initial_state(params, 0.0))

@@ -35,12 +35,12 @@ from hexdrake.contract.signals import (
     TORSO_STATE,
     declare_input,
     declare_output,
-    eval_heightmap,
     eval_vector,
 )
 from hexdrake.control.policies import policy_spec
 from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
 from hexdrake.robot.kinematics import analytic_inverse_kinematics
+from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
 #: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
 GP_OBSERVATION = Layout(
@@ -323,7 +323,7 @@ class TorsoHeightNetwork(PolicyNetwork):
         self.generator_state_port = declare_input(self, "generator_state")
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self.torso_state_port = declare_input(self, "torso_state")
-        self.heightmap_port = declare_input(self, "heightmap")
+        self.heightmap_port = declare_heightmap_input(self)
         declare_output(self, "torso_height_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
@@ -374,7 +374,7 @@ class LegLiftNetwork(PolicyNetwork):
         self.generator_state_port = declare_input(self, "generator_state")
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self.joint_state_port = declare_input(self, "joint_state")
-        self.heightmap_port = declare_input(self, "heightmap")
+        self.heightmap_port = declare_heightmap_input(self)
         declare_output(self, "leg_lift_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:

@@ -17,7 +17,6 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import nevergrad as ng
 import numpy as np
@@ -27,16 +26,14 @@ from hexdrake.common.config import ConfigError, dump_yaml
 from hexdrake.common.files import atomic_write_text, save_parameters
 from hexdrake.contract.signals import EPISODE_SUMS
 from hexdrake.control.networks import policy_parameter_count
+from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.rundir import Checkpoint, RunDirectory, result_yaml
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import build_walking_diagram
 from hexdrake.simulation.episode import Termination
 from hexdrake.simulation.runners import Runner, Task
 
-if TYPE_CHECKING:
-    from hexdrake.learning.run import TrainConfig
-
-log = logging.getLogger("hexdrake.learning.run")
+log = logging.getLogger("hexdrake.learning.trainer")
 
 #: Termination codes of the checkpoint's per-episode record (index = code).
 TERMINATIONS: tuple[Termination, ...] = (Termination.TIME_LIMIT, Termination.TILT, Termination.ERROR)

@@ -155,3 +155,4 @@ def _fill_holes(grid: np.ndarray, filled: np.ndarray) -> np.ndarray:
         grid[newly] = total[newly] / number[newly]
         filled |= newly
     return grid
+

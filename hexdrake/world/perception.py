@@ -6,7 +6,7 @@ from typing import cast
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import Context, LeafSystem
+from pydrake.systems.framework import Context, InputPort, LeafSystem
 
 from hexdrake.contract.signals import declare_input, model_value
 from hexdrake.world.heightmap import Heightmap
@@ -30,7 +30,7 @@ class HeightmapSystem(LeafSystem):
         self.bounds_xy = None if bounds_xy is None else np.asarray(bounds_xy, dtype=float)
         self.point_cloud_port = declare_input(self, "point_cloud")
         self.heightmap_port = self.DeclareAbstractOutputPort(
-            "heightmap", lambda: model_value("heightmap"), self._calc,
+            "heightmap", lambda: AbstractValue.Make(empty_heightmap()), self._calc,
             prerequisites_of_calc={self.point_cloud_port.ticket()})
 
     def _calc(self, context, output) -> None:
@@ -59,3 +59,18 @@ class PointCloudSource(LeafSystem):
 
     def _calc(self, context: Context, output: AbstractValue) -> None:
         output.set_value(self._points)
+
+
+def empty_heightmap() -> Heightmap:
+    """The model value of `heightmap` ports: one flat tile at z = 0."""
+    return Heightmap(np.zeros(2), 1.0, np.zeros((1, 1)))
+
+
+def declare_heightmap_input(system: LeafSystem) -> InputPort:
+    """Declares the contract's abstract `heightmap` input port (hexdrake.contract.signals)."""
+    return declare_input(system, "heightmap", empty_heightmap)
+
+
+def eval_heightmap(port: InputPort, context: Context) -> Heightmap:
+    """The value of a `heightmap` port."""
+    return cast(Heightmap, port.Eval(context))

@@ -1,5 +1,5 @@
-# The GP start and search scale of the code before issue 10 (x5 tripod-like weights, search scale 2.0),
-# to reproduce numbers recorded then (tests/test_same_numbers.py).
+# The x5 tripod-like GP start (gp_initial_scale 5.0, search scale 2.0) on the 4 ms single-mesh physics: the
+# settings the golden training of tests/data/golden_walks_and_training.json was recorded with.
 search_scale: {gp: 2.0, th: 0.03, lh: 0.03, lua: 0.05}
 walk:
   policy: lsa

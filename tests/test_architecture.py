@@ -1,0 +1,104 @@
+"""The package's structure: no import cycles, commands only in hexdrake.commands, imports at module level.
+
+These read the source as text (ast), so they fail on the code as written, whatever is installed.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
+#: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
+RUNNABLE = {"walk", "train", "evaluate", "findings", "compare", "terrain", "hexapod"}
+#: Heavy optional dependencies a function may import on demand (the `bullet` and `ray` extras).
+ON_DEMAND = ("pybullet", "ray", "hexdrake.physics.bullet")
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in PACKAGE.rglob("*.py"):
+        parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        out[name] = path
+    return out
+
+
+def _imports(name: str, path: Path) -> list[tuple[str, bool, bool]]:
+    """(imported module, inside a function, under TYPE_CHECKING) for every import of the module."""
+    tree = ast.parse(path.read_text())
+    type_checking = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                     and "TYPE_CHECKING" in ast.unparse(node.test) for n in ast.walk(node)}
+    in_function = {id(n) for node in ast.walk(tree) if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                   for n in ast.walk(node) if n is not node}
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+                base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        out += [(t, id(node) in in_function, id(node) in type_checking) for t in targets]
+    return out
+
+
+def test_no_import_cycle_counting_imports_inside_functions():
+    modules = _modules()
+    graph = {name: {t for t, _, tc in _imports(name, path) if t in modules and t != name and not tc}
+             for name, path in modules.items()}
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycle = stack[stack.index(nxt):] + [nxt]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if nxt not in state:
+                visit(nxt)
+        stack.pop()
+        state[node] = 2
+
+    for name in sorted(graph):
+        if name not in state:
+            visit(name)
+    assert len(graph) > 40  # the walk saw the whole package
+
+
+def test_functions_import_only_optional_heavy_dependencies():
+    found = [(name, target) for name, path in _modules().items() for target, inside, tc in _imports(name, path)
+             if inside and not tc and not target.startswith(ON_DEMAND)]
+    assert not found, f"imports inside functions (move them to the module's top): {found}"
+
+
+def test_parsers_and_mains_live_in_the_commands_package():
+    outside = []
+    for name, path in _modules().items():
+        text = path.read_text()
+        tree = ast.parse(text)
+        defines_main = any(isinstance(n, ast.FunctionDef) and n.name == "main" for n in tree.body)
+        uses_argparse = any(t == "argparse" for t, _, _ in _imports(name, path))
+        if name.startswith("hexdrake.commands"):
+            continue
+        short = name.removeprefix("hexdrake.")
+        if short in RUNNABLE or name == "hexdrake.experiment.__main__":
+            assert "from hexdrake.commands." in text and not defines_main, f"{name} must only run its command"
+            continue
+        if defines_main or uses_argparse:
+            outside.append(name)
+    assert not outside, f"argparse or main() outside hexdrake.commands: {outside}"
+
+
+def test_every_command_module_has_a_main_and_its_runnable_name():
+    commands = {p.stem for p in (PACKAGE / "commands").glob("*.py")} - {"__init__", "cli"}
+    assert commands == RUNNABLE | {"experiment"}
+    for name in RUNNABLE:
+        assert (PACKAGE / f"{name}.py").is_file()
+    assert (PACKAGE / "experiment" / "__main__.py").is_file()
