@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from hexdrake.commands.terrain import main as terrain_main
 from hexdrake.world.heightmap import Heightmap
 from hexdrake.world.terrain import PRESET_NAMES, make_terrain
 
@@ -153,7 +154,7 @@ def test_unknown_preset_names_the_accepted_values():
         make_terrain("hills")
 
 
-def test_cli_writes_obj_and_points_and_exits_2_on_bad_input(tmp_path):
+def test_cli_writes_obj_and_points_and_exits_2_on_bad_input(tmp_path, capsys):
     out = tmp_path / "t.obj"
     pts = tmp_path / "t.npy"
     ok = subprocess.run([sys.executable, "-m", "hexdrake.terrain", "bumps", "--seed", "3", "--out", str(out),
@@ -164,9 +165,8 @@ def test_cli_writes_obj_and_points_and_exits_2_on_bad_input(tmp_path):
     loaded = trimesh.load(out, force="mesh")
     loaded.merge_vertices(merge_norm=True)
     assert loaded.is_watertight and loaded.is_winding_consistent
-    bad = subprocess.run([sys.executable, "-m", "hexdrake.terrain", "hills", "--out", str(out)],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "accepted values" in bad.stderr
-    bad = subprocess.run([sys.executable, "-m", "hexdrake.terrain", "flat", "--density", "0", "--out", str(out)],
-                         capture_output=True, text=True)
-    assert bad.returncode == 2 and "point_density" in bad.stderr
+    # The refusals in process: the same `main` the command above ran.
+    assert terrain_main(["hills", "--out", str(out)]) == 2
+    assert "accepted values" in capsys.readouterr().err
+    assert terrain_main(["flat", "--density", "0", "--out", str(out)]) == 2
+    assert "point_density" in capsys.readouterr().err

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from hexdrake.commands.walk import main as walk_main
 from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
 
@@ -139,10 +140,14 @@ def test_meshcat_binds_to_localhost():
     (["--speed", "-2"], "generator.speed: must be in (0, 5]"),
     (["--seconds", "abc"], "invalid float value"),
 ])
-def test_cli_bad_input_exits_2(args, message):
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", *args], capture_output=True, text=True)
-    assert run.returncode == 2
-    assert message in run.stderr
+def test_cli_bad_input_exits_2(args, message, capsys):
+    # In process: the same `main` the command runs (test_cli_json_and_record runs the command itself).
+    try:
+        code = walk_main(args)
+    except SystemExit as exc:  # argparse's own usage errors exit from inside the parser
+        code = exc.code
+    assert code == 2
+    assert message in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("yaml_text, message", [

@@ -17,6 +17,7 @@ from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
 from hexdrake.control.networks import NetworkConfig, policy_parameter_count
 from hexdrake.control.policies import POLICY_NAMES
 from hexdrake.experiment.compare import compare_engines
+from hexdrake.learning.config import check_trained_for
 from hexdrake.simulation.diagram import WalkConfig
 
 
@@ -42,8 +43,9 @@ def main(argv: list[str] | None = None) -> int:
         policy, _, path = item.partition("=")
         if policy not in POLICY_NAMES or not path:
             raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
-        given[policy] = load_parameters(path, policy=policy,
-                                        expected_size=policy_parameter_count(policy, NetworkConfig()))["theta"]
+        data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, NetworkConfig()))
+        check_trained_for(path, data["config"], WalkConfig(policy=policy, seconds=args.seconds))
+        given[policy] = data["theta"]
     check_output_dir(args.out, "--out")
     summary = compare_engines(args.policies, args.terrains, args.seeds, args.seconds, given,
                               args.transfer_generations, args.out,

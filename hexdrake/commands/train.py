@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         out: Path = args.out
         if not (out / "checkpoint.npz").exists():
             return fail(f"--resume: no checkpoint in {out}")
-        stored = stored_config(out)
+        stored = stored_config(out, args.workers)
         config = resolve_config(args, base=load_yaml(TrainConfig, args.config) if args.config else stored)
     else:
         config = resolve_config(args)

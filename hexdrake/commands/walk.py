@@ -28,6 +28,7 @@ from hexdrake.common.config import load_yaml
 from hexdrake.common.files import check_output_file, check_temporary_name, load_parameters
 from hexdrake.common.limits import check_seed
 from hexdrake.control.networks import policy_parameter_count
+from hexdrake.learning.config import check_trained_for
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.live import run_teleop
 from hexdrake.simulation.replay import run_episode
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             stored = load_parameters(args.params, policy=config.policy,
                                      expected_size=policy_parameter_count(config.policy, config.network))
+            check_trained_for(args.params, stored["config"], config)
         except ValueError as exc:
             return fail(f"--params: {exc}")
     theta = stored["theta"] if stored is not None else None
@@ -97,9 +99,12 @@ def main(argv: list[str] | None = None) -> int:
         keys = ", ".join(f"{key.removeprefix('Key')} {command}" for command, key in TELEOP_KEYS.items())
         print(f"teleoperation for {config.seconds:g} s of simulated time; keys: {keys}", file=sys.stderr)
         try:
-            run_teleop(config, meshcat, config.seconds, theta)
+            session = run_teleop(config, meshcat, config.seconds, theta)
         except KeyboardInterrupt:
             return interrupted()
+        dx, dy = session.displacement_xy
+        print(f"teleoperation ended after {session.wall_seconds:.1f} s: moved ({dx:+.3f}, {dy:+.3f}) m, yaw "
+              f"{session.yaw_change:+.3f} rad; commands {' -> '.join(session.commands)}", flush=True)
         return 0
     try:
         result = run_episode(config, theta, args.noise_seed, meshcat, args.record)

@@ -27,7 +27,8 @@ from typing import Any, TypeVar
 
 import yaml
 
-from hexdrake.common.limits import MAX_YAML_BYTES, MAX_YAML_NODES
+from hexdrake.common.files import read_bounded
+from hexdrake.common.limits import MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
 
 T = TypeVar("T")
 
@@ -85,6 +86,9 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected a mapping, got {value!r}")
         return dict(value)
     if tp is float:
+        if isinstance(value, str) and _looks_like_exponent_number(value):
+            raise ConfigError(f"{where}: {value!r} is read by YAML as text, not a number; write it with a decimal "
+                              f"point ({_with_decimal_point(value)})")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
         return float(value)
@@ -101,6 +105,21 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected a string, got {value!r}")
         return value
     return value
+
+
+def _looks_like_exponent_number(text: str) -> bool:
+    """Whether `text` is a number in exponent notation without a decimal point (`1e-3`), which YAML 1.1 reads as
+    a string."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return "e" in text.lower() and "." not in text
+
+
+def _with_decimal_point(text: str) -> str:
+    mantissa, _, exponent = text.lower().partition("e")
+    return f"{mantissa}.0e{exponent}"
 
 
 def _tagged_union(args: tuple) -> str | None:
@@ -176,13 +195,59 @@ def _expanded_size(node: yaml.Node, memo: dict[int, int]) -> int:
     return memo[key]
 
 
+class _CheckingLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a mapping with the same key twice (YAML would keep the last silently)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, int] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)  # type: ignore[arg-type]
+            if key in seen:
+                raise ConfigError(f"line {key_node.start_mark.line + 1}: the key {key!r} is given twice (first on "
+                                  f"line {seen[key]}); give each setting once")
+            seen[key] = key_node.start_mark.line + 1
+        return super().construct_mapping(node, deep=deep)
+
+
+def _depth(node: yaml.Node) -> int:
+    """How deeply collections nest in the document (iterative: any depth is measured without recursion)."""
+    deepest, stack, seen = 0, [(node, 1)], set()
+    while stack:
+        current, depth = stack.pop()
+        if id(current) in seen:
+            continue
+        seen.add(id(current))
+        deepest = max(deepest, depth)
+        if isinstance(current, yaml.SequenceNode):
+            stack.extend((child, depth + 1) for child in current.value)
+        elif isinstance(current, yaml.MappingNode):
+            stack.extend((child, depth + 1) for pair in current.value for child in pair)
+    return deepest
+
+
+def yaml_error_message(exc: yaml.YAMLError) -> str:
+    """One line: where in the document (line, column) and what is wrong."""
+    if isinstance(exc, yaml.MarkedYAMLError) and exc.problem_mark is not None:
+        mark = exc.problem_mark
+        context = f" ({exc.context})" if exc.context else ""
+        return f"line {mark.line + 1}, column {mark.column + 1}: {exc.problem}{context}"
+    return str(exc).splitlines()[0]
+
+
 def parse_yaml(text: str) -> Any:
-    """Safe YAML parsing that refuses documents whose aliases expand beyond MAX_YAML_NODES nodes."""
-    loader = yaml.SafeLoader(text)
+    """Safe YAML parsing that refuses documents nesting deeper than MAX_YAML_DEPTH, whose aliases expand
+    beyond MAX_YAML_NODES nodes, or with a key given twice in one mapping."""
+    loader = _CheckingLoader(text)
     try:
-        node = loader.get_single_node()
+        try:
+            node = loader.get_single_node()
+        except RecursionError as exc:
+            raise ConfigError(f"the document nests collections deeper than {MAX_YAML_DEPTH} levels") from exc
         if node is None:
             return None
+        depth = _depth(node)
+        if depth > MAX_YAML_DEPTH:
+            raise ConfigError(f"the document nests collections {depth} levels deep; at most {MAX_YAML_DEPTH}")
         size = _expanded_size(node, {})
         if size > MAX_YAML_NODES:
             raise ConfigError(f"the document expands to {size:.3g} values through its aliases (*name); "
@@ -193,15 +258,18 @@ def parse_yaml(text: str) -> Any:
 
 
 def load_yaml(cls: type[T], path: str | Path) -> T:
-    """Loads a dataclass from a YAML file (missing fields take their defaults)."""
+    """Loads a dataclass from a YAML file (missing fields take their defaults).
+
+    Only a regular file of at most MAX_YAML_BYTES is read (a device, FIFO or directory is refused before any
+    read); every error names the file, and a parse error its line and column.
+    """
     path = Path(path)
     try:
-        size = path.stat().st_size
-        if size > MAX_YAML_BYTES:
-            raise ConfigError(f"config file {path}: {size} bytes; at most {MAX_YAML_BYTES} are read")
-        text = path.read_text()
-    except OSError as exc:
-        raise ConfigError(f"config file {path}: {exc.strerror or exc}") from exc
+        raw = read_bounded(path, "config file", MAX_YAML_BYTES)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+    try:
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"config file {path}: not UTF-8 text") from exc
     try:
@@ -209,7 +277,7 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
     except ConfigError as exc:
         raise ConfigError(f"config file {path}: {exc}") from exc
     except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {path}: malformed YAML: {exc}") from exc
+        raise ConfigError(f"config file {path}: malformed YAML at {yaml_error_message(exc)}") from exc
     if data is None:
         data = {}
     return load_dataclass(cls, data, where=path.name)

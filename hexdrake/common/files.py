@@ -18,7 +18,9 @@ import contextlib
 import math
 import os
 import secrets
+import stat
 import tempfile
+import tokenize
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -110,6 +112,37 @@ class ArraySpec:
     required: bool = True
 
 
+def check_regular_file(path: str | Path, what: str) -> os.stat_result:
+    """Refuses, before anything is opened for reading, a path that is missing, a directory, or not a regular file
+    (a device such as /dev/zero, a FIFO, a socket: reading those could block or never end)."""
+    path = Path(path)
+    try:
+        info = os.stat(path)
+    except FileNotFoundError as exc:
+        raise ValueError(f"{what} {path}: no such file") from exc
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from exc
+    if stat.S_ISDIR(info.st_mode):
+        raise ValueError(f"{what} {path}: is a directory; give a file")
+    if not stat.S_ISREG(info.st_mode):
+        raise ValueError(f"{what} {path}: not a regular file (a device, FIFO or socket); give a file")
+    return info
+
+
+def read_bounded(path: str | Path, what: str, limit: int) -> bytes:
+    """The bytes of a regular file of at most `limit` bytes (ValueError naming the file otherwise); reads at most
+    limit + 1 bytes whatever the file claims its size is."""
+    check_regular_file(path, what)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as exc:
+        raise ValueError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from exc
+    if len(data) > limit:
+        raise ValueError(f"{what} {path}: more than {limit} bytes; at most {limit} are read")
+    return data
+
+
 def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[str, np.ndarray]:
     """Reads the members `spec` names from an .npz file, checking each header before loading any data.
 
@@ -118,12 +151,16 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
     dtype or dimension, or more than MAX_FILE_ELEMENTS elements.
     """
     path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"{path}: is a directory, not a {what}")
+    if not path.exists():
+        raise ValueError(f"{path}: no such {what}")
+    if not stat.S_ISREG(os.stat(path).st_mode):
+        raise ValueError(f"{path}: not a regular file (a device, FIFO or socket), not a {what}")
     try:
         archive = zipfile.ZipFile(path)
     except FileNotFoundError as exc:
         raise ValueError(f"{path}: no such {what}") from exc
-    except IsADirectoryError as exc:
-        raise ValueError(f"{path}: is a directory, not a {what}") from exc
     except zipfile.BadZipFile as exc:
         raise ValueError(f"{path}: not a {what} (not an .npz archive, or truncated)") from exc
     except OSError as exc:
@@ -161,6 +198,8 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
                     out[key] = np.lib.format.read_array(f, allow_pickle=False)
             except (zipfile.BadZipFile, EOFError, OSError) as exc:
                 raise ValueError(f"{path}: '{key}' is truncated or corrupt ({exc})") from exc
+            except (tokenize.TokenError, SyntaxError) as exc:  # numpy parses the .npy header as a Python literal
+                raise ValueError(f"{path}: '{key}' has a corrupt .npy header") from exc
             except ValueError as exc:
                 if str(exc).startswith(str(path)):
                     raise

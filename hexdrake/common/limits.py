@@ -34,6 +34,8 @@ MAX_HIDDEN_WIDTH = 4096
 #: YAML config files: bytes, and values once aliases are expanded (a YAML "billion laughs" expands to billions).
 MAX_YAML_BYTES = 1_000_000
 MAX_YAML_NODES = 100_000
+#: Levels of nested mappings and lists a YAML document may have (configs nest four or five).
+MAX_YAML_DEPTH = 64
 
 
 def _is_number(value: Any) -> bool:

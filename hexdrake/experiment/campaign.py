@@ -206,7 +206,7 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
         return 0.0
     t0 = time.perf_counter()
     if (run_dir / "checkpoint.npz").is_file():
-        train_run(dataclasses.replace(stored_config(run_dir), workers=workers), run_dir, resume=True, compare=False,
+        train_run(stored_config(run_dir, workers), run_dir, resume=True, compare=False,
                   progress=progress)
     else:
         train_run(config, run_dir, compare=False, progress=progress)

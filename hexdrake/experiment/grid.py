@@ -22,12 +22,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hexdrake.common.config import ConfigError, load_dataclass, parse_yaml
 from hexdrake.common.files import load_parameters
 from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
-from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.config import check_trained_for
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -116,7 +115,6 @@ class PolicyParameters:
 def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str], PolicyParameters]:
     """Every parameter file the grid needs, read and checked (raises ValueError naming the file and problem)."""
     out: dict[tuple[str, str], PolicyParameters] = {}
-    robot = WalkConfig().robot
     for policy in config.policies:
         for terrain in config.terrains:
             if not policy_spec(policy).networks:
@@ -129,17 +127,7 @@ def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str], Poli
                                  f"python -m hexdrake.train, or leave {policy!r} out of --policies)")
             walk = config.walk(policy, terrain)
             data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
-            if data["config"]:
-                try:
-                    trained = load_dataclass(TrainConfig, parse_yaml(data["config"]), f"{path}: config")
-                except (ConfigError, ValueError) as exc:
-                    raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc
-                if trained.walk.robot != robot:
-                    raise ValueError(f"{path}: trained for another robot (its HexapodParams differ from the "
-                                     "default robot this evaluation uses)")
-                if uses_generator(policy) and trained.walk.generator.speed != config.speed:
-                    raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not "
-                                     f"the requested --speed {config.speed:g}")
+            check_trained_for(path, data["config"], walk, terrain=terrain)
             out[policy, terrain] = PolicyParameters(data["theta"], str(path),
                                                     hashlib.sha256(path.read_bytes()).hexdigest()[:16])
     return out

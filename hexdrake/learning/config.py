@@ -7,7 +7,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
+from hexdrake.common.config import ConfigError, load_dataclass, parse_yaml
 from hexdrake.common.limits import (
     MAX_EVALS,
     MAX_GENERATIONS,
@@ -18,7 +20,7 @@ from hexdrake.common.limits import (
     check_seed,
     check_seeds,
 )
-from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.control.policies import POLICY_NAMES, policy_spec
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.ray_runner import parse_ray_address
@@ -101,3 +103,32 @@ class TrainConfig:
     def make_runner(self, walk: WalkConfig | None = None) -> Runner:
         """The episode runner these settings ask for (for `walk`, default: the training walk)."""
         return make_runner(self.walk if walk is None else walk, self.workers, self.backend, self.ray_address)
+
+
+def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
+    """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's)."""
+    try:
+        data = parse_yaml(stored_yaml)
+        if not isinstance(data, dict):
+            raise ConfigError("expected a mapping of TrainConfig's fields")
+        data["workers"] = 1
+        return load_dataclass(TrainConfig, data, f"{path}: config")
+    except (ConfigError, ValueError) as exc:
+        raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc
+
+
+def check_trained_for(path: str | Path, stored_yaml: str, walk: WalkConfig, terrain: str | None = None) -> None:
+    """The one rule for a parameter file: its stored training config is the truth. Refuses (ValueError naming the
+    file and the setting) parameters trained for another robot, or -- for a policy with the movement generator --
+    at another generator speed; with `terrain`, also parameters trained on another terrain (a grid cell's file).
+    A file without a stored config (written by hand) is taken as it is."""
+    if not stored_yaml:
+        return
+    trained = trained_config(path, stored_yaml)
+    if trained.walk.robot != walk.robot:
+        raise ValueError(f"{path}: trained for another robot (its HexapodParams differ from this walk's)")
+    if policy_spec(walk.policy).structured and trained.walk.generator.speed != walk.generator.speed:
+        raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not the requested "
+                         f"--speed {walk.generator.speed:g}")
+    if terrain is not None and trained.walk.terrain != terrain:
+        raise ValueError(f"{path}: trained on {trained.walk.terrain!r}, not {terrain!r} as its name says")

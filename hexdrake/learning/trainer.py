@@ -111,12 +111,19 @@ class Trainer:
             self.history_loss.append(losses[g])
             self.history_episodes.append(episodes[g])
             self.rows.append(self._row(g, -losses[g], episodes[g]))
+        if len(zs):
+            # The checkpoint is the truth: a run killed between writing it and the files derived from it
+            # (best.npz, log.csv, episodes.csv) gets those rewritten from it here.
+            self._save_derived()
         return len(zs)
 
     def _save(self) -> None:
         self.run_dir.save_checkpoint(Checkpoint(np.array(self.history_z), np.array(self.history_loss),
                                                 self.result_yaml, self.best_reward, self.best_theta,
                                                 np.array(self.history_episodes)))
+        self._save_derived()
+
+    def _save_derived(self) -> None:
         save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
                         self.best_reward)
         buffer = io.StringIO()

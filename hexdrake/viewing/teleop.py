@@ -12,6 +12,10 @@ speeds are its `speed` setting).
   discrete state       [current command index (into COMMAND_NAMES), scale,
                         click count of each button (7)]
 
+Every value read from the page is checked: a slider value that is not a finite
+number in [0, 1], or a click count that is not finite or went down, is ignored
+(the last good value stays), so a malformed message cannot stop the session.
+
 `hexdrake.simulation.live.run_teleop` drives a walking diagram live in real time
 from these controls (`python -m hexdrake.walk --meshcat --teleop`).
 """
@@ -58,10 +62,14 @@ class MeshcatTeleop(LeafSystem):
     def _poll(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state).value().copy()
         counts = np.array([self.meshcat.GetButtonClicks(name) for name in self._buttons], dtype=float)
+        # Values come from a web page: a count that is not a finite number at least the last one is ignored.
+        counts = np.where(np.isfinite(counts) & (counts >= x[2:]), counts, x[2:])
         rose = np.nonzero(counts > x[2:])[0]
         if len(rose):
             x[0] = float(rose[-1])
-        x[1] = float(np.clip(self.meshcat.GetSliderValue(SCALE_SLIDER), 0.0, 1.0))
+        scale = float(self.meshcat.GetSliderValue(SCALE_SLIDER))
+        if np.isfinite(scale) and 0.0 <= scale <= 1.0:  # anything else from the page keeps the last scale
+            x[1] = scale
         x[2:] = counts
         discrete_state.get_mutable_vector(self._state).SetFromVector(x)
 
