@@ -273,7 +273,7 @@ def test_a_second_trainer_is_refused_while_the_first_holds_the_directory(finishe
     holder.lock()
     try:
         refused(train.main, ["--resume", "--out", str(run), "--generations", "2", "--no-compare"], tmp_path,
-                capsys, "another training or campaign is running in this directory")
+                capsys, "is running in this directory (it holds the")
     finally:
         holder.unlock()
 

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -56,14 +58,31 @@ def interrupted(resume_command: str | None = None) -> int:
     return INTERRUPTED
 
 
-def exits_2_on_bad_input(main: Callable[..., int]) -> Callable[..., int]:
-    """Wraps a CLI `main` so a ConfigError/ValueError raised while it checks input becomes `fail(...)`."""
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def command_main(main: Callable[..., int]) -> Callable[..., int]:
+    """Wraps a command's `main`: a ConfigError/ValueError raised while it checks input, or an OSError from a file it
+    cannot write, becomes `fail(...)` (exit 2),
+    and Ctrl-C or SIGTERM ends it with `interrupted` (exit 130) instead of a traceback. Commands that can say how
+    to resume catch KeyboardInterrupt themselves first."""
 
     def wrapped(*args, **kwargs) -> int:
+        in_main_thread = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _interrupt) if in_main_thread else None
         try:
             return main(*args, **kwargs)
         except (ConfigError, ValueError) as exc:
             return fail(str(exc))
+        except OSError as exc:  # a file that cannot be written (a full disk, a read-only place): say which
+            where = f"{exc.filename}: " if exc.filename else ""
+            return fail(f"{where}{exc.strerror or exc}")
+        except KeyboardInterrupt:
+            return interrupted()
+        finally:
+            if in_main_thread:
+                signal.signal(signal.SIGTERM, previous)
 
     wrapped.__doc__ = main.__doc__
     wrapped.__name__ = main.__name__

@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, path_argument
+from hexdrake.commands.cli import CliParser, command_main, path_argument
 from hexdrake.common.files import check_output_dir, load_parameters
 from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
 from hexdrake.control.networks import NetworkConfig, policy_parameter_count
@@ -21,7 +21,7 @@ from hexdrake.learning.config import check_trained_for
 from hexdrake.simulation.diagram import WalkConfig
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     parser = CliParser(prog="python -m hexdrake.compare", description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])

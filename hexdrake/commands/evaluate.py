@@ -14,7 +14,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, path_argument
+from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir
 from hexdrake.control.policies import POLICY_NAMES
 from hexdrake.experiment.evaluation import evaluate
@@ -49,7 +49,7 @@ def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
     return EvaluationConfig(**changes)
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     config = config_from_args(args)

@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, interrupted, path_argument
+from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
 from hexdrake.common.config import load_yaml
 from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign
 from hexdrake.world.terrain import PRESET_NAMES
@@ -32,7 +32,7 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     if args.budget not in ("small", "full"):

@@ -11,8 +11,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from hexdrake.commands.cli import CliParser, exits_2_on_bad_input, fail, path_argument
+from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
+from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
 from hexdrake.experiment.findings import write_findings
+from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings
 
 
@@ -28,20 +30,29 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     for directory in [args.evaluation] + ([args.slow] if args.slow else []):
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
+    # Every input and output is checked before anything is written or copied.
+    for directory in [args.evaluation] + ([args.slow] if args.slow else []):
+        read_results_csv(directory / "results.csv")
+    check_output_file(args.out, "--out", suffix=".md")
+    for flag, directory in (("--figures", args.figures), ("--replays", args.replays)):
+        if directory is not None:
+            check_output_dir(directory, flag)
+    if args.discussion is not None:
+        check_regular_file(args.discussion, "--discussion")
     timings = None
     if args.timings is not None:
+        check_regular_file(args.timings, "--timings")
         timings = read_timings(args.timings)
     report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures,
                             args.replays, args.timings)
     print(f"report -> {report}")
     return 0
-
 
 
 if __name__ == "__main__":

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import sys
 
-from hexdrake.commands.cli import CliParser, fail, path_argument
+from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import atomic_write_text, check_output_file
 from hexdrake.robot.hexapod import HexapodParams
 
 
+@command_main
 def main(argv: list[str] | None = None) -> int:
     """Writes the default robot's URDF: `python -m hexdrake.hexapod [PATH]` (stdout without PATH)."""
     parser = CliParser(prog="python -m hexdrake.hexapod", description=main.__doc__)

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from hexdrake.commands.cli import CliParser, fail, path_argument
+from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import atomic_writer, check_output_file
 from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
 
@@ -23,6 +23,7 @@ def make_parser() -> CliParser:
     return parser
 
 
+@command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     overrides = {}

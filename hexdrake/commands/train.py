@@ -29,7 +29,7 @@ from pathlib import Path
 from hexdrake.commands.cli import (
     CliParser,
     apply_walk_arguments,
-    exits_2_on_bad_input,
+    command_main,
     fail,
     interrupted,
     path_argument,
@@ -77,7 +77,7 @@ def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) ->
     return dataclasses.replace(base, **changes)
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)

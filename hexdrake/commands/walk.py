@@ -19,7 +19,7 @@ from hexdrake.commands.cli import (
     CliParser,
     add_walk_arguments,
     apply_walk_arguments,
-    exits_2_on_bad_input,
+    command_main,
     fail,
     interrupted,
     path_argument,
@@ -59,7 +59,7 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
     return apply_walk_arguments(config, args)
 
 
-@exits_2_on_bad_input
+@command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     config = resolve_config(args)

@@ -29,7 +29,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from hexdrake.common.limits import MAX_FILE_ELEMENTS
+from hexdrake.common.limits import MAX_FILE_ELEMENTS, MAX_PARAMETER_MAGNITUDE
 
 
 class FileWriteError(ValueError):
@@ -224,6 +224,9 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
     reward = float(data["reward"]) if "reward" in data else float("nan")
     if not np.all(np.isfinite(theta)):
         raise ValueError(f"{path}: theta contains NaN or inf")
+    if theta.size and np.max(np.abs(theta)) > MAX_PARAMETER_MAGNITUDE:
+        raise ValueError(f"{path}: theta holds {np.max(np.abs(theta)):.3g}; network weights of a trained policy stay "
+                         f"within +-{MAX_PARAMETER_MAGNITUDE:g} (their products would overflow)")
     if policy is not None and stored_policy != policy:
         raise ValueError(f"{path}: parameters are for policy {stored_policy!r}, not {policy!r}")
     if expected_size is not None and theta.size != expected_size:
@@ -237,6 +240,7 @@ def check_output_file(path: str | Path, what: str, suffix: str | None = None) ->
     """Refuses, before any work, an output file that cannot be written: a directory, a missing or
     unwritable parent directory, or the wrong suffix."""
     path = Path(path)
+    check_path_length(path, what)
     if suffix is not None and path.suffix.lower() != suffix:
         raise ValueError(f"{what}: expected a {suffix} path, got {path}")
     if path.is_dir():
@@ -251,6 +255,7 @@ def check_output_file(path: str | Path, what: str, suffix: str | None = None) ->
 def check_output_dir(path: str | Path, what: str) -> Path:
     """Refuses a run directory that is a file, or whose nearest existing ancestor is not a writable directory."""
     path = Path(path)
+    check_path_length(path, what)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{what}: {path} exists and is not a directory")
     existing = path
@@ -260,6 +265,15 @@ def check_output_dir(path: str | Path, what: str) -> Path:
         raise ValueError(f"{what}: {existing} is not a directory")
     _probe_writable(existing, what)
     return path
+
+
+def check_path_length(path: Path, what: str) -> None:
+    """Refuses a path with a component longer than the file system takes (NAME_MAX bytes, less what the
+    atomic-write temporaries add to the files written inside it)."""
+    for part in path.parts:
+        if len(part.encode()) > NAME_MAX:
+            raise ValueError(f"{what}: the name {part[:40]}... is {len(part.encode())} bytes; a file or directory "
+                             f"name takes at most {NAME_MAX}")
 
 
 def _probe_writable(directory: Path, what: str) -> None:

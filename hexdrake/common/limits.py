@@ -18,12 +18,18 @@ SEED_LIMIT = 2**32
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 #: Longest episode, s of simulated time.
 MAX_EPISODE_SECONDS = 600.0
+#: Physics steps one episode may take (seconds / step): 600 s at 0.6 ms; the presets take 300-120,000.
+MAX_PLANT_STEPS = 1_000_000
+#: Height the stairs may climb in all (step_count x step_height, m).
+MAX_STAIRS_RISE = 10.0
 #: Terrain: area (m^2), mesh cells, and perception points.
 MAX_TERRAIN_AREA = 100.0
-MAX_TERRAIN_CELLS = 2_000_000
+MAX_TERRAIN_CELLS = 300_000
 MAX_TERRAIN_POINTS = 2_000_000
 #: Elements of one array in a parameter or checkpoint file (checked from the header, before loading).
 MAX_FILE_ELEMENTS = 20_000_000
+#: Largest |value| of a parameter vector read from a file (trained weights are O(1); 1e308 overflows).
+MAX_PARAMETER_MAGNITUDE = 1.0e6
 #: Search loops.
 MAX_GENERATIONS = 100_000
 MAX_POPULATION = 10_000
@@ -77,7 +83,11 @@ def check_seeds(where: str, values: Any, minimum: int = 1) -> list[int]:
     """A list of at least `minimum` and at most MAX_SEEDS seeds."""
     if not isinstance(values, (list, tuple)) or not minimum <= len(values) <= MAX_SEEDS:
         raise ValueError(f"{where}: expected a list of {minimum} to {MAX_SEEDS} seeds, got {values!r}")
-    return [check_seed(f"{where}[{k}]", v) for k, v in enumerate(values)]
+    seeds = [check_seed(f"{where}[{k}]", v) for k, v in enumerate(values)]
+    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
+    if repeated:
+        raise ValueError(f"{where}: seed(s) {repeated} given more than once; each seed is one terrain, list it once")
+    return seeds
 
 
 def check_vector(where: str, values: Any, size: int, low: float | None = None, high: float | None = None) -> list:

@@ -86,6 +86,10 @@ def write_tables(summary: dict, config: EvaluationConfig, path: Path) -> None:
 
 
 # ---------------------------------------------------------------- plots
+#: Every plot `write_plots` may write (which of them depends on the grid).
+PLOT_NAMES: tuple[str, ...] = ("bars.png", "speed.png", "training.png")
+
+
 def _figure_bytes(fig: Figure) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110, bbox_inches="tight", metadata={"Software": None})

@@ -15,10 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.files import atomic_write_text
+from hexdrake.common.files import atomic_write_text, read_bounded
 from hexdrake.experiment.statistics import METRICS, Summary, seed_scores
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.diagram import WalkConfig
+
+#: The largest results.csv read (a full campaign's grid is about 0.3 MB).
+MAX_RESULTS_BYTES = 100_000_000
 
 RESULT_COLUMNS = ("group", "policy", "terrain", "speed", "terrain_seed", "noise_seed", "seconds", "physics",
                   "params", "params_sha256", "D", "S_d", "P_d", "distance", "fell", "termination", "error",
@@ -36,16 +39,24 @@ def write_results_csv(rows: list[dict], path: Path) -> None:
 
 
 def read_results_csv(path: Path) -> list[dict]:
-    """The rows of a results.csv, numbers as numbers."""
+    """The rows of a results.csv, numbers as numbers; ValueError naming the file, the line and the column of
+    anything that is not a grid's results (a missing column, no episodes, a value that is not a number)."""
     numeric = {"speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"}
     integer = {"terrain_seed", "noise_seed", "fell"}
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    for row in rows:
-        for k in numeric:
-            row[k] = float(row[k])
-        for k in integer:
-            row[k] = int(row[k])
+    text = read_bounded(path, "results", MAX_RESULTS_BYTES).decode("utf-8", errors="replace")
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in RESULT_COLUMNS if c not in (reader.fieldnames or [])]
+    if missing:
+        raise ValueError(f"{path}: not a results.csv of python -m hexdrake.evaluate (missing column(s) {missing})")
+    rows = list(reader)
+    if not rows:
+        raise ValueError(f"{path}: no episodes (only a header); run python -m hexdrake.evaluate to fill it")
+    for line, row in enumerate(rows, 2):
+        for k in numeric | integer:
+            try:
+                row[k] = int(row[k]) if k in integer else float(row[k])
+            except (TypeError, ValueError):
+                raise ValueError(f"{path}, line {line}: column {k!r} holds {row[k]!r}, not a number") from None
     return rows
 
 

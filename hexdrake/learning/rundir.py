@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import fcntl
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +26,7 @@ import numpy as np
 
 from hexdrake.common.config import ConfigError, dump_yaml, to_plain
 from hexdrake.common.files import ArraySpec, atomic_savez, read_npz
+from hexdrake.common.locks import DirectoryBusy, DirectoryLock
 
 #: TrainConfig fields a resume may change: where episodes run, and how many generations (a run can be extended;
 #: the generations already done do not depend on the total).
@@ -74,7 +73,7 @@ class RunDirectory:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self._lock_fd: int | None = None
+        self._lock = DirectoryLock(self.path)
 
     @property
     def checkpoint_path(self) -> Path:
@@ -87,21 +86,13 @@ class RunDirectory:
     # ----------------------------------------------------------------- lock
     def lock(self) -> None:
         """Takes the directory's exclusive lock; ConfigError if another process holds it."""
-        fd = os.open(self.path, os.O_RDONLY | os.O_DIRECTORY)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError as exc:
-            os.close(fd)
-            raise ConfigError(f"{self.path}: another training or campaign is running in this directory (it "
-                              "holds the directory's lock); wait for it or choose another --out") from exc
-        self._lock_fd = fd
+            self._lock.lock()
+        except DirectoryBusy as exc:
+            raise ConfigError(str(exc)) from exc
 
     def unlock(self) -> None:
-        if self._lock_fd is not None:
-            with contextlib.suppress(OSError):
-                fcntl.flock(self._lock_fd, fcntl.LOCK_UN)
-                os.close(self._lock_fd)
-            self._lock_fd = None
+        self._lock.unlock()
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[RunDirectory]:

@@ -97,7 +97,11 @@ class DrakePhysicsConfig:
 
     def time_step_for(self, terrain: Terrain) -> float:
         """The plant step on `terrain`: its preset's entry of `terrain_time_steps` if smaller, else `time_step`."""
-        return min(self.time_step, self.terrain_time_steps.get(terrain.name, self.time_step))
+        return self.time_step_for_preset(terrain.name)
+
+    def time_step_for_preset(self, name: str) -> float:
+        """The plant step on preset `name` (see `time_step_for`)."""
+        return min(self.time_step, self.terrain_time_steps.get(name, self.time_step))
 
     def plant_config(self, time_step: float | None = None) -> MultibodyPlantConfig:
         """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`)."""

@@ -37,7 +37,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, OutputPort, System
 from pydrake.systems.primitives import PassThrough
 
-from hexdrake.common.limits import MAX_EPISODE_SECONDS, check_number, check_seed, check_vector
+from hexdrake.common.limits import MAX_EPISODE_SECONDS, MAX_PLANT_STEPS, check_number, check_seed, check_vector
 from hexdrake.contract.commands import COMMANDS
 from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS
 from hexdrake.control.generator import MovementGenerator
@@ -103,6 +103,12 @@ class WalkConfig:
             raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
                              f"{self.terrain_overrides!r}")
         terrain_params(self.terrain, self.seed, self.terrain_overrides)  # types and ranges, before any mesh
+        step = (self.physics.time_step_for_preset(self.terrain) if isinstance(self.physics, DrakePhysicsConfig)
+                else self.physics.time_step)
+        steps = self.seconds / step
+        if steps > MAX_PLANT_STEPS:
+            raise ValueError(f"physics.time_step: {step:g} s over a {self.seconds:g} s episode is {steps:.3g} "
+                             f"physics steps; at most {MAX_PLANT_STEPS:g} (a larger time_step or fewer seconds)")
 
     def command_vector(self) -> np.ndarray:
         return np.asarray(self.direction if self.direction is not None else COMMANDS[self.command], dtype=float)

@@ -23,6 +23,7 @@ import logging
 import multiprocessing
 import multiprocessing.connection as mp_connection
 import os
+import signal
 import threading
 import time
 from collections.abc import Sequence
@@ -73,16 +74,20 @@ class SerialRunner(ClosingRunner):
 
 
 def _worker_main(connection, walk: WalkConfig) -> None:
-    """A pool worker: build the cache once, then run tasks from the pipe until told to stop."""
+    """A pool worker: build the cache once, then run tasks from the pipe until told to stop.
+
+    Ctrl-C reaches every process of the terminal's group: the trainer handles it and closes its workers, so a
+    worker ignores it; a trainer that is gone (its pipe broken) ends the worker quietly."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _init_worker(walk)
     while True:
         try:
             task = connection.recv()
-        except EOFError:
+            if task is None:
+                return
+            connection.send(_run_in_worker(task))
+        except (EOFError, BrokenPipeError, ConnectionResetError):
             return
-        if task is None:
-            return
-        connection.send(_run_in_worker(task))
 
 
 class PoolRunner(ClosingRunner):

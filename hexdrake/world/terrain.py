@@ -43,6 +43,7 @@ import trimesh
 from hexdrake.common.config import load_dataclass
 from hexdrake.common.files import atomic_write_text
 from hexdrake.common.limits import (
+    MAX_STAIRS_RISE,
     MAX_TERRAIN_AREA,
     MAX_TERRAIN_CELLS,
     MAX_TERRAIN_POINTS,
@@ -113,7 +114,17 @@ class TerrainParams:
         check_number("TerrainParams.slope", self.slope, -45.0, 45.0, low_open=True, high_open=True)
         check_number("TerrainParams.step_start", self.step_start, -100.0, 100.0)
         check_int("TerrainParams.step_count", self.step_count, 0, 1000)
+        if self.kind == "stairs" and self.step_count * self.step_height > MAX_STAIRS_RISE:
+            raise ValueError(f"TerrainParams.step_count: {self.step_count} steps of {self.step_height:g} m rise "
+                             f"{self.step_count * self.step_height:g} m; at most {MAX_STAIRS_RISE:g} m in all (fewer "
+                             "or lower steps)")
         check_seed("TerrainParams.seed", self.seed)
+        px, py = self.position
+        if not (px - length / 2 <= -START_CLEARANCE and px + length / 2 >= START_CLEARANCE
+                and py - width / 2 <= -START_CLEARANCE and py + width / 2 >= START_CLEARANCE):
+            raise ValueError(f"TerrainParams.size/position: the terrain {self.size} m centred at {self.position} "
+                             f"does not hold the robot's start (the origin, +-{START_CLEARANCE:g} m); the robot "
+                             "would stand off the terrain")
         if min(length, width) < 4 * self.cell_size:
             raise ValueError(f"TerrainParams.cell_size: {self.cell_size} m is too coarse for size {self.size}")
         area = length * width
@@ -127,6 +138,10 @@ class TerrainParams:
         if points > MAX_TERRAIN_POINTS:
             raise ValueError(f"TerrainParams.point_density: {self.point_density:g} points/m^2 gives {points:.3g} "
                              f"points on {area:g} m^2; at most {MAX_TERRAIN_POINTS:g}")
+
+
+#: m around the origin, where the robot stands at the start, that every terrain must cover.
+START_CLEARANCE = 0.35
 
 
 def preset(name: str) -> TerrainParams:
@@ -292,6 +307,10 @@ class Terrain:
         tri = self.surface.triangles
         areas = self.surface.area_faces
         count = max(int(round(density * areas.sum())), 1)
+        if count > MAX_TERRAIN_POINTS:  # walls and risers count: the surface is larger than the footprint
+            raise ValueError(f"point_density: {density:g} points/m^2 on this surface of {areas.sum():.3g} m^2 "
+                             f"(walls included) gives {count:.3g} points; at most {MAX_TERRAIN_POINTS:g} (a lower "
+                             "point_density, or fewer or lower steps)")
         face = rng.choice(len(tri), size=count, p=areas / areas.sum())
         r1, r2 = rng.random(count), rng.random(count)
         flip = r1 + r2 > 1
