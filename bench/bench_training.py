@@ -43,13 +43,12 @@ def throughput(config: WalkConfig, candidates: int) -> tuple[float, float, float
     one = serial.map(tasks)
     t_one = time.perf_counter() - t0
     t0 = time.perf_counter()
-    pool = PoolRunner(config, 2)
-    pool.map([Task(theta0, 0, 0)] * 2)  # spawn and build in both workers
-    t_start = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    two = pool.map(tasks)
-    t_two = time.perf_counter() - t0
-    pool.close()
+    with PoolRunner(config, 2) as pool:
+        pool.map([Task(theta0, 0, 0)] * 2)  # spawn and build in both workers
+        t_start = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        two = pool.map(tasks)
+        t_two = time.perf_counter() - t0
     same = all(np.array_equal(a.sums, b.sums) for a, b in zip(one, two))
     return len(tasks) / t_one * 60, len(tasks) / t_two * 60, t_start, same
 

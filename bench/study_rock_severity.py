@@ -52,11 +52,10 @@ def main(argv: list[str] | None = None) -> int:
     parameters = load_grid_parameters(config)
     seeds = config.terrain_seeds()
     samples = planned_samples(config.seconds, config.walk("sa", "rocks").generator.period)
-    runner = make_runner(config.walk(args.policies[0], "rocks"), config.workers)
-    t0 = time.perf_counter()
-    distance: dict[tuple[str, float], np.ndarray] = {}
-    falls: dict[tuple[str, float], float] = {}
-    try:
+    with make_runner(config.walk(args.policies[0], "rocks"), config.workers) as runner:
+        t0 = time.perf_counter()
+        distance: dict[tuple[str, float], np.ndarray] = {}
+        falls: dict[tuple[str, float], float] = {}
         for scale in args.scales:
             for policy in args.policies:
                 walk = dataclasses.replace(config.walk(policy, "rocks"), terrain_overrides=rough_rocks(scale))
@@ -69,8 +68,6 @@ def main(argv: list[str] | None = None) -> int:
                                                     for r in results])
                 falls[policy, scale] = float(np.mean([r.termination.value == "tilt" for r in results]))
                 print(f"  {policy} x{scale:g}: {np.nanmean(distance[policy, scale]):.3f} m", file=sys.stderr)
-    finally:
-        runner.close()
     base = args.scales[0]
     print(f"\nrocks x scale (amplitude, height quantum): {len(seeds)} held-out seeds from {seeds[0]}, "
           f"{config.seconds:g} s, parameters trained on the preset (x1); {time.perf_counter() - t0:.0f} s\n")

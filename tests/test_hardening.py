@@ -4,10 +4,13 @@ Each CLI is called in process (its `main(argv)`), from an empty working director
 behind" is checked by listing that directory before and after.
 """
 
+import dataclasses
 import io
 import os
+import signal
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -15,9 +18,13 @@ import numpy as np
 import pytest
 
 from hexdrake.commands import compare, hexapod, terrain, train, walk
+from hexdrake.common.config import dump_yaml
 from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.common.limits import MAX_WORKERS
+from hexdrake.control.movement import GeneratorConfig
+from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.rundir import RunDirectory
+from hexdrake.simulation.diagram import WalkConfig
 
 
 def listing(root: Path) -> list[str]:
@@ -26,7 +33,10 @@ def listing(root: Path) -> list[str]:
 
 def refused(main, argv: list[str], root: Path, capsys, message: str) -> str:
     before = listing(root)
-    code = main(argv)
+    try:
+        code = main(argv)
+    except SystemExit as exc:  # argparse's own usage errors exit from inside the parser
+        code = exc.code
     err = capsys.readouterr().err
     assert code == 2, err
     assert message in err, err
@@ -312,3 +322,276 @@ def test_a_write_that_fails_midway_leaves_no_temporary_and_names_the_file(tmp_pa
         atomic_write_text(target, "new")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["log.csv"]
+
+
+# -------------------------------------------------- special files, YAML, names
+@pytest.fixture
+def fifo(workdir) -> Path:
+    path = workdir / "pipe.yaml"
+    os.mkfifo(path)
+    return path
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--config", "/dev/zero"], "config file /dev/zero: not a regular file"),
+    (["--config", "a_dir"], "config file a_dir: is a directory"),
+    (["--policy", "sa_lh", "--params", "/dev/urandom"], "/dev/urandom: not a regular file"),
+])
+def test_special_files_are_refused_before_any_read(workdir, capsys, argv, message):
+    refused(walk.main, argv, workdir, capsys, message)
+
+
+def test_a_fifo_is_refused_instead_of_waiting_for_a_writer(workdir, fifo, capsys):
+    refused(walk.main, ["--config", fifo.name], workdir, capsys, "not a regular file (a device, FIFO or socket)")
+    refused(walk.main, ["--policy", "sa_lh", "--params", fifo.name], workdir, capsys, "not a regular file")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("seed: " + "[" * 5000 + "]" * 5000 + "\n", "nests collections deeper than 64 levels"),
+    ("seed: " + "[" * 100 + "]" * 100 + "\n", "nests collections 101 levels deep; at most 64"),
+    ("terrain: flat\nseed: 1\nterrain: rocks\n", "line 3: the key 'terrain' is given twice (first on line 1)"),
+    ("seconds: 1e400\n", "'1e400' is read by YAML as text, not a number; write it with a decimal point (1.0e400)"),
+    ("max_tilt_deg: 3e1\n", "(3.0e1)"),
+    ("terrain: [flat\nseed: 3\n", "config file walk.yaml: malformed YAML at line 2, column 5: expected ','"),
+])
+def test_yaml_that_would_crash_or_pass_silently_is_refused(workdir, capsys, text, message):
+    (workdir / "walk.yaml").write_text(text)
+    err = refused(walk.main, ["--config", "walk.yaml"], workdir, capsys, message)
+    assert len(err.strip().splitlines()) == 1 and "<unicode string>" not in err
+
+
+def test_tracebacks_become_exit_2_with_the_name(workdir, capsys, monkeypatch):
+    refused(walk.main, ["--meshcat", "--meshcat-host", "bad host", "--seconds", "0.1"], workdir, capsys,
+            "--meshcat-host: Meshcat could not listen on 'bad host'")
+    refused(hexapod.main, ["missing/h.urdf"], workdir, capsys, "the directory missing does not exist")
+    refused(hexapod.main, ["a_dir"], workdir, capsys, "a_dir is a directory")
+    refused(train.main, ["--out", "x" * 300, "--no-compare"], workdir, capsys, "a file or directory name takes at most")
+    # A .npy header cut off inside its dictionary (numpy would raise tokenize's TokenError).
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w") as archive:
+        archive.writestr("theta.npy", b"\x93NUMPY\x01\x00\x10\x00{'descr': '<f8',  \n")
+    (workdir / "cut.npz").write_bytes(buffer.getvalue())
+    refused(walk.main, ["--policy", "sa_lh", "--params", "cut.npz"], workdir, capsys,
+            "'theta' has a corrupt .npy header")
+
+    def disk_full(*args, **kwargs):
+        raise OSError(28, "No space left on device", "t.obj")
+
+    monkeypatch.setattr("hexdrake.world.terrain.atomic_write_text", disk_full)
+    refused(terrain.main, ["flat", "--out", "t.obj"], workdir, capsys, "t.obj: No space left on device")
+
+
+def test_a_record_name_too_long_for_its_temporary_fails_before_the_episode(workdir, capsys):
+    name = "r" * 236 + ".html"  # legal (241 bytes), but the temporary beside it would pass 255
+    refused(walk.main, ["--record", name, "--seconds", "0.1"], workdir, capsys, "--record: the file name rrrr")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--meshcat-host", "0.0.0.0"], "--meshcat-host: only used with --meshcat"),
+    (["--meshcat", "--teleop", "--record", "r.html"], "--record: not with --teleop"),
+    (["--terrain", "flat", "--config", "flat.yaml"], "does not hold the robot's start"),
+])
+def test_options_that_would_be_ignored_are_refused(workdir, capsys, argv, message):
+    (workdir / "flat.yaml").write_text("terrain_overrides: {size: [0.05, 0.05]}\n")
+    refused(walk.main, argv, workdir, capsys, message)
+
+
+def test_silent_nonsense_in_training_flags_is_refused(workdir, capsys):
+    refused(train.main, ["--terrain-seeds", "1", "1", "--no-compare"], workdir, capsys,
+            "terrain_seeds: seed(s) [1] given more than once")
+    refused(train.main, ["--out", "", "--no-compare"], workdir, capsys, "--out: an empty path")
+    save_parameters(workdir / "huge.npz", np.full(9, 1e308), "sa_lh")
+    refused(walk.main, ["--policy", "sa_lh", "--params", "huge.npz"], workdir, capsys,
+            "theta holds 1e+308; network weights of a trained policy stay within +-1e+06")
+
+
+@pytest.mark.parametrize("text, message", [
+    ("physics: {time_step: 1.0e-9}\n", "physics.time_step: 1e-09 s over a 20 s episode is 2e+10 physics steps"),
+    ("terrain: rocks\nterrain_overrides: {size: [10.0, 10.0], cell_size: 0.00708}\n",
+     "TerrainParams.cell_size: 0.00708 m gives 1.99e+06 mesh cells"),
+    ("terrain: stairs\nterrain_overrides: {step_count: 1000, step_height: 1.0}\n",
+     "TerrainParams.step_count: 1000 steps of 1 m rise 1000 m; at most 10 m"),
+])
+def test_what_an_episode_may_cost_is_bounded_before_it_starts(workdir, capsys, text, message):
+    (workdir / "walk.yaml").write_text(text)
+    refused(walk.main, ["--config", "walk.yaml"], workdir, capsys, message)
+
+
+# ------------------------------------------------------------------- findings
+def _evaluation(directory: Path, text: str) -> Path:
+    directory.mkdir()
+    (directory / "results.csv").write_text(text)
+    return directory
+
+
+def test_findings_names_the_file_and_the_problem(workdir, capsys):
+    from hexdrake.commands import findings
+    from hexdrake.experiment.results import RESULT_COLUMNS
+
+    header = ",".join(RESULT_COLUMNS) + "\n"
+    _evaluation(workdir / "header_only", header)
+    _evaluation(workdir / "columns", "group,policy\ngrid,sa\n")
+    row = dict.fromkeys(RESULT_COLUMNS, "1")
+    row.update(group="grid", policy="sa", terrain="flat", physics="drake", termination="time_limit", error="",
+               D="fast")
+    _evaluation(workdir / "number", header + ",".join(row[c] for c in RESULT_COLUMNS) + "\n")
+    for name, message in (("header_only", "header_only/results.csv: no episodes (only a header)"),
+                          ("columns", "columns/results.csv: not a results.csv of python -m hexdrake.evaluate "
+                                      "(missing column(s)"),
+                          ("number", "number/results.csv, line 2: column 'D' holds 'fast', not a number")):
+        refused(findings.main, ["--evaluation", name, "--out", "r.md"], workdir, capsys, message)
+
+
+def test_findings_writes_nothing_when_an_output_or_option_is_wrong(workdir, capsys):
+    from hexdrake.commands import findings
+
+    shipped = Path(__file__).resolve().parents[1] / "docs" / "results" / "results_speed1.csv"
+    _evaluation(workdir / "ev", shipped.read_text())
+    refused(findings.main, ["--evaluation", "ev", "--figures", "F", "--out", "missing/r.md"], workdir, capsys,
+            "--out: the directory missing does not exist")
+    refused(findings.main, ["--evaluation", "ev", "--discussion", "typo.md", "--out", "r.md"], workdir, capsys,
+            "--discussion typo.md: no such file")
+    (workdir / "other.csv").write_text("a,b\n1,2\n")
+    refused(findings.main, ["--evaluation", "ev", "--timings", "other.csv", "--out", "r.md"], workdir, capsys,
+            "other.csv: not a timings file")
+
+
+# -------------------------------------------------------------- runs, resume
+def test_a_run_directory_without_a_checkpoint_is_not_overwritten(finished_run, tmp_path, capsys):
+    run = _copy_run(finished_run, tmp_path / "shipped")
+    (run / "checkpoint.npz").unlink()  # what a campaign restores from its shipped policies
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    refused(train.main, ["--policy", "sa_lh", "--terrain", "flat", "--out", str(run), "--no-compare"], tmp_path,
+            capsys, "already holds a run (config.yaml, log.csv, best.npz")
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+def test_a_resume_rewrites_what_a_kill_after_the_checkpoint_left_behind(finished_run, tmp_path, capsys):
+    run = _copy_run(finished_run, tmp_path / "killed")
+    whole = {name: (run / name).read_bytes() for name in ("log.csv", "episodes.csv", "best.npz")}
+    # As if killed between writing the checkpoint and the files derived from it.
+    (run / "log.csv").write_text((run / "log.csv").read_text().splitlines()[0] + "\n")
+    (run / "episodes.csv").write_text("generation,candidate,terrain_seed,eval,termination,distance\n")
+    save_parameters(run / "best.npz", np.zeros(9), "sa_lh")
+    assert train.main(["--resume", "--out", str(run), "--no-compare"]) == 0
+    assert {name: (run / name).read_bytes() for name in whole} == whole
+
+
+def test_a_resume_is_not_refused_by_the_worker_count_of_a_bigger_machine(finished_run, tmp_path, capsys):
+    run = _copy_run(finished_run, tmp_path / "big")
+    text = (run / "config.yaml").read_text()
+    (run / "config.yaml").write_text(text.replace("workers: 1", f"workers: {MAX_WORKERS * 5}"))
+    refused(train.main, ["--resume", "--out", str(run), "--no-compare"], tmp_path, capsys,
+            f"asks for {MAX_WORKERS * 5} workers; this machine allows at most {MAX_WORKERS}: pass --workers")
+    assert train.main(["--resume", "--out", str(run), "--workers", "1", "--generations", "2", "--no-compare"]) == 0
+    assert len((run / "log.csv").read_text().splitlines()) == 3
+
+
+def test_one_rule_for_parameter_files_their_stored_config_is_the_truth(workdir, capsys):
+    from hexdrake.commands import evaluate
+
+    slow_walk = WalkConfig(policy="sa_lh", terrain="flat", seconds=1.0,
+                           generator=dataclasses.replace(GeneratorConfig(), speed=0.5))
+    save_parameters(workdir / "slow.npz", np.zeros(9), "sa_lh", dump_yaml(TrainConfig(walk=slow_walk)))
+    message = "slow.npz: trained at generator speed 0.5, not the requested --speed 1"
+    refused(walk.main, ["--policy", "sa_lh", "--params", "slow.npz"], workdir, capsys, message)
+    refused(compare.main, ["--policies", "sa_lh", "--params", "sa_lh=slow.npz", "--out", "cmp"], workdir, capsys,
+            message)
+    # A flat-trained file renamed to another terrain's name is refused by the grid.
+    flat = WalkConfig(policy="sa_lh", terrain="flat", seconds=1.0)
+    (workdir / "policies").mkdir()
+    save_parameters(workdir / "policies" / "sa_lh_stairs.npz", np.zeros(9), "sa_lh",
+                    dump_yaml(TrainConfig(walk=flat)))
+    refused(evaluate.main, ["--policies", "sa_lh", "--terrains", "stairs", "--params-dir", "policies", "--out", "ev"],
+            workdir, capsys, "sa_lh_stairs.npz: trained on 'flat', not 'stairs' as its name says")
+
+
+# ------------------------------------------------------ concurrent processes
+def _train_command(out: Path, generations: int = 3) -> list[str]:
+    return [sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "flat", "--seconds", "1",
+            "--generations", str(generations), "--population", "4", "--workers", "1", "--terrain-seeds", "0",
+            "--out", str(out), "--no-compare"]
+
+
+def _wait_for(path: Path, process: subprocess.Popen, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not path.exists():
+        assert process.poll() is None, process.communicate()[1][-2000:]
+        assert time.monotonic() < deadline, f"{path} never appeared"
+        time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_a_second_trainer_started_beside_a_running_one_touches_nothing(tmp_path):
+    out = tmp_path / "L"
+    first = subprocess.Popen(_train_command(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(out / "config.yaml", first)
+        config_before = (out / "config.yaml").read_bytes()
+        second = subprocess.run(_train_command(out), capture_output=True, text=True, timeout=120)
+        assert second.returncode == 2, second.stderr
+        assert "already holds a run" in second.stderr or "is running in this directory" in second.stderr
+        assert (out / "config.yaml").read_bytes() == config_before
+        _, err = first.communicate(timeout=300)
+        assert first.returncode == 0, err[-2000:]
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert len((out / "log.csv").read_text().splitlines()) == 4  # the first run finished all 3 generations
+    again = subprocess.run(_train_command(out, generations=4)[:-1] + ["--resume", "--no-compare"],
+                           capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr[-2000:]
+
+
+@pytest.mark.slow
+def test_ctrl_c_and_sigterm_end_training_with_a_resume_hint_and_no_traceback(tmp_path):
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        out = tmp_path / f"run_{signum}"
+        command = _train_command(out, generations=50)
+        command[command.index("--workers") + 1] = "2"
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        _wait_for(out / "checkpoint.npz", process, timeout=300)
+        process.send_signal(signum)
+        _, err = process.communicate(timeout=120)
+        assert process.returncode == 130, err[-2000:]
+        assert f"interrupted: resume with `python -m hexdrake.train --resume --out {out}`" in err
+        assert "Traceback" not in err and "BrokenPipeError" not in err, err[-3000:]
+
+
+@pytest.mark.slow
+def test_a_second_campaign_into_the_same_directory_is_refused_and_the_first_finishes(tmp_path):
+    out = tmp_path / "H"
+    command = [sys.executable, "-m", "hexdrake.experiment", "--budget", "small", "--policies", "sa", "sa_lh",
+               "--terrains", "flat", "--workers", "1", "--no-plots", "--out", str(out)]
+    first = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for(out / "experiment.yaml", first, timeout=300)
+        second = subprocess.run(command, capture_output=True, text=True, timeout=120)
+        assert second.returncode == 2, second.stderr[-2000:]
+        assert "is running in this directory" in second.stderr and "Traceback" not in second.stderr
+        _, err = first.communicate(timeout=900)
+        assert first.returncode == 0, err[-2000:]
+    finally:
+        if first.poll() is None:
+            first.kill()
+    assert (out / "results.md").is_file()
+    rerun = subprocess.run(command, capture_output=True, text=True, timeout=900)  # finished: skips, re-reports
+    assert rerun.returncode == 0, rerun.stderr[-2000:]
+
+
+@pytest.mark.slow
+def test_an_evaluation_directory_is_locked_and_keeps_no_stale_plot(tmp_path, capsys):
+    from hexdrake.commands import evaluate
+    from hexdrake.common.locks import DirectoryLock
+
+    out = tmp_path / "ev"
+    out.mkdir()
+    (out / "speed.png").write_bytes(b"a plot of an earlier grid")
+    with DirectoryLock(out).held():
+        assert evaluate.main(["--policies", "sa", "--terrains", "flat", "--seeds", "1", "--evals", "1",
+                              "--seconds", "0.5", "--workers", "1", "--out", str(out)]) == 2
+        assert "is running in this directory" in capsys.readouterr().err
+    assert evaluate.main(["--policies", "sa", "--terrains", "flat", "--seeds", "1", "--evals", "1", "--seconds",
+                          "0.5", "--workers", "1", "--speed-sweep", "--out", str(out)]) == 0
+    assert not (out / "speed.png").exists()  # no speed sweep this time: the old plot is gone
+    assert (out / "results.csv").is_file() and (out / "bars.png").is_file()
