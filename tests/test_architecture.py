@@ -6,7 +6,10 @@ These read the source as text (ast), so they fail on the code as written, whatev
 from __future__ import annotations
 
 import ast
+import importlib
 from pathlib import Path
+
+import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
 #: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
@@ -102,3 +105,12 @@ def test_every_command_module_has_a_main_and_its_runnable_name():
     for name in RUNNABLE:
         assert (PACKAGE / f"{name}.py").is_file()
     assert (PACKAGE / "experiment" / "__main__.py").is_file()
+
+
+def test_every_command_answers_help(capsys):
+    for name in sorted(RUNNABLE | {"experiment"}):
+        main = importlib.import_module(f"hexdrake.commands.{name}").main
+        with pytest.raises(SystemExit) as exit_info:
+            main(["--help"])
+        assert exit_info.value.code == 0
+        assert f"python -m hexdrake.{name}" in capsys.readouterr().out, name
