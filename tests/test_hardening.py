@@ -595,3 +595,13 @@ def test_an_evaluation_directory_is_locked_and_keeps_no_stale_plot(tmp_path, cap
                           "0.5", "--workers", "1", "--speed-sweep", "--out", str(out)]) == 0
     assert not (out / "speed.png").exists()  # no speed sweep this time: the old plot is gone
     assert (out / "results.csv").is_file() and (out / "bars.png").is_file()
+
+
+def test_a_corrupt_timings_file_stops_a_campaign_before_it_writes_anything(workdir, capsys):
+    from hexdrake.commands import experiment
+
+    (workdir / "H").mkdir()
+    (workdir / "H" / "timings.csv").write_text("part,wall_seconds\nsa_lh_flat,soon\n")
+    refused(experiment.main, ["--budget", "small", "--policies", "sa_lh", "--terrains", "flat", "--out", "H"],
+            workdir, capsys, "H/timings.csv, line 2: expected 'part,seconds' with seconds >= 0")
+    assert not (workdir / "H" / "experiment.yaml").exists()

@@ -67,7 +67,7 @@ from hexdrake.world.terrain import PRESET_NAMES
 
 LEARNABLE: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa", "lua")
 #: The budget file: models/configs/experiment.yaml of the checkout (an editable install), else of the working directory.
-DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[1] / "models" / "configs" / "experiment.yaml",
+DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[2] / "models" / "configs" / "experiment.yaml",
                                    Path("models") / "configs" / "experiment.yaml") if p.is_file()),
                       Path("models") / "configs" / "experiment.yaml")
 SLOW_SPEED = 0.3  # Table 3.1
