@@ -1,13 +1,16 @@
 """Engine benchmark: Drake at its defaults against Bullet at 240 Hz, with convergence and the time budget.
 
 Run: python bench/bench_engines.py [--presets flat bumps ...] [--policies sa lsa] [--seconds 10]
-                                   [--seeds 0 1 2] [--skip-convergence]
+                                   [--seeds 0 1 2] [--kernels numpy compiled] [--skip-convergence]
 
 Measured side by side in one run, per preset (seed 0, forward):
   speed      closed-loop real-time factor of Bullet (1/240 s, the thesis's rate, the
              concave terrain mesh) and of Drake at the defaults (DrakePhysicsConfig(),
              HexapodParams()), and their ratio, for each policy (untrained weights: the
              simulation's cost does not depend on them);
+  kernels    the speed and budget rows are measured for each movement-generator kernel
+             (`generator.kernel`: the numpy stages, the default, and the compiled step of
+             hexdrake.control.compiled), side by side in the same run;
   budget     where Drake's closed-loop time per simulated second goes (SA): the
              multibody floor (the plant replaying the closed loop's joint targets with
              robot-terrain contact filtered out), contact (the same replay with contact,
@@ -110,29 +113,37 @@ def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
     return {"closed": closed, "replay": with_contact, "multibody": without_contact, "floor_rtf": 1.0 / floor}
 
 
-def speed_table(presets: list[str], policies: list[str], seconds: float) -> None:
+def with_kernel(config: WalkConfig, kernel: str) -> WalkConfig:
+    return dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel=kernel))
+
+
+def speed_table(presets: list[str], policies: list[str], seconds: float, kernels: list[str]) -> None:
     physics = DrakePhysicsConfig()
     special = ", ".join(f"{k} {v * 1e3:g} ms" for k, v in physics.terrain_time_steps.items())
     print(f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig(): {physics.time_step * 1e3:g} ms "
           f"({special}), terrain pieces; Bullet 1/240 s, terrain mesh")
-    print(f"{'preset':10s} {'policy':6s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
+    print(f"{'preset':10s} {'policy':6s} {'kernel':8s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
     for name in presets:
         for policy in policies:
-            base = WalkConfig(terrain=name, policy=policy, seconds=seconds)
-            bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
-            drake = episode(base, seconds)
-            print(f"{name:10s} {policy:6s} {bullet.real_time_factor:10.2f} {drake.real_time_factor:10.2f} "
-                  f"{drake.real_time_factor / bullet.real_time_factor:13.2f}", flush=True)
+            for kernel in kernels:
+                base = with_kernel(WalkConfig(terrain=name, policy=policy, seconds=seconds), kernel)
+                bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
+                drake = episode(base, seconds)
+                print(f"{name:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
+                      f"{drake.real_time_factor:10.2f} {drake.real_time_factor / bullet.real_time_factor:13.2f}",
+                      flush=True)
 
 
-def budget_table(presets: list[str], seconds: float) -> None:
+def budget_table(presets: list[str], seconds: float, kernels: list[str]) -> None:
     print(f"\nDrake time budget, SA, ms of wall time per simulated second ({seconds:g} s episodes)")
-    print(f"{'preset':10s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} {'floor RTF':>10s}")
+    print(f"{'preset':10s} {'kernel':8s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} "
+          f"{'floor RTF':>10s}")
     for name in presets:
-        b = time_budget(WalkConfig(terrain=name, seconds=seconds), seconds)
-        print(f"{name:10s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
-              f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
-              f"{b['floor_rtf']:10.1f}", flush=True)
+        for kernel in kernels:
+            b = time_budget(with_kernel(WalkConfig(terrain=name, seconds=seconds), kernel), seconds)
+            print(f"{name:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
+                  f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
+                  f"{b['floor_rtf']:10.1f}", flush=True)
 
 
 def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> None:
@@ -172,10 +183,11 @@ def main() -> None:
     parser.add_argument("--policies", nargs="+", default=["sa", "lsa"])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--kernels", nargs="+", default=["numpy", "compiled"], help="generator.kernel values")
     parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()
-    speed_table(args.presets, args.policies, args.seconds)
-    budget_table(args.presets, args.seconds)
+    speed_table(args.presets, args.policies, args.seconds, args.kernels)
+    budget_table(args.presets, args.seconds, args.kernels)
     if not args.skip_convergence:
         convergence_table(args.presets, args.seeds, args.seconds)
 

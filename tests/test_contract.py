@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
+from hexdrake.commands.hexapod import main as hexapod_main
 from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass
 from hexdrake.common.files import atomic_write_text
 from hexdrake.contract.layout import Field, Layout
@@ -192,13 +193,14 @@ def test_the_package_exposes_its_api_without_importing_drake_up_front():
     assert int(run.stdout) > 10
 
 
-def test_urdf_cli_writes_the_default_robot(tmp_path):
+def test_urdf_cli_writes_the_default_robot(tmp_path, capsys):
     out = tmp_path / "robot.urdf"
     run = subprocess.run([sys.executable, "-m", "hexdrake.hexapod", str(out)], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert out.read_text().startswith('<?xml version="1.0"?>') and "lf_foot" in out.read_text()
-    run = subprocess.run([sys.executable, "-m", "hexdrake.hexapod", "a", "b"], capture_output=True, text=True)
-    assert run.returncode == 2 and "unrecognized arguments" in run.stderr
+    with pytest.raises(SystemExit) as refused:  # in process: the same main the command above ran
+        hexapod_main(["a", "b"])
+    assert refused.value.code == 2 and "unrecognized arguments" in capsys.readouterr().err
 
 
 def test_simultaneous_gp_decisions_cannot_break_a_symmetric_start():

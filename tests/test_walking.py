@@ -156,10 +156,8 @@ def test_cli_bad_input_exits_2(args, message, capsys):
     ("generator:\n  speed: fast\n", "generator.speed: expected a number"),
     ("physics:\n  engine: ode\n", "physics.engine: 'ode' is not one of ['drake', 'bullet']"),
 ])
-def test_cli_bad_config_exits_2(tmp_path, yaml_text, message):
+def test_cli_bad_config_exits_2(tmp_path, yaml_text, message, capsys):
     path = tmp_path / "walk.yaml"
     path.write_text(yaml_text)
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--config", str(path)], capture_output=True,
-                         text=True)
-    assert run.returncode == 2
-    assert message in run.stderr
+    assert walk_main(["--config", str(path)]) == 2
+    assert message in capsys.readouterr().err

@@ -25,6 +25,7 @@ from __future__ import annotations
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
 from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
+from hexdrake.control.compiled import CompiledStep
 from hexdrake.control.movement import GeneratorConfig, generator_step, initial_state, turn_directions_B
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
@@ -44,6 +45,8 @@ class MovementGenerator(LeafSystem):
         self.config = config
         self._centers_B = params.range_centers_B()
         self._turn_dirs_B = turn_directions_B(params)
+        self._compiled = (CompiledStep(params, config, self._centers_B, self._turn_dirs_B)
+                          if config.kernel == "compiled" else None)
         self.command_port = declare_input(self, "command")
         self.gait_phase_port = declare_input(self, "gait_phase")
         self.torso_height_offset_port = declare_input(self, "torso_height_offset")
@@ -72,18 +75,27 @@ class MovementGenerator(LeafSystem):
         context.SetDiscreteState(self._state_index, initial_state(self.params, ground, xy_yaw))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        new = generator_step(
-            self.params,
-            self.config,
-            context.get_discrete_state(self._state_index).value(),
-            eval_vector(self.command_port, context),
-            eval_vector(self.gait_phase_port, context),
-            float(eval_vector(self.torso_height_offset_port, context)[0]),
-            eval_vector(self.leg_lift_offset_port, context),
-            eval_heightmap(self.heightmap_port, context),
-            eval_vector(self.torso_state_port, context),
-            self._centers_B,
-            self._turn_dirs_B,
-            eval_vector(self.joint_state_port, context) if self.config.feedback != "registration" else None,
-        )
+        x = context.get_discrete_state(self._state_index).value()
+        if self._compiled is not None:
+            new = self._compiled.step(x, eval_vector(self.command_port, context),
+                                      eval_vector(self.gait_phase_port, context),
+                                      float(eval_vector(self.torso_height_offset_port, context)[0]),
+                                      eval_vector(self.leg_lift_offset_port, context),
+                                      eval_heightmap(self.heightmap_port, context),
+                                      eval_vector(self.torso_state_port, context))
+        else:
+            new = generator_step(
+                self.params,
+                self.config,
+                x,
+                eval_vector(self.command_port, context),
+                eval_vector(self.gait_phase_port, context),
+                float(eval_vector(self.torso_height_offset_port, context)[0]),
+                eval_vector(self.leg_lift_offset_port, context),
+                eval_heightmap(self.heightmap_port, context),
+                eval_vector(self.torso_state_port, context),
+                self._centers_B,
+                self._turn_dirs_B,
+                eval_vector(self.joint_state_port, context) if self.config.feedback != "registration" else None,
+            )
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

@@ -52,6 +52,8 @@ from hexdrake.world.heightmap import Heightmap
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
 LIFT_TERRAIN: tuple[str, ...] = ("lift_off", "under_foot", "path_max")
 FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
+#: How a step is computed: these numpy stages (the reference) or hexdrake.control.compiled's kernel.
+KERNELS: tuple[str, ...] = ("numpy", "compiled")
 
 
 @dataclass
@@ -110,6 +112,7 @@ class GeneratorConfig:
     feedback: Literal["registration", "joint_fk", "joint_fk_stance"] = "registration"
     lift_terrain: Literal["lift_off", "under_foot", "path_max"] = "lift_off"
     ik: Literal["analytic", "ccd"] = "analytic"
+    kernel: Literal["numpy", "compiled"] = "numpy"
 
     def __post_init__(self) -> None:
         if not 0 < self.period <= 0.1:
@@ -129,6 +132,11 @@ class GeneratorConfig:
             raise ValueError(f"generator.feedback: {self.feedback!r} is not one of {list(FEEDBACK)}")
         if self.ik not in ("analytic", "ccd"):
             raise ValueError(f"generator.ik: {self.ik!r} is not one of ['analytic', 'ccd']")
+        if self.kernel not in KERNELS:
+            raise ValueError(f"generator.kernel: {self.kernel!r} is not one of {list(KERNELS)}")
+        if self.kernel == "compiled" and (self.feedback != "registration" or self.ik != "analytic"):
+            raise ValueError(f"generator.kernel: 'compiled' covers feedback 'registration' with ik 'analytic'; "
+                             f"got feedback {self.feedback!r}, ik {self.ik!r} (use kernel 'numpy')")
         if self.lift_terrain not in LIFT_TERRAIN:
             raise ValueError(f"generator.lift_terrain: {self.lift_terrain!r} is not one of {list(LIFT_TERRAIN)}")
 

@@ -126,6 +126,12 @@ class Heightmap:
             h = np.where(inside, h, np.nan)
         return h
 
+    def grid_arrays(self) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+        """(origin x, origin y, tile size, [nx, ny], the heights flattened row-major): what a compiled sampler
+        needs (hexdrake.control.compiled), the same tiles `sample` reads."""
+        return (float(self.origin_xy[0]), float(self.origin_xy[1]), float(self.tile_size),
+                np.array([self._nx, self._ny], dtype=np.int64), self._flat)
+
     def sample_one(self, x: float, y: float) -> float:
         """Height (m) at one point, clamped to the border: scalar arithmetic only."""
         i = int((x - self.origin_xy[0]) // self.tile_size)
