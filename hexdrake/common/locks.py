@@ -12,9 +12,12 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+from hexdrake.common.config import ConfigError
+from hexdrake.common.files import make_dirs_undoably, remove_created
 
-class DirectoryBusy(ValueError):
-    """Another process holds the directory's lock (a ValueError: the commands exit 2 on it)."""
+
+class DirectoryBusy(ConfigError):
+    """Another process holds the directory's lock (a ConfigError: the commands exit 2 on it)."""
 
 
 class DirectoryLock:
@@ -49,3 +52,21 @@ class DirectoryLock:
             yield self
         finally:
             self.unlock()
+
+
+@contextlib.contextmanager
+def writing_into(path: str | Path) -> Iterator[Path]:
+    """Creates `path` (and its missing parents) and holds its lock for the block. A refused lock (DirectoryBusy)
+    removes the directories this call created, so a refused process leaves nothing behind."""
+    path = Path(path)
+    created = make_dirs_undoably(path)
+    lock = DirectoryLock(path)
+    try:
+        lock.lock()
+    except DirectoryBusy:
+        remove_created(created)
+        raise
+    try:
+        yield path
+    finally:
+        lock.unlock()

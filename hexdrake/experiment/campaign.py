@@ -35,14 +35,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
+from hexdrake.common.config import dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
 from hexdrake.common.files import (
     atomic_write_bytes,
     atomic_write_text,
     check_output_dir,
     load_parameters,
-    make_dirs_undoably,
-    remove_created,
 )
 from hexdrake.common.limits import (
     MAX_EVALS,
@@ -53,6 +51,7 @@ from hexdrake.common.limits import (
     check_number,
     check_seeds,
 )
+from hexdrake.common.locks import writing_into
 from hexdrake.experiment.evaluation import evaluate
 from hexdrake.experiment.findings import write_report
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
@@ -60,7 +59,6 @@ from hexdrake.experiment.report import training_logs_in
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.run import stored_config, train_run
-from hexdrake.learning.rundir import RunDirectory
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
@@ -281,18 +279,9 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
     for path in timing_files:  # the ship's copy last: it is the one kept with the policies (and corrected by hand)
         timings.update(read_timings(path))
     jobs = plan(policies, terrains)
-    created = make_dirs_undoably(out)
-    campaign_dir = RunDirectory(out)
-    try:
-        campaign_dir.lock()
-    except ConfigError:
-        remove_created(created)
-        raise
-    try:
+    with writing_into(out):
         return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
                            timing_files, timings, say)
-    finally:
-        campaign_dir.unlock()
 
 
 def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], terrains: list[str],

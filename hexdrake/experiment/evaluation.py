@@ -10,8 +10,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from hexdrake.common.files import atomic_write_text, make_dirs_undoably, remove_created
-from hexdrake.common.locks import DirectoryBusy, DirectoryLock
+from hexdrake.common.files import atomic_write_text
+from hexdrake.common.locks import writing_into
 from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, run_grid
 from hexdrake.experiment.report import PLOT_NAMES, write_plots, write_tables
 from hexdrake.experiment.results import summarize, summary_json, write_results_csv
@@ -22,14 +22,7 @@ def evaluate(config: EvaluationConfig, out: Path, plots: bool = True, progress: 
     """Runs the grid and writes every output into `out` (holding its lock: a second evaluation into the same
     directory is refused); returns the summary."""
     parameters = load_grid_parameters(config)
-    created = make_dirs_undoably(out)
-    lock = DirectoryLock(out)
-    try:
-        lock.lock()
-    except DirectoryBusy:
-        remove_created(created)
-        raise
-    try:
+    with writing_into(out):
         rows = run_grid(config, parameters, progress)
         write_results_csv(rows, out / "results.csv")
         summary = summarize(rows)
@@ -40,6 +33,4 @@ def evaluate(config: EvaluationConfig, out: Path, plots: bool = True, progress: 
         for name in PLOT_NAMES:
             if out / name not in written:
                 (out / name).unlink(missing_ok=True)
-    finally:
-        lock.unlock()
     return summary

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +25,7 @@ import numpy as np
 
 from hexdrake.common.config import ConfigError, dump_yaml, to_plain
 from hexdrake.common.files import ArraySpec, atomic_savez, read_npz
-from hexdrake.common.locks import DirectoryBusy, DirectoryLock
+from hexdrake.common.locks import DirectoryLock
 
 #: TrainConfig fields a resume may change: where episodes run, and how many generations (a run can be extended;
 #: the generations already done do not depend on the total).
@@ -85,23 +84,15 @@ class RunDirectory:
 
     # ----------------------------------------------------------------- lock
     def lock(self) -> None:
-        """Takes the directory's exclusive lock; ConfigError if another process holds it."""
-        try:
-            self._lock.lock()
-        except DirectoryBusy as exc:
-            raise ConfigError(str(exc)) from exc
+        """Takes the directory's exclusive lock; DirectoryBusy (a ConfigError) if another process holds it."""
+        self._lock.lock()
 
     def unlock(self) -> None:
         self._lock.unlock()
 
-    @contextlib.contextmanager
-    def locked(self) -> Iterator[RunDirectory]:
-        """`with run_dir.locked():` holds the lock for the block (ConfigError if another process holds it)."""
-        self.lock()
-        try:
-            yield self
-        finally:
-            self.unlock()
+    def locked(self) -> contextlib.AbstractContextManager[DirectoryLock]:
+        """`with run_dir.locked():` holds the lock for the block."""
+        return self._lock.held()
 
     # ----------------------------------------------------------- checkpoint
     def save_checkpoint(self, checkpoint: Checkpoint) -> None:
