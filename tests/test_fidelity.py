@@ -48,7 +48,7 @@ def test_an_episode_that_falls_scores_below_a_full_walk_that_went_further(tmp_pa
     assert full["distance"] > fell["distance"]
     samples_taken = fell["episode_sums"][EPISODE_SUMS.index("samples")]
     assert samples_taken < 400
-    # Per sample actually taken the faller was faster: the old normalisation ranked it first.
+    # Per sample actually taken the faller was faster: normalising by the samples taken would rank it first.
     assert fell["distance"] / samples_taken > full["D"]
     assert fell["D"] == pytest.approx(fell["distance"] / 400) and fell["D"] < full["D"]
     # Through training: the same fall gets its distance over the full S as reward, and is recorded.
@@ -113,6 +113,6 @@ def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
           f"best {best.differing_leg_steps:.1%} ({best.differing_steps:.1%} of steps); swing share "
           f"{best.swing_share[0]:.2f} vs {best.swing_share[1]:.2f}")
     print(format_comparison(config, compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner)))
-    # Some candidate of three generations changed the gait (with the old x5 start none could).
+    # Some candidate of three generations changed the gait (from the x5 tripod-like start none could).
     rates = [compare_gait(walking, trainer.theta(z)).differing_leg_steps for z in trainer.history_z[-1]]
     assert max(rates) > 0.0
