@@ -9,6 +9,8 @@ from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_ou
 from hexdrake.control.movement import SWING_PLACE
 from hexdrake.robot.hexapod import TRIPOD_GROUPS
 
+_NO_FORCE = np.zeros(6)
+
 
 class TripodController(LeafSystem):
     """Gait phases of a tripod gait, and the default torso and lift heights.
@@ -58,5 +60,10 @@ class TripodController(LeafSystem):
         return phase.astype(float)
 
     def _calc_phase(self, context, output: BasicVector) -> None:
-        output.SetFromVector(self.decide(eval_vector(self.generator_state_port, context),
-                                         eval_vector(self.foot_contact_force_port, context)))
+        state = eval_vector(self.generator_state_port, context)
+        L = GENERATOR_STATE
+        # The foot forces matter only to a foot being placed; reading them makes the plant compute its
+        # ContactResults, so they are read only when some foot is in that sub-phase (the same decisions).
+        placing = np.any((state[L.phase] > 0.5) & (state[L.swing_subphase] == SWING_PLACE))
+        force = eval_vector(self.foot_contact_force_port, context) if placing else _NO_FORCE
+        output.SetFromVector(self.decide(state, force))
