@@ -14,7 +14,6 @@ import sys
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
 from hexdrake.experiment.findings import write_findings
-from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings
 
 
@@ -36,9 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     for directory in [args.evaluation] + ([args.slow] if args.slow else []):
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
-    # Every input and output is checked before anything is written or copied.
-    for directory in [args.evaluation] + ([args.slow] if args.slow else []):
-        read_results_csv(directory / "results.csv")
+    # Every output and option is checked before anything is written or copied (write_findings reads and
+    # checks the episodes before it copies a figure).
     check_output_file(args.out, "--out", suffix=".md")
     for flag, directory in (("--figures", args.figures), ("--replays", args.replays)):
         if directory is not None:

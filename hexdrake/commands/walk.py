@@ -21,11 +21,10 @@ from hexdrake.commands.cli import (
     apply_walk_arguments,
     command_main,
     fail,
-    interrupted,
     path_argument,
 )
 from hexdrake.common.config import load_yaml
-from hexdrake.common.files import check_output_file, check_temporary_name, load_parameters
+from hexdrake.common.files import check_output_file, load_parameters
 from hexdrake.common.limits import check_seed
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.learning.config import check_trained_for
@@ -72,7 +71,6 @@ def main(argv: list[str] | None = None) -> int:
         return fail("--record: not with --teleop (a live session is not recorded; record a scripted walk instead)")
     if args.record is not None:
         check_output_file(args.record, "--record", suffix=".html")
-        check_temporary_name(args.record, "--record")
     stored = None
     if args.params is not None:
         try:
@@ -98,18 +96,12 @@ def main(argv: list[str] | None = None) -> int:
         assert meshcat is not None
         keys = ", ".join(f"{key.removeprefix('Key')} {command}" for command, key in TELEOP_KEYS.items())
         print(f"teleoperation for {config.seconds:g} s of simulated time; keys: {keys}", file=sys.stderr)
-        try:
-            session = run_teleop(config, meshcat, config.seconds, theta)
-        except KeyboardInterrupt:
-            return interrupted()
+        session = run_teleop(config, meshcat, config.seconds, theta)
         dx, dy = session.displacement_xy
         print(f"teleoperation ended after {session.wall_seconds:.1f} s: moved ({dx:+.3f}, {dy:+.3f}) m, yaw "
               f"{session.yaw_change:+.3f} rad; commands {' -> '.join(session.commands)}", flush=True)
         return 0
-    try:
-        result = run_episode(config, theta, args.noise_seed, meshcat, args.record)
-    except KeyboardInterrupt:
-        return interrupted()
+    result = run_episode(config, theta, args.noise_seed, meshcat, args.record)
     out = result.to_json()
     out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed,
                policy=config.policy)

@@ -112,21 +112,32 @@ class ArraySpec:
     required: bool = True
 
 
-def check_regular_file(path: str | Path, what: str) -> os.stat_result:
-    """Refuses, before anything is opened for reading, a path that is missing, a directory, or not a regular file
-    (a device such as /dev/zero, a FIFO, a socket: reading those could block or never end)."""
+def _file_kind(path: Path) -> str:
+    """"missing", "directory", "special" (a device such as /dev/zero, a FIFO, a socket: reading those could block
+    or never end) or "regular"; OSError for a path that cannot be looked at."""
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        return "missing"
+    if stat.S_ISDIR(mode):
+        return "directory"
+    return "regular" if stat.S_ISREG(mode) else "special"
+
+
+def check_regular_file(path: str | Path, what: str) -> None:
+    """Refuses, before anything is opened for reading, a path that is missing, a directory, or not a regular
+    file."""
     path = Path(path)
     try:
-        info = os.stat(path)
-    except FileNotFoundError as exc:
-        raise ValueError(f"{what} {path}: no such file") from exc
+        kind = _file_kind(path)
     except OSError as exc:
         raise ValueError(f"{what} {path}: cannot be read ({exc.strerror or exc})") from exc
-    if stat.S_ISDIR(info.st_mode):
+    if kind == "missing":
+        raise ValueError(f"{what} {path}: no such file")
+    if kind == "directory":
         raise ValueError(f"{what} {path}: is a directory; give a file")
-    if not stat.S_ISREG(info.st_mode):
+    if kind == "special":
         raise ValueError(f"{what} {path}: not a regular file (a device, FIFO or socket); give a file")
-    return info
 
 
 def read_bounded(path: str | Path, what: str, limit: int) -> bytes:
@@ -151,16 +162,18 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
     dtype or dimension, or more than MAX_FILE_ELEMENTS elements.
     """
     path = Path(path)
-    if path.is_dir():
-        raise ValueError(f"{path}: is a directory, not a {what}")
-    if not path.exists():
+    try:
+        kind = _file_kind(path)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the {what} ({exc.strerror or exc})") from exc
+    if kind == "missing":
         raise ValueError(f"{path}: no such {what}")
-    if not stat.S_ISREG(os.stat(path).st_mode):
+    if kind == "directory":
+        raise ValueError(f"{path}: is a directory, not a {what}")
+    if kind == "special":
         raise ValueError(f"{path}: not a regular file (a device, FIFO or socket), not a {what}")
     try:
         archive = zipfile.ZipFile(path)
-    except FileNotFoundError as exc:
-        raise ValueError(f"{path}: no such {what}") from exc
     except zipfile.BadZipFile as exc:
         raise ValueError(f"{path}: not a {what} (not an .npz archive, or truncated)") from exc
     except OSError as exc:
@@ -238,9 +251,10 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
 # ------------------------------------------------------------ output paths
 def check_output_file(path: str | Path, what: str, suffix: str | None = None) -> Path:
     """Refuses, before any work, an output file that cannot be written: a directory, a missing or
-    unwritable parent directory, or the wrong suffix."""
+    unwritable parent directory, the wrong suffix, or a name too long for its atomic-write temporary."""
     path = Path(path)
     check_path_length(path, what)
+    check_temporary_name(path, what)
     if suffix is not None and path.suffix.lower() != suffix:
         raise ValueError(f"{what}: expected a {suffix} path, got {path}")
     if path.is_dir():

@@ -3,13 +3,14 @@ numba function over scalars and small arrays.
 
 The numpy stages of `movement.generator_step` are the reference: readable, unit-tested stage by stage, and the
 path every setting takes. This kernel computes the same step for the settings the experiments use -- feedback
-"registration", IK "analytic", any `lift_terrain` -- without numpy's per-call overhead on 6 x 3 arrays (about
-200 us per step on this machine against ~10 us compiled; bench/bench_engines.py measures both). It follows the
-reference's order of operations, so the two agree to rounding (tests/test_compiled.py checks 1e-12 on every
-output over whole episodes on every preset); a setting it does not cover is refused, and `supports` says which.
+"registration", IK "analytic", any `lift_terrain` -- without numpy's per-call overhead on 6 x 3 arrays (~200-250 us
+per step on this machine against 4.5 us compiled; bench/bench_engines.py measures the closed loop with both). It
+follows the reference's order of operations, so the two agree to rounding: tests/test_compiled.py hands both
+the same state and inputs at every tick of episodes on every preset and requires 1e-12 (measured 9e-16). A
+setting it does not cover is refused (`GeneratorConfig.compiled_kernel_covers`).
 
 numba compiles it on first use and caches the machine code beside this file (`cache=True`): the first process
-on a machine pays about 2-4 s once, later ones ~0.1 s to load it.
+on a machine pays about 3.7 s once, later ones load it in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -33,17 +34,12 @@ NORMAL, Q_TARGET = _L.slice("normal").start, _L.slice("q_target").start
 _POLYGON = np.asarray(POLYGON_ORDER, dtype=np.int64)
 
 
-def supports(config: GeneratorConfig) -> bool:
-    """Whether the kernel computes `config`'s step (else the numpy reference must)."""
-    return config.feedback == "registration" and config.ik == "analytic"
-
-
 class CompiledStep:
     """The kernel bound to one robot and one generator config: `step(x, inputs...) -> new state`."""
 
     def __init__(self, params: HexapodParams, config: GeneratorConfig, centers_B: np.ndarray,
                  turn_dirs_B: np.ndarray):
-        if not supports(config):
+        if not config.compiled_kernel_covers():
             raise ValueError(f"the compiled generator step covers feedback 'registration' with ik 'analytic'; got "
                              f"feedback {config.feedback!r}, ik {config.ik!r} (use kernel 'numpy')")
         k = _constants(params)
@@ -57,10 +53,14 @@ class CompiledStep:
                                    float(LIFT_TERRAIN.index(config.lift_terrain))])
         self._centers_B = np.ascontiguousarray(centers_B, dtype=float)
         self._turn_dirs_B = np.ascontiguousarray(turn_dirs_B, dtype=float)
+        self._heightmap: Heightmap | None = None
+        self._grid: tuple = ()
 
     def step(self, x: np.ndarray, command: np.ndarray, gait_phase: np.ndarray, torso_height_offset: float,
              leg_lift_offset: np.ndarray, heightmap: Heightmap, torso_state: np.ndarray) -> np.ndarray:
-        grid = heightmap.grid_arrays()
+        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
+            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
+        grid = self._grid
         return _step(np.asarray(x, dtype=float), np.asarray(command, dtype=float),
                      np.asarray(gait_phase, dtype=float), float(torso_height_offset),
                      np.asarray(leg_lift_offset, dtype=float), grid[0], grid[1], grid[2], grid[3], grid[4],

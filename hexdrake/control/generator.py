@@ -76,26 +76,15 @@ class MovementGenerator(LeafSystem):
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
+        inputs = (eval_vector(self.command_port, context), eval_vector(self.gait_phase_port, context),
+                  float(eval_vector(self.torso_height_offset_port, context)[0]),
+                  eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
+                  eval_vector(self.torso_state_port, context))
         if self._compiled is not None:
-            new = self._compiled.step(x, eval_vector(self.command_port, context),
-                                      eval_vector(self.gait_phase_port, context),
-                                      float(eval_vector(self.torso_height_offset_port, context)[0]),
-                                      eval_vector(self.leg_lift_offset_port, context),
-                                      eval_heightmap(self.heightmap_port, context),
-                                      eval_vector(self.torso_state_port, context))
+            new = self._compiled.step(x, *inputs)
         else:
-            new = generator_step(
-                self.params,
-                self.config,
-                x,
-                eval_vector(self.command_port, context),
-                eval_vector(self.gait_phase_port, context),
-                float(eval_vector(self.torso_height_offset_port, context)[0]),
-                eval_vector(self.leg_lift_offset_port, context),
-                eval_heightmap(self.heightmap_port, context),
-                eval_vector(self.torso_state_port, context),
-                self._centers_B,
-                self._turn_dirs_B,
-                eval_vector(self.joint_state_port, context) if self.config.feedback != "registration" else None,
-            )
+            joint_state = (eval_vector(self.joint_state_port, context) if self.config.feedback != "registration"
+                           else None)
+            new = generator_step(self.params, self.config, x, *inputs, self._centers_B, self._turn_dirs_B,
+                                 joint_state)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

@@ -134,11 +134,16 @@ class GeneratorConfig:
             raise ValueError(f"generator.ik: {self.ik!r} is not one of ['analytic', 'ccd']")
         if self.kernel not in KERNELS:
             raise ValueError(f"generator.kernel: {self.kernel!r} is not one of {list(KERNELS)}")
-        if self.kernel == "compiled" and (self.feedback != "registration" or self.ik != "analytic"):
+        if self.kernel == "compiled" and not self.compiled_kernel_covers():
             raise ValueError(f"generator.kernel: 'compiled' covers feedback 'registration' with ik 'analytic'; "
                              f"got feedback {self.feedback!r}, ik {self.ik!r} (use kernel 'numpy')")
         if self.lift_terrain not in LIFT_TERRAIN:
             raise ValueError(f"generator.lift_terrain: {self.lift_terrain!r} is not one of {list(LIFT_TERRAIN)}")
+
+
+    def compiled_kernel_covers(self) -> bool:
+        """Whether hexdrake.control.compiled computes this config's step (else only these numpy stages do)."""
+        return self.feedback == "registration" and self.ik == "analytic"
 
 
 @dataclass

@@ -10,8 +10,9 @@
 4. optionally compare the best parameters with `sa` on held-out terrain seeds and
    write a Meshcat replay of the best held-out episode.
 
-A start that fails leaves nothing it created: the directories it made and the
-`config.yaml` it wrote are removed; files that were there before are never touched.
+A start that fails (a refused lock, a runner that cannot start) leaves nothing: it
+fails before `config.yaml` is written, and the directories it made are removed; files
+that were there before are never touched.
 
 Each generation asks nevergrad's CMA-ES for J candidates, evaluates each on every
 training terrain seed E times (different observation noise, the same noise for
@@ -21,7 +22,6 @@ Section 2.5 is the distance score D (Eq. 2.26) over all of a candidate's episode
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import time
 from collections.abc import Callable
@@ -132,7 +132,6 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
                           "choose another --out")
 
     created = make_dirs_undoably(out)
-    wrote_config = False
     started = False
     try:
         with run_dir.locked(), config.make_runner() as runner:
@@ -140,16 +139,12 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
             start = trainer.resume(resumed) if resumed is not None else 0
             if not resume:
                 atomic_write_text(run_dir.config_path, trainer.config_yaml)
-                wrote_config = True
             started = True
             t0 = time.perf_counter()
             trainer.run(start)
             seconds = time.perf_counter() - t0
     except BaseException:
-        if not started:
-            if wrote_config:
-                with contextlib.suppress(OSError):
-                    run_dir.config_path.unlink()
+        if not started:  # nothing of the run was written yet: only the directories this call made go
             remove_created(created)
         raise
     result = RunResult(out, config, trainer.best_theta, trainer.best_reward, start, seconds)
