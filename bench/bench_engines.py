@@ -9,7 +9,7 @@ Measured side by side in one run, per preset (seed 0, forward):
              HexapodParams()), and their ratio, for each policy (untrained weights: the
              simulation's cost does not depend on them);
   kernels    the speed and budget rows are measured for each movement-generator kernel
-             (`generator.kernel`: the numpy stages, the default, and the compiled step of
+             (`generator.kernel`: the numpy stages and the compiled step (the default, "auto") of
              hexdrake.control.compiled), side by side in the same run;
   budget     where Drake's closed-loop time per simulated second goes (SA): the
              multibody floor (the plant replaying the closed loop's joint targets with

@@ -43,7 +43,8 @@ _SLOW = pytest.mark.slow
                                                   pytest.param("sa", "under_foot", marks=_SLOW)])
 def test_every_step_agrees_with_the_numpy_stages(terrain, policy, lift_terrain):
     walk = WalkConfig(terrain=terrain, policy=policy, seconds=3.0)
-    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, lift_terrain=lift_terrain))
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, lift_terrain=lift_terrain,
+                                                                   kernel="numpy"))
     compiled = None
     worst = 0.0
     swings = 0

@@ -94,7 +94,7 @@ def test_missing_or_mismatched_parameter_files_are_refused_by_name(tmp_path, cap
 def test_a_budget_file_with_unknown_keys_is_refused(tmp_path, capsys):
     budget = tmp_path / "budget.yaml"
     budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
-        "  search_seed: 0\n", "  search_seed: 0\n  generatoins: 3\n", 1))
+        "  search_seeds: [0]\n", "  search_seeds: [0]\n  generatoins: 3\n", 1))
     code = experiment_main(["--config", str(budget), "--out", str(tmp_path / "x")])
     err = capsys.readouterr().err
     assert code == 2 and "generatoins" in err and "generations" not in err.split("generatoins")[0][-5:]

@@ -46,7 +46,7 @@ class MovementGenerator(LeafSystem):
         self._centers_B = params.range_centers_B()
         self._turn_dirs_B = turn_directions_B(params)
         self._compiled = (CompiledStep(params, config, self._centers_B, self._turn_dirs_B)
-                          if config.kernel == "compiled" else None)
+                          if config.uses_compiled_kernel() else None)
         self.command_port = declare_input(self, "command")
         self.gait_phase_port = declare_input(self, "gait_phase")
         self.torso_height_offset_port = declare_input(self, "torso_height_offset")

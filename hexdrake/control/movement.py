@@ -52,8 +52,9 @@ from hexdrake.world.heightmap import Heightmap
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
 LIFT_TERRAIN: tuple[str, ...] = ("lift_off", "under_foot", "path_max")
 FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
-#: How a step is computed: these numpy stages (the reference) or hexdrake.control.compiled's kernel.
-KERNELS: tuple[str, ...] = ("numpy", "compiled")
+#: How a step is computed: these numpy stages (the reference), hexdrake.control.compiled's kernel (the same
+#: numbers to a few ulp, 45x faster per step), or "auto": the compiled kernel where it covers the config.
+KERNELS: tuple[str, ...] = ("auto", "numpy", "compiled")
 
 
 @dataclass
@@ -87,6 +88,10 @@ class GeneratorConfig:
                      feet as planned, the planar pose registered as above.
     ik: "analytic" (the default: exact, the same branch as the thesis's CCD,
       ~45x cheaper) or "ccd" (Algorithm 3 itself, hexdrake.robot.kinematics).
+    kernel: "auto" (the default: the compiled step of hexdrake.control.compiled
+      wherever it covers feedback and ik, these numpy stages elsewhere),
+      "numpy" (always these stages, the reference) or "compiled" (refused where
+      it does not cover the config).
     lift_terrain: which terrain height h_t the Eq. 2.2 lift height uses:
       "lift_off"   sampled under the foot when the swing starts and held (the
                    default; Eq. 2.2 read literally);
@@ -112,7 +117,7 @@ class GeneratorConfig:
     feedback: Literal["registration", "joint_fk", "joint_fk_stance"] = "registration"
     lift_terrain: Literal["lift_off", "under_foot", "path_max"] = "lift_off"
     ik: Literal["analytic", "ccd"] = "analytic"
-    kernel: Literal["numpy", "compiled"] = "numpy"
+    kernel: Literal["auto", "numpy", "compiled"] = "auto"
 
     def __post_init__(self) -> None:
         if not 0 < self.period <= 0.1:
@@ -144,6 +149,10 @@ class GeneratorConfig:
     def compiled_kernel_covers(self) -> bool:
         """Whether hexdrake.control.compiled computes this config's step (else only these numpy stages do)."""
         return self.feedback == "registration" and self.ik == "analytic"
+
+    def uses_compiled_kernel(self) -> bool:
+        """Whether a step runs hexdrake.control.compiled's kernel ("auto": wherever it covers the config)."""
+        return self.kernel == "compiled" or (self.kernel == "auto" and self.compiled_kernel_covers())
 
 
 @dataclass

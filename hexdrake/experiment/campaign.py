@@ -57,8 +57,9 @@ from hexdrake.experiment.findings import write_report
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
 from hexdrake.experiment.report import training_logs_in
 from hexdrake.experiment.timings import read_timings, write_timings
-from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.config import SelectionConfig, TrainConfig
 from hexdrake.learning.run import stored_config, train_run
+from hexdrake.learning.trainer import SELECTION_FILE
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
@@ -94,14 +95,16 @@ class Budget:
     """One budget: training settings shared by every policy, the per-policy loops, the evaluation.
 
     seconds: training episode length (s); terrain_seeds: training terrains per terrain kind (kept below the
-    held-out seeds); evals: noise repetitions per training episode; search_seed: CMA-ES seed;
+    held-out seeds); evals: noise repetitions per training episode; search_seeds: the CMA-ES seeds, one training
+    run each (the unit of replication); selection: which candidate each run ships (re-scoring its best);
     lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D).
     """
 
     seconds: float = 6.0
     terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
     evals: int = 1
-    search_seed: int = 0
+    search_seeds: list[int] = field(default_factory=lambda: [0])
+    selection: SelectionConfig = field(default_factory=SelectionConfig)
     sa_gp: PolicyBudget = field(default_factory=PolicyBudget)
     sa_th: PolicyBudget = field(default_factory=PolicyBudget)
     sa_lh: PolicyBudget = field(default_factory=PolicyBudget)
@@ -117,6 +120,9 @@ class Budget:
             raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({HELDOUT_SEED_BASE} and up), "
                              f"got {self.terrain_seeds}")
         check_int("evals", self.evals, 1, MAX_EVALS)
+        check_seeds("search_seeds", self.search_seeds)
+        if not self.search_seeds or len(set(self.search_seeds)) != len(self.search_seeds):
+            raise ValueError(f"search_seeds: give one or more distinct CMA-ES seeds, got {self.search_seeds}")
 
     def for_policy(self, policy: str) -> PolicyBudget:
         return getattr(self, policy)
@@ -133,19 +139,23 @@ class Job:
     policy: str
     terrain: str
     speed: float
+    search_seed: int = 0
 
     @property
     def name(self) -> str:
-        return policy_file_name(self.policy, self.terrain, self.speed)[: -len(".npz")]
+        return policy_file_name(self.policy, self.terrain, self.speed, self.search_seed)[: -len(".npz")]
 
 
-def plan(policies: list[str], terrains: list[str]) -> list[Job]:
-    """The trainings: every learnable policy on every terrain at speed 1, and on flat at SLOW_SPEED (LUA, which
-    has no movement generator, once: the speed changes nothing for it)."""
+def plan(policies: list[str], terrains: list[str], search_seeds: list[int] | None = None) -> list[Job]:
+    """The trainings, one per search seed (every cell at the first seed before any at the next, so a campaign
+    cut short has whole replicates): every learnable policy on every terrain at speed 1, and on flat at
+    SLOW_SPEED (LUA, which has no movement generator, once: the speed changes nothing for it)."""
     learnable = [p for p in policies if p in LEARNABLE]
-    jobs = [Job(p, t, 1.0) for t in terrains for p in learnable]
-    if "flat" in terrains:
-        jobs += [Job(p, "flat", SLOW_SPEED) for p in learnable if uses_generator(p)]
+    jobs = []
+    for seed in search_seeds or [0]:
+        jobs += [Job(p, t, 1.0, seed) for t in terrains for p in learnable]
+        if "flat" in terrains:
+            jobs += [Job(p, "flat", SLOW_SPEED, seed) for p in learnable if uses_generator(p)]
     return jobs
 
 
@@ -154,12 +164,15 @@ def train_config(job: Job, budget: Budget, workers: int) -> TrainConfig:
     walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed))
     loops = budget.for_policy(job.policy)
     seeds, evals = list(budget.terrain_seeds), budget.evals
+    selection = budget.selection
     if job.terrain == "flat":
         # Every seed is the same flat ground: as many episodes, told apart by their observation noise instead.
         seeds, evals = seeds[:1], evals * len(seeds)
-    return TrainConfig(search_seed=budget.search_seed, terrain_seeds=seeds,
+        selection = dataclasses.replace(selection, terrain_seeds=selection.terrain_seeds[:1],
+                                        evals=selection.evals * len(selection.terrain_seeds))
+    return TrainConfig(search_seed=job.search_seed, terrain_seeds=seeds,
                        heldout_seeds=[HELDOUT_SEED_BASE], generations=loops.generations, population=loops.population,
-                       evals=evals, workers=workers,
+                       evals=evals, workers=workers, selection=selection,
                        reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
 
 
@@ -168,8 +181,10 @@ def _logged_generations(log: Path) -> int:
     return len(log.read_text().strip().splitlines()) - 1 if log.is_file() else 0
 
 
-def finished(run_dir: Path, generations: int) -> bool:
-    return (run_dir / "best.npz").is_file() and _logged_generations(run_dir / "log.csv") >= generations
+def finished(run_dir: Path, config: TrainConfig) -> bool:
+    """Whether the run directory holds this training's finished result (its selection included)."""
+    done = (run_dir / "best.npz").is_file() and _logged_generations(run_dir / "log.csv") >= config.generations
+    return done and (not config.selection.candidates or (run_dir / SELECTION_FILE).is_file())
 
 
 def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
@@ -185,7 +200,8 @@ def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
     except ValueError:
         return False
     same = dataclasses.replace(stored, workers=config.workers) == config
-    return same and _logged_generations(log) >= config.generations
+    selected = not config.selection.candidates or (ship / f"{job.name}.selection.csv").is_file()
+    return same and selected and _logged_generations(log) >= config.generations
 
 
 def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path | None = None,
@@ -193,13 +209,15 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
     """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
     config = train_config(job, budget, workers)
     run_dir = out / "train" / job.name
-    if finished(run_dir, config.generations):
+    if finished(run_dir, config):
         return 0.0
     if not (run_dir / "checkpoint.npz").is_file() and shipped_result(job, config, ship):
         assert ship is not None
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(run_dir / "best.npz", (ship / f"{job.name}.npz").read_bytes())
         atomic_write_bytes(run_dir / "log.csv", (ship / f"{job.name}.log.csv").read_bytes())
+        if config.selection.candidates:
+            atomic_write_bytes(run_dir / SELECTION_FILE, (ship / f"{job.name}.selection.csv").read_bytes())
         atomic_write_text(run_dir / "config.yaml", dump_yaml(config))
         return 0.0
     t0 = time.perf_counter()
@@ -212,13 +230,16 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
 
 
 def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, timings: dict[str, float]) -> None:
-    """Copies a finished training's best parameters and log to every destination as <name>.npz/.log.csv, and
+    """Copies a finished training's shipped parameters, log and selection record to every destination as
+    <name>.npz/.log.csv/.selection.csv, and
     records how it was trained in the destination's README.md."""
     run_dir = out / "train" / job.name
     for destination in destinations:
         destination.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
         atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
+        if (run_dir / SELECTION_FILE).is_file():
+            atomic_write_bytes(destination / f"{job.name}.selection.csv", (run_dir / SELECTION_FILE).read_bytes())
         _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
 
 
@@ -227,11 +248,14 @@ _README_HEAD = """# Trained policies
 Written by `python -m hexdrake.experiment` as each training finished: `<name>.npz` (parameters,
 policy, the resolved training config; no pickle) and `<name>.log.csv` (one row per generation).
 Load one with `python -m hexdrake.walk --policy P --terrain T --params models/policies/<name>.npz`,
-or all with `python -m hexdrake.evaluate`. Wall time is the training's own on the machine named;
-for a training that was interrupted and resumed, only the part after the resume.
+or all with `python -m hexdrake.evaluate`. `_s<seed>` is the training's CMA-ES search seed (one file per
+training run). Best training reward: the best candidate's D in training; shipped reward: the D of the shipped
+candidate, re-scored on validation terrains when the budget re-scores its best candidates (`<name>.selection.csv`
+lists them). Wall time is the training's own on the machine named; for a training that was interrupted and
+resumed, only the part after the resume.
 
-| policy file | command | budget | G x J x episodes per candidate | best reward | wall time | machine |
-| --- | --- | --- | --- | --- | --- | --- |
+| policy file | command | budget | G x J x episodes | best training reward | shipped reward | wall time | machine |
+| --- | --- | --- | --- | --- | --- | --- | --- |
 """
 
 
@@ -239,12 +263,13 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
     config = load_yaml(TrainConfig, run_dir / "config.yaml")
     rows = run_dir / "log.csv"
     best = max(float(line.split(",")[5]) for line in rows.read_text().strip().splitlines()[1:])
+    shipped = load_parameters(run_dir / "best.npz", policy=job.policy)["reward"]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     command = f"python -m hexdrake.experiment --budget {budget_name}"
     wall = f"{seconds / 60:.1f} min" if seconds else "n/a"
     episodes = len(config.terrain_seeds) * config.evals
     line = (f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
-            f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {wall} | {machine} |")
+            f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {shipped:.6g} | {wall} | {machine} |")
     lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
     if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
         return  # skipped this time: the row written when it was trained stays
@@ -268,7 +293,7 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
     evaluation = EvaluationConfig(policies=policies, terrains=terrains, seeds=budget.evaluation.seeds,
                                   evals=budget.evaluation.evals, seconds=budget.evaluation.seconds,
                                   params_dir=str(ship if ship is not None else out / "policies"),
-                                  workers=workers,
+                                  workers=workers, search_seeds=list(budget.search_seeds),
                                   speed_sweep=list(budget.evaluation.speed_sweep))  # checks the names
     check_output_dir(out, "--out")
     if ship is not None:
@@ -278,7 +303,7 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
     timings: dict[str, float] = {}
     for path in timing_files:  # the ship's copy last: it is the one kept with the policies (and corrected by hand)
         timings.update(read_timings(path))
-    jobs = plan(policies, terrains)
+    jobs = plan(policies, terrains, budget.search_seeds)
     with writing_into(out):
         return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
                            timing_files, timings, say)

@@ -23,10 +23,10 @@ import numpy as np
 from tqdm import tqdm
 
 from hexdrake.common.files import load_parameters
-from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number
+from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number, check_seeds
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
-from hexdrake.learning.config import check_trained_for
+from hexdrake.learning.config import check_trained_for, trained_config
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -40,17 +40,19 @@ HELDOUT_SEED_BASE = 1000
 DEFAULT_PARAMS_DIR = Path("models/policies")
 DEFAULT_SPEED_SWEEP: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 MAX_HELDOUT_SEEDS = 100
+#: The search seed recorded for a policy without parameters (SA): one run, nothing trained.
+NO_TRAINING = -1
 
 
-def policy_file_name(policy: str, terrain: str, speed: float = 1.0) -> str:
-    """`<policy>_<terrain>.npz`, or `<policy>_<terrain>_speed<V>.npz` for a generator speed other than 1.
+def policy_file_name(policy: str, terrain: str, speed: float = 1.0, search_seed: int = 0) -> str:
+    """`<policy>_<terrain>[_speed<V>]_s<search seed>.npz`: the speed part for a generator speed other than 1.
 
     LUA has no movement generator, so the speed changes nothing for it and its file has no speed in its name
-    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers).
+    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers). The search seed is the CMA-ES seed of
+    the training: one file per training run.
     """
-    if speed == 1.0 or not uses_generator(policy):
-        return f"{policy}_{terrain}.npz"
-    return f"{policy}_{terrain}_speed{speed:g}.npz"
+    speed_part = "" if speed == 1.0 or not uses_generator(policy) else f"_speed{speed:g}"
+    return f"{policy}_{terrain}{speed_part}_s{search_seed}.npz"
 
 
 def uses_generator(policy: str) -> bool:
@@ -76,6 +78,7 @@ class EvaluationConfig:
     physics: str = "drake"
     workers: int = 2
     speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
+    search_seeds: list[int] = field(default_factory=lambda: [0])
 
     def __post_init__(self) -> None:
         for name, one, accepted in (("policies", "policy", POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
@@ -94,6 +97,14 @@ class EvaluationConfig:
             check_number("--speed-sweep", v, 0.0, 5.0, low_open=True)
         if self.physics not in ENGINES:
             raise ValueError(f"--physics: {self.physics!r} is not one of {list(ENGINES)}")
+        check_seeds("--search-seeds", self.search_seeds)
+        if not self.search_seeds or len(set(self.search_seeds)) != len(self.search_seeds):
+            raise ValueError(f"--search-seeds: give one or more distinct training search seeds, got "
+                             f"{self.search_seeds}")
+
+    def runs(self, policy: str) -> list[int]:
+        """The training runs of `policy` the grid evaluates: its search seeds, or NO_TRAINING for SA."""
+        return list(self.search_seeds) if policy_spec(policy).networks else [NO_TRAINING]
 
     def terrain_seeds(self) -> list[int]:
         return [HELDOUT_SEED_BASE + k for k in range(self.seeds)]
@@ -110,27 +121,36 @@ class PolicyParameters:
     theta: np.ndarray
     path: str  # "" for SA
     sha256: str
+    search_seed: int = NO_TRAINING
 
 
-def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str], PolicyParameters]:
-    """Every parameter file the grid needs, read and checked (raises ValueError naming the file and problem)."""
-    out: dict[tuple[str, str], PolicyParameters] = {}
+def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str, int], PolicyParameters]:
+    """Every parameter file the grid needs, per (policy, terrain, search seed), read and checked (raises
+    ValueError naming the file and problem)."""
+    out: dict[tuple[str, str, int], PolicyParameters] = {}
     for policy in config.policies:
         for terrain in config.terrains:
-            if not policy_spec(policy).networks:
-                out[policy, terrain] = PolicyParameters(np.zeros(0), "", "")
-                continue
-            path = Path(config.params_dir) / policy_file_name(policy, terrain, config.speed)
-            if not path.is_file():
-                raise ValueError(f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
-                                 f"{config.speed:g} needs it (train it with python -m hexdrake.experiment or "
-                                 f"python -m hexdrake.train, or leave {policy!r} out of --policies)")
-            walk = config.walk(policy, terrain)
-            data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
-            check_trained_for(path, data["config"], walk, terrain=terrain)
-            out[policy, terrain] = PolicyParameters(data["theta"], str(path),
-                                                    hashlib.sha256(path.read_bytes()).hexdigest()[:16])
+            for seed in config.runs(policy):
+                if seed == NO_TRAINING:
+                    out[policy, terrain, seed] = PolicyParameters(np.zeros(0), "", "")
+                else:
+                    out[policy, terrain, seed] = _checked_parameters(config, policy, terrain, seed)
     return out
+
+
+def _checked_parameters(config: EvaluationConfig, policy: str, terrain: str, seed: int) -> PolicyParameters:
+    path = Path(config.params_dir) / policy_file_name(policy, terrain, config.speed, seed)
+    if not path.is_file():
+        raise ValueError(f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
+                         f"{config.speed:g}, search seed {seed}, needs it (train it with python -m hexdrake.experiment "
+                         f"or python -m hexdrake.train, or leave {policy!r} out of --policies)")
+    walk = config.walk(policy, terrain)
+    data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
+    check_trained_for(path, data["config"], walk, terrain=terrain)
+    trained_seed = trained_config(path, data["config"]).search_seed if data["config"] else seed
+    if trained_seed != seed:
+        raise ValueError(f"{path}: trained with search seed {trained_seed}, not {seed} as its name says")
+    return PolicyParameters(data["theta"], str(path), hashlib.sha256(path.read_bytes()).hexdigest()[:16], seed)
 
 
 def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int, noise: int) -> str:
@@ -142,13 +162,15 @@ def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int,
     return " ".join(parts)
 
 
-def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str], PolicyParameters],
+def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], PolicyParameters],
              progress: bool = True) -> list[dict]:
-    """Every episode of the grid (and the speed sweep), one row each (RESULT_COLUMNS)."""
+    """Every episode of the grid (each training run of each cell, and the speed sweep), one row each
+    (RESULT_COLUMNS)."""
     groups: list[tuple[str, WalkConfig, PolicyParameters]] = []
     for policy in config.policies:
         for terrain in config.terrains:
-            groups.append(("grid", config.walk(policy, terrain), parameters[policy, terrain]))
+            for seed in config.runs(policy):
+                groups.append(("grid", config.walk(policy, terrain), parameters[policy, terrain, seed]))
     if config.speed_sweep and "flat" in config.terrains:
         for speed in config.speed_sweep:
             groups.append(("speed_sweep", config.walk("sa", "flat", speed), PolicyParameters(np.zeros(0), "", "")))
@@ -171,7 +193,8 @@ def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, res
     d, acc, power, samples = (float(v) for v in result.sums)
     return {"group": group, "policy": walk.policy, "terrain": walk.terrain, "speed": walk.generator.speed,
             "terrain_seed": task.terrain_seed, "noise_seed": task.noise_seed, "seconds": walk.seconds,
-            "physics": walk.physics.engine, "params": params.path, "params_sha256": params.sha256,
+            "physics": walk.physics.engine, "search_seed": params.search_seed, "params": params.path,
+            "params_sha256": params.sha256,
             "D": scores.D if result.ok else float("nan"), "S_d": scores.S_d if result.ok else float("nan"),
             "P_d": scores.P_d if result.ok else float("nan"),
             "distance": scores.distance if result.ok else float("nan"),

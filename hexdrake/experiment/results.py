@@ -24,8 +24,8 @@ from hexdrake.simulation.diagram import WalkConfig
 MAX_RESULTS_BYTES = 100_000_000
 
 RESULT_COLUMNS = ("group", "policy", "terrain", "speed", "terrain_seed", "noise_seed", "seconds", "physics",
-                  "params", "params_sha256", "D", "S_d", "P_d", "distance", "fell", "termination", "error",
-                  "d", "acc_sum", "power_sum", "samples", "command")
+                  "search_seed", "params", "params_sha256", "D", "S_d", "P_d", "distance", "fell", "termination",
+                  "error", "d", "acc_sum", "power_sum", "samples", "command")
 
 
 
@@ -42,7 +42,7 @@ def read_results_csv(path: Path) -> list[dict]:
     """The rows of a results.csv, numbers as numbers; ValueError naming the file, the line and the column of
     anything that is not a grid's results (a missing column, no episodes, a value that is not a number)."""
     numeric = {"speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"}
-    integer = {"terrain_seed", "noise_seed", "fell"}
+    integer = {"terrain_seed", "noise_seed", "fell", "search_seed"}
     text = read_bounded(path, "results", MAX_RESULTS_BYTES).decode("utf-8", errors="replace")
     reader = csv.DictReader(io.StringIO(text))
     missing = [c for c in RESULT_COLUMNS if c not in (reader.fieldnames or [])]

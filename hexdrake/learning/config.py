@@ -31,6 +31,30 @@ from hexdrake.simulation.runners import BACKENDS, Backend, Runner, make_runner
 DEFAULT_SEARCH_SCALE: dict[str, float] = {"gp": 0.2, "th": 0.03, "lh": 0.03, "lua": 0.05}
 
 
+@dataclass
+class SelectionConfig:
+    """Which candidate a run ships: the best of training, or the best of the top few re-scored on fresh terrains.
+
+    The best training reward is the maximum over every candidate's noisy score, so it overstates what the
+    candidate walks elsewhere (the winner's curse). With `candidates` > 0, the run re-scores that many of its
+    best candidates (by training reward, over all generations) on `terrain_seeds` x `evals` fresh episodes
+    and ships the best of those re-scores.
+
+    candidates: how many to re-score; 0 ships the best training candidate (Algorithm 5 as the thesis has it).
+    terrain_seeds: validation terrains, none of them a training or held-out terrain.
+    evals: observation-noise repetitions per validation terrain.
+    """
+
+    candidates: int = 0
+    terrain_seeds: list[int] = field(default_factory=lambda: [2, 3, 4, 5])
+    evals: int = 1
+
+    def __post_init__(self) -> None:
+        check_int("selection.candidates", self.candidates, 0, MAX_POPULATION)
+        check_seeds("selection.terrain_seeds", self.terrain_seeds)
+        check_int("selection.evals", self.evals, 1, MAX_EVALS)
+
+
 def _default_training_walk() -> WalkConfig:
     return WalkConfig(policy="lsa", terrain="big_bumps", seconds=6.0)
 
@@ -49,6 +73,7 @@ class TrainConfig:
     ray_address: the Ray cluster to join with backend "ray" (None: start a local Ray).
     search_scale: per network ("gp", "th", "lh", "lua"), how far theta moves for a unit step in z.
     reward: shaping of the training reward (hexdrake.scoring.reward); all weights 0, the default, is the thesis's D.
+    selection: which candidate the run ships (SelectionConfig; the default ships the best of training).
     walk: the walking setup: policy, terrain, episode seconds, robot, generator, network, physics.
     """
 
@@ -64,6 +89,7 @@ class TrainConfig:
     ray_address: str | None = None
     search_scale: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_SEARCH_SCALE))
     reward: RewardConfig = field(default_factory=RewardConfig)
+    selection: SelectionConfig = field(default_factory=SelectionConfig)
     walk: WalkConfig = field(default_factory=_default_training_walk)
 
     def __post_init__(self) -> None:
@@ -88,6 +114,11 @@ class TrainConfig:
             if self.backend != "ray":
                 raise ValueError("ray_address: only used with backend 'ray'")
             parse_ray_address(self.ray_address)
+        if self.selection.candidates:
+            shared = sorted(set(self.selection.terrain_seeds) & set(self.terrain_seeds + self.heldout_seeds))
+            if shared:
+                raise ValueError(f"selection.terrain_seeds: {shared} are training or held-out terrains; re-scoring "
+                                 "needs terrains the run neither trained nor is judged on")
         if self.walk.policy == "sa":
             raise ValueError("policy: 'sa' has no parameters to train; choose one of "
                              f"{[p for p in POLICY_NAMES if p != 'sa']}")

@@ -6,7 +6,8 @@
    (hexdrake.learning.rundir: a second trainer is refused);
 2. write `config.yaml` (the resolved TrainConfig) or, on resume, rebuild the
    optimizer from `checkpoint.npz`;
-3. run the generations (hexdrake.learning.trainer), every file written atomically;
+3. run the generations (hexdrake.learning.trainer), every file written atomically, then
+   the selection (re-scoring the best candidates on fresh terrains, if configured);
 4. optionally compare the best parameters with `sa` on held-out terrain seeds and
    write a Meshcat replay of the best held-out episode.
 
@@ -43,11 +44,12 @@ from hexdrake.common.limits import MAX_WORKERS, MAX_YAML_BYTES
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.heldout import compare_on_heldout, heldout_noise_seed
 from hexdrake.learning.rundir import RESUMABLE_FIELDS, RunDirectory, differences
-from hexdrake.learning.trainer import Trainer, load_checked_checkpoint
+from hexdrake.learning.trainer import SELECTION_FILE, Trainer, load_checked_checkpoint
 from hexdrake.simulation.replay import record_episode
 
 #: The files of a run directory; any of them present means the directory holds a run.
-RUN_FILES: tuple[str, ...] = ("checkpoint.npz", "config.yaml", "log.csv", "best.npz", "episodes.csv")
+RUN_FILES: tuple[str, ...] = ("checkpoint.npz", "config.yaml", "log.csv", "best.npz", "episodes.csv",
+                              "training_best.npz", SELECTION_FILE)
 
 
 @dataclass
@@ -55,7 +57,8 @@ class RunResult:
     """What a finished `train_run` produced.
 
     out: the run directory. config: the TrainConfig it ran (the stored one on resume).
-    best_theta, best_reward: the best candidate's parameters and its training reward D.
+    best_theta, best_reward: the shipped candidate's parameters and its reward D (its training reward, or its
+      re-score when the run re-scores its best candidates: TrainConfig.selection).
     first_generation: the generation the run started from (0 unless resumed).
     seconds: wall time of the training loop. comparison: the held-out comparison
     (hexdrake.learning.heldout) or None. replay: the Meshcat replay written, or None.
@@ -142,6 +145,7 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
             started = True
             t0 = time.perf_counter()
             trainer.run(start)
+            trainer.select()
             seconds = time.perf_counter() - t0
     except BaseException:
         if not started:  # nothing of the run was written yet: only the directories this call made go

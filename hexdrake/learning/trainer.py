@@ -42,6 +42,9 @@ TERMINATIONS: tuple[Termination, ...] = (Termination.TIME_LIMIT, Termination.TIL
 class TrainingError(RuntimeError):
     """Training cannot go on (every episode of a generation failed)."""
 
+#: The record of a finished selection (Trainer.select); its presence marks the run's selection as done.
+SELECTION_FILE = "selection.csv"
+
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
 
@@ -112,6 +115,8 @@ class Trainer:
             self.history_episodes.append(episodes[g])
             self.rows.append(self._row(g, -losses[g], episodes[g]))
         if len(zs):
+            # A finished selection is redone after the replay: best.npz goes back to the best of training first.
+            (self.out / SELECTION_FILE).unlink(missing_ok=True)
             # The checkpoint is the truth: a run killed between writing it and the files derived from it
             # (best.npz, log.csv, episodes.csv) gets those rewritten from it here.
             self._save_derived()
@@ -162,32 +167,64 @@ class Trainer:
     def evaluate(self, thetas: list[np.ndarray], generation: int) -> tuple[np.ndarray, np.ndarray]:
         """Rewards (J,) of the candidates and their episodes (J, K, 2): [termination code, distance m]."""
         cfg = self.config
-        tasks, owner = [], []
-        for k, theta in enumerate(thetas):
-            for terrain_seed in cfg.terrain_seeds:
-                for e in range(cfg.evals):
-                    # Common random numbers: every candidate of a generation sees the same noise.
-                    noise_seed = (cfg.search_seed * 1_000_003 + generation * 1009 + e) % (2**31)
-                    tasks.append(Task(theta, terrain_seed, noise_seed))
-                    owner.append(k)
+        # Common random numbers: every candidate of a generation sees the same noise.
+        episodes = [(terrain_seed, (cfg.search_seed * 1_000_003 + generation * 1009 + e) % (2**31))
+                    for terrain_seed in cfg.terrain_seeds for e in range(cfg.evals)]
+        rewards, outcomes = self._score(thetas, episodes, f"generation {generation + 1}")
+        return rewards, outcomes
+
+    def _score(self, thetas: list[np.ndarray], episodes: list[tuple[int, int]], what: str
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """Rewards (J,) of the candidates, each over the same (terrain seed, noise seed) episodes, and the
+        episodes' outcomes (J, K, 2): [termination code, distance m]."""
+        cfg = self.config
+        tasks = [Task(theta, terrain_seed, noise) for theta in thetas for terrain_seed, noise in episodes]
         results = self.runner.map(tasks)
         if not any(r.ok for r in results):
-            raise TrainingError(f"generation {generation + 1}: every episode failed ({results[0].error}); "
-                                "the setup cannot be simulated")
+            raise TrainingError(f"{what}: every episode failed ({results[0].error}); the setup cannot be simulated")
         rewards = np.empty(len(thetas))
-        episodes = np.array([[TERMINATIONS.index(r.termination), r.sums[EPISODE_SUMS.index("d")]] for r in results])
+        outcomes = np.array([[TERMINATIONS.index(r.termination), r.sums[EPISODE_SUMS.index("d")]] for r in results])
         for k in range(len(thetas)):
-            mine = [r for r, o in zip(results, owner) if o == k]
+            mine = results[k * len(episodes):(k + 1) * len(episodes)]
             failed = [r.error for r in mine if not r.ok]
             if failed:
-                log.warning("generation %d candidate %d: error: %s -> worst reward %g", generation + 1, k,
-                            failed[0], WORST_REWARD)
+                log.warning("%s candidate %d: error: %s -> worst reward %g", what, k, failed[0], WORST_REWARD)
                 rewards[k] = WORST_REWARD
             else:
                 D = Scores.from_sums([r.sums for r in mine], self.planned_samples).D
                 power = float(sum(r.sums[EPISODE_SUMS.index("power_sum")] for r in mine))
                 rewards[k] = cfg.reward.reward(D, power, np.array([r.features for r in mine]), self.planned_samples)
-        return rewards, episodes.reshape(len(thetas), -1, 2)
+        return rewards, outcomes.reshape(len(thetas), -1, 2)
+
+    # ----------------------------------------------------------- selection
+    def select(self) -> None:
+        """Re-scores the best candidates on the validation terrains and makes the best re-score `best.npz`
+        (SelectionConfig); writes `training_best.npz` (the best of training) and `selection.csv`, last, so
+        a run whose selection.csv exists has finished its selection. Does nothing with 0 candidates."""
+        selection = self.config.selection
+        if not selection.candidates or not self.history_z:
+            return
+        training_rewards = -np.concatenate(self.history_loss)
+        zs = np.concatenate(self.history_z)
+        population = self.config.population
+        order = np.argsort(-training_rewards, kind="stable")[:selection.candidates]
+        thetas = [self.theta(zs[i]) for i in order]
+        episodes = [(terrain_seed, (77_000 + 64 * terrain_seed + e) % (2**31))
+                    for terrain_seed in selection.terrain_seeds for e in range(selection.evals)]
+        rescored, _ = self._score(thetas, episodes, "selection")
+        chosen = int(np.argmax(rescored))
+        save_parameters(self.out / "training_best.npz", self.best_theta, self.config.policy, self.config_yaml,
+                        self.best_reward)
+        self.best_theta, self.best_reward = thetas[chosen], float(rescored[chosen])
+        save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
+                        self.best_reward)
+        buffer = io.StringIO()
+        writer = csv.writer(buffer)
+        writer.writerow(["rank", "generation", "candidate", "training_reward", "rescored_reward", "chosen"])
+        for rank, (i, score) in enumerate(zip(order, rescored)):
+            writer.writerow([rank + 1, int(i) // population + 1, int(i) % population,
+                             f"{training_rewards[i]:.9g}", f"{score:.9g}", int(rank == chosen)])
+        atomic_write_text(self.out / SELECTION_FILE, buffer.getvalue())
 
     def run(self, start_generation: int = 0, on_generation: Callable[[list[dict]], None] | None = None) -> None:
         """Generations `start_generation`..G-1, saving after each; `on_generation(rows)` sees log.csv's rows so far."""

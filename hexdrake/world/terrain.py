@@ -73,7 +73,9 @@ class TerrainParams:
     cell_size: m, grid spacing of the mesh (triangle legs are this long).
     rock_step: m, height quantum of `rocks`.
     start_pad_radius: m, radius of the flat pad at the origin (0 disables),
-      blended into the terrain over another `start_pad_radius`.
+      where the robot stands at the start;
+    start_pad_blend: m, the ring beyond it over which the pad blends into the
+      terrain (the terrain is at full relief from radius + blend on).
     step_start, step_length, step_height, step_count: stairs (m, m, m, -).
     corridor_width, wall_height: the stairs' U-shaped corridor (m).
     base_depth: m, thickness of the solid below the terrain's lowest point.
@@ -90,7 +92,8 @@ class TerrainParams:
     point_noise: float = 0.0
     cell_size: float = 0.03
     rock_step: float = 0.03
-    start_pad_radius: float = 0.35
+    start_pad_radius: float = 0.25
+    start_pad_blend: float = 0.08
     step_start: float = 0.5
     step_length: float = 0.30
     step_height: float = 0.05
@@ -108,7 +111,7 @@ class TerrainParams:
         for name, high in (("scale", 100.0), ("point_density", 1e6), ("cell_size", 1.0), ("rock_step", 1.0),
                            ("step_length", 10.0), ("corridor_width", 100.0), ("base_depth", 10.0)):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high, low_open=True)
-        for name, high in (("height", 2.0), ("point_noise", 0.5), ("start_pad_radius", 10.0),
+        for name, high in (("height", 2.0), ("point_noise", 0.5), ("start_pad_radius", 10.0), ("start_pad_blend", 10.0),
                            ("step_height", 1.0), ("wall_height", 2.0)):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high)
         check_number("TerrainParams.slope", self.slope, -45.0, 45.0, low_open=True, high_open=True)
@@ -148,10 +151,10 @@ def preset(name: str) -> TerrainParams:
     """The Table 2.12 terrain `name` (see the module docstring for dimensions)."""
     presets = {
         "flat": TerrainParams(kind="flat", size=[6.0, 6.0], position=[0.5, 0.0], cell_size=0.05),
-        "bumps": TerrainParams(kind="simplex", height=0.035, scale=0.6),
-        "big_bumps": TerrainParams(kind="simplex", height=0.11, scale=0.8),
-        "rocks": TerrainParams(kind="rocks", height=0.10, scale=0.35, rock_step=0.03),
-        "stairs": TerrainParams(kind="stairs", size=[4.0, 1.4]),
+        "bumps": TerrainParams(kind="simplex", height=0.18, scale=0.45),
+        "big_bumps": TerrainParams(kind="simplex", height=0.24, scale=0.55),
+        "rocks": TerrainParams(kind="rocks", height=0.13, scale=0.35, rock_step=0.05),
+        "stairs": TerrainParams(kind="stairs", size=[4.0, 1.4], step_start=0.33),
     }
     if name not in presets:
         raise ValueError(f"terrain: unknown preset {name!r}; accepted values are {list(PRESET_NAMES)}")
@@ -173,7 +176,7 @@ def terrain_params(name: str, seed: int = 0, overrides: dict | None = None,
 
 #: Ranges the stairs' dimensions are drawn from for a seed other than 0 (seed 0: the preset's values).
 STAIRS_RANGES: dict[str, tuple[float, float]] = {"step_height": (0.04, 0.06), "step_length": (0.25, 0.35),
-                                                 "step_start": (0.4, 0.6), "corridor_width": (0.8, 1.0)}
+                                                 "step_start": (0.28, 0.38), "corridor_width": (0.8, 1.0)}
 
 
 def seeded_stairs(seed: int) -> dict[str, float]:
@@ -205,7 +208,9 @@ def _pad_weight(params: TerrainParams, X: np.ndarray, Y: np.ndarray) -> np.ndarr
     if params.start_pad_radius <= 0:
         return np.ones_like(X)
     r = np.hypot(X, Y)
-    t = np.clip((r - params.start_pad_radius) / params.start_pad_radius, 0.0, 1.0)
+    if params.start_pad_blend <= 0:
+        return (r > params.start_pad_radius).astype(float)
+    t = np.clip((r - params.start_pad_radius) / params.start_pad_blend, 0.0, 1.0)
     return t * t * (3 - 2 * t)
 
 

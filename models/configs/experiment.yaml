@@ -3,11 +3,15 @@
 # sa_th 26, lsa 61, lua 936), so LUA searches with the population its size asks for and gets twice
 # the structured policies' generations: 1152 training episodes per terrain against 240-384.
 # Training terrain seeds stay below the held-out seeds (1000 and up) the evaluation uses.
+# Three CMA-ES search seeds per cell: the training run is the unit of replication. Each run re-scores
+# its 5 best candidates on 4 validation terrains (seeds 2-5, neither trained on nor held out) and ships
+# the best re-score, so the shipped policy is not merely the luckiest of its noisy training scores.
 full:
   seconds: 6.0
   terrain_seeds: [0, 1]
   evals: 1
-  search_seed: 0
+  search_seeds: [0, 1, 2]
+  selection: {candidates: 5, terrain_seeds: [2, 3, 4, 5], evals: 1}
   sa_gp: {generations: 12, population: 13}
   sa_th: {generations: 12, population: 13}
   sa_lh: {generations: 12, population: 10}
@@ -20,7 +24,8 @@ small:
   seconds: 2.0
   terrain_seeds: [0]
   evals: 1
-  search_seed: 0
+  search_seeds: [0]
+  selection: {candidates: 2, terrain_seeds: [2], evals: 1}
   sa_gp: {generations: 2, population: 4}
   sa_th: {generations: 2, population: 4}
   sa_lh: {generations: 2, population: 4}
