@@ -20,7 +20,7 @@ from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
 from hexdrake.experiment.results import read_results_csv, summarize
-from hexdrake.experiment.statistics import Summary, paired
+from hexdrake.experiment.statistics import Summary, compare, holm
 from hexdrake.learning.config import TrainConfig
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.simulation.diagram import WalkConfig
@@ -29,12 +29,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _parameter_file(path: Path, policy: str = "sa_lh", terrain: str = "flat", robot: HexapodParams | None = None,
-                    speed: float = 1.0) -> Path:
+                    speed: float = 1.0, search_seed: int = 0) -> Path:
     walk = WalkConfig(policy=policy, terrain=terrain)
     walk = dataclasses.replace(walk, robot=robot or walk.robot,
                                generator=dataclasses.replace(walk.generator, speed=speed))
-    theta = np.full(policy_parameter_count(policy, walk.network), 0.001)
-    return save_parameters(path, theta, policy, dump_yaml(TrainConfig(walk=walk)))
+    theta = np.full(policy_parameter_count(policy, walk.network), 0.001 * (1 + search_seed))
+    return save_parameters(path, theta, policy, dump_yaml(TrainConfig(walk=walk, search_seed=search_seed)))
 
 
 def _run_evaluate(argv: list[str], capsys) -> tuple[int, str]:
@@ -43,22 +43,42 @@ def _run_evaluate(argv: list[str], capsys) -> tuple[int, str]:
 
 
 # ---------------------------------------------------------- statistics
-def test_interval_and_paired_comparison_follow_the_t_distribution():
+def test_interval_and_comparisons_follow_the_t_distribution():
     s = Summary.of([1.0, 2.0, 3.0, 4.0])
     assert s.mean == 2.5 and s.n == 4
     assert s.high - s.mean == pytest.approx(3.182446 * np.std([1, 2, 3, 4], ddof=1) / 2, rel=1e-5)
-    better = paired({0: 2.0, 1: 3.1, 2: 4.0, 3: 5.2}, {0: 1.0, 1: 2.0, 2: 3.0, 3: 4.0})
-    assert better.significant and better.mean == pytest.approx(1.075) and better.low > 0
-    noise = paired({0: 1.0, 1: 0.0, 2: 1.0}, {0: 0.0, 1: 1.0, 2: 1.0})
-    assert not noise.significant
-    assert paired({0: 1.0}, {5: 1.0}).n == 0  # nothing in common: nothing to compare
+    # Welch between two sets of training runs (scipy's t-test; Welch-Satterthwaite degrees of freedom).
+    welch = compare([2.0, 2.2, 2.4], [1.0, 1.1, 1.3])
+    assert welch.test == "Welch t" and welch.mean == pytest.approx(1.0666667)
+    assert welch.p_value == pytest.approx(0.002369, rel=1e-3) and welch.low > 0
+    assert welch.ratio == pytest.approx(2.2 / (3.4 / 3))
+    # Against a single reference value: a one-sample t-test of the runs.
+    one = compare([2.0, 2.2, 2.4], [1.0])
+    assert one.test == "one-sample t" and one.p_value == pytest.approx(0.009133, rel=1e-3)
+    assert one.low == pytest.approx(1.2 - 4.302653 * 0.2 / np.sqrt(3), rel=1e-5)
+    assert compare([1.0], [2.0, 3.0]).mean == -1.5  # the single value may stand on either side
+    # Replicates without any spread, or one value each, give no test -- never p = 0.
+    assert np.isnan(compare([1.0, 1.0, 1.0], [0.5]).p_value)
+    assert np.isnan(compare([1.0], [0.5]).p_value)
+    noise = compare([1.0, 0.0, 1.0], [0.0, 1.0, 1.0])
+    assert noise.p_value > 0.5
 
 
-def test_the_plan_trains_every_learnable_policy_and_flat_at_the_slow_speed_once_for_lua():
-    jobs = plan(["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"], ["flat", "bumps", "big_bumps", "rocks", "stairs"])
+def test_holm_adjusts_step_down_and_keeps_the_order():
+    adjusted = holm([0.01, 0.04, 0.03, float("nan"), 0.005])
+    assert adjusted[4] == pytest.approx(0.02) and adjusted[0] == pytest.approx(0.03)
+    assert adjusted[2] == pytest.approx(0.06) and adjusted[1] == pytest.approx(0.06)  # monotone: max of the earlier
+    assert np.isnan(adjusted[3])
+
+
+def test_the_plan_trains_every_learnable_policy_per_search_seed_and_flat_at_the_slow_speed_once_for_lua():
+    jobs = plan(["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"], ["flat", "bumps", "big_bumps", "rocks", "stairs"],
+                [0, 1, 2])
     names = [j.name for j in jobs]
-    assert len(names) == 5 * 5 + 4 and len(set(names)) == len(names)
-    assert "lsa_flat_speed0.3" in names and "lua_flat_speed0.3" not in names and "sa_rocks" not in names
+    assert len(names) == 3 * (5 * 5 + 4) and len(set(names)) == len(names)
+    assert "lsa_flat_speed0.3_s2" in names and "lua_flat_speed0.3_s0" not in names and "sa_rocks_s0" not in names
+    # Every cell at the first seed before any at the next: a campaign cut short has whole replicates.
+    assert [j.search_seed for j in jobs] == sorted(j.search_seed for j in jobs)
 
 
 # ---------------------------------------------------------- refusals
@@ -75,19 +95,22 @@ def test_missing_or_mismatched_parameter_files_are_refused_by_name(tmp_path, cap
     params.mkdir()
     base = ["--terrains", "flat", "--params-dir", str(params), "--out", str(tmp_path / "e"), "--speed-sweep"]
     code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
-    assert code == 2 and "sa_lh_flat.npz is missing" in err
-    _parameter_file(params / "sa_lh_flat.npz", policy="sa_th")  # trained for another policy
+    assert code == 2 and "sa_lh_flat_s0.npz is missing" in err
+    _parameter_file(params / "sa_lh_flat_s0.npz", policy="sa_th")  # trained for another policy
     code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
     assert code == 2 and "parameters are for policy 'sa_th', not 'sa_lh'" in err
-    _parameter_file(params / "sa_lh_flat.npz", robot=HexapodParams(dh_a=[0.063, 0.12, 0.18]))
+    _parameter_file(params / "sa_lh_flat_s0.npz", robot=HexapodParams(dh_a=[0.063, 0.12, 0.18]))
     code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
     assert code == 2 and "trained for another robot" in err
-    _parameter_file(params / "sa_lh_flat_speed0.3.npz", speed=1.0)
+    _parameter_file(params / "sa_lh_flat_speed0.3_s0.npz", speed=1.0)
     code, err = _run_evaluate(["--policies", "sa_lh", "--speed", "0.3", *base], capsys)
     assert code == 2 and "trained at generator speed 1, not the requested --speed 0.3" in err
-    (params / "sa_lh_flat.npz").write_bytes(b"not a parameter file")
+    _parameter_file(params / "sa_lh_flat_s1.npz")  # a file named for search seed 1, trained with seed 0
+    code, err = _run_evaluate(["--policies", "sa_lh", "--search-seeds", "1", *base], capsys)
+    assert code == 2 and "trained with search seed 0, not 1 as its name says" in err
+    (params / "sa_lh_flat_s0.npz").write_bytes(b"not a parameter file")
     code, err = _run_evaluate(["--policies", "sa_lh", *base], capsys)
-    assert code == 2 and "sa_lh_flat.npz" in err
+    assert code == 2 and "sa_lh_flat_s0.npz" in err
     assert not (tmp_path / "e").exists()
 
 
@@ -108,15 +131,18 @@ def test_a_budget_file_with_unknown_keys_is_refused(tmp_path, capsys):
 def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twice(tmp_path):
     params = tmp_path / "policies"
     params.mkdir()
-    _parameter_file(params / "sa_lh_flat.npz")
-    _parameter_file(params / "sa_lh_bumps.npz", terrain="bumps")
+    for seed in (0, 1):
+        _parameter_file(params / f"sa_lh_flat_s{seed}.npz", search_seed=seed)
+        _parameter_file(params / f"sa_lh_bumps_s{seed}.npz", terrain="bumps", search_seed=seed)
     argv = ["--policies", "sa", "sa_lh", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",
-            "--seconds", "2", "--params-dir", str(params), "--workers", "2", "--speed-sweep", "0.5", "1.0"]
+            "--seconds", "2", "--params-dir", str(params), "--workers", "2", "--speed-sweep", "0.5", "1.0",
+            "--search-seeds", "0", "1"]
     assert evaluate_main([*argv, "--out", str(tmp_path / "a")]) == 0
     assert evaluate_main([*argv, "--workers", "1", "--out", str(tmp_path / "b"), "--no-plots"]) == 0
     rows = read_results_csv(tmp_path / "a" / "results.csv")
-    assert len(rows) == 2 * 2 * 2 + 2 * 2  # grid + the speed sweep
+    assert len(rows) == (1 + 2) * 2 * 2 + 2 * 2  # grid (SA once, SA+LH per search seed) + the speed sweep
     assert {r["terrain_seed"] for r in rows} == {1000, 1001}
+    assert {r["search_seed"] for r in rows if r["policy"] == "sa_lh"} == {0, 1}
     assert all(r["command"].startswith("python -m hexdrake.walk --policy ") for r in rows)
     # The same numbers with 2 workers and with 1.
     with open(tmp_path / "a" / "results.csv") as fa, open(tmp_path / "b" / "results.csv") as fb:
@@ -125,12 +151,16 @@ def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twic
     summary = summarize(rows)
     tables = (tmp_path / "a" / "tables.md").read_text()
     assert "### Table 3.2: terrain (a) flat, speed 1" in tables and "### Table 3.3: terrain (b) bumps" in tables
-    assert "| policy | D x 1000 | S_d | P_d | distance m | falls |" in tables
+    assert "| policy | replicates | D x 1000 | S_d | P_d | distance m | falls | thesis D |" in tables
     for (policy, terrain, _), cell in summary.items():
+        # A trained cell's mean is the mean of its runs' means; SA's on bumps of its terrains, on flat one value.
+        runs = [np.mean([v for v in per_seed["D"].values()]) for per_seed in cell["per_run"].values()]
+        assert cell["summary"]["D"].mean == pytest.approx(np.mean(runs))
+        assert cell["summary"]["D"].n == {"sa_lh": 2, "sa": 1 if terrain == "flat" else 2}[policy]
         mean_D = cell["summary"]["D"].mean * 1000
         assert f"{mean_D:.4g}" in tables, (policy, terrain)
         line = next(x for x in tables.splitlines() if x.startswith(f"| {policy} ") and f"{mean_D:.4g}" in x)
-        assert line.count("|") == 7
+        assert line.count("|") == 9
     assert tables.count("**") >= 2 * 2  # best of each column marked on each terrain
     for name in ("bars.png", "speed.png"):
         assert (tmp_path / "a" / name).read_bytes()[:4] == b"\x89PNG"
@@ -147,7 +177,7 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
     assert whole.returncode == 0, whole.stderr[-2000:]
 
     out = tmp_path / "killed"
-    log = out / "train" / "sa_lh_flat" / "log.csv"
+    log = out / "train" / "sa_lh_flat_s0" / "log.csv"
     process = subprocess.Popen([*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                                start_new_session=True)
     deadline = time.monotonic() + 300
@@ -159,7 +189,7 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
     assert 2 <= done < 6
     again = subprocess.run([*argv, "--out", str(out)], capture_output=True, text=True, timeout=900)
     assert again.returncode == 0, again.stderr[-2000:]
-    for name in ("sa_lh_flat", "sa_lh_flat_speed0.3"):
+    for name in ("sa_lh_flat_s0", "sa_lh_flat_speed0.3_s0"):
         a = load_parameters(tmp_path / "whole" / "policies" / f"{name}.npz")
         b = load_parameters(out / "policies" / f"{name}.npz")
         np.testing.assert_array_equal(a["theta"], b["theta"])
@@ -171,7 +201,7 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
         drop = ("params", "command")
         assert [{k: v for k, v in r.items() if k not in drop} for r in a] == \
             [{k: v for k, v in r.items() if k not in drop} for r in b]
-    assert "## The thesis's findings, one by one" in (out / "results.md").read_text()
+    assert "## The thesis's claims, one by one" in (out / "results.md").read_text()
 
 
 def test_evaluation_config_checks_its_ranges():
@@ -188,20 +218,22 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     first = subprocess.run([*argv, "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-2000:]
     assert first.stdout.count("trained sa_lh") == 2
-    shipped = {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir()}
+    shipped = {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.is_file()}
+    shipped["training_best"] = b""
     again = subprocess.run([*argv, "--out", str(tmp_path / "b")], capture_output=True, text=True, timeout=600)
     assert again.returncode == 0, again.stderr[-2000:]
     assert "trained sa_lh" not in again.stdout  # nothing retrained
     measured = ("README.md", "timings.csv")  # wall times; the policies and logs themselves must be untouched
-    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured} == \
-        {k: v for k, v in shipped.items() if k not in measured}
-    assert "sa_lh_flat" in (tmp_path / "ship" / "timings.csv").read_text()
+    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured and p.is_file()} \
+        == {k: v for k, v in shipped.items() if k not in measured and k != "training_best"}
+    assert "sa_lh_flat_s0" in (tmp_path / "ship" / "timings.csv").read_text()
+    assert {"sa_lh_flat_s0.selection.csv", "training_best"} <= set(shipped)
     assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
         (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
 
 
 @pytest.mark.slow
-def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_path, capsys):
+def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild_them(tmp_path, capsys):
     import shlex
 
     from hexdrake.commands.findings import main as findings_main
@@ -211,13 +243,15 @@ def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_p
                                "--seconds", "1", "--workers", "1", "--speed-sweep", "--no-plots",
                                "--out", str(evaluation)], capsys)
     assert code == 0, err
-    discussion = tmp_path / "discussion.md"
-    discussion.write_text("## Discussion\n\nSA walks.\n")
     report = tmp_path / "report.md"
     assert findings_main(["--evaluation", str(evaluation), "--replays", str(tmp_path / "replays"),
-                          "--discussion", str(discussion), "--out", str(report)]) == 0
+                          "--out", str(report)]) == 0
     text = report.read_text()
-    assert "## Discussion\n\nSA walks." in text
+    # The discussion reads the computed numbers: SA's retention on bumps is in it, as the tables have it.
+    rows = read_results_csv(evaluation / "results.csv")
+    summary = summarize(rows)
+    kept = summary["sa", "bumps", 1.0]["summary"]["D"].mean / summary["sa", "flat", 1.0]["summary"]["D"].mean
+    assert f"**How rough the terrains are.** SA keeps {100 * kept:.0f} % of its flat-ground D on bumps" in text
     replays = sorted((tmp_path / "replays").glob("*.html"))
     assert [p.name.split("_")[0] for p in replays] == ["failure", "success"]
     assert all("meshcat" in p.read_text()[:200_000].lower() for p in replays)
@@ -231,7 +265,7 @@ def test_findings_writes_replays_discussion_and_commands_that_rebuild_them(tmp_p
     assert run.returncode == 0, run.stderr[-2000:]
     assert rebuilt.stat().st_size > 100_000
     (rebuild,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.findings ")]
-    assert f"--discussion {discussion.as_posix()}" in rebuild and rebuild.endswith(f"--out {report.as_posix()}")
+    assert f"--replays {(tmp_path / 'replays').as_posix()}" in rebuild and rebuild.endswith(f"--out {report.as_posix()}")
     # The Regenerate section's evaluate command reproduces the grid.
     (regenerate,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.evaluate ")]
     args = shlex.split(regenerate)[3:]

@@ -500,10 +500,10 @@ def test_one_rule_for_parameter_files_their_stored_config_is_the_truth(workdir, 
     # A flat-trained file renamed to another terrain's name is refused by the grid.
     flat = WalkConfig(policy="sa_lh", terrain="flat", seconds=1.0)
     (workdir / "policies").mkdir()
-    save_parameters(workdir / "policies" / "sa_lh_stairs.npz", np.zeros(9), "sa_lh",
+    save_parameters(workdir / "policies" / "sa_lh_stairs_s0.npz", np.zeros(9), "sa_lh",
                     dump_yaml(TrainConfig(walk=flat)))
     refused(evaluate.main, ["--policies", "sa_lh", "--terrains", "stairs", "--params-dir", "policies", "--out", "ev"],
-            workdir, capsys, "sa_lh_stairs.npz: trained on 'flat', not 'stairs' as its name says")
+            workdir, capsys, "sa_lh_stairs_s0.npz: trained on 'flat', not 'stairs' as its name says")
 
 
 # ------------------------------------------------------ concurrent processes

@@ -1,51 +1,78 @@
-"""docs/results.md is what the shipped policies do: its tables come from its episodes, and the episodes rerun."""
+"""docs/results.md is what the shipped policies do: it is regenerated from its files, and its episodes rerun."""
 
+import hashlib
 import json
 import shlex
+import shutil
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-from hexdrake.experiment.findings import tables_from_rows
+from hexdrake.commands.evaluate import config_from_args, make_parser
+from hexdrake.experiment.document import evaluation_config_of, write_findings
 from hexdrake.experiment.results import read_results_csv
+from hexdrake.experiment.timings import read_timings
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
-EPISODES = sorted((ROOT / "docs" / "results").glob("results_speed*.csv"))
+FILES = ROOT / "docs" / "results"
+GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv"))
+FINDINGS_COMMAND = "python -m hexdrake.findings "
 
 
-def test_the_report_tables_are_recomputed_from_its_episodes():
-    assert EPISODES, "docs/results/results_speed*.csv (the report's episodes) are shipped with docs/results.md"
-    text = REPORT.read_text()
-    for path in EPISODES:
-        tables = tables_from_rows(read_results_csv(path))
-        for block in tables.split("### ")[1:]:
-            assert "### " + block.strip() in text, f"{path.name}: a table of docs/results.md differs from its episodes"
+def _regenerate(tmp_path: Path) -> str:
+    """The report written afresh by the report's own function from the committed files, in a scratch tree laid
+    out as docs/ is (so its links come out the same)."""
+    evaluations = {}
+    for path in GRIDS:
+        name = path.stem.removeprefix("results_")
+        directory = tmp_path / "evaluation" / name
+        directory.mkdir(parents=True)
+        shutil.copyfile(path, directory / "results.csv")
+        evaluations[name] = directory
+    figures = tmp_path / "docs" / "results"
+    figures.mkdir(parents=True)
+    for png in FILES.glob("*.png"):
+        shutil.copyfile(png, evaluations["speed1"] / png.name)
+    slow = next((d for name, d in evaluations.items() if name.startswith("speed") and name != "speed1"), None)
+    attribution = FILES / "attribution.csv"
+    timings = ROOT / "models" / "policies" / "timings.csv"
+    report = write_findings(evaluations["speed1"], slow, tmp_path / "docs" / "results.md",
+                            read_timings(timings) if timings.is_file() else None, figures=figures,
+                            policies_dir=ROOT / "models" / "policies",
+                            training_best=evaluations.get("training_best"),
+                            attribution=attribution if attribution.is_file() else None)
+    return report.read_text()
 
 
-def test_the_reports_evaluate_commands_rerun_the_grid_its_episodes_came_from():
-    from hexdrake.commands.evaluate import config_from_args, make_parser
-    from hexdrake.experiment.findings import evaluation_config_of
+def test_the_committed_report_is_regenerated_word_for_word_from_its_files(tmp_path):
+    assert GRIDS, "docs/results/results_*.csv (the report's episodes) are shipped with docs/results.md"
+    got, want = _regenerate(tmp_path).splitlines(), REPORT.read_text().splitlines()
+    # Only the findings command names the scratch paths this test wrote to.
+    assert [x for x in got if not x.startswith(FINDINGS_COMMAND)] == \
+        [x for x in want if not x.startswith(FINDINGS_COMMAND)]
+    assert sum(x.startswith(FINDINGS_COMMAND) for x in want) == 1
 
+
+def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
     commands = [line for line in REPORT.read_text().splitlines() if line.startswith("python -m hexdrake.evaluate ")]
-    assert len(commands) == len(EPISODES), "one evaluate command per shipped evaluation"
-    for path in EPISODES:
+    assert len(commands) == len(GRIDS), "one evaluate command per shipped evaluation"
+    parsed = [config_from_args(make_parser().parse_args(shlex.split(c)[3:])) for c in commands]
+    for path in GRIDS:
         rows = read_results_csv(path)
         expected = evaluation_config_of(rows)
-        speed = f"--speed {expected.speed:g} "
-        (command,) = [c for c in commands if speed in c]
-        got = config_from_args(make_parser().parse_args(shlex.split(command)[3:]))
-        assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {got.params_dir}
-        for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep"):
-            assert getattr(got, name) == getattr(expected, name), (path.name, name)
+        matching = [got for got in parsed if got.params_dir == expected.params_dir and got.speed == expected.speed]
+        assert len(matching) == 1, path.name
+        assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {matching[0].params_dir}
+        for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep",
+                     "search_seeds"):
+            assert getattr(matching[0], name) == getattr(expected, name), (path.name, name)
 
 
 def test_every_policy_in_the_report_is_the_committed_file():
-    import hashlib
-
-    for path in EPISODES:
+    for path in GRIDS:
         for row in read_results_csv(path):
             if row["params"]:
                 shipped = ROOT / row["params"]
@@ -56,10 +83,11 @@ def test_every_policy_in_the_report_is_the_committed_file():
 @pytest.mark.slow
 @pytest.mark.parametrize("policy", ["sa", "lsa", "lua"])
 def test_an_episode_of_the_report_reruns_to_the_same_numbers(policy):
-    rows = [r for r in read_results_csv(EPISODES[0]) if r["policy"] == policy and r["group"] == "grid"]
+    rows = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == policy and
+            r["group"] == "grid"]
     if not rows:
         pytest.skip(f"no {policy} episode in the report")
-    row = min(rows, key=lambda r: (r["terrain"] != "bumps", r["terrain_seed"]))  # a short, fixed pick
+    row = min(rows, key=lambda r: (r["terrain"] != "bumps", r["search_seed"], r["terrain_seed"]))  # a fixed pick
     command = shlex.split(row["command"])
     assert command[:3] == ["python", "-m", "hexdrake.walk"]
     run = subprocess.run([sys.executable, *command[1:], "--json"], capture_output=True, text=True, timeout=600,

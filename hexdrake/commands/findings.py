@@ -1,9 +1,9 @@
 """`python -m hexdrake.findings`: the Chapter-3 report from evaluations -- tables, plots, the thesis's findings.
 
-    python -m hexdrake.findings --evaluation DIR [--slow DIR] [--timings FILE] [--discussion FILE]
-        [--figures DIR] [--replays DIR] --out FILE.md
+    python -m hexdrake.findings --evaluation DIR [--slow DIR] [--training-best DIR] [--attribution FILE.csv]
+        [--policies-dir DIR] [--timings FILE] [--figures DIR] [--replays DIR] --out FILE.md
 
-How each finding is judged: hexdrake.experiment.findings.
+How each finding is judged: hexdrake.experiment.findings; what the report holds: hexdrake.experiment.document.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import sys
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
-from hexdrake.experiment.findings import write_findings
+from hexdrake.experiment.document import write_findings
 from hexdrake.experiment.timings import read_timings
 
 
@@ -22,7 +22,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--evaluation", type=path_argument, required=True, help="evaluation directory (speed 1.0)")
     p.add_argument("--slow", type=path_argument, help="evaluation directory at speed 0.3 (flat)")
     p.add_argument("--timings", type=path_argument, help="an experiment's timings.csv")
-    p.add_argument("--discussion", type=path_argument, help="a markdown section appended to the report")
+    p.add_argument("--training-best", type=path_argument,
+                   help="evaluation directory of the runs' best training candidates (the winner's curse)")
+    p.add_argument("--attribution", type=path_argument, help="attribution.csv of python -m hexdrake.attribute")
+    p.add_argument("--policies-dir", type=path_argument,
+                   help="the policies' logs and selection records (default: where results.csv's parameters are)")
     p.add_argument("--figures", type=path_argument, help="copy the plots here and link them from the report")
     p.add_argument("--replays", type=path_argument, help="record a success and a failure as Meshcat HTML here")
     p.add_argument("--out", type=path_argument, required=True, help="report file (.md)")
@@ -32,7 +36,7 @@ def make_parser() -> argparse.ArgumentParser:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    for directory in [args.evaluation] + ([args.slow] if args.slow else []):
+    for directory in [args.evaluation] + [d for d in (args.slow, args.training_best) if d is not None]:
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
     # Every output and option is checked before anything is written or copied (write_findings reads and
@@ -41,14 +45,14 @@ def main(argv: list[str] | None = None) -> int:
     for flag, directory in (("--figures", args.figures), ("--replays", args.replays)):
         if directory is not None:
             check_output_dir(directory, flag)
-    if args.discussion is not None:
-        check_regular_file(args.discussion, "--discussion")
+    if args.attribution is not None:
+        check_regular_file(args.attribution, "--attribution")
     timings = None
     if args.timings is not None:
         check_regular_file(args.timings, "--timings")
         timings = read_timings(args.timings)
-    report = write_findings(args.evaluation, args.slow, args.out, timings, args.discussion, args.figures,
-                            args.replays, args.timings)
+    report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays, args.timings,
+                            args.policies_dir, args.training_best, args.attribution)
     print(f"report -> {report}")
     return 0
 

@@ -14,10 +14,11 @@ policy (SA too) on held-out terrain seeds (hexdrake.experiment.grid) and writes 
 report (hexdrake.experiment.findings).
 
 DIR/train/<name>/ is each training's run directory (hexdrake.learning.run: config,
-log, checkpoint after every generation); DIR/policies/<name>.npz and
-<name>.log.csv the finished policies (also copied to --ship, e.g.
-models/policies); DIR/evaluation/speed1 and speed0.3 the evaluations;
-DIR/results.md the report (with --ship, the evaluation reads the shipped
+log, checkpoint after every generation, the selection); DIR/policies/<name>.npz,
+<name>.log.csv and <name>.selection.csv the finished policies, training_best/<name>.npz
+each run's best training candidate (all also copied to --ship, e.g.
+models/policies); DIR/evaluation/speed1, speed0.3 and training_best the evaluations,
+DIR/attribution.csv the attribution study; DIR/results.md the report (with --ship, the evaluation reads the shipped
 copies, so results.csv names those files). Rerunning the same command skips finished trainings
 and resumes an interrupted one from its checkpoint (a kill loses at most the
 generation in progress, and the result equals an uninterrupted campaign's); with
@@ -52,14 +53,16 @@ from hexdrake.common.limits import (
     check_seeds,
 )
 from hexdrake.common.locks import writing_into
+from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
+from hexdrake.experiment.document import write_report
 from hexdrake.experiment.evaluation import evaluate
-from hexdrake.experiment.findings import write_report
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
 from hexdrake.experiment.report import training_logs_in
+from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import SelectionConfig, TrainConfig
 from hexdrake.learning.run import stored_config, train_run
-from hexdrake.learning.trainer import SELECTION_FILE
+from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
@@ -84,10 +87,20 @@ class PolicyBudget:
 
 @dataclass
 class EvaluationBudget:
+    """The held-out grid (seeds x evals episodes of `seconds` per run), SA's speed sweep, the evaluation of each
+    run's best training candidate (`training_best_evals` per held-out seed: the winner's curse) and the
+    attribution study (the first `attribution_seeds` held-out terrains of every run; 0 skips it)."""
+
     seeds: int = 5
     evals: int = 2
     seconds: float = 10.0
     speed_sweep: list[float] = field(default_factory=lambda: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2])
+    training_best_evals: int = 1
+    attribution_seeds: int = 2
+
+    def __post_init__(self) -> None:
+        check_int("evaluation.training_best_evals", self.training_best_evals, 0, MAX_EVALS)
+        check_int("evaluation.attribution_seeds", self.attribution_seeds, 0, self.seeds)
 
 
 @dataclass
@@ -240,6 +253,10 @@ def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, tim
         atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
         if (run_dir / SELECTION_FILE).is_file():
             atomic_write_bytes(destination / f"{job.name}.selection.csv", (run_dir / SELECTION_FILE).read_bytes())
+        if (run_dir / TRAINING_BEST).is_file():
+            (destination / "training_best").mkdir(exist_ok=True)
+            atomic_write_bytes(destination / "training_best" / f"{job.name}.npz",
+                               (run_dir / TRAINING_BEST).read_bytes())
         _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
 
 
@@ -332,9 +349,21 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
     if "flat" in terrains:
         slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
         evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", plots=plots)
+    learned = [p for p in evaluation.policies if p in LEARNABLE]
+    if budget.evaluation.training_best_evals and learned and (policies_dir / "training_best").is_dir():
+        best = dataclasses.replace(evaluation, policies=learned, evals=budget.evaluation.training_best_evals,
+                                   params_dir=str(policies_dir / "training_best"), speed_sweep=[])
+        evaluate(best, out / "evaluation" / "training_best", plots=False)
+    if budget.evaluation.attribution_seeds:
+        grid_rows = read_results_csv(out / "evaluation" / "speed1" / "results.csv")
+        rows = pick_rows(grid_rows, budget.evaluation.attribution_seeds)
+        if slow is not None:
+            rows += pick_rows(read_results_csv(out / "evaluation" / f"speed{SLOW_SPEED:g}" / "results.csv"),
+                              budget.evaluation.attribution_seeds)
+        write_attribution_csv(attribution_rows(rows, workers), out / "attribution.csv")
     timings["evaluation"] = time.perf_counter() - t0
     for path in timing_files:
         write_timings(path, timings)
-    report = write_report(out, slow, timings)
+    report = write_report(out, slow, timings, policies_dir)
     say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
     return report

@@ -55,6 +55,23 @@ def policy_file_name(policy: str, terrain: str, speed: float = 1.0, search_seed:
     return f"{policy}_{terrain}{speed_part}_s{search_seed}.npz"
 
 
+def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
+    """(policy, terrain, speed, search seed) of a `policy_file_name` (with or without .npz), or None."""
+    stem = name[: -len(".npz")] if name.endswith(".npz") else name
+    for policy in sorted(POLICY_NAMES, key=len, reverse=True):
+        if not stem.startswith(policy + "_"):
+            continue
+        rest, _, seed = stem[len(policy) + 1:].rpartition("_s")
+        terrain, _, speed = rest.partition("_speed")
+        if terrain in PRESET_NAMES and seed.isdigit():
+            try:
+                value = float(speed) if speed else 1.0
+            except ValueError:
+                return None
+            return policy, terrain, value, int(seed)
+    return None
+
+
 def uses_generator(policy: str) -> bool:
     return policy_spec(policy).structured
 

@@ -2,12 +2,14 @@
 
   tables.md      one table per terrain (and speed) as Tables 3.1-3.6: a row per policy,
                  D (x 1000, m per step), S_d, P_d, distance, falls as mean +- std
-                 [95 % interval] over the held-out terrain seeds; the best of each column
+                 [95 % interval] over the replicates (training runs; SA: terrain seeds) and
+                 the thesis's D beside; the best of each column
                  in bold, the worst in italics (the thesis's blue and red).
-  bars.png       D, S_d and P_d per policy on each terrain, with the 95 % intervals.
+  bars.png       D, S_d and P_d per policy on each terrain, with the 95 % intervals over
+                 the training runs (SA: over the terrain seeds).
   speed.png      SA on flat against the generator's speed (Fig. 2.7).
-  training.png   the training curves (best reward so far and generation mean, per
-                 generation) of every policy whose log.csv sits next to its parameters
+  training.png   the training curves (best reward so far per generation, one line per
+                 training run) of every policy whose log.csv sits next to its parameters
                  (Fig. 2.25).
 """
 
@@ -22,9 +24,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hexdrake.common.files import atomic_write_bytes, atomic_write_text
-from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.experiment.grid import EvaluationConfig, parse_policy_file_name
 from hexdrake.experiment.results import summarize
 from hexdrake.experiment.statistics import METRICS, Summary
+from hexdrake.experiment.thesis import thesis_value
 
 #: The thesis's terrain letters (Table 2.12) and its table numbers (speed 1.0; flat at 0.3 is Table 3.1).
 THESIS_TERRAIN = {"flat": "a", "bumps": "b", "big_bumps": "c", "rocks": "d", "stairs": "e"}
@@ -46,11 +49,16 @@ def _cell(s: Summary, scale: float) -> str:
     return f"{s.mean * scale:.4g} ± {s.std * scale:.2g} [{s.low * scale:.4g}, {s.high * scale:.4g}]"
 
 
+def _replicates(cell: dict) -> str:
+    n = cell["summary"]["D"].n
+    return {"training runs": f"{n} runs", "terrain seeds": f"{n} terrains", "one terrain": "1 terrain"}[cell["unit"]]
+
+
 def terrain_table(summary: dict, policies: list[str], terrain: str, speed: float) -> str:
     rows = [(p, summary[p, terrain, speed]) for p in policies if (p, terrain, speed) in summary]
     lines = [f"### {table_title(terrain, speed)}", "",
-             "| policy | " + " | ".join(label for _, label, _ in COLUMNS) + " |",
-             "| --- |" + " --- |" * len(COLUMNS)]
+             "| policy | replicates | " + " | ".join(label for _, label, _ in COLUMNS) + " | thesis D |",
+             "| --- | --- |" + " --- |" * len(COLUMNS) + " --- |"]
     marks: dict[tuple[str, str], str] = {}
     for metric, _, _ in COLUMNS:
         means = {p: cell["summary"][metric].mean for p, cell in rows if math.isfinite(cell["summary"][metric].mean)}
@@ -66,17 +74,23 @@ def terrain_table(summary: dict, policies: list[str], terrain: str, speed: float
             mark = marks.get((policy, metric), "")
             cells.append(f"{mark}{text}{mark}")
         failed = f" ({cell['failed']} failed)" if cell["failed"] else ""
-        lines.append(f"| {policy}{failed} | " + " | ".join(cells) + " |")
+        thesis = thesis_value(policy, terrain, "D", speed)
+        thesis_text = f"{thesis:.2f}" if math.isfinite(thesis) else "n/a"
+        lines.append(f"| {policy}{failed} | {_replicates(cell)} | " + " | ".join(cells) + f" | {thesis_text} |")
     return "\n".join(lines) + "\n"
 
 
 def tables_markdown(summary: dict, config: EvaluationConfig) -> str:
     seeds = config.terrain_seeds()
+    runs = ", ".join(str(s) for s in config.search_seeds)
     head = [f"Held-out terrain seeds {seeds[0]}-{seeds[-1]} ({config.seeds}) x {config.evals} observation-noise "
-            f"seeds, {config.seconds:g} s forward episodes, physics {config.physics}. Mean ± std "
-            "[95 % interval] over the terrain seeds; best of each column in **bold**, worst in *italics*. "
+            f"seeds, {config.seconds:g} s forward episodes, physics {config.physics}; trained policies at search "
+            f"seeds {runs}. Mean ± std [95 % interval] over the replicates: a trained policy's training runs (each "
+            "run's mean over the held-out terrains), SA's held-out terrains (on flat ground one terrain, whatever "
+            "the seed: no interval); best of each column in **bold**, worst in *italics*. "
             "D is distance per evaluator step (x 1000: mm per step), S_d smoothness per distance (closer to 0 is "
-            "smoother), P_d power per distance (N s), falls the fraction of episodes that tipped over.", ""]
+            "smoother), P_d power per distance (N s), falls the fraction of episodes that tipped over; thesis D the "
+            "thesis's own number (its units: compare ratios, not values).", ""]
     return "\n".join(head) + "\n".join(terrain_table(summary, config.policies, t, config.speed) + "\n"
                                        for t in config.terrains)
 
@@ -122,7 +136,8 @@ def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: 
                 ax.set_title(f"({THESIS_TERRAIN[terrain]}) {terrain}", fontsize=10)
             if j == 0:
                 ax.set_ylabel(label)
-    fig.suptitle(f"policies on held-out terrains, speed {config.speed:g} (95 % intervals over terrain seeds)")
+    fig.suptitle(f"policies on held-out terrains, speed {config.speed:g} (95 % intervals over training runs; SA: "
+                 "over terrain seeds)")
     written.append(atomic_write_bytes(out / "bars.png", _figure_bytes(fig)))
 
     sweep = [r for r in rows if r["group"] == "speed_sweep"]
@@ -143,39 +158,30 @@ def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: 
         written.append(atomic_write_bytes(out / "speed.png", _figure_bytes(fig)))
 
     if training_logs:
-        names = sorted(training_logs)
-        terrains = sorted({n.split("_", 1)[1] if not n.startswith(("sa_", "lsa", "lua")) else _terrain_of(n)
-                           for n in names})
-        fig = Figure(figsize=(3.6 * len(terrains), 3.4))
-        axes = fig.subplots(1, len(terrains), squeeze=False)
-        for j, terrain in enumerate(terrains):
+        parsed = {name: parse_policy_file_name(name) for name in sorted(training_logs)}
+        parsed = {name: key for name, key in parsed.items() if key is not None}
+        panels = sorted({(t, v) for _, t, v, _ in parsed.values()}, key=lambda tv: (tv[0] != "flat", tv))
+        fig = Figure(figsize=(3.6 * max(len(panels), 1), 3.4))
+        axes = fig.subplots(1, max(len(panels), 1), squeeze=False)
+        colors = {p: f"C{k}" for k, p in enumerate(("sa_gp", "sa_th", "sa_lh", "lsa", "lua"))}
+        for j, (terrain, speed) in enumerate(panels):
             ax = axes[0][j]
-            for name in names:
-                if _terrain_of(name) != terrain:
+            labelled: set[str] = set()
+            for name, (policy, t, v, _) in parsed.items():
+                if (t, v) != (terrain, speed):
                     continue
                 log = read_training_log(training_logs[name])
-                line, = ax.plot(log["generation"], log["best_so_far"], label=_policy_of(name))
-                ax.plot(log["generation"], log["mean_reward"], color=line.get_color(), alpha=0.4, linestyle="--")
-            ax.set_title(terrain, fontsize=10)
+                ax.plot(log["generation"], log["best_so_far"], color=colors.get(policy, "k"),
+                        label=None if policy in labelled else policy)
+                labelled.add(policy)
+            ax.set_title(terrain if speed == 1.0 else f"{terrain}, speed {speed:g}", fontsize=10)
             ax.set_xlabel("generation")
             if j == 0:
-                ax.set_ylabel("reward (solid: best so far, dashed: mean)")
+                ax.set_ylabel("best training reward so far")
             ax.legend(fontsize=7)
-        fig.suptitle("training curves (Fig. 2.25)")
+        fig.suptitle("training curves, one line per training run (Fig. 2.25)")
         written.append(atomic_write_bytes(out / "training.png", _figure_bytes(fig)))
     return written
-
-
-def _policy_of(name: str) -> str:
-    for policy in ("sa_gp", "sa_th", "sa_lh", "lsa", "lua"):
-        if name.startswith(policy + "_"):
-            return policy
-    return name.split("_")[0]
-
-
-def _terrain_of(name: str) -> str:
-    rest = name[len(_policy_of(name)) + 1:]
-    return rest.replace("_speed", " speed ")
 
 
 def read_training_log(path: Path) -> dict[str, np.ndarray]:

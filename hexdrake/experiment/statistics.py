@@ -1,12 +1,17 @@
-"""Statistics of an evaluation grid: per-seed scores, intervals over seeds, paired comparisons.
+"""Statistics of an evaluation grid: replicates per cell, intervals, comparisons, Holm's correction.
 
-The unit of replication is the held-out terrain seed: the E observation-noise
-episodes on one terrain share its geometry, so they are pooled first (the
-Section 2.6 scores of those E episodes, Eq. 2.26-2.29) and the K terrain seeds
-give the sample. Intervals are Student-t 95 % intervals of the mean over seeds;
-a comparison of two policies on one terrain pairs them seed by seed (both ran on
-the same K terrains), with a paired t-test and a bootstrap interval of the mean
-difference.
+The unit of replication is the training run. A trained policy's cell (policy x
+terrain x speed) has one replicate per CMA-ES search seed: the run's mean over the
+held-out terrain seeds of the per-terrain-seed scores (the E observation-noise
+episodes on one terrain pooled first, Eq. 2.26-2.29). SA has no training: its
+replicates are the held-out terrain seeds on rough ground, and on flat ground -- one
+terrain whatever the seed, the seeds differing only in sensor noise -- a single value.
+
+Intervals are Student-t 95 % intervals of the mean over the replicates. A
+comparison of two cells (`compare`) is a Welch t-test between their replicates; where
+one side is a single value (SA on flat; SA against a trained policy on the same
+terrains, whose mean is then the reference) it is a one-sample t-test of the other
+side against it; replicates without any spread give no test (p NaN), never p = 0.
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ METRICS: dict[str, bool] = {"D": True, "S_d": True, "P_d": False, "distance": Tr
 
 @dataclass(frozen=True)
 class Summary:
-    """Mean, standard deviation and 95 % interval of a metric over n seeds (NaN seeds left out)."""
+    """Mean, standard deviation and 95 % interval of a metric over n replicates (NaN ones left out)."""
 
     mean: float
     std: float
@@ -57,34 +62,75 @@ def seed_scores(sums: Sequence[np.ndarray], fell: Sequence[bool], planned_sample
 
 
 @dataclass(frozen=True)
-class Paired:
-    """a - b over the seeds both have: mean difference, bootstrap 95 % interval, paired t-test p-value."""
+class Comparison:
+    """a - b: mean difference with its 95 % interval, two-sided p-value, the ratio mean(a) / mean(b) with the
+    interval of the difference carried over to it (b's mean taken as fixed), replicate counts and the test."""
 
     mean: float
     low: float
     high: float
     p_value: float
-    n: int
+    n_a: int
+    n_b: int
+    ratio: float
+    ratio_low: float
+    ratio_high: float
+    test: str
 
-    @property
-    def significant(self) -> bool:
-        return self.n >= 2 and self.p_value < 0.05
+    @staticmethod
+    def none(n_a: int = 0, n_b: int = 0, test: str = "none") -> Comparison:
+        nan = math.nan
+        return Comparison(nan, nan, nan, nan, n_a, n_b, nan, nan, nan, test)
 
 
-def paired(a: dict[int, float], b: dict[int, float], resamples: int = 10_000, seed: int = 0) -> Paired:
-    """Compares two policies' per-seed values on the terrain seeds they share."""
-    common = sorted(k for k in a if k in b and np.isfinite(a[k]) and np.isfinite(b[k]))
-    if not common:
-        return Paired(math.nan, math.nan, math.nan, math.nan, 0)
-    diff = np.array([a[k] - b[k] for k in common])
-    mean = float(diff.mean())
-    if len(diff) < 2:
-        return Paired(mean, math.nan, math.nan, math.nan, len(diff))
-    rng = np.random.default_rng(seed)
-    boot = diff[rng.integers(0, len(diff), size=(resamples, len(diff)))].mean(axis=1)
-    low, high = (float(v) for v in np.quantile(boot, [0.025, 0.975]))
-    if np.all(diff == diff[0]):
-        p = 0.0 if diff[0] != 0 else 1.0
-    else:
-        p = float(stats.ttest_rel([a[k] for k in common], [b[k] for k in common]).pvalue)
-    return Paired(mean, low, high, p, len(diff))
+def _finite(values: Sequence[float]) -> np.ndarray:
+    return np.asarray([v for v in values if np.isfinite(v)], dtype=float)
+
+
+def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
+    """Compares the replicates of two cells (see the module docstring for the test chosen)."""
+    x, y = _finite(a), _finite(b)
+    if not len(x) or not len(y):
+        return Comparison.none(len(x), len(y))
+    diff = float(x.mean() - y.mean())
+    if len(x) == 1 and len(y) == 1:
+        return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "one value each: no test")
+    if len(y) == 1 or len(x) == 1:
+        sample, sign = (x - y[0], 1.0) if len(y) == 1 else (y - x[0], -1.0)
+        n = len(sample)
+        std = float(sample.std(ddof=1))
+        if std == 0.0:
+            return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "one-sample t: no spread")
+        half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
+        p = float(stats.ttest_1samp(sample, 0.0).pvalue)
+        low, high = sorted((sign * (float(sample.mean()) - half), sign * (float(sample.mean()) + half)))
+        return _with_ratio(diff, low, high, p, x, y, "one-sample t")
+    va, vb = float(x.var(ddof=1)) / len(x), float(y.var(ddof=1)) / len(y)
+    if va + vb == 0.0:
+        return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "Welch t: no spread")
+    df = (va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1))
+    half = float(stats.t.ppf(0.975, df)) * math.sqrt(va + vb)
+    p = float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+    return _with_ratio(diff, diff - half, diff + half, p, x, y, "Welch t")
+
+
+def _with_ratio(diff: float, low: float, high: float, p: float, x: np.ndarray, y: np.ndarray,
+                test: str) -> Comparison:
+    base = float(y.mean())
+    if base == 0.0:
+        return Comparison(diff, low, high, p, len(x), len(y), math.nan, math.nan, math.nan, test)
+    ratio = float(x.mean()) / base
+    lo, hi = sorted((1.0 + low / base, 1.0 + high / base)) if math.isfinite(low) else (math.nan, math.nan)
+    return Comparison(diff, low, high, p, len(x), len(y), ratio, lo, hi, test)
+
+
+def holm(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values (family-wise error) for the finite ones; NaN stays NaN."""
+    finite = [(p, i) for i, p in enumerate(p_values) if math.isfinite(p)]
+    adjusted = [math.nan] * len(p_values)
+    m = len(finite)
+    running = 0.0
+    for rank, (p, i) in enumerate(sorted(finite)):
+        running = max(running, min(1.0, (m - rank) * p))
+        adjusted[i] = running
+    return adjusted

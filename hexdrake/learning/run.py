@@ -44,12 +44,12 @@ from hexdrake.common.limits import MAX_WORKERS, MAX_YAML_BYTES
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.heldout import compare_on_heldout, heldout_noise_seed
 from hexdrake.learning.rundir import RESUMABLE_FIELDS, RunDirectory, differences
-from hexdrake.learning.trainer import SELECTION_FILE, Trainer, load_checked_checkpoint
+from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST, Trainer, load_checked_checkpoint
 from hexdrake.simulation.replay import record_episode
 
 #: The files of a run directory; any of them present means the directory holds a run.
 RUN_FILES: tuple[str, ...] = ("checkpoint.npz", "config.yaml", "log.csv", "best.npz", "episodes.csv",
-                              "training_best.npz", SELECTION_FILE)
+                              TRAINING_BEST, SELECTION_FILE)
 
 
 @dataclass

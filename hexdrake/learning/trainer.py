@@ -44,6 +44,8 @@ class TrainingError(RuntimeError):
 
 #: The record of a finished selection (Trainer.select); its presence marks the run's selection as done.
 SELECTION_FILE = "selection.csv"
+#: The best training candidate of a run whose selection shipped another (Trainer.select).
+TRAINING_BEST = "training_best.npz"
 
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
@@ -213,7 +215,7 @@ class Trainer:
                     for terrain_seed in selection.terrain_seeds for e in range(selection.evals)]
         rescored, _ = self._score(thetas, episodes, "selection")
         chosen = int(np.argmax(rescored))
-        save_parameters(self.out / "training_best.npz", self.best_theta, self.config.policy, self.config_yaml,
+        save_parameters(self.out / TRAINING_BEST, self.best_theta, self.config.policy, self.config_yaml,
                         self.best_reward)
         self.best_theta, self.best_reward = thetas[chosen], float(rescored[chosen])
         save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,

@@ -1,0 +1,65 @@
+"""How rough each preset is for SA: its held-out retention (D on the preset / D on flat) against the thesis's.
+
+Run: python bench/calibrate_terrains.py [--seeds 5] [--evals 2] [--override 'rocks:{"rock_step": 0.06}' ...]
+
+The presets of hexdrake.world.terrain were calibrated with this script: SA's 10 s forward D over
+held-out terrain seeds 1000.. (the evaluation grid's), each preset with any TerrainParams overrides
+given, divided by its D on flat ground, printed beside the thesis's SA retention (Tables 3.2-3.6) and
+the corridor relief (hexdrake.world.relief). The calibration target is the thesis's retention within
+8 percentage points on every rough preset.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from hexdrake.experiment.grid import HELDOUT_SEED_BASE, noise_seed
+from hexdrake.experiment.thesis import thesis_retention
+from hexdrake.scoring.evaluator import Scores, planned_samples
+from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.runners import make_runner
+from hexdrake.simulation.tasks import Task
+from hexdrake.world.relief import corridor_relief
+from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
+
+
+def sa_D(terrain: str, overrides: dict, seeds: list[int], evals: int, workers: int) -> list[float]:
+    walk = WalkConfig(terrain=terrain, policy="sa", seconds=10.0, terrain_overrides=overrides)
+    tasks = [Task(np.zeros(0), s, noise_seed(s, e), walk) for s in seeds for e in range(evals)]
+    samples = planned_samples(walk.seconds, walk.generator.period)
+    with make_runner(walk, workers) as runner:
+        results = runner.map(tasks)
+    return [Scores.from_sums([r.sums], samples).D for r in results]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--evals", type=int, default=2)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--override", action="append", default=[], help='PRESET:{"field": value, ...} (repeatable)')
+    args = parser.parse_args()
+    cases: list[tuple[str, dict]] = [(name, {}) for name in PRESET_NAMES]
+    for text in args.override:
+        name, _, data = text.partition(":")
+        cases.append((name, json.loads(data)))
+    seeds = [HELDOUT_SEED_BASE + k for k in range(args.seeds)]
+    flat = float(np.mean(sa_D("flat", {}, seeds, args.evals, args.workers)))
+    print("| preset | overrides | SA D x 1000 | retention | thesis | peak to valley m | edge max m | wall s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, overrides in cases:
+        t0 = time.perf_counter()
+        D = float(np.mean(sa_D(name, overrides, seeds, args.evals, args.workers)))
+        reliefs = [corridor_relief(Terrain(terrain_params(name, s, overrides), name=name)) for s in seeds]
+        thesis = f"{100 * thesis_retention(name):.0f} %" if name != "flat" else "100 %"
+        print(f"| {name} | {json.dumps(overrides) if overrides else '-'} | {1000 * D:.4g} | {100 * D / flat:.0f} % | "
+              f"{thesis} | {np.mean([r.peak_to_valley for r in reliefs]):.3f} | "
+              f"{max(r.edge_max for r in reliefs):.3f} | {time.perf_counter() - t0:.0f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

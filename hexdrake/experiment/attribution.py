@@ -1,0 +1,159 @@
+"""What produces a policy's distance: the plan's own advance, registration's pull, stances and foot slip.
+
+With `generator.feedback: registration` (the default, docs/fidelity.md) the movement
+generator's planned torso advances on its own (Algorithm 4, at most `torso_speed`
+m/s) and, once per generator step, is pulled toward the measured torso by
+`registration_gain` of the error (hexdrake.control.movement.register_to_measured).
+The torso's forward distance is therefore
+
+    measured torso x travel = plan's own advance + registration's pull + lag,
+
+the lag being how far the measured torso ends ahead of the plan (about
+(1 - gain) / gain steps of the plan's motion). A plan can only advance `torso_speed`
+x seconds (0.8 m in 10 s at the default), so distance beyond that comes from
+registration following a torso that runs ahead of the plan -- pushed by the feet,
+slipping or sliding, rather than planned.
+
+`attribute(row)` re-simulates one episode of an evaluation's results.csv (the same
+settings, seeds and parameters: the same episode) with the contact statistics system
+(hexdrake.scoring.contact_stats) and reads the generator's state and the measured
+torso once per generator step: just before each update, when the plant's state is
+what that update reads. `attribution_rows` runs many in parallel; the columns are
+ATTRIBUTION_COLUMNS (m, counts; NaN for LUA, which has no plan).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from hexdrake.common.files import atomic_write_text, load_parameters, read_bounded
+from hexdrake.contract.frames import quaternion_to_rpy
+from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, eval_vector
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+
+ATTRIBUTION_COLUMNS: tuple[str, ...] = (
+    "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
+    "plan_advance", "registration_pull", "lag", "plan_cap", "stances", "slip_per_stance", "fell")
+MAX_ATTRIBUTION_BYTES = 20_000_000
+
+
+def _walk_of(row: dict) -> WalkConfig:
+    walk = WalkConfig(terrain=row["terrain"], seed=int(row["terrain_seed"]), policy=row["policy"],
+                      seconds=float(row["seconds"]))
+    return dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=float(row["speed"])))
+
+
+def _generator_state(generator, root_context) -> np.ndarray:
+    return eval_vector(generator.generator_state_port, generator.GetMyContextFromRoot(root_context))
+
+
+def attribute(row: dict) -> dict:
+    """The attribution of one results.csv episode (see the module docstring)."""
+    walk = _walk_of(row)
+    walking = build_walking_diagram(walk, contact_stats=True)
+    simulator = Simulator(walking.diagram)
+    context = simulator.get_mutable_context()
+    walking.set_initial_conditions(context)
+    if row["params"]:
+        walking.set_parameters(context, load_parameters(row["params"], policy=row["policy"])["theta"])
+    walking.set_noise_seed(context, int(row["noise_seed"]))
+    walking.diagram.GetInputPort("command").FixValue(context, walk.command_vector())
+    simulator.Initialize()
+    torso_port = walking.diagram.GetOutputPort("torso_state")
+    generator = walking.generator
+    period = walk.generator.period
+    gain = walk.generator.registration_gain
+    max_tilt = math.radians(walk.max_tilt_deg)
+    x_start = float(eval_vector(torso_port, context)[TORSO_STATE.p_WB][0])
+    advance = pull = 0.0
+    plan_first = plan_x = measured_x = math.nan
+    fell = 0
+    for k in range(1, int(round(walk.seconds / period)) + 1):
+        simulator.AdvanceTo(k * period)  # the update at k * period has not run yet: it reads this state
+        torso = eval_vector(torso_port, context)
+        x_now = float(torso[TORSO_STATE.p_WB][0])
+        if generator is not None:
+            plan_now = float(_generator_state(generator, context)[GENERATOR_STATE.torso_plan][0])
+            if math.isfinite(plan_x):
+                # The update between the two samples pulled the plan by gain x the error it read, then advanced it.
+                step_pull = gain * (measured_x - plan_x)
+                pull += step_pull
+                advance += plan_now - plan_x - step_pull
+            else:
+                plan_first = plan_now
+            plan_x = plan_now
+        measured_x = x_now
+        roll, pitch, _ = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])
+        if abs(roll) > max_tilt or abs(pitch) > max_tilt:
+            fell = 1
+            break
+    travel = measured_x - x_start
+    stats = eval_vector(walking.diagram.GetOutputPort("contact_stats"), context)
+    has_plan = generator is not None
+    # How far the torso leads the plan at the end, less how far it led it at the first sample: the rest of travel.
+    lag = (measured_x - plan_x) - (x_start - plan_first) if has_plan else math.nan
+    nan = math.nan
+    return {"policy": row["policy"], "terrain": row["terrain"], "speed": float(row["speed"]),
+            "search_seed": int(row["search_seed"]), "terrain_seed": int(row["terrain_seed"]),
+            "noise_seed": int(row["noise_seed"]), "seconds": walk.seconds, "torso_travel": travel,
+            "plan_advance": advance if has_plan else nan, "registration_pull": pull if has_plan else nan,
+            "lag": lag, "plan_cap": walk.generator.torso_speed * walk.generator.speed * walk.seconds if has_plan
+            else nan, "stances": float(stats[CONTACT_STATS.index("stances")]),
+            "slip_per_stance": float(stats[CONTACT_STATS.index("slip_per_stance")]), "fell": fell}
+
+
+def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
+    """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
+    if workers <= 1:
+        return [attribute(row) for row in rows]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(attribute, rows))
+
+
+def pick_rows(rows: list[dict], terrain_seeds: int) -> list[dict]:
+    """The grid rows of the first `terrain_seeds` held-out terrains, first noise seed of each, every run."""
+    grid = [r for r in rows if r["group"] == "grid"]
+    seeds = sorted({r["terrain_seed"] for r in grid})[:terrain_seeds]
+    first_noise: dict[tuple, int] = {}
+    for r in grid:
+        key = (r["policy"], r["terrain"], r["speed"], r["search_seed"], r["terrain_seed"])
+        first_noise.setdefault(key, r["noise_seed"])
+    return [r for r in grid if r["terrain_seed"] in seeds and
+            r["noise_seed"] == first_noise[(r["policy"], r["terrain"], r["speed"], r["search_seed"],
+                                            r["terrain_seed"])]]
+
+
+def write_attribution_csv(rows: list[dict], path: Path) -> Path:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(ATTRIBUTION_COLUMNS))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return atomic_write_text(path, buffer.getvalue())
+
+
+def read_attribution_csv(path: Path) -> list[dict]:
+    """The rows of an attribution.csv, numbers as numbers (ValueError naming the file and what is wrong)."""
+    text = read_bounded(path, "attribution", MAX_ATTRIBUTION_BYTES).decode("utf-8", errors="replace")
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in ATTRIBUTION_COLUMNS if c not in (reader.fieldnames or [])]
+    if missing:
+        raise ValueError(f"{path}: not an attribution.csv (missing column(s) {missing})")
+    out = []
+    for line, row in enumerate(reader, 2):
+        for k in ATTRIBUTION_COLUMNS[2:]:
+            try:
+                row[k] = float(row[k])
+            except ValueError:
+                raise ValueError(f"{path}, line {line}: column {k!r} holds {row[k]!r}, not a number") from None
+        out.append(row)
+    return out

@@ -1,0 +1,226 @@
+"""The report's studies and discussion, computed from the files the campaign writes (no number typed by hand).
+
+  retention   each policy's D on a terrain over its D on flat, SA's against the thesis's
+              (Tables 3.2-3.6) with the calibration band RETENTION_BAND;
+  selection   the winner's curse: the best training reward, the held-out D of that
+              candidate, the re-scored reward of the shipped candidate and its held-out D
+              (hexdrake.learning.config.SelectionConfig), per cell over the training runs;
+  learning    the training claims of the conclusions from the runs' log.csv: how much of its
+              final reward a run has after its first generation (both hold by construction);
+  attribution what produces the distance (hexdrake.experiment.attribution);
+  discussion  the paragraphs that read the above, their numbers filled in from them.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from hexdrake.common.files import load_parameters, read_bounded
+from hexdrake.experiment.findings import Judged, tally
+from hexdrake.experiment.grid import parse_policy_file_name
+from hexdrake.experiment.thesis import thesis_retention
+
+#: SA's retention must lie within this many percentage points of the thesis's (the terrain calibration).
+RETENTION_BAND = 8.0
+MAX_CSV_BYTES = 10_000_000
+ROUGH = ("bumps", "big_bumps", "rocks", "stairs")
+
+
+def _mean_D(summary: dict, policy: str, terrain: str, speed: float = 1.0) -> float:
+    cell = summary.get((policy, terrain, speed))
+    return cell["summary"]["D"].mean if cell is not None else math.nan
+
+
+def retention(summary: dict, policy: str, terrain: str) -> float:
+    """`policy`'s mean D on `terrain` over its mean D on flat (both at speed 1.0)."""
+    return _mean_D(summary, policy, terrain) / _mean_D(summary, policy, "flat")
+
+
+def retention_markdown(summary: dict, policies: list[str], terrains: list[str]) -> str:
+    rough = [t for t in ROUGH if t in terrains]
+    if "flat" not in terrains or not rough:
+        return ""
+    lines = ["| policy | " + " | ".join(rough) + " |", "| --- |" + " --- |" * len(rough)]
+    for policy in policies:
+        cells = [f"{100 * retention(summary, policy, t):.0f} %" if math.isfinite(retention(summary, policy, t))
+                 else "n/a" for t in rough]
+        lines.append(f"| {policy} | " + " | ".join(cells) + " |")
+    lines.append("| thesis's SA | " + " | ".join(f"{100 * thesis_retention(t):.0f} %" for t in rough) + " |")
+    inside = [t for t in rough if sa_retention_within_band(summary, t)]
+    lines += ["", f"SA's retention is within {RETENTION_BAND:g} points of the thesis's on {len(inside)} of "
+              f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + "."]
+    return "\n".join(lines) + "\n"
+
+
+def sa_retention_within_band(summary: dict, terrain: str) -> bool:
+    ours = 100 * retention(summary, "sa", terrain)
+    return math.isfinite(ours) and abs(ours - 100 * thesis_retention(terrain)) <= RETENTION_BAND
+
+
+# ----------------------------------------------------------------------------------- selection
+def _read_csv(path: Path) -> list[dict]:
+    return list(csv.DictReader(io.StringIO(read_bounded(path, "csv", MAX_CSV_BYTES).decode("utf-8", "replace"))))
+
+
+def selection_rows(policies_dir: Path, summary: dict, training_best: dict | None) -> list[dict]:
+    """Per shipped training run: best training reward, shipped (re-scored) reward, their held-out D."""
+    out = []
+    for path in sorted(policies_dir.glob("*.selection.csv")):
+        key = parse_policy_file_name(path.name[: -len(".selection.csv")])
+        if key is None:
+            continue
+        policy, terrain, speed, seed = key
+        log = _read_csv(path.with_name(path.name.replace(".selection.csv", ".log.csv")))
+        shipped = load_parameters(path.with_name(path.name.replace(".selection.csv", ".npz")), policy=policy)
+        cell = summary.get((policy, terrain, speed))
+        before = training_best.get((policy, terrain, speed)) if training_best else None
+        out.append({"policy": policy, "terrain": terrain, "speed": speed, "search_seed": seed,
+                    "training_reward": max(float(r["best_so_far"]) for r in log),
+                    "shipped_reward": float(shipped["reward"]),
+                    "heldout_shipped": cell["runs"].get(seed, {}).get("D", math.nan) if cell else math.nan,
+                    "heldout_training_best": before["runs"].get(seed, {}).get("D", math.nan) if before else math.nan})
+    return out
+
+
+def selection_markdown(rows: list[dict]) -> str:
+    """The winner's curse per cell (D x 1000, means over training runs); LUA's reward is shaped, not D."""
+    if not rows:
+        return ""
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["policy"], r["terrain"], r["speed"]), []).append(r)
+    lines = ["| cell | runs | best training reward | its held-out D | shipped reward (re-scored) | its held-out D |"
+             " curse: training - held-out | curse: re-score - held-out |", "| --- |" + " --- |" * 7]
+    gaps_before, gaps_after = [], []
+    for (policy, terrain, speed), rs in sorted(cells.items()):
+        def m(key: str, rs: list[dict] = rs) -> float:
+            return 1000 * float(np.nanmean([r[key] for r in rs])) if any(np.isfinite(r[key]) for r in rs) \
+                else math.nan
+        before, after = m("training_reward") - m("heldout_training_best"), m("shipped_reward") - m("heldout_shipped")
+        if policy != "lua":
+            gaps_before.append(before)
+            gaps_after.append(after)
+        name = f"{policy} {terrain}" + ("" if speed == 1.0 else f" {speed:g}")
+        lines.append(f"| {name} | {len(rs)} | {m('training_reward'):.3g} | {_num(m('heldout_training_best'))} | "
+                     f"{m('shipped_reward'):.3g} | {_num(m('heldout_shipped'))} | {_num(before)} | {_num(after)} |")
+    gb, ga = _nanmean(gaps_before), _nanmean(gaps_after)
+    lines += ["", f"Over the structured cells the best training reward overstates the held-out D by {_num(gb)} "
+              f"(x 1000) on average; the re-scored reward of the shipped candidate by {_num(ga)}."]
+    return "\n".join(lines) + "\n"
+
+
+def _nanmean(values: list[float]) -> float:
+    finite = [v for v in values if math.isfinite(v)]
+    return float(np.mean(finite)) if finite else math.nan
+
+
+def _num(value: float, spec: str = ".3g") -> str:
+    return format(value, spec) if math.isfinite(value) else "n/a"
+
+
+# ----------------------------------------------------------------------------------- learning
+def first_generation_fraction(log_path: Path) -> float:
+    """A run's best reward after its first generation over its best after the last."""
+    rows = _read_csv(log_path)
+    first, last = float(rows[0]["best_so_far"]), float(rows[-1]["best_so_far"])
+    return first / last if last > 0 else math.nan
+
+
+def learning_markdown(policies_dir: Path) -> str:
+    fractions: dict[tuple[str, str], list[float]] = {}
+    for path in sorted(policies_dir.glob("*.log.csv")):
+        key = parse_policy_file_name(path.name[: -len(".log.csv")])
+        if key is None or key[2] != 1.0:
+            continue
+        fractions.setdefault((key[0], key[1]), []).append(first_generation_fraction(path))
+    if not fractions:
+        return ""
+    terrains = list(dict.fromkeys(t for _, t in fractions))
+    policies = list(dict.fromkeys(p for p, _ in fractions))
+    lines = ["Best training reward after the first generation, as a fraction of the run's final best (mean over "
+             "runs). The structured policies start from a walking gait -- the movement generator walks whatever "
+             "its networks output -- so \"LSA learns basic locomotion in the first few iterations\" and "
+             "\"structured trains faster than LUA\" hold by construction: these fractions describe the method, "
+             "they are not evidence for it.", "",
+             "| policy | " + " | ".join(terrains) + " |", "| --- |" + " --- |" * len(terrains)]
+    for p in policies:
+        cells = [f"{100 * float(np.nanmean(fractions[p, t])):.0f} %" if (p, t) in fractions else "n/a"
+                 for t in terrains]
+        lines.append(f"| {p} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------------- attribution
+def attribution_markdown(rows: list[dict]) -> str:
+    """Per cell, means over the re-simulated episodes (m; stances and slip from the contact statistics)."""
+    if not rows:
+        return ""
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["policy"], r["terrain"], r["speed"]), []).append(r)
+    lines = ["| cell | episodes | torso travel m | plan's own advance m | registration's pull m | lag m | plan cap m |"
+             " stances | slip per stance mm | fell |", "| --- |" + " --- |" * 9]
+    for (policy, terrain, speed), rs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
+        def m(key: str, scale: float = 1.0, rs: list[dict] = rs) -> str:
+            values = [r[key] for r in rs if math.isfinite(r[key])]
+            return f"{scale * float(np.mean(values)):.3f}" if values else "-"
+        name = f"{policy} {terrain}" + ("" if speed == 1.0 else f" {speed:g}")
+        lines.append(f"| {name} | {len(rs)} | {m('torso_travel')} | {m('plan_advance')} | {m('registration_pull')} |"
+                     f" {m('lag')} | {m('plan_cap')} | {m('stances')} | {m('slip_per_stance', 1000)} | "
+                     f"{m('fell')} |")
+    return "\n".join(lines) + "\n"
+
+
+def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[float, float]:
+    """(mean plan advance, mean registration pull + lag) of `policy` on `terrain` (m)."""
+    rs = [r for r in rows if r["policy"] == policy and r["terrain"] == terrain and r["speed"] == 1.0]
+    if not rs:
+        return math.nan, math.nan
+    return (float(np.mean([r["plan_advance"] for r in rs])),
+            float(np.mean([r["registration_pull"] + r["lag"] for r in rs])))
+
+
+# ----------------------------------------------------------------------------------- discussion
+def discussion_markdown(judged: list[Judged], summary: dict, terrains: list[str], attribution: list[dict],
+                        runs: int) -> str:
+    """The discussion: what the verdicts, the retention and the attribution say, numbers from them."""
+    counts = tally(judged)
+    counted = counts["reproduced"] + counts["reversed"] + counts["inconclusive"]
+    parts = ["## Discussion", "",
+             f"**What the evidence carries.** Of {counted} counted comparisons, {counts['reproduced']} reproduce the "
+             f"thesis, {counts['reversed']} reverse it and {counts['inconclusive']} are inconclusive after Holm's "
+             f"correction, with {runs} training run(s) per cell as the replicates: a claim is reproduced only where "
+             "every training run agrees well enough to survive a family of this size. "
+             f"{counts['by construction']} comparisons hold by construction and are not counted.", ""]
+    rough = [t for t in ROUGH if t in terrains]
+    if "flat" in terrains and rough:
+        ours = ", ".join(f"{100 * retention(summary, 'sa', t):.0f} %" for t in rough)
+        thesis = ", ".join(f"{100 * thesis_retention(t):.0f} %" for t in rough)
+        parts += [f"**How rough the terrains are.** SA keeps {ours} of its flat-ground D on {', '.join(rough)}; "
+                  f"the thesis's SA kept {thesis}. The presets were calibrated to these retentions "
+                  "(docs/fidelity.md gives the relief).", ""]
+    by_finding: dict[str, list[Judged]] = {}
+    for j in judged:
+        by_finding.setdefault(j.check.finding, []).append(j)
+    lines = []
+    for finding, items in by_finding.items():
+        c = tally(items)
+        lines.append(f"- {finding}: " + ", ".join(f"{n} {v}" for v, n in c.items() if n) + ".")
+    parts += ["**Claim by claim.**", ""] + lines + [""]
+    if attribution:
+        sentences = []
+        for policy in ("sa", "sa_gp", "lsa"):
+            plan, follow = attribution_share(attribution, policy, "flat")
+            if math.isfinite(plan):
+                sentences.append(f"{policy} {plan:.3f} m planned and {follow:+.3f} m from following the measured "
+                                 "torso")
+        if sentences:
+            parts += ["**What produces the distance.** On flat ground over 10 s: " + "; ".join(sentences) +
+                      " (the attribution table). Distance beyond the plan's cap is the torso running ahead of the "
+                      "plan and registration following it.", ""]
+    return "\n".join(parts)

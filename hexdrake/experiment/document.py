@@ -1,0 +1,188 @@
+"""results.md: the Chapter-3 report assembled from the files the campaign writes (`python -m hexdrake.findings`).
+
+Every number in it is computed here from those files: the evaluations' results.csv
+(hexdrake.experiment.grid), the shipped policies' log.csv / selection.csv / .npz, the
+attribution.csv of hexdrake.experiment.attribution and the terrains themselves
+(hexdrake.world.relief); tests/test_results.py regenerates the committed report and
+compares it with docs/results.md.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+from hexdrake.common.files import atomic_write_text
+from hexdrake.experiment.attribution import read_attribution_csv
+from hexdrake.experiment.claims import thesis_checks
+from hexdrake.experiment.discussion import (
+    attribution_markdown,
+    discussion_markdown,
+    learning_markdown,
+    retention_markdown,
+    selection_markdown,
+    selection_rows,
+)
+from hexdrake.experiment.findings import findings_markdown, judge_all
+from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig
+from hexdrake.experiment.replays import record_replays, replays_markdown
+from hexdrake.experiment.report import PLOT_NAMES, tables_markdown
+from hexdrake.experiment.results import read_results_csv, summarize
+from hexdrake.world.relief import relief_markdown
+
+
+def evaluation_config_of(rows: list[dict]) -> EvaluationConfig:
+    """The EvaluationConfig a results.csv was made with (its grid rows' policies, terrains, seeds, ...)."""
+    grid = [r for r in rows if r["group"] == "grid"]
+    seeds = sorted({r["terrain_seed"] for r in grid})
+    cells = {(r["policy"], r["terrain"], r["search_seed"], r["terrain_seed"]) for r in grid}
+    evals = max(sum(1 for r in grid if (r["policy"], r["terrain"], r["search_seed"], r["terrain_seed"]) == key)
+                for key in cells)
+    if seeds != list(range(HELDOUT_SEED_BASE, HELDOUT_SEED_BASE + len(seeds))):
+        raise ValueError(f"results: terrain seeds {seeds} are not the held-out seeds from {HELDOUT_SEED_BASE}")
+    search_seeds = sorted({r["search_seed"] for r in grid if r["search_seed"] != NO_TRAINING}) or [0]
+    params = sorted({str(Path(r["params"]).parent) for r in grid if r["params"]})
+    return EvaluationConfig(policies=list(dict.fromkeys(r["policy"] for r in grid)),
+                            terrains=list(dict.fromkeys(r["terrain"] for r in grid)), seeds=len(seeds), evals=evals,
+                            speed=grid[0]["speed"], seconds=grid[0]["seconds"], physics=grid[0]["physics"],
+                            search_seeds=search_seeds, params_dir=params[0] if len(params) == 1 else "models/policies",
+                            speed_sweep=sorted({r["speed"] for r in rows if r["group"] == "speed_sweep"}))
+
+
+def evaluate_command(rows: list[dict], out: str) -> str:
+    """The `python -m hexdrake.evaluate` command that reruns the evaluation `rows` came from."""
+    config = evaluation_config_of(rows)
+    parts = ["python -m hexdrake.evaluate", "--policies", *config.policies, "--terrains", *config.terrains,
+             f"--seeds {config.seeds}", f"--evals {config.evals}", f"--speed {config.speed:g}",
+             f"--seconds {config.seconds:g}", f"--physics {config.physics}", "--search-seeds",
+             *(str(s) for s in config.search_seeds), f"--params-dir {config.params_dir}"]
+    parts += ["--speed-sweep", *(f"{v:g}" for v in config.speed_sweep), "--out", out]
+    return " ".join(parts)
+
+
+def tables_from_rows(rows: list[dict]) -> str:
+    """tables.md's text, recomputed from the episode rows of one evaluation."""
+    return tables_markdown(summarize(rows), evaluation_config_of(rows))
+
+
+def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, float] | None = None,
+                 policies_dir: Path | None = None) -> Path:
+    """results.md from the directories under `out` (hexdrake.experiment.campaign's layout)."""
+    slow_dir = out / "evaluation" / f"speed{slow.speed:g}" if slow is not None else None
+    best_dir = out / "evaluation" / "training_best"
+    attribution = out / "attribution.csv"
+    return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings,
+                          timings_file=out / "timings.csv", policies_dir=policies_dir,
+                          training_best=best_dir if (best_dir / "results.csv").is_file() else None,
+                          attribution=attribution if attribution.is_file() else None)
+
+
+def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
+                   figures: Path | None = None, replays: Path | None = None, timings_file: Path | None = None,
+                   policies_dir: Path | None = None, training_best: Path | None = None,
+                   attribution: Path | None = None) -> Path:
+    """The report at `report` (module docstring); plots and the files it reads copied to `figures`."""
+    rows = read_results_csv(speed1 / "results.csv")
+    slow_rows = read_results_csv(slow_dir / "results.csv") if slow_dir is not None else []
+    best_rows = read_results_csv(training_best / "results.csv") if training_best is not None else []
+    attribution_rows = read_attribution_csv(attribution) if attribution is not None else []
+    config = evaluation_config_of(rows)
+    policies_dir = policies_dir if policies_dir is not None else Path(config.params_dir)
+    summary = summarize(rows + slow_rows)
+    checks = thesis_checks(config.terrains, config.policies, bool(slow_rows))
+    judged = judge_all(checks, summary)
+    figure_dir = figures if figures is not None else speed1
+    copied = {}
+    if figures is not None:
+        figures.mkdir(parents=True, exist_ok=True)
+        for name in PLOT_NAMES:
+            if (speed1 / name).is_file():
+                shutil.copyfile(speed1 / name, figures / name)
+        # The files the report is computed from, next to it (tests/test_results.py regenerates it from them).
+        copied = {"results_speed1.csv": speed1 / "results.csv"}
+        if slow_dir is not None:
+            copied[f"results_speed{slow_rows[0]['speed']:g}.csv"] = slow_dir / "results.csv"
+        if training_best is not None:
+            copied["results_training_best.csv"] = training_best / "results.csv"
+        if attribution is not None:
+            copied["attribution.csv"] = attribution
+        for name, source in copied.items():
+            if source.resolve() != (figures / name).resolve():
+                shutil.copyfile(source, figures / name)
+    rel = Path(os.path.relpath(figure_dir.resolve(), report.parent.resolve()))
+    episodes = len(rows) + len(slow_rows) + len(best_rows)
+    parts = ["# Chapter 3 reproduced: results", "",
+             f"Generated by `python -m hexdrake.findings` from {episodes} episodes (`results.csv` of each "
+             "evaluation), the shipped policies' training logs and the attribution study; no number here is typed "
+             "by hand. Regenerate: see the commands at the end.", ""]
+    if timings:
+        train = sum(v for k, v in timings.items() if k != "evaluation")
+        parts += ["## Wall time (this machine, 2 cores)", "",
+                  f"Trainings: {train / 60:.1f} min in {sum(1 for k in timings if k != 'evaluation')} parts "
+                  "(models/policies/README.md has each training's); evaluation: "
+                  f"{timings.get('evaluation', float('nan')) / 60:.1f} min.", ""]
+    parts += ["## How rough the terrains are", "",
+              "Relief of the walked corridor over the held-out seeds (hexdrake.world.relief):", "",
+              relief_markdown(config.terrains, config.terrain_seeds()),
+              "Each policy's D on a terrain as a fraction of its D on flat ground (retention):", "",
+              retention_markdown(summary, config.policies, config.terrains)]
+    parts += ["## Tables", "", tables_markdown(summary, config)]
+    if slow_rows:
+        parts += [tables_markdown(summary, evaluation_config_of(slow_rows))]
+    parts += ["## Plots", ""]
+    for name, caption in (("bars.png", "D, S_d and P_d per policy and terrain"),
+                          ("speed.png", "SA's speed characteristic on flat (Fig. 2.7)"),
+                          ("training.png", "training curves (Fig. 2.25)")):
+        if (figure_dir / name).is_file():
+            parts += [f"![{caption}]({(rel / name).as_posix()})", ""]
+    parts += ["## The thesis's claims, one by one", "", findings_markdown(judged)]
+    learning = learning_markdown(policies_dir)
+    if learning:
+        parts += ["## Training claims of the conclusions", "", learning]
+    best_summary = summarize(best_rows) if best_rows else None
+    selection = selection_markdown(selection_rows(policies_dir, summary, best_summary))
+    if selection:
+        parts += ["## The winner's curse: best of training against the re-scored candidate", "",
+                  "Each run re-scored its best candidates on validation terrains and shipped the best re-score "
+                  "(models/configs/experiment.yaml, `selection`). D x 1000; held-out D over the held-out grid's "
+                  "terrains" + ("; the best training candidate's held-out D from its own evaluation "
+                                "(`results_training_best.csv`)" if best_rows else "") + ".", "", selection]
+    if attribution_rows:
+        parts += ["## What produces the distance", "",
+                  "Episodes of the grid re-simulated with probes (hexdrake.experiment.attribution): the torso's "
+                  "forward travel split into the plan's own advance, registration's pull toward the measured torso "
+                  "and the lag between them; stances completed and foot slip per stance.", "",
+                  attribution_markdown(attribution_rows)]
+    parts += [discussion_markdown(judged, summary, config.terrains, attribution_rows, len(config.search_seeds))]
+    if replays is not None:
+        parts += [replays_markdown(record_replays(rows, replays), report)]
+    parts += [regenerate_markdown(rows, slow_rows, best_rows, report, timings_file, figures, replays,
+                                  attribution is not None)]
+    atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
+    return report
+
+
+def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list[dict], report: Path,
+                        timings_file: Path | None = None, figures: Path | None = None, replays: Path | None = None,
+                        attribution: bool = False) -> str:
+    """The commands that rebuild the report at `report`: the evaluations, the studies, then the report."""
+    lines = ["## Regenerate", "", "From the shipped policies (every table must come out identical; "
+             "tests/test_results.py regenerates the committed report from its files):", "", "```",
+             evaluate_command(rows, "runs/evaluation/speed1")]
+    findings = ["python -m hexdrake.findings --evaluation runs/evaluation/speed1"]
+    if slow_rows:
+        lines.append(evaluate_command(slow_rows, f"runs/evaluation/speed{slow_rows[0]['speed']:g}"))
+        findings.append(f"--slow runs/evaluation/speed{slow_rows[0]['speed']:g}")
+    if best_rows:
+        lines.append(evaluate_command(best_rows, "runs/evaluation/training_best"))
+        findings.append("--training-best runs/evaluation/training_best")
+    if attribution:
+        lines.append("python -m hexdrake.findings --attribute runs/evaluation/speed1 --out runs/attribution.csv")
+        findings.append("--attribution runs/attribution.csv")
+    for flag, path in (("--timings", timings_file), ("--figures", figures), ("--replays", replays),
+                       ("--out", report)):
+        if path is not None:
+            findings.append(f"{flag} {path.as_posix()}")
+    lines += [" ".join(findings), "```", ""]
+    return "\n".join(lines)
