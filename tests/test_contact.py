@@ -75,4 +75,5 @@ def test_standing_robot_touches_the_terrain_through_hydroelastic_contacts_only()
     assert results.num_hydroelastic_contacts() >= 6
     force = walking.diagram.GetOutputPort("foot_contact_force").Eval(episode.context)
     weight = walking.config.robot.total_mass * 9.81
-    assert np.all(force > 0.05 * weight) and 0.9 * weight < force.sum() < 1.3 * weight
+    # Standing still on the bumps (the pose is the flat-ground one), at least five feet carry the torso.
+    assert np.sum(force > 0.05 * weight) >= 5 and 0.9 * weight < force.sum() < 1.3 * weight

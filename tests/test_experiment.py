@@ -265,7 +265,8 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     assert run.returncode == 0, run.stderr[-2000:]
     assert rebuilt.stat().st_size > 100_000
     (rebuild,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.findings ")]
-    assert f"--replays {(tmp_path / 'replays').as_posix()}" in rebuild and rebuild.endswith(f"--out {report.as_posix()}")
+    assert f"--replays {(tmp_path / 'replays').as_posix()}" in rebuild
+    assert rebuild.endswith(f"--out {report.as_posix()}")
     # The Regenerate section's evaluate command reproduces the grid.
     (regenerate,) = [x for x in text.splitlines() if x.startswith("python -m hexdrake.evaluate ")]
     args = shlex.split(regenerate)[3:]
@@ -274,3 +275,29 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     assert code == 0, err
     assert [r["D"] for r in read_results_csv(tmp_path / "again" / "results.csv")] == \
         [r["D"] for r in read_results_csv(evaluation / "results.csv")]
+
+
+@pytest.mark.slow
+def test_the_attribution_re_simulates_the_evaluated_episode_and_splits_its_travel(tmp_path, capsys):
+    from hexdrake.commands.attribute import main as attribute_main
+    from hexdrake.experiment.attribution import read_attribution_csv
+
+    evaluation = tmp_path / "evaluation"
+    code, err = _run_evaluate(["--policies", "sa", "--terrains", "rocks", "--seeds", "2", "--evals", "2",
+                               "--seconds", "3", "--workers", "1", "--speed-sweep", "--no-plots",
+                               "--out", str(evaluation)], capsys)
+    assert code == 0, err
+    assert attribute_main(["--evaluation", str(evaluation), "--terrain-seeds", "2", "--workers", "2",
+                           "--out", str(tmp_path / "attribution.csv")]) == 0
+    rows = read_results_csv(evaluation / "results.csv")
+    split = read_attribution_csv(tmp_path / "attribution.csv")
+    assert len(split) == 2  # the first noise seed of each of the two terrains
+    for s in split:
+        (row,) = [r for r in rows if (r["terrain_seed"], r["noise_seed"]) == (s["terrain_seed"], s["noise_seed"])]
+        # The same episode: its distance is the evaluator's (first to last sample, one sample short of the end).
+        assert s["torso_travel"] == pytest.approx(row["distance"], abs=0.004)
+        assert s["plan_advance"] + s["registration_pull"] + s["lag"] == pytest.approx(s["torso_travel"], abs=1e-9)
+        assert 0 < s["plan_advance"] <= s["plan_cap"] + 1e-9  # the plan never outruns torso_speed x seconds
+        assert s["stances"] > 0 and s["slip_per_stance"] > 0
+    # Two rocks terrains: two different walks.
+    assert split[0]["torso_travel"] != split[1]["torso_travel"]

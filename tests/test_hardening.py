@@ -449,8 +449,8 @@ def test_findings_writes_nothing_when_an_output_or_option_is_wrong(workdir, caps
     _evaluation(workdir / "ev", shipped.read_text())
     refused(findings.main, ["--evaluation", "ev", "--figures", "F", "--out", "missing/r.md"], workdir, capsys,
             "--out: the directory missing does not exist")
-    refused(findings.main, ["--evaluation", "ev", "--discussion", "typo.md", "--out", "r.md"], workdir, capsys,
-            "--discussion typo.md: no such file")
+    refused(findings.main, ["--evaluation", "ev", "--attribution", "typo.csv", "--out", "r.md"], workdir, capsys,
+            "--attribution typo.csv: no such file")
     (workdir / "other.csv").write_text("a,b\n1,2\n")
     refused(findings.main, ["--evaluation", "ev", "--timings", "other.csv", "--out", "r.md"], workdir, capsys,
             "other.csv: not a timings file")

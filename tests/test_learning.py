@@ -20,7 +20,7 @@ from hexdrake.contract.signals import EPISODE_SUMS, GENERATOR_STATE
 from hexdrake.control.networks import NetworkConfig
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.trainer import WORST_REWARD, Trainer
-from hexdrake.scoring.evaluator import Evaluator, Scores
+from hexdrake.scoring.evaluator import Evaluator, Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode, Termination
 from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task, make_runner
@@ -278,3 +278,48 @@ def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
     episodes = (out / "episodes.csv").read_text().splitlines()
     assert episodes[0] == "generation,candidate,terrain_seed,eval,termination,distance"
     assert len(episodes) == 1 + 2 and all(",time_limit," in row for row in episodes[1:])
+
+
+@pytest.mark.slow
+def test_selection_re_scores_the_best_candidates_and_ships_the_best_re_score(tmp_path):
+    from hexdrake.learning.config import SelectionConfig
+    from hexdrake.learning.run import train_run
+
+    config = _small_train_config(terrain_seeds=[0], selection=SelectionConfig(candidates=3, terrain_seeds=[7, 8]))
+    result = train_run(config, tmp_path / "run", compare=False)
+    rows = (tmp_path / "run" / "selection.csv").read_text().strip().splitlines()
+    header, rows = rows[0].split(","), [dict(zip(rows[0].split(","), r.split(","))) for r in rows[1:]]
+    assert header == ["rank", "generation", "candidate", "training_reward", "rescored_reward", "chosen"]
+    assert len(rows) == 3 and sum(int(r["chosen"]) for r in rows) == 1
+    # The candidates are the three best training rewards, best first, as the log's generations scored them.
+    training = [float(r["training_reward"]) for r in rows]
+    assert training == sorted(training, reverse=True)
+    log_best = max(float(line.split(",")[5]) for line in (tmp_path / "run" / "log.csv").read_text().splitlines()[1:])
+    assert training[0] == pytest.approx(log_best, rel=1e-8)
+    chosen = next(r for r in rows if r["chosen"] == "1")
+    assert float(chosen["rescored_reward"]) == max(float(r["rescored_reward"]) for r in rows)
+    shipped = load_parameters(tmp_path / "run" / "best.npz", policy="sa_lh")
+    best_of_training = load_parameters(tmp_path / "run" / "training_best.npz", policy="sa_lh")
+    assert shipped["reward"] == pytest.approx(float(chosen["rescored_reward"]), rel=1e-8)
+    assert best_of_training["reward"] == pytest.approx(log_best, rel=1e-8)
+    np.testing.assert_array_equal(shipped["theta"], result.best_theta)
+    # The re-score is what the candidate does on the validation terrains: rerun it there and get the same D.
+    runner = SerialRunner(config.walk)
+    tasks = [Task(shipped["theta"], seed, (77_000 + 64 * seed) % 2**31) for seed in (7, 8)]
+    sums = [r.sums for r in runner.map(tasks)]
+    runner.close()
+    assert Scores.from_sums(sums, planned_samples(1.5, config.walk.generator.period)).D == \
+        pytest.approx(shipped["reward"], rel=1e-12)
+    # A resume of the finished run redoes the selection to the same files.
+    before = {n: (tmp_path / "run" / n).read_bytes() for n in ("best.npz", "selection.csv", "training_best.npz")}
+    train_run(config, tmp_path / "run", resume=True, compare=False)
+    assert {n: (tmp_path / "run" / n).read_bytes() for n in before} == before
+
+
+def test_selection_terrains_may_not_be_training_or_held_out_terrains():
+    from hexdrake.learning.config import SelectionConfig
+
+    with pytest.raises(ValueError, match=r"selection.terrain_seeds: \[0\] are training or held-out terrains"):
+        _small_train_config(terrain_seeds=[0, 1], selection=SelectionConfig(candidates=2, terrain_seeds=[0, 9]))
+    with pytest.raises(ValueError, match="selection.candidates"):
+        SelectionConfig(candidates=-1)

@@ -18,7 +18,8 @@ from hexdrake.experiment.timings import read_timings
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
 FILES = ROOT / "docs" / "results"
-GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv"))
+GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv")) + \
+    sorted(FILES.glob("results_sensitivity.csv"))
 FINDINGS_COMMAND = "python -m hexdrake.findings "
 
 
@@ -38,12 +39,13 @@ def _regenerate(tmp_path: Path) -> str:
         shutil.copyfile(png, evaluations["speed1"] / png.name)
     slow = next((d for name, d in evaluations.items() if name.startswith("speed") and name != "speed1"), None)
     attribution = FILES / "attribution.csv"
+    sensitivity = evaluations.get("sensitivity")
     timings = ROOT / "models" / "policies" / "timings.csv"
     report = write_findings(evaluations["speed1"], slow, tmp_path / "docs" / "results.md",
                             read_timings(timings) if timings.is_file() else None, figures=figures,
                             policies_dir=ROOT / "models" / "policies",
                             training_best=evaluations.get("training_best"),
-                            attribution=attribution if attribution.is_file() else None)
+                            attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity)
     return report.read_text()
 
 
@@ -63,11 +65,11 @@ def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
     for path in GRIDS:
         rows = read_results_csv(path)
         expected = evaluation_config_of(rows)
-        matching = [got for got in parsed if got.params_dir == expected.params_dir and got.speed == expected.speed]
+        matching = [got for got in parsed if (got.params_dir, got.speed) == (expected.params_dir, expected.speed)]
         assert len(matching) == 1, path.name
         assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {matching[0].params_dir}
         for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep",
-                     "search_seeds"):
+                     "search_seeds", "feedback"):
             assert getattr(matching[0], name) == getattr(expected, name), (path.name, name)
 
 

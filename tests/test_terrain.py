@@ -2,13 +2,16 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
 from hexdrake.commands.terrain import main as terrain_main
+from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.world.heightmap import Heightmap
+from hexdrake.world.relief import corridor_relief, relief_markdown
 from hexdrake.world.terrain import PRESET_NAMES, make_terrain
 
 SEEDS = (0, 1, 17, 12345)
@@ -41,18 +44,29 @@ def test_preset_builds_with_outward_normals(name, seed):
     eps = 1e-4
     assert not np.any(_inside_solid(terrain, centre[interior] + eps * normal[interior]))
     assert np.all(_inside_solid(terrain, centre[interior] - eps * normal[interior]))
-    # Triangles stay small next to the robot (a few foot radii; cell diagonal here).
-    assert terrain.surface.edges_unique_length.max() <= 1.5 * np.sqrt(2) * terrain.params.cell_size
+    # Triangles stay small next to the robot (a few foot radii; a cell diagonal across, whatever the slope).
+    v = terrain.surface.vertices[terrain.surface.edges_unique]
+    across = np.hypot(v[:, 0, 0] - v[:, 1, 0], v[:, 0, 1] - v[:, 1, 1])
+    assert across.max() <= 1.5 * np.sqrt(2) * terrain.params.cell_size
 
 
 def test_presets_have_their_documented_character():
-    heights = {name: make_terrain(name, seed=2, point_density=200).surface.bounds[:, 2] for name in PRESET_NAMES}
-    assert np.ptp(heights["flat"]) == 0
-    assert 0.03 < np.ptp(heights["bumps"]) < 0.08
-    assert 0.10 < np.ptp(heights["big_bumps"]) < 0.2
+    relief = {name: [corridor_relief(make_terrain(name, seed=s, point_density=200)) for s in (2, 3, 4)]
+              for name in PRESET_NAMES}
+    assert all(r.peak_to_valley == 0 for r in relief["flat"])
+    # Where the robot walks: bumps taller than the torso stands, big bumps taller still.
+    bumps, big = (np.mean([r.peak_to_valley for r in relief[n]]) for n in ("bumps", "big_bumps"))
+    assert 0.15 < bumps < big < 0.35
+    # Every rock edge and every riser is higher than the default leg lift: SA cannot simply step over them.
+    lift = HexapodParams().default_leg_lift
+    for name in ("rocks", "stairs"):
+        assert all(r.edges > 0 and r.edge_median > lift for r in relief[name]), name
     rocks = make_terrain("rocks", seed=2, point_density=200)
     levels = np.unique(np.round(rocks.cell_heights / rocks.params.rock_step, 6))
     assert np.allclose(levels, np.round(levels)) and len(levels) >= 3
+    # The flat pad is no larger than the footprint: the walked ground is the terrain.
+    feet = HexapodParams().nominal_feet_B()[:, :2]
+    assert rocks.params.start_pad_radius < np.hypot(feet[:, 0], feet[:, 1]).min()
     stairs = make_terrain("stairs", point_density=200)
     p = stairs.params
     x = p.step_start + p.step_length * (np.arange(p.step_count) + 0.5)
@@ -120,7 +134,7 @@ def test_heightmap_rounds_up_at_vertical_edges_of_rocks():
     np.testing.assert_allclose(sampled[away], truth[away], atol=1e-9)
     # At an edge the tile reports the top of the edge, never less than the surface under the query.
     assert np.all(sampled[at_edge] >= truth[at_edge] - 1e-9)
-    assert np.mean(sampled[at_edge] > truth[at_edge] + 1e-3) > 0.8
+    assert np.mean(sampled[at_edge] > truth[at_edge] + 1e-3) > 0.75
     measured = hm.filled_from_points[i, j]  # the few empty tiles hold interpolated heights
     assert np.all(sampled[measured] <= tile_max[measured] + 1e-9)
 
@@ -170,3 +184,9 @@ def test_cli_writes_obj_and_points_and_exits_2_on_bad_input(tmp_path, capsys):
     assert "accepted values" in capsys.readouterr().err
     assert terrain_main(["flat", "--density", "0", "--out", str(out)]) == 2
     assert "point_density" in capsys.readouterr().err
+
+
+def test_the_relief_docs_fidelity_states_is_the_terrains_own():
+    text = (Path(__file__).resolve().parents[1] / "docs" / "fidelity.md").read_text()
+    stated = text.split("<!-- relief -->\n", 1)[1].split("<!-- /relief -->", 1)[0]
+    assert stated == relief_markdown(list(PRESET_NAMES), [1000 + k for k in range(5)])

@@ -17,6 +17,7 @@ from typing import NoReturn
 
 from hexdrake.common.config import ConfigError
 from hexdrake.contract.commands import COMMANDS
+from hexdrake.control.movement import FEEDBACK
 from hexdrake.control.policies import POLICY_NAMES
 from hexdrake.physics.config import physics_config_for
 from hexdrake.simulation.diagram import WalkConfig
@@ -95,6 +96,8 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkConfig) ->
     parser.add_argument("--seed", type=int, help=f"terrain seed (default {defaults.seed})")
     parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default: {defaults.command})")
     parser.add_argument("--speed", type=float, help="movement generator speed (default 1.0)")
+    parser.add_argument("--feedback", help=f"movement generator feedback: one of {', '.join(FEEDBACK)} "
+                        f"(default: {defaults.generator.feedback})")
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
     parser.add_argument("--policy", help=f"one of {', '.join(POLICY_NAMES)} (default: {defaults.policy})")
@@ -107,8 +110,9 @@ def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConf
                      if getattr(args, k, None) is not None}
     if getattr(args, "command", None) is not None:
         changes["direction"] = None
-    if getattr(args, "speed", None) is not None:
-        changes["generator"] = dataclasses.replace(walk.generator, speed=args.speed)
+    generator = {k: getattr(args, k) for k in ("speed", "feedback") if getattr(args, k, None) is not None}
+    if generator:
+        changes["generator"] = dataclasses.replace(walk.generator, **generator)
     if getattr(args, "physics", None) is not None:
         changes["physics"] = physics_config_for(args.physics, walk.physics)
     return dataclasses.replace(walk, **changes)

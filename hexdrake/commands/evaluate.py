@@ -35,6 +35,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--physics", help="drake or bullet (default drake)")
     p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
     p.add_argument("--speed-sweep", type=float, nargs="*", help="SA speeds on flat for Fig. 2.7 (none: skip)")
+    p.add_argument("--feedback", help="the movement generator's feedback (default registration; the policies must "
+                   "have been trained with it)")
     p.add_argument("--search-seeds", type=int, nargs="+",
                    help="the training runs to evaluate: <policy>_<terrain>[_speed<V>]_s<seed>.npz (default 0)")
     p.add_argument("--out", type=path_argument, default=Path("runs/evaluation"), help="output directory")
@@ -44,7 +46,7 @@ def make_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
     changes = {name: getattr(args, name) for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds",
-                                                      "physics", "workers", "speed_sweep", "search_seeds")
+                                                      "physics", "workers", "speed_sweep", "search_seeds", "feedback")
                if getattr(args, name) is not None}
     if args.params_dir is not None:
         changes["params_dir"] = str(args.params_dir)

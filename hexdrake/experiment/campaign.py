@@ -53,6 +53,7 @@ from hexdrake.common.limits import (
     check_seeds,
 )
 from hexdrake.common.locks import writing_into
+from hexdrake.control.movement import FEEDBACK
 from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
 from hexdrake.experiment.document import write_report
 from hexdrake.experiment.evaluation import evaluate
@@ -73,6 +74,7 @@ DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[2] / "models
                                    Path("models") / "configs" / "experiment.yaml") if p.is_file()),
                       Path("models") / "configs" / "experiment.yaml")
 SLOW_SPEED = 0.3  # Table 3.1
+DEFAULT_FEEDBACK = "registration"  # GeneratorConfig's default
 
 
 @dataclass
@@ -104,13 +106,38 @@ class EvaluationBudget:
 
 
 @dataclass
+class SensitivityBudget:
+    """Trainings repeated with another `generator.feedback` (hexdrake.control.movement): `policies` on `terrains`
+    at every search seed, shipped under <feedback>/ and evaluated with SA under the same feedback; none by
+    default."""
+
+    policies: list[str] = field(default_factory=list)
+    terrains: list[str] = field(default_factory=list)
+    feedback: str = "joint_fk_stance"
+
+    def __post_init__(self) -> None:
+        for policy in self.policies:
+            if policy not in LEARNABLE or not uses_generator(policy):
+                raise ValueError(f"sensitivity.policies: {policy!r} is not a learnable policy with the movement "
+                                 f"generator; accepted values are {[p for p in LEARNABLE if uses_generator(p)]}")
+        for terrain in self.terrains:
+            if terrain not in PRESET_NAMES:
+                raise ValueError(f"sensitivity.terrains: unknown terrain {terrain!r}; accepted values are "
+                                 f"{list(PRESET_NAMES)}")
+        if self.feedback not in FEEDBACK or self.feedback == DEFAULT_FEEDBACK:
+            raise ValueError(f"sensitivity.feedback: {self.feedback!r} is not one of "
+                             f"{[f for f in FEEDBACK if f != DEFAULT_FEEDBACK]}")
+
+
+@dataclass
 class Budget:
     """One budget: training settings shared by every policy, the per-policy loops, the evaluation.
 
     seconds: training episode length (s); terrain_seeds: training terrains per terrain kind (kept below the
     held-out seeds); evals: noise repetitions per training episode; search_seeds: the CMA-ES seeds, one training
     run each (the unit of replication); selection: which candidate each run ships (re-scoring its best);
-    lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D).
+    lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D);
+    sensitivity: trainings repeated under another generator feedback (SensitivityBudget).
     """
 
     seconds: float = 6.0
@@ -118,6 +145,7 @@ class Budget:
     evals: int = 1
     search_seeds: list[int] = field(default_factory=lambda: [0])
     selection: SelectionConfig = field(default_factory=SelectionConfig)
+    sensitivity: SensitivityBudget = field(default_factory=SensitivityBudget)
     sa_gp: PolicyBudget = field(default_factory=PolicyBudget)
     sa_th: PolicyBudget = field(default_factory=PolicyBudget)
     sa_lh: PolicyBudget = field(default_factory=PolicyBudget)
@@ -153,28 +181,39 @@ class Job:
     terrain: str
     speed: float
     search_seed: int = 0
+    feedback: str = DEFAULT_FEEDBACK
 
     @property
     def name(self) -> str:
-        return policy_file_name(self.policy, self.terrain, self.speed, self.search_seed)[: -len(".npz")]
+        """The file name without suffix; a sensitivity training's sits in a folder named for its feedback."""
+        stem = policy_file_name(self.policy, self.terrain, self.speed, self.search_seed)[: -len(".npz")]
+        return stem if self.feedback == DEFAULT_FEEDBACK else f"{self.feedback}/{stem}"
 
 
-def plan(policies: list[str], terrains: list[str], search_seeds: list[int] | None = None) -> list[Job]:
+def plan(policies: list[str], terrains: list[str], search_seeds: list[int] | None = None,
+         sensitivity: SensitivityBudget | None = None) -> list[Job]:
     """The trainings, one per search seed (every cell at the first seed before any at the next, so a campaign
     cut short has whole replicates): every learnable policy on every terrain at speed 1, and on flat at
-    SLOW_SPEED (LUA, which has no movement generator, once: the speed changes nothing for it)."""
+    SLOW_SPEED (LUA, which has no movement generator, once: the speed changes nothing for it); then the
+    sensitivity trainings, if any."""
     learnable = [p for p in policies if p in LEARNABLE]
     jobs = []
     for seed in search_seeds or [0]:
-        jobs += [Job(p, t, 1.0, seed) for t in terrains for p in learnable]
-        if "flat" in terrains:
-            jobs += [Job(p, "flat", SLOW_SPEED, seed) for p in learnable if uses_generator(p)]
+        for t in terrains:
+            jobs += [Job(p, t, 1.0, seed) for p in learnable]
+            if t == "flat":  # Table 3.1 with Table 3.2: flat ground complete before the rough terrains
+                jobs += [Job(p, "flat", SLOW_SPEED, seed) for p in learnable if uses_generator(p)]
+    if sensitivity is not None:
+        for seed in search_seeds or [0]:
+            jobs += [Job(p, t, 1.0, seed, sensitivity.feedback) for t in sensitivity.terrains
+                     for p in sensitivity.policies if p in learnable and t in terrains]
     return jobs
 
 
 def train_config(job: Job, budget: Budget, workers: int) -> TrainConfig:
     walk = WalkConfig(policy=job.policy, terrain=job.terrain, seconds=budget.seconds)
-    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed))
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed,
+                                                                   feedback=job.feedback))
     loops = budget.for_policy(job.policy)
     seeds, evals = list(budget.terrain_seeds), budget.evals
     selection = budget.selection
@@ -248,13 +287,13 @@ def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, tim
     records how it was trained in the destination's README.md."""
     run_dir = out / "train" / job.name
     for destination in destinations:
-        destination.mkdir(parents=True, exist_ok=True)
+        (destination / job.name).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
         atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
         if (run_dir / SELECTION_FILE).is_file():
             atomic_write_bytes(destination / f"{job.name}.selection.csv", (run_dir / SELECTION_FILE).read_bytes())
         if (run_dir / TRAINING_BEST).is_file():
-            (destination / "training_best").mkdir(exist_ok=True)
+            (destination / "training_best" / job.name).parent.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(destination / "training_best" / f"{job.name}.npz",
                                (run_dir / TRAINING_BEST).read_bytes())
         _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
@@ -320,7 +359,7 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
     timings: dict[str, float] = {}
     for path in timing_files:  # the ship's copy last: it is the one kept with the policies (and corrected by hand)
         timings.update(read_timings(path))
-    jobs = plan(policies, terrains, budget.search_seeds)
+    jobs = plan(policies, terrains, budget.search_seeds, budget.sensitivity)
     with writing_into(out):
         return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
                            timing_files, timings, say)
@@ -354,16 +393,21 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
         best = dataclasses.replace(evaluation, policies=learned, evals=budget.evaluation.training_best_evals,
                                    params_dir=str(policies_dir / "training_best"), speed_sweep=[])
         evaluate(best, out / "evaluation" / "training_best", plots=False)
+    sensitivity = budget.sensitivity
+    chosen = [p for p in sensitivity.policies if p in evaluation.policies]
+    if chosen and [t for t in sensitivity.terrains if t in terrains]:
+        fk = dataclasses.replace(evaluation, policies=["sa"] + chosen, speed_sweep=[],
+                                 terrains=[t for t in sensitivity.terrains if t in terrains],
+                                 params_dir=str(policies_dir / sensitivity.feedback), feedback=sensitivity.feedback)
+        evaluate(fk, out / "evaluation" / sensitivity.feedback, plots=False)
     if budget.evaluation.attribution_seeds:
         grid_rows = read_results_csv(out / "evaluation" / "speed1" / "results.csv")
         rows = pick_rows(grid_rows, budget.evaluation.attribution_seeds)
-        if slow is not None:
-            rows += pick_rows(read_results_csv(out / "evaluation" / f"speed{SLOW_SPEED:g}" / "results.csv"),
-                              budget.evaluation.attribution_seeds)
         write_attribution_csv(attribution_rows(rows, workers), out / "attribution.csv")
     timings["evaluation"] = time.perf_counter() - t0
     for path in timing_files:
         write_timings(path, timings)
-    report = write_report(out, slow, timings, policies_dir)
+    report = write_report(out, slow, timings, policies_dir,
+                          sensitivity=out / "evaluation" / sensitivity.feedback if chosen else None)
     say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
     return report

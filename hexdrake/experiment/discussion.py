@@ -75,14 +75,16 @@ def selection_rows(policies_dir: Path, summary: dict, training_best: dict | None
         if key is None:
             continue
         policy, terrain, speed, seed = key
+        cell = summary.get((policy, terrain, speed))
+        if cell is None or seed not in cell["runs"]:
+            continue  # a run the evaluation did not include
         log = _read_csv(path.with_name(path.name.replace(".selection.csv", ".log.csv")))
         shipped = load_parameters(path.with_name(path.name.replace(".selection.csv", ".npz")), policy=policy)
-        cell = summary.get((policy, terrain, speed))
         before = training_best.get((policy, terrain, speed)) if training_best else None
         out.append({"policy": policy, "terrain": terrain, "speed": speed, "search_seed": seed,
                     "training_reward": max(float(r["best_so_far"]) for r in log),
                     "shipped_reward": float(shipped["reward"]),
-                    "heldout_shipped": cell["runs"].get(seed, {}).get("D", math.nan) if cell else math.nan,
+                    "heldout_shipped": cell["runs"][seed]["D"],
                     "heldout_training_best": before["runs"].get(seed, {}).get("D", math.nan) if before else math.nan})
     return out
 
@@ -131,11 +133,12 @@ def first_generation_fraction(log_path: Path) -> float:
     return first / last if last > 0 else math.nan
 
 
-def learning_markdown(policies_dir: Path) -> str:
+def learning_markdown(policies_dir: Path, summary: dict) -> str:
+    """The first-generation fractions of the runs the evaluation (`summary`) includes, at speed 1.0."""
     fractions: dict[tuple[str, str], list[float]] = {}
     for path in sorted(policies_dir.glob("*.log.csv")):
         key = parse_policy_file_name(path.name[: -len(".log.csv")])
-        if key is None or key[2] != 1.0:
+        if key is None or key[2] != 1.0 or key[3] not in summary.get(key[:3], {}).get("runs", {}):
             continue
         fractions.setdefault((key[0], key[1]), []).append(first_generation_fraction(path))
     if not fractions:
@@ -183,6 +186,22 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
         return math.nan, math.nan
     return (float(np.mean([r["plan_advance"] for r in rs])),
             float(np.mean([r["registration_pull"] + r["lag"] for r in rs])))
+
+
+# ----------------------------------------------------------------------------------- sensitivity
+def sensitivity_markdown(judged: list[Judged], sensitivity: list[Judged], feedback: str) -> str:
+    """The claims about the learned structured policies against SA, judged again with every run trained and
+    evaluated (SA too) under `feedback`; its Holm family is those re-checked claims."""
+    if not sensitivity:
+        return ""
+    default = {j.check: j for j in judged}
+    lines = [f"| claim | comparison | ours, registration (a/b, verdict) | ours, {feedback} (a/b, verdict) |",
+             "| --- | --- | --- | --- |"]
+    for j in sensitivity:
+        d = default.get(j.check)
+        left = f"{_num(d.comparison.ratio)}, {d.verdict}" if d else "n/a"
+        lines.append(f"| {j.check.finding} | {j.check.label()} | {left} | {_num(j.comparison.ratio)}, {j.verdict} |")
+    return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------- discussion

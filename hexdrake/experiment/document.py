@@ -23,9 +23,10 @@ from hexdrake.experiment.discussion import (
     retention_markdown,
     selection_markdown,
     selection_rows,
+    sensitivity_markdown,
 )
 from hexdrake.experiment.findings import findings_markdown, judge_all
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig
+from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig, parse_policy_file_name
 from hexdrake.experiment.replays import record_replays, replays_markdown
 from hexdrake.experiment.report import PLOT_NAMES, tables_markdown
 from hexdrake.experiment.results import read_results_csv, summarize
@@ -47,6 +48,7 @@ def evaluation_config_of(rows: list[dict]) -> EvaluationConfig:
                             terrains=list(dict.fromkeys(r["terrain"] for r in grid)), seeds=len(seeds), evals=evals,
                             speed=grid[0]["speed"], seconds=grid[0]["seconds"], physics=grid[0]["physics"],
                             search_seeds=search_seeds, params_dir=params[0] if len(params) == 1 else "models/policies",
+                            feedback=sensitivity_feedback(rows),
                             speed_sweep=sorted({r["speed"] for r in rows if r["group"] == "speed_sweep"}))
 
 
@@ -57,8 +59,24 @@ def evaluate_command(rows: list[dict], out: str) -> str:
              f"--seeds {config.seeds}", f"--evals {config.evals}", f"--speed {config.speed:g}",
              f"--seconds {config.seconds:g}", f"--physics {config.physics}", "--search-seeds",
              *(str(s) for s in config.search_seeds), f"--params-dir {config.params_dir}"]
+    if config.feedback != "registration":
+        parts.append(f"--feedback {config.feedback}")
     parts += ["--speed-sweep", *(f"{v:g}" for v in config.speed_sweep), "--out", out]
     return " ".join(parts)
+
+
+def _evaluated_run(name: str, summary: dict) -> bool:
+    """Whether the training `name` (a policy file stem) is one of the runs `summary` holds."""
+    key = parse_policy_file_name(name)
+    return key is not None and key[3] in summary.get(key[:3], {}).get("runs", {})
+
+
+def sensitivity_feedback(rows: list[dict]) -> str:
+    """The generator feedback a sensitivity grid ran with (its rerun commands name it)."""
+    for row in rows:
+        if "--feedback " in row["command"]:
+            return row["command"].split("--feedback ", 1)[1].split()[0]
+    return "registration"
 
 
 def tables_from_rows(rows: list[dict]) -> str:
@@ -67,7 +85,7 @@ def tables_from_rows(rows: list[dict]) -> str:
 
 
 def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, float] | None = None,
-                 policies_dir: Path | None = None) -> Path:
+                 policies_dir: Path | None = None, sensitivity: Path | None = None) -> Path:
     """results.md from the directories under `out` (hexdrake.experiment.campaign's layout)."""
     slow_dir = out / "evaluation" / f"speed{slow.speed:g}" if slow is not None else None
     best_dir = out / "evaluation" / "training_best"
@@ -75,17 +93,18 @@ def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, fl
     return write_findings(out / "evaluation" / "speed1", slow_dir, out / "results.md", timings,
                           timings_file=out / "timings.csv", policies_dir=policies_dir,
                           training_best=best_dir if (best_dir / "results.csv").is_file() else None,
-                          attribution=attribution if attribution.is_file() else None)
+                          attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity)
 
 
 def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
                    figures: Path | None = None, replays: Path | None = None, timings_file: Path | None = None,
                    policies_dir: Path | None = None, training_best: Path | None = None,
-                   attribution: Path | None = None) -> Path:
+                   attribution: Path | None = None, sensitivity: Path | None = None) -> Path:
     """The report at `report` (module docstring); plots and the files it reads copied to `figures`."""
     rows = read_results_csv(speed1 / "results.csv")
     slow_rows = read_results_csv(slow_dir / "results.csv") if slow_dir is not None else []
     best_rows = read_results_csv(training_best / "results.csv") if training_best is not None else []
+    sensitivity_rows = read_results_csv(sensitivity / "results.csv") if sensitivity is not None else []
     attribution_rows = read_attribution_csv(attribution) if attribution is not None else []
     config = evaluation_config_of(rows)
     policies_dir = policies_dir if policies_dir is not None else Path(config.params_dir)
@@ -107,21 +126,24 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
             copied["results_training_best.csv"] = training_best / "results.csv"
         if attribution is not None:
             copied["attribution.csv"] = attribution
+        if sensitivity is not None:
+            copied["results_sensitivity.csv"] = sensitivity / "results.csv"
         for name, source in copied.items():
             if source.resolve() != (figures / name).resolve():
                 shutil.copyfile(source, figures / name)
     rel = Path(os.path.relpath(figure_dir.resolve(), report.parent.resolve()))
-    episodes = len(rows) + len(slow_rows) + len(best_rows)
+    episodes = len(rows) + len(slow_rows) + len(best_rows) + len(sensitivity_rows)
     parts = ["# Chapter 3 reproduced: results", "",
              f"Generated by `python -m hexdrake.findings` from {episodes} episodes (`results.csv` of each "
              "evaluation), the shipped policies' training logs and the attribution study; no number here is typed "
              "by hand. Regenerate: see the commands at the end.", ""]
-    if timings:
-        train = sum(v for k, v in timings.items() if k != "evaluation")
+    trainings = {k: v for k, v in (timings or {}).items() if _evaluated_run(k, summary)}
+    if trainings:
+        evaluation = (timings or {}).get("evaluation")
         parts += ["## Wall time (this machine, 2 cores)", "",
-                  f"Trainings: {train / 60:.1f} min in {sum(1 for k in timings if k != 'evaluation')} parts "
-                  "(models/policies/README.md has each training's); evaluation: "
-                  f"{timings.get('evaluation', float('nan')) / 60:.1f} min.", ""]
+                  f"The {len(trainings)} trainings of the runs evaluated here: {sum(trainings.values()) / 60:.1f} min "
+                  "(models/policies/README.md has each training's)"
+                  + (f"; the campaign's evaluation: {evaluation / 60:.1f} min." if evaluation else "."), ""]
     parts += ["## How rough the terrains are", "",
               "Relief of the walked corridor over the held-out seeds (hexdrake.world.relief):", "",
               relief_markdown(config.terrains, config.terrain_seeds()),
@@ -137,7 +159,7 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         if (figure_dir / name).is_file():
             parts += [f"![{caption}]({(rel / name).as_posix()})", ""]
     parts += ["## The thesis's claims, one by one", "", findings_markdown(judged)]
-    learning = learning_markdown(policies_dir)
+    learning = learning_markdown(policies_dir, summary)
     if learning:
         parts += ["## Training claims of the conclusions", "", learning]
     best_summary = summarize(best_rows) if best_rows else None
@@ -154,18 +176,28 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
                   "forward travel split into the plan's own advance, registration's pull toward the measured torso "
                   "and the lag between them; stances completed and foot slip per stance.", "",
                   attribution_markdown(attribution_rows)]
+    if sensitivity_rows:
+        feedback = sensitivity_feedback(sensitivity_rows)
+        sens_config = evaluation_config_of(sensitivity_rows)
+        rechecked = [c for c in checks if c.a in ("sa_gp", "lsa") and c.b == "sa" and not c.by_construction
+                     and c.terrain_a in sens_config.terrains]
+        parts += [f"## Sensitivity: the learned gaits under `generator.feedback: {feedback}`", "",
+                  "SA+GP's and LSA's claims against SA judged again with every run trained and evaluated under "
+                  f"`{feedback}` (stance feet from the measured joints; SA under it too), "
+                  f"{len(sens_config.search_seeds)} training run(s) per cell, Holm over these re-checked claims:", "",
+                  sensitivity_markdown(judged, judge_all(rechecked, summarize(sensitivity_rows)), feedback)]
     parts += [discussion_markdown(judged, summary, config.terrains, attribution_rows, len(config.search_seeds))]
     if replays is not None:
         parts += [replays_markdown(record_replays(rows, replays), report)]
     parts += [regenerate_markdown(rows, slow_rows, best_rows, report, timings_file, figures, replays,
-                                  attribution is not None)]
+                                  attribution is not None, sensitivity_rows)]
     atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
     return report
 
 
 def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list[dict], report: Path,
                         timings_file: Path | None = None, figures: Path | None = None, replays: Path | None = None,
-                        attribution: bool = False) -> str:
+                        attribution: bool = False, sensitivity_rows: list[dict] | None = None) -> str:
     """The commands that rebuild the report at `report`: the evaluations, the studies, then the report."""
     lines = ["## Regenerate", "", "From the shipped policies (every table must come out identical; "
              "tests/test_results.py regenerates the committed report from its files):", "", "```",
@@ -178,7 +210,7 @@ def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list
         lines.append(evaluate_command(best_rows, "runs/evaluation/training_best"))
         findings.append("--training-best runs/evaluation/training_best")
     if attribution:
-        lines.append("python -m hexdrake.findings --attribute runs/evaluation/speed1 --out runs/attribution.csv")
+        lines.append("python -m hexdrake.attribute --evaluation runs/evaluation/speed1 --out runs/attribution.csv")
         findings.append("--attribution runs/attribution.csv")
     for flag, path in (("--timings", timings_file), ("--figures", figures), ("--replays", replays),
                        ("--out", report)):

@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from hexdrake.common.files import load_parameters
 from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number, check_seeds
+from hexdrake.control.movement import FEEDBACK
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
 from hexdrake.learning.config import check_trained_for, trained_config
@@ -83,7 +84,8 @@ def noise_seed(terrain_seed: int, evaluation: int) -> int:
 
 @dataclass
 class EvaluationConfig:
-    """The grid: policies x terrains x `seeds` held-out terrains x `evals` noise seeds, `seconds` each."""
+    """The grid: policies x terrains x `seeds` held-out terrains x `evals` noise seeds, `seconds` each, for the
+    training runs of `search_seeds`, under the movement generator's `feedback`."""
 
     policies: list[str] = field(default_factory=lambda: list(POLICY_NAMES))
     terrains: list[str] = field(default_factory=lambda: list(PRESET_NAMES))
@@ -96,6 +98,7 @@ class EvaluationConfig:
     workers: int = 2
     speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
     search_seeds: list[int] = field(default_factory=lambda: [0])
+    feedback: str = "registration"
 
     def __post_init__(self) -> None:
         for name, one, accepted in (("policies", "policy", POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
@@ -115,6 +118,8 @@ class EvaluationConfig:
         if self.physics not in ENGINES:
             raise ValueError(f"--physics: {self.physics!r} is not one of {list(ENGINES)}")
         check_seeds("--search-seeds", self.search_seeds)
+        if self.feedback not in FEEDBACK:
+            raise ValueError(f"--feedback: {self.feedback!r} is not one of {list(FEEDBACK)}")
         if not self.search_seeds or len(set(self.search_seeds)) != len(self.search_seeds):
             raise ValueError(f"--search-seeds: give one or more distinct training search seeds, got "
                              f"{self.search_seeds}")
@@ -129,7 +134,7 @@ class EvaluationConfig:
     def walk(self, policy: str, terrain: str, speed: float | None = None) -> WalkConfig:
         base = WalkConfig(terrain=terrain, policy=policy, seconds=self.seconds)
         return dataclasses.replace(base, physics=physics_config_for(self.physics),
-                                   generator=dataclasses.replace(base.generator,
+                                   generator=dataclasses.replace(base.generator, feedback=self.feedback,
                                                                  speed=self.speed if speed is None else speed))
 
 
@@ -174,6 +179,8 @@ def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int,
     parts = ["python -m hexdrake.walk", f"--policy {walk.policy}", f"--terrain {walk.terrain}",
              f"--seed {terrain_seed}", f"--speed {walk.generator.speed:g}", f"--seconds {walk.seconds:g}",
              f"--physics {walk.physics.engine}", f"--noise-seed {noise}"]
+    if walk.generator.feedback != WalkConfig().generator.feedback:
+        parts.append(f"--feedback {walk.generator.feedback}")
     if params.path:
         parts.append(f"--params {params.path}")
     return " ".join(parts)

@@ -151,7 +151,8 @@ def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
 def check_trained_for(path: str | Path, stored_yaml: str, walk: WalkConfig, terrain: str | None = None) -> None:
     """The one rule for a parameter file: its stored training config is the truth. Refuses (ValueError naming the
     file and the setting) parameters trained for another robot, or -- for a policy with the movement generator --
-    at another generator speed; with `terrain`, also parameters trained on another terrain (a grid cell's file).
+    at another generator speed or feedback; with `terrain`, also parameters trained on another terrain (a grid
+    cell's file).
     A file without a stored config (written by hand) is taken as it is."""
     if not stored_yaml:
         return
@@ -161,5 +162,8 @@ def check_trained_for(path: str | Path, stored_yaml: str, walk: WalkConfig, terr
     if policy_spec(walk.policy).structured and trained.walk.generator.speed != walk.generator.speed:
         raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not the requested "
                          f"--speed {walk.generator.speed:g}")
+    if policy_spec(walk.policy).structured and trained.walk.generator.feedback != walk.generator.feedback:
+        raise ValueError(f"{path}: trained with generator feedback {trained.walk.generator.feedback!r}, not the "
+                         f"requested {walk.generator.feedback!r}")
     if terrain is not None and trained.walk.terrain != terrain:
         raise ValueError(f"{path}: trained on {trained.walk.terrain!r}, not {terrain!r} as its name says")

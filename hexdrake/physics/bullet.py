@@ -11,8 +11,10 @@ Every `time_step` (default 1/240 s, the thesis's PyBullet rate) a discrete
 update applies the joint targets, steps Bullet once and stores what the rest
 of the diagram reads in the discrete state, so the outputs are ordinary state
 outputs. If the context's state is not what this system last wrote (a reset
-from a clean clone, a new context), Bullet is first restored from it, so
-episodes restart cleanly like Drake's.
+from a clean clone, a new context), Bullet is first restored from it -- into a
+freshly loaded robot body, which carries none of the contact points and
+constraint impulses Bullet caches between steps -- so episodes restart cleanly
+like Drake's.
 
 Ports (as hexdrake.physics.drake_plant):
   input  joint_position_target (18) rad
@@ -95,17 +97,12 @@ class BulletPhysics(LeafSystem):
                                               flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
         self._terrain = pybullet.createMultiBody(0, shape, physicsClientId=c)
         pybullet.changeDynamics(self._terrain, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
-        self._robot = pybullet.loadURDF(str(folder / "hexapod.urdf"), [0, 0, 1],
-                                        flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        self._urdf = folder / "hexapod.urdf"
+        self._robot = self._load_robot()
         names = {pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
                  for j in range(pybullet.getNumJoints(self._robot, physicsClientId=c))}
         self._joints = [names[n] for n in joint_names()]
         self._feet = [names[f"{leg}_foot_joint"] for leg in LEG_NAMES]  # a fixed joint's child link = foot
-        for link in range(-1, pybullet.getNumJoints(self._robot, physicsClientId=c)):
-            pybullet.changeDynamics(self._robot, link, lateralFriction=params.friction, physicsClientId=c)
-        for j in self._joints:  # free joints: no default velocity motor or damping
-            pybullet.setJointMotorControl2(self._robot, j, pybullet.VELOCITY_CONTROL, force=0, physicsClientId=c)
-            pybullet.changeDynamics(self._robot, j, linearDamping=0, angularDamping=0, physicsClientId=c)
         self._effort = [params.effort_limit] * 18
 
         self.joint_target_port = declare_input(self, "joint_position_target")
@@ -149,8 +146,24 @@ class BulletPhysics(LeafSystem):
         self.GetMyMutableContextFromRoot(root_context).SetDiscreteState(self._state_index,
                                                                         self.standing_state(terrain_height))
 
+    def _load_robot(self) -> int:
+        """Loads the robot into the world: its links' friction, its joints free (no default motor, no damping)."""
+        pb, c = self._pb, self._client
+        robot = pb.loadURDF(str(self._urdf), [0, 0, 1], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        for link in range(-1, pb.getNumJoints(robot, physicsClientId=c)):
+            pb.changeDynamics(robot, link, lateralFriction=self.params.friction, physicsClientId=c)
+        for j in range(pb.getNumJoints(robot, physicsClientId=c)):
+            if pb.getJointInfo(robot, j, physicsClientId=c)[2] != pb.JOINT_FIXED:
+                pb.setJointMotorControl2(robot, j, pb.VELOCITY_CONTROL, force=0, physicsClientId=c)
+                pb.changeDynamics(robot, j, linearDamping=0, angularDamping=0, physicsClientId=c)
+        return robot
+
     def _restore(self, x: np.ndarray) -> None:
         pb, c = self._pb, self._client
+        # A fresh robot body: Bullet keeps contact points and constraint impulses between steps (its warm start),
+        # and a body that touched the ground at the end of one episode would carry them into the next.
+        pb.removeBody(self._robot, physicsClientId=c)
+        self._robot = self._load_robot()
         torso, joints = x[BULLET_STATE.torso_state], x[BULLET_STATE.joint_state]
         w, qx, qy, qz = torso[TORSO_STATE.quat_WB]
         pb.resetBasePositionAndOrientation(self._robot, torso[TORSO_STATE.p_WB].tolist(), [qx, qy, qz, w],

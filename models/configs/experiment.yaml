@@ -12,6 +12,9 @@ full:
   evals: 1
   search_seeds: [0, 1, 2]
   selection: {candidates: 5, terrain_seeds: [2, 3, 4, 5], evals: 1}
+  # SA+GP and LSA trained again with the stance feet read from the measured joints (a sensitivity run of
+  # the claims that rest on registration: docs/fidelity.md), after every other training.
+  sensitivity: {policies: [sa_gp, lsa], terrains: [flat, rocks], feedback: joint_fk_stance}
   sa_gp: {generations: 12, population: 13}
   sa_th: {generations: 12, population: 13}
   sa_lh: {generations: 12, population: 10}
