@@ -393,13 +393,14 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
         best = dataclasses.replace(evaluation, policies=learned, evals=budget.evaluation.training_best_evals,
                                    params_dir=str(policies_dir / "training_best"), speed_sweep=[])
         evaluate(best, out / "evaluation" / "training_best", plots=False)
-    sensitivity = budget.sensitivity
+    sensitivity, sensitivity_dir = budget.sensitivity, None
     chosen = [p for p in sensitivity.policies if p in evaluation.policies]
     if chosen and [t for t in sensitivity.terrains if t in terrains]:
         fk = dataclasses.replace(evaluation, policies=["sa"] + chosen, speed_sweep=[],
                                  terrains=[t for t in sensitivity.terrains if t in terrains],
                                  params_dir=str(policies_dir / sensitivity.feedback), feedback=sensitivity.feedback)
-        evaluate(fk, out / "evaluation" / sensitivity.feedback, plots=False)
+        sensitivity_dir = out / "evaluation" / sensitivity.feedback
+        evaluate(fk, sensitivity_dir, plots=False)
     if budget.evaluation.attribution_seeds:
         grid_rows = read_results_csv(out / "evaluation" / "speed1" / "results.csv")
         rows = pick_rows(grid_rows, budget.evaluation.attribution_seeds)
@@ -407,7 +408,6 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
     timings["evaluation"] = time.perf_counter() - t0
     for path in timing_files:
         write_timings(path, timings)
-    report = write_report(out, slow, timings, policies_dir,
-                          sensitivity=out / "evaluation" / sensitivity.feedback if chosen else None)
+    report = write_report(out, slow, timings, policies_dir, sensitivity=sensitivity_dir)
     say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
     return report

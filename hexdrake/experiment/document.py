@@ -168,7 +168,8 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         parts += ["## The winner's curse: best of training against the re-scored candidate", "",
                   "Each run re-scored its best candidates on validation terrains and shipped the best re-score "
                   "(models/configs/experiment.yaml, `selection`). D x 1000; held-out D over the held-out grid's "
-                  "terrains" + ("; the best training candidate's held-out D from its own evaluation "
+                  "terrains; LUA's training reward is its shaped reward, not D, so its curse columns compare unlike "
+                  "quantities" + ("; the best training candidate's held-out D from its own evaluation "
                                 "(`results_training_best.csv`)" if best_rows else "") + ".", "", selection]
     if attribution_rows:
         parts += ["## What produces the distance", "",

@@ -101,8 +101,9 @@ def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
         std = float(sample.std(ddof=1))
         if std == 0.0:
             return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "one-sample t: no spread")
-        half = float(stats.t.ppf(0.975, n - 1)) * std / math.sqrt(n)
-        p = float(stats.ttest_1samp(sample, 0.0).pvalue)
+        se = std / math.sqrt(n)
+        half = float(stats.t.ppf(0.975, n - 1)) * se
+        p = _two_sided_p(float(sample.mean()) / se, n - 1)
         low, high = sorted((sign * (float(sample.mean()) - half), sign * (float(sample.mean()) + half)))
         return _with_ratio(diff, low, high, p, x, y, "one-sample t")
     va, vb = float(x.var(ddof=1)) / len(x), float(y.var(ddof=1)) / len(y)
@@ -110,8 +111,13 @@ def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
         return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "Welch t: no spread")
     df = (va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1))
     half = float(stats.t.ppf(0.975, df)) * math.sqrt(va + vb)
-    p = float(stats.ttest_ind(x, y, equal_var=False).pvalue)
+    p = _two_sided_p(diff / math.sqrt(va + vb), df)
     return _with_ratio(diff, diff - half, diff + half, p, x, y, "Welch t")
+
+
+def _two_sided_p(t: float, df: float) -> float:
+    """The two-sided p-value of Student's t statistic `t` with `df` degrees of freedom."""
+    return float(2.0 * stats.t.sf(abs(t), df))
 
 
 def _with_ratio(diff: float, low: float, high: float, p: float, x: np.ndarray, y: np.ndarray,
