@@ -15,6 +15,8 @@ before the work that produces them (`check_output_file`, `check_output_dir`).
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import math
 import os
 import secrets
@@ -22,7 +24,7 @@ import stat
 import tempfile
 import tokenize
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -81,6 +83,16 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     with atomic_writer(path, "w") as f:
         f.write(text)
     return Path(path)
+
+
+def atomic_write_csv(path: str | Path, columns: Sequence[str], rows: Iterable[dict]) -> Path:
+    """A CSV of `rows` under the header `columns`, floats to 9 significant digits, written atomically."""
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=list(columns))
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return atomic_write_text(path, buffer.getvalue())
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from hexdrake.common.files import atomic_write_text, load_parameters, read_bounded
+from hexdrake.common.files import atomic_write_csv, load_parameters, read_bounded
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, eval_vector
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
@@ -133,12 +133,7 @@ def pick_rows(rows: list[dict], terrain_seeds: int) -> list[dict]:
 
 
 def write_attribution_csv(rows: list[dict], path: Path) -> Path:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(ATTRIBUTION_COLUMNS))
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return atomic_write_text(path, buffer.getvalue())
+    return atomic_write_csv(path, ATTRIBUTION_COLUMNS, rows)
 
 
 def read_attribution_csv(path: Path) -> list[dict]:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.files import atomic_write_text, read_bounded
+from hexdrake.common.files import atomic_write_csv, read_bounded
 from hexdrake.experiment.statistics import METRICS, Summary, seed_scores
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -30,12 +30,7 @@ RESULT_COLUMNS = ("group", "policy", "terrain", "speed", "terrain_seed", "noise_
 
 
 def write_results_csv(rows: list[dict], path: Path) -> None:
-    buffer = io.StringIO()
-    writer = csv.DictWriter(buffer, fieldnames=list(RESULT_COLUMNS))
-    writer.writeheader()
-    for row in rows:
-        writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
-    atomic_write_text(path, buffer.getvalue())
+    atomic_write_csv(path, RESULT_COLUMNS, rows)
 
 
 def read_results_csv(path: Path) -> list[dict]:
