@@ -183,6 +183,10 @@ class PolicyNetwork(LeafSystem):
     def weights(self, context: Context) -> np.ndarray:
         return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
 
+    def observation(self, context: Context) -> np.ndarray:
+        """The network's observation now (its layout's noisy fields with their noise)."""
+        raise NotImplementedError(f"{type(self).__name__} defines no observation")
+
     def set_weights(self, context: Context, theta: np.ndarray) -> None:
         theta = np.asarray(theta, dtype=float)
         if theta.shape != (self.num_parameters,):

@@ -212,10 +212,12 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
 
 
 def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, terrain: Terrain | None = None,
-                          contact_stats: bool = False) -> WalkingDiagram:
+                          contact_stats: bool = False, action_source: System | None = None) -> WalkingDiagram:
     """Builds the diagram of `config.policy` (see hexdrake.control.policies) from `config`.
 
     `contact_stats` adds a "contact_stats" system (hexdrake.scoring.contact_stats) and exports its output.
+    `action_source`, added as "action_source" after the networks, feeds every signal it provides in their
+    place (hexdrake.rl: an agent's actions); the networks stay, unconnected, for their observations.
     """
     terrain = terrain or config.make_terrain()
     spec = policy_spec(config.policy)
@@ -241,6 +243,8 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, te
         controller = add("controller", TripodController())
     networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
                 for kind in spec.networks}
+    if action_source is not None:
+        add("action_source", action_source)
     if contact_stats:
         add("contact_stats", ContactStatistics(config.robot, terrain, period))
     providers = connect_by_name(builder, systems)
