@@ -4,7 +4,7 @@
 held as a numeric parameter of its context (the environment sets it before each step), so the
 walking diagram is built unchanged around it (`build_walking_diagram(..., action_source=...)`):
 
-  "lua"  action (18) in [-1, 1], joint-major per leg (lf, lm, lr, rr, rm, rf; coxa, femur,
+  "lua"  action (18) in [-1, 1], joint-major per leg (lf, lm, lr, rf, rm, rr; coxa, femur,
          tibia): joint_position_target = clip(q_nominal + lua_range * a, joint limits) rad --
          the EndToEndNetwork's output map (Section 2.3.3) with its clip to +-lua_range
          replaced by the box [-1, 1]. The plant's step at the start of the env step reads it:
@@ -40,7 +40,7 @@ ACTION_KINDS: tuple[str, ...] = ("lua", "lsa")
 
 LSA_ACTION = Layout(
     "lsa_action",
-    Field("gait", 6, "-", "swing when > 0, one per leg (lf, lm, lr, rr, rm, rf)"),
+    Field("gait", 6, "-", "swing when > 0, one per leg (lf, lm, lr, rf, rm, rr)"),
     Field("torso", 1, "th_range", "torso-height offset"),
     Field("lift", 6, "-", "leg-lift offsets, -1 at lh_range[0], +1 at lh_range[1]"),
 )

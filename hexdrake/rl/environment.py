@@ -7,7 +7,7 @@ noise, exactly as they see them:
 
   action "lua": observation (51) = LUA's (Table 2.11, `LUA_OBSERVATION`);
   action "lsa": observation (223) = LSA's three networks' observations concatenated: GP's per leg
-                (6 x 25, Table 2.5, legs lf, lm, lr, rr, rm, rf, row-major), TH's (25, Table 2.7),
+                (6 x 25, Table 2.5, legs lf, lm, lr, rf, rm, rr, row-major), TH's (25, Table 2.7),
                 LH's per leg (6 x 8, Table 2.9).
 
 A step holds the action for one generator period (20 ms: the period at which the networks act)
