@@ -17,9 +17,9 @@ slipping or sliding, rather than planned.
 `attribute(row)` re-simulates one episode of an evaluation's results.csv (the same
 settings, seeds and parameters: the same episode) with the contact statistics system
 (hexdrake.scoring.contact_stats) and reads the generator's state and the measured
-torso once per generator step: just before each update, when the plant's state is
-what that update reads. `attribution_rows` runs many in parallel; the columns are
-ATTRIBUTION_COLUMNS (m, counts; NaN for LUA, which has no plan).
+torso that each update reads (a probe system updated with it, `RegistrationProbe`).
+`attribution_rows` runs many in parallel; the columns are ATTRIBUTION_COLUMNS (m, counts;
+NaN for LUA, which has no plan).
 """
 
 from __future__ import annotations
@@ -32,12 +32,12 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from hexdrake.common.files import atomic_write_csv, load_parameters, read_bounded
 from hexdrake.contract.frames import quaternion_to_rpy
-from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, eval_vector
+from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, declare_input, eval_vector
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 
 ATTRIBUTION_COLUMNS: tuple[str, ...] = (
@@ -52,14 +52,38 @@ def _walk_of(row: dict) -> WalkConfig:
     return dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=float(row["speed"])))
 
 
-def _generator_state(generator, root_context) -> np.ndarray:
-    return eval_vector(generator.generator_state_port, generator.GetMyContextFromRoot(root_context))
+class RegistrationProbe(LeafSystem):
+    """Records the measured torso x that the generator's update reads, at the same instants and the same way.
+
+    Inputs: torso_state (13). Discrete state (1): p_WB.x (m) read by the last periodic update (every
+    generator period, offset 0: simultaneous with the generator's own update, so it reads what that update
+    reads -- the plant's state after its step at that instant, which a caller outside the event never sees).
+    """
+
+    def __init__(self, period: float):
+        super().__init__()
+        self.torso_state_port = declare_input(self, "torso_state")
+        self.state_index = self.DeclareDiscreteState(1)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = eval_vector(self.torso_state_port, context)[TORSO_STATE.p_WB][0]
+        discrete_state.get_mutable_vector(self.state_index).SetFromVector([x])
+
+    def read(self, root_context: Context) -> float:
+        return float(self.GetMyContextFromRoot(root_context).get_discrete_state(self.state_index).value()[0])
+
+
+def _plan_x(generator, root_context: Context) -> float:
+    state = eval_vector(generator.generator_state_port, generator.GetMyContextFromRoot(root_context))
+    return float(state[GENERATOR_STATE.torso_plan][0])
 
 
 def attribute(row: dict) -> dict:
     """The attribution of one results.csv episode (see the module docstring)."""
     walk = _walk_of(row)
-    walking = build_walking_diagram(walk, contact_stats=True)
+    probe = RegistrationProbe(walk.generator.period)
+    walking = build_walking_diagram(walk, contact_stats=True, extra_systems={"registration_probe": probe})
     simulator = Simulator(walking.diagram)
     context = simulator.get_mutable_context()
     walking.set_initial_conditions(context)
@@ -74,33 +98,30 @@ def attribute(row: dict) -> dict:
     gain = walk.generator.registration_gain
     max_tilt = math.radians(walk.max_tilt_deg)
     x_start = float(eval_vector(torso_port, context)[TORSO_STATE.p_WB][0])
+    has_plan = generator is not None
+    plan_start = plan_x = _plan_x(generator, context) if has_plan else math.nan
     advance = pull = 0.0
-    plan_first = plan_x = measured_x = math.nan
+    measured_x = x_start
     fell = 0
     for k in range(1, int(round(walk.seconds / period)) + 1):
-        simulator.AdvanceTo(k * period)  # the update at k * period has not run yet: it reads this state
+        simulator.AdvanceTo(k * period)  # the updates at (k - 1) * period have run
         torso = eval_vector(torso_port, context)
-        x_now = float(torso[TORSO_STATE.p_WB][0])
-        if generator is not None:
-            plan_now = float(_generator_state(generator, context)[GENERATOR_STATE.torso_plan][0])
-            if math.isfinite(plan_x):
-                # The update between the two samples pulled the plan by gain x the error it read, then advanced it.
-                step_pull = gain * (measured_x - plan_x)
-                pull += step_pull
-                advance += plan_now - plan_x - step_pull
-            else:
-                plan_first = plan_now
+        measured_x = float(torso[TORSO_STATE.p_WB][0])
+        if has_plan:
+            # That update pulled the plan by gain x the error it read, then advanced it on its own.
+            plan_now = _plan_x(generator, context)
+            step_pull = gain * (probe.read(context) - plan_x)
+            pull += step_pull
+            advance += plan_now - plan_x - step_pull
             plan_x = plan_now
-        measured_x = x_now
         roll, pitch, _ = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])
         if abs(roll) > max_tilt or abs(pitch) > max_tilt:
             fell = 1
             break
     travel = measured_x - x_start
     stats = eval_vector(walking.diagram.GetOutputPort("contact_stats"), context)
-    has_plan = generator is not None
-    # How far the torso leads the plan at the end, less how far it led it at the first sample: the rest of travel.
-    lag = (measured_x - plan_x) - (x_start - plan_first) if has_plan else math.nan
+    # How far the torso leads the plan at the end, less how far it led it at the start: the rest of travel.
+    lag = (measured_x - plan_x) - (x_start - plan_start) if has_plan else math.nan
     nan = math.nan
     return {"policy": row["policy"], "terrain": row["terrain"], "speed": float(row["speed"]),
             "search_seed": int(row["search_seed"]), "terrain_seed": int(row["terrain_seed"]),

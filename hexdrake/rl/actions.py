@@ -2,7 +2,7 @@
 
 `ActionSource` is a LeafSystem that provides the signals of one action space from an action
 held as a numeric parameter of its context (the environment sets it before each step), so the
-walking diagram is built unchanged around it (`build_walking_diagram(..., action_source=...)`):
+walking diagram is built unchanged around it (`build_walking_diagram(..., extra_systems=...)`):
 
   "lua"  action (18) in [-1, 1], joint-major per leg (lf, lm, lr, rf, rm, rr; coxa, femur,
          tibia): joint_position_target = clip(q_nominal + lua_range * a, joint limits) rad --

@@ -95,7 +95,8 @@ class HexapodEnv(gym.Env):
         self.kind = action
         self._meshcat = start_meshcat() if render_mode == "human" else None
         self._source = ActionSource(action, self.walk.robot, self.walk.network)
-        self.walking = build_walking_diagram(self.walk, meshcat=self._meshcat, action_source=self._source)
+        self.walking = build_walking_diagram(self.walk, meshcat=self._meshcat,
+                                             extra_systems={"action_source": self._source})
         self.simulator = Simulator(self.walking.diagram)
         self.context = self.simulator.get_mutable_context()
         self.walking.set_initial_conditions(self.context)

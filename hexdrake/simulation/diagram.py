@@ -212,12 +212,14 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
 
 
 def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, terrain: Terrain | None = None,
-                          contact_stats: bool = False, action_source: System | None = None) -> WalkingDiagram:
+                          contact_stats: bool = False, extra_systems: dict[str, System] | None = None
+                          ) -> WalkingDiagram:
     """Builds the diagram of `config.policy` (see hexdrake.control.policies) from `config`.
 
     `contact_stats` adds a "contact_stats" system (hexdrake.scoring.contact_stats) and exports its output.
-    `action_source`, added as "action_source" after the networks, feeds every signal it provides in their
-    place (hexdrake.rl: an agent's actions); the networks stay, unconnected, for their observations.
+    `extra_systems` (name -> system) are added after the networks and wired by name like the rest: a signal
+    one of them provides is fed from it in the networks' place (hexdrake.rl's agent actions; the networks
+    stay, unconnected, for their observations), an input it declares reads the signal of that name.
     """
     terrain = terrain or config.make_terrain()
     spec = policy_spec(config.policy)
@@ -243,8 +245,8 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, te
         controller = add("controller", TripodController())
     networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
                 for kind in spec.networks}
-    if action_source is not None:
-        add("action_source", action_source)
+    for name, system in (extra_systems or {}).items():
+        add(name, system)
     if contact_stats:
         add("contact_stats", ContactStatistics(config.robot, terrain, period))
     providers = connect_by_name(builder, systems)
