@@ -89,13 +89,19 @@ def selection_rows(policies_dir: Path, summary: dict, training_best: dict | None
     return out
 
 
+def _by_cell(rows: list[dict]) -> dict[tuple, list[dict]]:
+    """Rows grouped by (policy, terrain, speed)."""
+    cells: dict[tuple, list[dict]] = {}
+    for r in rows:
+        cells.setdefault((r["policy"], r["terrain"], r["speed"]), []).append(r)
+    return cells
+
+
 def selection_markdown(rows: list[dict]) -> str:
     """The winner's curse per cell (D x 1000, means over training runs); LUA's reward is shaped, not D."""
     if not rows:
         return ""
-    cells: dict[tuple, list[dict]] = {}
-    for r in rows:
-        cells.setdefault((r["policy"], r["terrain"], r["speed"]), []).append(r)
+    cells = _by_cell(rows)
     lines = ["| cell | runs | best training reward | its held-out D | shipped reward (re-scored) | its held-out D |"
              " curse: training - held-out | curse: re-score - held-out |", "| --- |" + " --- |" * 7]
     gaps_before, gaps_after = [], []
@@ -163,9 +169,7 @@ def attribution_markdown(rows: list[dict]) -> str:
     """Per cell, means over the re-simulated episodes (m; stances and slip from the contact statistics)."""
     if not rows:
         return ""
-    cells: dict[tuple, list[dict]] = {}
-    for r in rows:
-        cells.setdefault((r["policy"], r["terrain"], r["speed"]), []).append(r)
+    cells = _by_cell(rows)
     lines = ["| cell | episodes | torso travel m | plan's own advance m | registration's pull m | lag m | plan cap m |"
              " stances | slip per stance mm | fell |", "| --- |" + " --- |" * 9]
     for (policy, terrain, speed), rs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
