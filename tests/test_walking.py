@@ -71,14 +71,17 @@ def test_resets_are_repeatable(flat_episode):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("terrain, seeds", [("bumps", (0, 1)), ("big_bumps", (0, 1)), ("rocks", (0, 1))])
-def test_rough_terrain_forward_progress(terrain, seeds):
+@pytest.mark.parametrize("terrain, seeds, at_least", [("bumps", (0, 1), 0.3), ("big_bumps", (0, 1), 0.2),
+                                                       ("rocks", (0, 1), 0.15)])
+def test_rough_terrain_forward_progress(terrain, seeds, at_least):
+    # The presets are calibrated to cost SA what the thesis's cost its SA (61 / 45 / 35 % of its 0.6 m on flat in
+    # 8 s): the floors are about half of that, far above standing still.
     moved = []
     for seed in seeds:
         r = Episode(build_walking_diagram(WalkConfig(terrain=terrain, seed=seed))).run(8.0)
         assert not r.fell, (terrain, seed, r)
         moved.append(r.displacement_xy[0])
-    assert min(moved) > 0.3, moved
+    assert min(moved) > at_least, moved
 
 
 @pytest.mark.slow
