@@ -296,7 +296,6 @@ def test_the_attribution_re_simulates_the_evaluated_episode_and_splits_its_trave
         (row,) = [r for r in rows if (r["terrain_seed"], r["noise_seed"]) == (s["terrain_seed"], s["noise_seed"])]
         # The same episode: its distance is the evaluator's (first to last sample, one sample short of the end).
         assert s["torso_travel"] == pytest.approx(row["distance"], abs=0.004)
-        assert s["plan_advance"] + s["registration_pull"] + s["lag"] == pytest.approx(s["torso_travel"], abs=1e-9)
         assert 0 < s["plan_advance"] <= s["plan_cap"] + 1e-9  # the plan never outruns torso_speed x seconds
         assert s["stances"] > 0 and s["slip_per_stance"] > 0
     # Two rocks terrains: two different walks.

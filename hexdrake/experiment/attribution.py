@@ -32,13 +32,13 @@ import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
 from hexdrake.common.files import atomic_write_csv, load_parameters, read_bounded
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, declare_input, eval_vector
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.episode import Episode
 
 ATTRIBUTION_COLUMNS: tuple[str, ...] = (
     "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
@@ -84,14 +84,12 @@ def attribute(row: dict) -> dict:
     walk = _walk_of(row)
     probe = RegistrationProbe(walk.generator.period)
     walking = build_walking_diagram(walk, contact_stats=True, extra_systems={"registration_probe": probe})
-    simulator = Simulator(walking.diagram)
-    context = simulator.get_mutable_context()
-    walking.set_initial_conditions(context)
+    episode = Episode(walking)  # the evaluation's own reset: clean context, parameters, noise seed
     if row["params"]:
-        walking.set_parameters(context, load_parameters(row["params"], policy=row["policy"])["theta"])
-    walking.set_noise_seed(context, int(row["noise_seed"]))
+        episode.set_parameters(load_parameters(row["params"], policy=row["policy"])["theta"])
+    episode.reset(int(row["noise_seed"]))
+    simulator, context = episode.simulator, episode.context
     walking.diagram.GetInputPort("command").FixValue(context, walk.command_vector())
-    simulator.Initialize()
     torso_port = walking.diagram.GetOutputPort("torso_state")
     generator = walking.generator
     period = walk.generator.period

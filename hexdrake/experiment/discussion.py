@@ -89,6 +89,12 @@ def selection_rows(policies_dir: Path, summary: dict, training_best: dict | None
     return out
 
 
+def _mean_of(rows: list[dict], key: str, scale: float = 1.0) -> float:
+    """scale x the mean of `key` over the rows where it is finite (NaN if none is)."""
+    values = [r[key] for r in rows if math.isfinite(r[key])]
+    return scale * float(np.mean(values)) if values else math.nan
+
+
 def _by_cell(rows: list[dict]) -> dict[tuple, list[dict]]:
     """Rows grouped by (policy, terrain, speed)."""
     cells: dict[tuple, list[dict]] = {}
@@ -107,8 +113,7 @@ def selection_markdown(rows: list[dict]) -> str:
     gaps_before, gaps_after = [], []
     for (policy, terrain, speed), rs in sorted(cells.items()):
         def m(key: str, rs: list[dict] = rs) -> float:
-            return 1000 * float(np.nanmean([r[key] for r in rs])) if any(np.isfinite(r[key]) for r in rs) \
-                else math.nan
+            return _mean_of(rs, key, 1000.0)
         before, after = m("training_reward") - m("heldout_training_best"), m("shipped_reward") - m("heldout_shipped")
         if policy != "lua":
             gaps_before.append(before)
@@ -174,8 +179,8 @@ def attribution_markdown(rows: list[dict]) -> str:
              " stances | slip per stance mm | fell |", "| --- |" + " --- |" * 9]
     for (policy, terrain, speed), rs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
         def m(key: str, scale: float = 1.0, rs: list[dict] = rs) -> str:
-            values = [r[key] for r in rs if math.isfinite(r[key])]
-            return f"{scale * float(np.mean(values)):.3f}" if values else "-"
+            value = _mean_of(rs, key, scale)
+            return f"{value:.3f}" if math.isfinite(value) else "-"
         name = f"{policy} {terrain}" + ("" if speed == 1.0 else f" {speed:g}")
         lines.append(f"| {name} | {len(rs)} | {m('torso_travel')} | {m('plan_advance')} | {m('registration_pull')} |"
                      f" {m('lag')} | {m('plan_cap')} | {m('stances')} | {m('slip_per_stance', 1000)} | "
