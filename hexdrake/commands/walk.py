@@ -12,6 +12,7 @@ exits with status 2 and a message naming the field and the accepted values.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 
@@ -27,7 +28,7 @@ from hexdrake.common.config import load_yaml
 from hexdrake.common.files import check_output_file, load_parameters
 from hexdrake.common.limits import check_seed
 from hexdrake.control.networks import policy_parameter_count
-from hexdrake.learning.config import check_trained_for
+from hexdrake.learning.config import check_trained_for, trained_network
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.live import run_teleop
 from hexdrake.simulation.replay import run_episode
@@ -74,8 +75,12 @@ def main(argv: list[str] | None = None) -> int:
     stored = None
     if args.params is not None:
         try:
-            stored = load_parameters(args.params, policy=config.policy,
-                                     expected_size=policy_parameter_count(config.policy, config.network))
+            stored = load_parameters(args.params, policy=config.policy)
+            network = trained_network(args.params, stored["config"])
+            if network is not None:
+                config = dataclasses.replace(config, network=network)
+            load_parameters(args.params, policy=config.policy,
+                            expected_size=policy_parameter_count(config.policy, config.network))
             check_trained_for(args.params, stored["config"], config)
         except ValueError as exc:
             return fail(f"--params: {exc}")

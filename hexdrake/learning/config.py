@@ -20,6 +20,7 @@ from hexdrake.common.limits import (
     check_seed,
     check_seeds,
 )
+from hexdrake.control.networks import NetworkConfig
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
@@ -146,6 +147,12 @@ def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
         return load_dataclass(TrainConfig, data, f"{path}: config")
     except (ConfigError, ValueError) as exc:
         raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc
+
+
+def trained_network(path: str | Path, stored_yaml: str) -> NetworkConfig | None:
+    """The network architecture and decisions a parameter file was trained with (None for a file without a stored
+    config): a file's weights only mean something in the networks they were trained in."""
+    return trained_config(path, stored_yaml).walk.network if stored_yaml else None
 
 
 def check_trained_for(path: str | Path, stored_yaml: str, walk: WalkConfig, terrain: str | None = None) -> None:
