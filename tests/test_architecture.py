@@ -15,7 +15,9 @@ PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
 #: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
 RUNNABLE = {"walk", "train", "evaluate", "findings", "attribute", "compare", "terrain", "hexapod"}
 #: Heavy optional dependencies a function may import on demand (the `bullet` and `ray` extras).
-ON_DEMAND = ("pybullet", "ray", "hexdrake.physics.bullet")
+ON_DEMAND = ("pybullet", "ray", "hexdrake.physics.bullet", "hexdrake.rl.ppo")  # extras, imported where used
+#: Commands whose runnable name is a package's __main__ (python -m hexdrake.<name>).
+PACKAGE_COMMANDS = {"experiment", "rl"}
 
 
 def _modules() -> dict[str, Path]:
@@ -91,7 +93,7 @@ def test_parsers_and_mains_live_in_the_commands_package():
         if name.startswith("hexdrake.commands"):
             continue
         short = name.removeprefix("hexdrake.")
-        if short in RUNNABLE or name == "hexdrake.experiment.__main__":
+        if short in RUNNABLE or short in {f"{n}.__main__" for n in PACKAGE_COMMANDS}:
             assert "from hexdrake.commands." in text and not defines_main, f"{name} must only run its command"
             continue
         if defines_main or uses_argparse:
@@ -101,14 +103,15 @@ def test_parsers_and_mains_live_in_the_commands_package():
 
 def test_every_command_module_has_a_main_and_its_runnable_name():
     commands = {p.stem for p in (PACKAGE / "commands").glob("*.py")} - {"__init__", "cli"}
-    assert commands == RUNNABLE | {"experiment"}
+    assert commands == RUNNABLE | PACKAGE_COMMANDS
     for name in RUNNABLE:
         assert (PACKAGE / f"{name}.py").is_file()
-    assert (PACKAGE / "experiment" / "__main__.py").is_file()
+    for name in PACKAGE_COMMANDS:
+        assert (PACKAGE / name / "__main__.py").is_file()
 
 
 def test_every_command_answers_help(capsys):
-    for name in sorted(RUNNABLE | {"experiment"}):
+    for name in sorted(RUNNABLE | PACKAGE_COMMANDS):
         main = importlib.import_module(f"hexdrake.commands.{name}").main
         with pytest.raises(SystemExit) as exit_info:
             main(["--help"])

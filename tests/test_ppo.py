@@ -62,7 +62,7 @@ def test_a_short_run_trains_and_its_export_acts_as_the_librarys_deterministic_po
     rows = read_log(run.log_path)
     assert [r["timesteps"] for r in rows] == [128.0, 256.0]
     assert all(np.isfinite(r["eval_D"]) for r in rows) and rows[-1]["episodes"] >= 1
-    stored = load_parameters(run.policy_path, policy=action)
+    stored = load_parameters(run.policy_path, policy=f"ppo_{action}")
     assert stored["reward"] == pytest.approx(rows[-1]["eval_D"], rel=1e-8)  # the log keeps 9 digits
 
     # The trained model, rebuilt from the checkpoint, against the exported file on observations of a walk.
@@ -92,11 +92,37 @@ def test_the_export_walks_in_the_diagram_as_the_run_evaluated_it(tmp_path, capsy
     config = small("lsa", "flat", timesteps=128)
     run = train_ppo(config, tmp_path / "run")
     evaluated = load_parameters(run.policy_path)["reward"]
-    assert walk(["--policy", "lsa", "--terrain", "flat", "--seconds", "1", "--params", str(run.policy_path),
+    assert walk(["--policy", "ppo_lsa", "--terrain", "flat", "--seconds", "1", "--params", str(run.policy_path),
                  "--json"]) == 0
     walked = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     # The file's network (simultaneous GP decisions) is the walk's: the same D as the run's own evaluation.
     assert walked["D"] == pytest.approx(evaluated, rel=1e-9, abs=1e-12)
+
+
+def test_an_export_is_a_grid_policy_evaluated_in_the_networks_it_was_trained_in(tmp_path, capsys):
+    import shutil
+
+    from hexdrake.commands.walk import main as walk
+    from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, noise_seed, policy_file_name, run_grid
+
+    run = train_ppo(small("lsa", "bumps", timesteps=128), tmp_path / "run")
+    shipped = tmp_path / "policies"
+    shipped.mkdir()
+    shutil.copy(run.policy_path, shipped / policy_file_name("ppo_lsa", "bumps"))
+    grid = EvaluationConfig(policies=["ppo_lsa"], terrains=["bumps"], seeds=1, evals=1, seconds=1.0,
+                            params_dir=str(shipped), workers=1, speed_sweep=[])
+    parameters = load_grid_parameters(grid)
+    assert parameters["ppo_lsa", "bumps", 0].network.gp_decisions == "simultaneous"
+    (row,) = run_grid(grid, parameters, progress=False)
+    assert walk(["--policy", "ppo_lsa", "--terrain", "bumps", "--seed", "1000", "--seconds", "1", "--noise-seed",
+                 str(noise_seed(1000, 0)), "--params", str(shipped / policy_file_name("ppo_lsa", "bumps")),
+                 "--json"]) == 0
+    walked = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert row["D"] == pytest.approx(walked["D"], rel=1e-12) and row["policy"] == "ppo_lsa"
+    with pytest.raises(ValueError, match="'ppo_lsa' is trained by PPO"):
+        from hexdrake.learning.config import TrainConfig
+
+        TrainConfig(walk=dataclasses.replace(TrainConfig().walk, policy="ppo_lsa"))
 
 
 def test_a_run_resumes_from_its_last_update_and_refuses_a_second_start(tmp_path):

@@ -18,7 +18,7 @@ from typing import NoReturn
 from hexdrake.common.config import ConfigError
 from hexdrake.contract.commands import COMMANDS
 from hexdrake.control.movement import FEEDBACK
-from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.control.policies import ALL_POLICY_NAMES
 from hexdrake.physics.config import physics_config_for
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
@@ -100,7 +100,7 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkConfig) ->
                         f"(default: {defaults.generator.feedback})")
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
-    parser.add_argument("--policy", help=f"one of {', '.join(POLICY_NAMES)} (default: {defaults.policy})")
+    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default: {defaults.policy})")
     parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it)")
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir
-from hexdrake.control.policies import POLICY_NAMES
+from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES
 from hexdrake.experiment.evaluation import evaluate
 from hexdrake.experiment.grid import DEFAULT_PARAMS_DIR, EvaluationConfig, load_grid_parameters
 from hexdrake.experiment.report import training_logs_in
@@ -25,7 +25,8 @@ from hexdrake.world.terrain import PRESET_NAMES
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.evaluate", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--policies", nargs="+", help=f"of {', '.join(POLICY_NAMES)} (default: all)")
+    p.add_argument("--policies", nargs="+", help=f"of {', '.join(ALL_POLICY_NAMES)} (default: the six of Chapter "
+                   f"3, {', '.join(POLICY_NAMES)})")
     p.add_argument("--terrains", nargs="+", help=f"of {', '.join(PRESET_NAMES)} (default: all)")
     p.add_argument("--seeds", type=int, help="held-out terrain seeds per terrain (default 5)")
     p.add_argument("--evals", type=int, help="observation-noise seeds per terrain seed (default 2)")

@@ -6,7 +6,7 @@
 
 Trains with two environments stepped in parallel, shows progress, and after every update writes the run
 directory (hexdrake.rl.ppo): config.yaml, log.csv, checkpoint.pt and policy.npz -- the actor as a hexdrake
-parameter file, walked with `python -m hexdrake.walk --policy <action> --params DIR/policy.npz` with no
+parameter file, walked with `python -m hexdrake.walk --policy ppo_<action> --params DIR/policy.npz` with no
 torch. `--resume` continues a run from its last update. Needs the extra `ppo` (torch, stable-baselines3).
 """
 
@@ -18,6 +18,8 @@ import logging
 import math
 import sys
 from pathlib import Path
+
+from tqdm import tqdm
 
 from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
 from hexdrake.common.config import load_yaml
@@ -72,8 +74,6 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)
     try:
-        from tqdm import tqdm
-
         from hexdrake.rl.ppo import stored_ppo_config, train_ppo
     except ImportError as exc:
         return fail(f"PPO needs the extra 'ppo' (pip install 'hexdrake[ppo]'): {exc}")
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return interrupted(f"python -m hexdrake.rl --resume --out {out}")
     print(f"trained ppo {config.policy} on {config.walk.terrain}: {run.policy_path} (log {run.log_path}); walk it "
-          f"with python -m hexdrake.walk --policy {config.policy} --terrain {config.walk.terrain} --params "
+          f"with python -m hexdrake.walk --policy ppo_{config.policy} --terrain {config.walk.terrain} --params "
           f"{run.policy_path}")
     return 0
 

@@ -25,9 +25,9 @@ from tqdm import tqdm
 from hexdrake.common.files import load_parameters
 from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number, check_seeds
 from hexdrake.control.movement import FEEDBACK
-from hexdrake.control.networks import policy_parameter_count
-from hexdrake.control.policies import POLICY_NAMES, policy_spec
-from hexdrake.learning.config import check_trained_for, trained_config
+from hexdrake.control.networks import NetworkConfig, policy_parameter_count
+from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES, policy_spec
+from hexdrake.learning.config import check_trained_for, trained_config, trained_network
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -59,7 +59,7 @@ def policy_file_name(policy: str, terrain: str, speed: float = 1.0, search_seed:
 def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
     """(policy, terrain, speed, search seed) of a `policy_file_name` (with or without .npz), or None."""
     stem = name[: -len(".npz")] if name.endswith(".npz") else name
-    for policy in sorted(POLICY_NAMES, key=len, reverse=True):
+    for policy in sorted(ALL_POLICY_NAMES, key=len, reverse=True):
         if not stem.startswith(policy + "_"):
             continue
         rest, _, seed = stem[len(policy) + 1:].rpartition("_s")
@@ -101,7 +101,7 @@ class EvaluationConfig:
     feedback: str = "registration"
 
     def __post_init__(self) -> None:
-        for name, one, accepted in (("policies", "policy", POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
+        for name, one, accepted in (("policies", "policy", ALL_POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
             values = getattr(self, name)
             if not values:
                 raise ValueError(f"--{name}: give at least one of {list(accepted)}")
@@ -144,6 +144,7 @@ class PolicyParameters:
     path: str  # "" for SA
     sha256: str
     search_seed: int = NO_TRAINING
+    network: NetworkConfig | None = None  # the networks the file was trained in (None: the grid's default)
 
 
 def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str, int], PolicyParameters]:
@@ -167,12 +168,17 @@ def _checked_parameters(config: EvaluationConfig, policy: str, terrain: str, see
                          f"{config.speed:g}, search seed {seed}, needs it (train it with python -m hexdrake.experiment "
                          f"or python -m hexdrake.train, or leave {policy!r} out of --policies)")
     walk = config.walk(policy, terrain)
-    data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
+    data = load_parameters(path, policy=policy)
+    network = trained_network(path, data["config"])
+    if network is not None:
+        walk = dataclasses.replace(walk, network=network)
+    load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
     check_trained_for(path, data["config"], walk, terrain=terrain)
     trained_seed = trained_config(path, data["config"]).search_seed if data["config"] else seed
     if trained_seed != seed:
         raise ValueError(f"{path}: trained with search seed {trained_seed}, not {seed} as its name says")
-    return PolicyParameters(data["theta"], str(path), hashlib.sha256(path.read_bytes()).hexdigest()[:16], seed)
+    return PolicyParameters(data["theta"], str(path), hashlib.sha256(path.read_bytes()).hexdigest()[:16], seed,
+                            network if network is not None and network != NetworkConfig() else None)
 
 
 def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int, noise: int) -> str:
@@ -194,7 +200,11 @@ def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], Po
     for policy in config.policies:
         for terrain in config.terrains:
             for seed in config.runs(policy):
-                groups.append(("grid", config.walk(policy, terrain), parameters[policy, terrain, seed]))
+                params = parameters[policy, terrain, seed]
+                walk = config.walk(policy, terrain)
+                if params.network is not None:
+                    walk = dataclasses.replace(walk, network=params.network)
+                groups.append(("grid", walk, params))
     if config.speed_sweep and "flat" in config.terrains:
         for speed in config.speed_sweep:
             groups.append(("speed_sweep", config.walk("sa", "flat", speed), PolicyParameters(np.zeros(0), "", "")))

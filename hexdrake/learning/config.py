@@ -120,6 +120,9 @@ class TrainConfig:
             if shared:
                 raise ValueError(f"selection.terrain_seeds: {shared} are training or held-out terrains; re-scoring "
                                  "needs terrains the run neither trained nor is judged on")
+        if policy_spec(self.walk.policy).trainer != "cma_es":
+            raise ValueError(f"policy: {self.walk.policy!r} is trained by PPO (python -m hexdrake.rl); CMA-ES trains "
+                             f"{[p for p in POLICY_NAMES if p != 'sa']}")
         if self.walk.policy == "sa":
             raise ValueError("policy: 'sa' has no parameters to train; choose one of "
                              f"{[p for p in POLICY_NAMES if p != 'sa']}")

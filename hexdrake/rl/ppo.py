@@ -8,7 +8,8 @@
                     the log's rows: plain tensors and numbers, read back with `torch.load(weights_only=True)`
                     (no pickled objects are ever loaded)
     policy.npz      the actor as a hexdrake parameter file (hexdrake.rl.actor.actor_theta): `theta`, `policy`
-                    ("lua" or "lsa"), `config` (the walk it was trained in), `reward` (its last evaluated D),
+                    ("ppo_lua" or "ppo_lsa"), `config` (seed, terrains and the walk it was trained in), `reward`
+                    (its last evaluated D),
                     and `trainer` = "ppo" with `trainer_config` (this YAML); `walk --params` and `evaluate`
                     run it in the walking diagram with numpy, no torch
 
@@ -174,10 +175,19 @@ def load_checkpoint(run: PPORun, model: PPO) -> tuple[list[dict[str, float]], fl
     return rows, float(state["wall_seconds"])
 
 
+def exported_policy_name(config: PPOConfig) -> str:
+    """The policy an export is (hexdrake.control.policies): "ppo_lua" or "ppo_lsa"."""
+    return f"ppo_{config.policy}"
+
+
 def export_policy(run: PPORun, config: PPOConfig, theta: np.ndarray, reward: float) -> Path:
-    walk_yaml = dump_yaml({"walk": to_plain(replace(config.walk, seed=config.terrain_seeds[0]))})
-    return atomic_savez(run.policy_path, theta=np.asarray(theta, dtype=np.float64), policy=np.array(config.policy),
-                        config=np.array(walk_yaml), reward=np.array(reward), trainer=np.array("ppo"),
+    # `config` is what every parameter file stores: the training's seed, terrains and walk (hexdrake.learning.config
+    # reads it for the robot, generator and networks the weights belong to); `trainer_config` is the whole run's.
+    walk = replace(config.walk, seed=config.terrain_seeds[0])
+    stored = dump_yaml({"search_seed": config.seed, "terrain_seeds": config.terrain_seeds, "walk": to_plain(walk)})
+    return atomic_savez(run.policy_path, theta=np.asarray(theta, dtype=np.float64),
+                        policy=np.array(exported_policy_name(config)),
+                        config=np.array(stored), reward=np.array(reward), trainer=np.array("ppo"),
                         trainer_config=np.array(dump_yaml(config)))
 
 
