@@ -300,3 +300,35 @@ def test_the_attribution_re_simulates_the_evaluated_episode_and_splits_its_trave
         assert s["stances"] > 0 and s["slip_per_stance"] > 0
     # Two rocks terrains: two different walks.
     assert split[0]["torso_travel"] != split[1]["torso_travel"]
+
+
+@pytest.mark.slow
+def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    out, ship = tmp_path / "campaign", tmp_path / "ship"
+    common = ["--budget", "small", "--terrains", "flat", "--workers", "2", "--no-plots", "--out", str(out),
+              "--ship", str(ship)]
+    assert experiment_main([*common, "--policies", "sa", "lsa", "lua"]) == 0
+    assert experiment_main(["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship),
+                            "--part", "ppo"]) == 0
+    for policy in ("ppo_lua", "ppo_lsa"):
+        stored = load_parameters(ship / f"{policy}_flat_s0.npz", policy=policy)
+        assert stored["theta"].size == policy_parameter_count(policy, WalkConfig().network)
+        log = (ship / f"{policy}_flat_s0.ppo_log.csv").read_text().splitlines()
+        assert len(log) == 1 + 2  # 5.12 simulated s in updates of 2 x 64 steps of 20 ms
+    rows = read_results_csv(out / "evaluation" / "ppo" / "results.csv")
+    assert {r["policy"] for r in rows} == {"ppo_lua", "ppo_lsa"} and all(not r["error"] for r in rows)
+    text = (out / "results.md").read_text()
+    section = text[text.index("## PPO against CMA-ES"):]
+    summary = summarize(rows)
+    D = summary["ppo_lsa", "flat", 1.0]["summary"]["D"].mean
+    assert f"| flat | ppo_lsa | {D * 1000:.4g} (1 run) |" in section
+    assert "| ppo_lsa_flat_s0 | 5.12 | 2 |" in section
+    curves = (out / "evaluation" / "speed1" / "learning_curves.csv").read_text().splitlines()
+    trainers = {line.split(",")[3] for line in curves[1:]}
+    assert trainers == {"cma_es", "ppo"}
+    # Finished PPO runs are not trained again.
+    before = (ship / "ppo_lsa_flat_s0.npz").read_bytes()
+    assert experiment_main(["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship),
+                            "--part", "ppo"]) == 0
+    assert (ship / "ppo_lsa_flat_s0.npz").read_bytes() == before

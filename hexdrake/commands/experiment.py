@@ -1,7 +1,10 @@
 """`python -m hexdrake.experiment`: the Chapter-3 campaign -- train every learnable policy, evaluate, report.
 
     python -m hexdrake.experiment [--out DIR] [--budget small|full] [--workers K]
-        [--config FILE.yaml] [--policies P ...] [--terrains T ...] [--ship DIR]
+        [--config FILE.yaml] [--policies P ...] [--terrains T ...] [--ship DIR] [--part cma_es|ppo]
+
+`--part ppo` runs the PPO comparison of the budget's `ppo` section instead (hexdrake.experiment.ppo_runs;
+needs the extra `ppo`): PPO trainings, their held-out evaluation, and the report again with its PPO section.
 
 What it trains, where it writes and how it resumes: hexdrake.experiment.campaign
 (`run_campaign`).
@@ -10,12 +13,13 @@ What it trains, where it writes and how it resumes: hexdrake.experiment.campaign
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 from pathlib import Path
 
 from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
 from hexdrake.common.config import load_yaml
-from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign
+from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign, run_ppo_comparison
 from hexdrake.world.terrain import PRESET_NAMES
 
 
@@ -29,6 +33,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--terrains", nargs="+", help=f"subset of {', '.join(PRESET_NAMES)} (default all)")
     p.add_argument("--ship", type=path_argument, help="also copy each finished policy here (e.g. models/policies)")
     p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--part", default="cma_es", help="cma_es (the Chapter-3 campaign; default) or ppo (the PPO "
+                   "comparison)")
     return p
 
 
@@ -37,8 +43,17 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     if args.budget not in ("small", "full"):
         return fail(f"--budget: {args.budget!r} is not one of ['small', 'full']")
+    if args.part not in ("cma_es", "ppo"):
+        return fail(f"--part: {args.part!r} is not one of ['cma_es', 'ppo']")
     budget: Budget = getattr(load_yaml(ExperimentConfig, args.config), args.budget)
     try:
+        if args.part == "ppo":
+            if importlib.util.find_spec("stable_baselines3") is None or importlib.util.find_spec("torch") is None:
+                return fail("--part ppo: needs the extra 'ppo' (pip install 'hexdrake[ppo]': torch, stable-baselines3)")
+            if args.policies or args.terrains:
+                return fail("--policies, --terrains: the PPO part trains the budget's ppo.policies on ppo.terrains")
+            run_ppo_comparison(budget, args.out, args.workers, args.ship, progress=lambda line: print(line, flush=True))
+            return 0
         run_campaign(budget, args.budget, args.out, args.policies, args.terrains, args.workers, args.ship,
                      plots=not args.no_plots, progress=lambda line: print(line, flush=True))
     except KeyboardInterrupt:

@@ -1,7 +1,8 @@
 """`python -m hexdrake.findings`: the Chapter-3 report from evaluations -- tables, plots, the thesis's findings.
 
     python -m hexdrake.findings --evaluation DIR [--slow DIR] [--training-best DIR] [--attribution FILE.csv]
-        [--sensitivity DIR] [--policies-dir DIR] [--timings FILE] [--figures DIR] [--replays DIR] --out FILE.md
+        [--sensitivity DIR] [--ppo DIR] [--policies-dir DIR] [--timings FILE] [--figures DIR] [--replays DIR]
+        --out FILE.md
 
 How each finding is judged: hexdrake.experiment.findings; what the report holds: hexdrake.experiment.document.
 """
@@ -27,6 +28,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--attribution", type=path_argument, help="attribution.csv of python -m hexdrake.attribute")
     p.add_argument("--sensitivity", type=path_argument,
                    help="evaluation directory of policies trained and evaluated under another generator feedback")
+    p.add_argument("--ppo", type=path_argument, help="evaluation directory of the PPO-trained policies")
     p.add_argument("--policies-dir", type=path_argument,
                    help="the policies' logs and selection records (default: where results.csv's parameters are)")
     p.add_argument("--figures", type=path_argument, help="copy the plots here and link them from the report")
@@ -38,7 +40,7 @@ def make_parser() -> argparse.ArgumentParser:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity)
+    for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo)
                                           if d is not None]:
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
@@ -55,7 +57,7 @@ def main(argv: list[str] | None = None) -> int:
         check_regular_file(args.timings, "--timings")
         timings = read_timings(args.timings)
     report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays, args.timings,
-                            args.policies_dir, args.training_best, args.attribution, args.sensitivity)
+                            args.policies_dir, args.training_best, args.attribution, args.sensitivity, args.ppo)
     print(f"report -> {report}")
     return 0
 

@@ -58,6 +58,14 @@ from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_a
 from hexdrake.experiment.document import write_report
 from hexdrake.experiment.evaluation import evaluate
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
+from hexdrake.experiment.ppo_runs import (
+    PPOBudget,
+    ppo_config,
+    ppo_plan,
+    publish_ppo,
+    run_ppo_training,
+    training_seconds,
+)
 from hexdrake.experiment.report import training_logs_in
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
@@ -137,7 +145,8 @@ class Budget:
     held-out seeds); evals: noise repetitions per training episode; search_seeds: the CMA-ES seeds, one training
     run each (the unit of replication); selection: which candidate each run ships (re-scoring its best);
     lua_reward: LUA's reward shaping (the thesis shaped LUA's reward; the structured policies learn from D);
-    sensitivity: trainings repeated under another generator feedback (SensitivityBudget).
+    sensitivity: trainings repeated under another generator feedback (SensitivityBudget);
+    ppo: the PPO comparison's trainings (hexdrake.experiment.ppo_runs.PPOBudget), run by `--part ppo`.
     """
 
     seconds: float = 6.0
@@ -153,6 +162,7 @@ class Budget:
     lua: PolicyBudget = field(default_factory=PolicyBudget)
     lua_reward: RewardConfig = field(default_factory=RewardConfig)
     evaluation: EvaluationBudget = field(default_factory=EvaluationBudget)
+    ppo: PPOBudget = field(default_factory=PPOBudget)
 
     def __post_init__(self) -> None:
         check_number("seconds", self.seconds, 0.0, 600.0, low_open=True)
@@ -410,4 +420,56 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
         write_timings(path, timings)
     report = write_report(out, slow, timings, policies_dir, sensitivity=sensitivity_dir)
     say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
+    return report
+
+
+def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path | None = None,
+                       progress: Callable[[str], None] | None = None) -> Path | None:
+    """The campaign's PPO part (`--part ppo`): trains every PPO job of the budget (skipping finished ones, resuming
+    an interrupted one from its last update), evaluates them on the held-out grid into DIR/evaluation/ppo and,
+    when the CMA-ES part's evaluation is there, writes the report again with the PPO section; returns its path
+    (None without the CMA-ES evaluation)."""
+    say = progress if progress is not None else (lambda line: None)
+    check_int("--workers", workers, 1, MAX_WORKERS)
+    jobs = ppo_plan(budget.ppo, budget.search_seeds)
+    if not jobs:
+        raise ValueError("--part ppo: the budget trains no PPO policy (give ppo.policies and ppo.terrains)")
+    check_output_dir(out, "--out")
+    if ship is not None:
+        check_output_dir(ship, "--ship")
+    policies_dir = ship if ship is not None else out / "policies"
+    evaluation = EvaluationConfig(policies=list(budget.ppo.policies), terrains=list(budget.ppo.terrains),
+                                  seeds=budget.evaluation.seeds, evals=budget.evaluation.evals,
+                                  seconds=budget.evaluation.seconds, params_dir=str(policies_dir), workers=workers,
+                                  search_seeds=list(budget.search_seeds), speed_sweep=[])
+    timing_files = [out / "timings.csv"] + ([ship / "timings.csv"] if ship is not None else [])
+    timings: dict[str, float] = {}
+    for path in timing_files:
+        timings.update(read_timings(path))
+    with writing_into(out):
+        atomic_write_text(out / "experiment.yaml", dump_yaml(to_plain(budget)))
+        destinations = [out / "policies"] + ([ship] if ship is not None else [])
+        for k, job in enumerate(jobs, 1):
+            say(f"[ppo {k}/{len(jobs)}] {job.name}")
+            # The experience of CMA-ES's LUA training on the terrain; the reward and terrains of the policy's own cell.
+            lua = train_config(Job("lua", job.terrain, 1.0, job.seed), budget, workers)
+            own = train_config(Job(job.action, job.terrain, 1.0, job.seed), budget, workers)
+            seconds = budget.ppo.simulated_seconds or training_seconds(lua)
+            seconds_spent = run_ppo_training(job, ppo_config(job, own, budget.ppo, workers, seconds), out)
+            if seconds_spent > 0:
+                timings[job.name] = seconds_spent
+                for path in timing_files:
+                    write_timings(path, timings)
+            publish_ppo(job, out, destinations)
+        evaluate(evaluation, out / "evaluation" / "ppo", plots=False)
+        if not (out / "evaluation" / "speed1" / "results.csv").is_file():
+            say("no CMA-ES evaluation in this campaign directory yet: the report waits for the CMA-ES part")
+            return None
+        slow_dir = out / "evaluation" / f"speed{SLOW_SPEED:g}"
+        slow = (dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED)
+                if (slow_dir / "results.csv").is_file() else None)
+        sensitivity = out / "evaluation" / budget.sensitivity.feedback
+        report = write_report(out, slow, timings, policies_dir,
+                              sensitivity=sensitivity if (sensitivity / "results.csv").is_file() else None)
+    say(f"PPO part done: {len(jobs)} trainings -> {report}")
     return report

@@ -22,6 +22,9 @@ full:
   lua: {generations: 24, population: 24}
   lua_reward: {lateral: 0.5, heading: 0.1, tilt: 0.1, power: 0.0, fall: 0.002}  # as models/configs/train_lua.yaml
   evaluation: {seeds: 5, evals: 2, seconds: 10.0, speed_sweep: [0.2, 0.4, 0.6, 0.8, 1.0, 1.2]}
+  # The PPO comparison (--part ppo): LUA's and LSA's networks trained by PPO on flat and rocks at every search seed,
+  # each run with the simulated seconds of CMA-ES's LUA training on the terrain (6912 s; hexdrake.experiment.ppo_runs).
+  ppo: {policies: [ppo_lua, ppo_lsa], terrains: [flat, rocks], n_steps: 1024, eval_every: 5}
 # Minutes, not hours: for trying the pipeline and for the tests.
 small:
   seconds: 2.0
@@ -36,3 +39,4 @@ small:
   lua: {generations: 2, population: 4}
   lua_reward: {lateral: 0.5, heading: 0.1, tilt: 0.1, power: 0.0, fall: 0.002}
   evaluation: {seeds: 2, evals: 1, seconds: 3.0, speed_sweep: [0.5, 1.0]}
+  ppo: {policies: [ppo_lua, ppo_lsa], terrains: [flat], simulated_seconds: 5.12, n_steps: 64, eval_every: 1}
