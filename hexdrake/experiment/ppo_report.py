@@ -146,7 +146,8 @@ def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policie
         wall = timings.get(name, float(last[3]))
         lines.append(f"| {name} | {float(last[2]):g} | {len(rows)} | {wall / 60:.1f} min |")
     lines += ["", "The thesis's claims asked of PPO's two policies (Welch's t over training runs, one-sample t for a "
-              "gain; Holm-adjusted over the counted rows):", "", "| terrain | claim | difference [95 % interval] | ratio | Holm p | verdict |",
+              "gain; Holm-adjusted over the counted rows):", "",
+              "| terrain | claim | difference [95 % interval] | ratio | Holm p | verdict |",
               "| --- | --- | --- | --- | --- | --- |"]
     for c in ppo_claims(summary, curves, terrains):
         cmp: Comparison = c["comparison"]
