@@ -108,3 +108,22 @@ def test_the_lsa_space_feeds_the_generator_what_the_networks_would():
         env.step(a)
     phase = env.walking.generator.generator_state_port.Eval(env.walking.generator.GetMyContextFromRoot(env.context))
     np.testing.assert_array_equal(phase[GENERATOR_STATE.phase], [1, 0, 1, 0, 1, 0])
+
+
+def test_render_mode_human_shows_the_walk_on_meshcat_and_saves_it_as_a_replay(tmp_path):
+    env = HexapodEnv(action="lsa", terrain="flat", seconds=1.0, render_mode="human")
+    assert env.meshcat_url is not None and env.meshcat_url.startswith(("http://localhost:", "http://127.0.0.1:"))
+    sizes = []
+    for steps in (5, 40):
+        env.reset(seed=0)
+        for _ in range(steps):
+            env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+            env.render()
+        replay = env.save_replay(tmp_path / f"walk{steps}.html")
+        html = replay.read_text()
+        assert "meshcat" in html[:200_000].lower()
+        sizes.append(len(html))
+    # The replay holds the episode's frames: eight times the steps, a longer animation (30 frames per second).
+    assert sizes[1] > sizes[0] + 1000, sizes
+    with pytest.raises(ValueError, match="save_replay: needs render_mode 'human'"):
+        HexapodEnv(action="lsa", terrain="flat", seconds=0.2).save_replay(tmp_path / "no.html")
