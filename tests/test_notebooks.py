@@ -10,7 +10,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 
 
 def test_the_notebooks_are_numbered_and_committed_without_outputs():
-    assert [p.name[:2] for p in NOTEBOOKS] == [f"{k:02d}" for k in range(1, 8)]
+    assert [p.name[:2] for p in NOTEBOOKS] == [f"{k:02d}" for k in range(1, 9)]
     for path in NOTEBOOKS:
         cells = json.loads(path.read_text())["cells"]
         assert cells[0]["cell_type"] == "markdown" and "Time at full budget" in "".join(cells[0]["source"])
@@ -28,6 +28,8 @@ def test_notebook_runs_with_the_small_budget(path, monkeypatch):
     monkeypatch.setenv("HEXDRAKE_NOTEBOOK_BUDGET", "small")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     notebook = nbformat.read(path, as_version=4)
+    for module in notebook.metadata.get("hexdrake", {}).get("requires", []):
+        pytest.importorskip(module, reason=f"{path.name} needs {module} (an optional extra)")
     # The kernel inherits this process's environment, the budget switch included.
     NotebookClient(notebook, timeout=600, kernel_name="python3",
                    resources={"metadata": {"path": str(path.parent)}}).execute()
