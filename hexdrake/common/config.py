@@ -28,7 +28,7 @@ from typing import Any, TypeVar
 import yaml
 
 from hexdrake.common.files import read_bounded
-from hexdrake.common.limits import MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
+from hexdrake.common.limits import MAX_WORKERS, MAX_YAML_BYTES, MAX_YAML_DEPTH, MAX_YAML_NODES
 
 T = TypeVar("T")
 
@@ -281,6 +281,24 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
     if data is None:
         data = {}
     return load_dataclass(cls, data, where=path.name)
+
+
+def stored_run_config(cls: type[T], out: Path, workers: int | None = None) -> T:
+    """The config (of dataclass `cls`, with a `workers` field) a run directory's config.yaml holds, with `workers`
+    instead of its own worker count if given (a run made on a bigger machine resumes on a smaller one);
+    ConfigError if it holds no run or asks for more workers than this machine allows."""
+    path = out / "config.yaml"
+    if not path.is_file():
+        raise ConfigError(f"--resume: {out} holds no run (no config.yaml)")
+    data = parse_yaml(read_bounded(path, "config file", MAX_YAML_BYTES).decode("utf-8", errors="replace"))
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file {path}: expected a mapping of {cls.__name__}'s fields")
+    if workers is not None:
+        data["workers"] = workers
+    elif isinstance(data.get("workers"), int) and data["workers"] > MAX_WORKERS:
+        raise ConfigError(f"--resume: {path} asks for {data['workers']} workers; this machine allows at most "
+                          f"{MAX_WORKERS}: pass --workers")
+    return load_dataclass(cls, data, path.name)
 
 
 def dump_yaml(obj: Any) -> str:

@@ -32,15 +32,13 @@ from typing import Any
 
 import numpy as np
 
-from hexdrake.common.config import ConfigError, load_dataclass, parse_yaml
+from hexdrake.common.config import ConfigError, stored_run_config
 from hexdrake.common.files import (
     atomic_write_text,
     check_output_dir,
     make_dirs_undoably,
-    read_bounded,
     remove_created,
 )
-from hexdrake.common.limits import MAX_WORKERS, MAX_YAML_BYTES
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.heldout import compare_on_heldout, heldout_noise_seed
 from hexdrake.learning.rundir import RESUMABLE_FIELDS, RunDirectory, differences
@@ -84,20 +82,8 @@ def holds_run(out: Path) -> bool:
 
 
 def stored_config(out: Path, workers: int | None = None) -> TrainConfig:
-    """The TrainConfig a run directory's config.yaml holds, with `workers` instead of its own worker count if
-    given (a run made on a bigger machine resumes on a smaller one); ConfigError if it holds no run."""
-    path = out / "config.yaml"
-    if not path.is_file():
-        raise ConfigError(f"--resume: {out} holds no run (no config.yaml)")
-    data = parse_yaml(read_bounded(path, "config file", MAX_YAML_BYTES).decode("utf-8", errors="replace"))
-    if not isinstance(data, dict):
-        raise ConfigError(f"config file {path}: expected a mapping of TrainConfig's fields")
-    if workers is not None:
-        data["workers"] = workers
-    elif isinstance(data.get("workers"), int) and data["workers"] > MAX_WORKERS:
-        raise ConfigError(f"--resume: {path} asks for {data['workers']} workers; this machine allows at most "
-                          f"{MAX_WORKERS}: pass --workers")
-    return load_dataclass(TrainConfig, data, path.name)
+    """The TrainConfig a run directory's config.yaml holds (hexdrake.common.config.stored_run_config)."""
+    return stored_run_config(TrainConfig, out, workers)
 
 
 def check_resumable(stored: TrainConfig, requested: TrainConfig, where: Path) -> None:

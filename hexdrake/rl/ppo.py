@@ -35,9 +35,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass, parse_yaml, to_plain
-from hexdrake.common.files import atomic_savez, atomic_write_bytes, atomic_write_csv, atomic_write_text, read_bounded
-from hexdrake.common.limits import MAX_YAML_BYTES
+from hexdrake.common.config import ConfigError, dump_yaml, stored_run_config, to_plain
+from hexdrake.common.files import atomic_savez, atomic_write_bytes, atomic_write_csv, atomic_write_text
 from hexdrake.common.locks import DirectoryLock
 from hexdrake.contract.signals import EPISODE_SUMS
 from hexdrake.rl.actor import actor_theta
@@ -125,15 +124,7 @@ class PPORun:
 
 def stored_ppo_config(path: Path, workers: int | None = None) -> PPOConfig:
     """The PPOConfig of run directory `path` (with `workers` instead of its own if given)."""
-    file = path / "config.yaml"
-    if not file.is_file():
-        raise ConfigError(f"--resume: {path} holds no PPO run (no config.yaml)")
-    data = parse_yaml(read_bounded(file, "config file", MAX_YAML_BYTES).decode("utf-8", errors="replace"))
-    if not isinstance(data, dict):
-        raise ConfigError(f"config file {file}: expected a mapping of PPOConfig's fields")
-    if workers is not None:
-        data["workers"] = workers
-    return load_dataclass(PPOConfig, data, str(file))
+    return stored_run_config(PPOConfig, path, workers)
 
 
 def _rng_state() -> dict[str, Any]:
