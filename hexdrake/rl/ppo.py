@@ -137,8 +137,8 @@ def _rng_state() -> dict[str, Any]:
 def _set_rng_state(state: dict[str, Any]) -> None:
     torch.set_rng_state(state["torch"])
     keys = state["numpy_keys"].numpy().astype(np.uint32)
-    legacy = (state["numpy_name"], keys, state["numpy_pos"], state["numpy_has_gauss"], state["numpy_cached"])
-    np.random.set_state(legacy)  # noqa: NPY002
+    mt19937_state = (state["numpy_name"], keys, state["numpy_pos"], state["numpy_has_gauss"], state["numpy_cached"])
+    np.random.set_state(mt19937_state)  # noqa: NPY002
 
 
 def save_checkpoint(run: PPORun, model: PPO, rows: list[dict[str, float]], wall_seconds: float) -> None:
