@@ -8,15 +8,18 @@ Measured side by side in one run, per preset (seed 0, forward):
              concave terrain mesh) and of Drake at the defaults (DrakePhysicsConfig(),
              HexapodParams()), and their ratio, for each policy (untrained weights: the
              simulation's cost does not depend on them);
-  kernels    the speed and budget rows are measured for each movement-generator kernel
-             (`generator.kernel`: the numpy stages and the compiled step (the default, "auto") of
-             hexdrake.control.compiled), side by side in the same run;
+  kernels    the speed and budget rows are measured for each kernel setting, side by side in the
+             same run: "numpy" runs the generator's numpy stages (`generator.kernel: numpy`) and the
+             tripod, evaluator and observations on their numpy references with fresh noise draws
+             (bench/reference_systems.py); "compiled" is the defaults (the generator's compiled
+             step of hexdrake.control.compiled and the systems' kernels);
   budget     where Drake's closed-loop time per simulated second goes (SA): the
              multibody floor (the plant replaying the closed loop's joint targets with
              robot-terrain contact filtered out), contact (the same replay with contact,
              minus the floor), and the Python systems and their events (closed loop minus
              the replay); "floor RTF" is the closed loop with contact disabled -- what
-             Drake could approach if contact were free;
+             Drake could approach if contact were free. A short closed loop runs first, so
+             one-time costs (numba loading its cached kernels) stay out of the figures;
   converged  per seed (SA, forward): distance and final yaw at the defaults against a
              reference at a 4x smaller time step and 2x finer resolution hints; and the
              reference's own sensitivity -- the reference rerun at a 4 % smaller step. Where
@@ -37,6 +40,7 @@ from pydrake.geometry import CollisionFilterDeclaration
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
+from reference_systems import numpy_reference_systems
 
 from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig
 from hexdrake.physics.drake_plant import DrakePhysics, make_drake_physics
@@ -73,6 +77,7 @@ def _disable_contact(physics: DrakePhysics, root_context) -> None:
 
 def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
     """Wall seconds per simulated second: closed loop, replay with and without contact; floor RTF."""
+    Episode(build_walking_diagram(config)).run(0.5)  # one-time costs (kernels loaded) outside the timing
     walking = build_walking_diagram(config)
     simulator = Simulator(walking.diagram)
     context = simulator.get_mutable_context()
@@ -117,6 +122,9 @@ def with_kernel(config: WalkConfig, kernel: str) -> WalkConfig:
     return dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel=kernel))
 
 
+KERNEL_SETTINGS = ("numpy", "compiled")
+
+
 def speed_table(presets: list[str], policies: list[str], seconds: float, kernels: list[str]) -> None:
     physics = DrakePhysicsConfig()
     special = ", ".join(f"{k} {v * 1e3:g} ms" for k, v in physics.terrain_time_steps.items())
@@ -127,8 +135,9 @@ def speed_table(presets: list[str], policies: list[str], seconds: float, kernels
         for policy in policies:
             for kernel in kernels:
                 base = with_kernel(WalkConfig(terrain=name, policy=policy, seconds=seconds), kernel)
-                bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
-                drake = episode(base, seconds)
+                with numpy_reference_systems(kernel == "numpy"):
+                    bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
+                    drake = episode(base, seconds)
                 print(f"{name:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
                       f"{drake.real_time_factor:10.2f} {drake.real_time_factor / bullet.real_time_factor:13.2f}",
                       flush=True)
@@ -140,7 +149,8 @@ def budget_table(presets: list[str], seconds: float, kernels: list[str]) -> None
           f"{'floor RTF':>10s}")
     for name in presets:
         for kernel in kernels:
-            b = time_budget(with_kernel(WalkConfig(terrain=name, seconds=seconds), kernel), seconds)
+            with numpy_reference_systems(kernel == "numpy"):
+                b = time_budget(with_kernel(WalkConfig(terrain=name, seconds=seconds), kernel), seconds)
             print(f"{name:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
                   f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
                   f"{b['floor_rtf']:10.1f}", flush=True)
@@ -183,7 +193,8 @@ def main() -> None:
     parser.add_argument("--policies", nargs="+", default=["sa", "lsa"])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--kernels", nargs="+", default=["numpy", "compiled"], help="generator.kernel values")
+    parser.add_argument("--kernels", nargs="+", default=list(KERNEL_SETTINGS), choices=KERNEL_SETTINGS,
+                        help="numpy: the numpy references of the generator and the systems; compiled: the defaults")
     parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()
     speed_table(args.presets, args.policies, args.seconds, args.kernels)

@@ -1,12 +1,14 @@
-"""Training benchmark: episodes per minute (1 vs 2 workers), defaults vs the 4 ms single-mesh physics, reset cost.
+"""Training benchmark: episodes per minute (1 vs 2 workers), the kernels vs the numpy references, the defaults vs
+the 4 ms single-mesh physics, reset cost.
 
 Run: python bench/bench_training.py [--policy lsa] [--terrain big_bumps] [--seconds 6] [--candidates 12]
 
-Both worker counts evaluate the same candidates, in one run, at the current
-defaults and on the 4 ms single-mesh physics (4 ms step everywhere, the terrain as
-one closed mesh, 2 cm hints); the pool's start-up (spawn + one diagram build per worker)
-is timed separately and left out of the throughput. Targets: 2 workers >=
-1.8x one; the defaults' throughput up by the factor the real-time factor rose.
+Every candidate is scored on the same two episodes (terrain seed 0, noise seeds 0 and 1), as a CMA-ES
+generation scores its candidates (common random numbers). Both worker counts evaluate the same candidates, in
+one run, at the current defaults and on the 4 ms single-mesh physics (4 ms step everywhere, the terrain as one
+closed mesh, 2 cm hints); the numpy references of the per-tick systems (`generator.kernel: numpy` and
+bench/reference_systems.py) are timed with 1 worker, in this process. The pool's start-up (spawn + one diagram
+build per worker) is timed separately and left out of the throughput. Targets: 2 workers >= 1.8x one.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import dataclasses
 import time
 
 import numpy as np
+from reference_systems import numpy_reference_systems  # bench/ is the script's directory
 
 from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
@@ -31,17 +34,29 @@ def on_single_mesh_physics(config: WalkConfig) -> WalkConfig:
     return dataclasses.replace(config, physics=SINGLE_MESH_PHYSICS, robot=robot)
 
 
+def generation(config: WalkConfig, candidates: int) -> list[Task]:
+    """`candidates` perturbed parameter vectors, each on the same two episodes (noise seeds 0 and 1)."""
+    theta0 = build_walking_diagram(config).initial_parameters()
+    rng = np.random.default_rng(0)
+    thetas = [theta0 + 0.01 * rng.normal(size=theta0.shape) for _ in range(candidates)]
+    return [Task(theta, 0, noise_seed) for theta in thetas for noise_seed in (0, 1)]
+
+
+def serial_throughput(config: WalkConfig, candidates: int) -> tuple[float, list]:
+    """Episodes per minute with 1 worker in this process, and the results."""
+    tasks = generation(config, candidates)
+    serial = SerialRunner(config)
+    serial.map(tasks[:1])  # build its diagram (and load the kernels) outside the timing
+    t0 = time.perf_counter()
+    results = serial.map(tasks)
+    return len(tasks) / (time.perf_counter() - t0) * 60, results
+
+
 def throughput(config: WalkConfig, candidates: int) -> tuple[float, float, float, bool]:
     """Episodes per minute with 1 and 2 workers, the pool's start-up (s), and whether both gave the same sums."""
-    walking = build_walking_diagram(config)
-    theta0 = walking.initial_parameters()
-    rng = np.random.default_rng(0)
-    tasks = [Task(theta0 + 0.01 * rng.normal(size=theta0.shape), 0, k) for k in range(candidates)]
-    serial = SerialRunner(config)
-    serial.map(tasks[:1])  # build its diagram outside the timing
-    t0 = time.perf_counter()
-    one = serial.map(tasks)
-    t_one = time.perf_counter() - t0
+    tasks = generation(config, candidates)
+    theta0 = tasks[0].theta
+    rate_one, one = serial_throughput(config, candidates)
     t0 = time.perf_counter()
     with PoolRunner(config, 2) as pool:
         pool.map([Task(theta0, 0, 0)] * 2)  # spawn and build in both workers
@@ -50,7 +65,7 @@ def throughput(config: WalkConfig, candidates: int) -> tuple[float, float, float
         two = pool.map(tasks)
         t_two = time.perf_counter() - t0
     same = all(np.array_equal(a.sums, b.sums) for a, b in zip(one, two))
-    return len(tasks) / t_one * 60, len(tasks) / t_two * 60, t_start, same
+    return rate_one, len(tasks) / t_two * 60, t_start, same
 
 
 def main() -> None:
@@ -71,6 +86,14 @@ def main() -> None:
               flush=True)
     (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["4 ms single-mesh"]
     print(f"  defaults / 4 ms single-mesh: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
+    kernels, kernel_results = serial_throughput(config, args.candidates)
+    reference_config = dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel="numpy"))
+    with numpy_reference_systems():
+        reference, reference_results = serial_throughput(reference_config, args.candidates)
+    # The generator's compiled step agrees with its numpy stages to rounding, not bit for bit.
+    distance_gap = max(abs(float(a.sums[0]) - float(b.sums[0])) for a, b in zip(kernel_results, reference_results))
+    print(f"  kernels {kernels:6.1f} / numpy references {reference:6.1f} episodes/min with 1 worker: "
+          f"{kernels / reference:.2f}x; largest distance difference {distance_gap:.2g} m", flush=True)
 
     walking = build_walking_diagram(config)
     theta0 = walking.initial_parameters()

@@ -10,7 +10,10 @@ Observations are assembled from the movement generator's state and the
 physics outputs, normalised to O(1) (the scale of each entry is given in each
 system's docstring), plus optional Gaussian observation noise that is a
 deterministic function of (noise_seed, step index), so an episode is
-repeatable bit for bit.
+repeatable bit for bit. The draws are kept per system (`NOISE_CACHE_SEEDS`
+seeds): CMA-ES gives every candidate of a generation the same noise seeds
+(common random numbers), so all but the first candidate reuse them instead
+of seeding a generator at every step.
 
 For the networks shared by all six legs (GP, LH), each leg sees the six-leg
 vectors (phases, stuck flags, contacts) in leg-relative order: itself first,
@@ -37,9 +40,11 @@ from hexdrake.contract.signals import (
     declare_output,
     eval_vector,
 )
+from hexdrake.control.observation_kernels import gp_observation, lh_observation, noisy_indices, th_observation
 from hexdrake.control.policies import policy_spec
 from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
 from hexdrake.robot.kinematics import analytic_inverse_kinematics
+from hexdrake.world.heightmap import Heightmap
 from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
 #: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
@@ -52,6 +57,8 @@ GP_OBSERVATION = Layout(
     Field("normal", 3, "-", "surface normal, unit", noisy=True),
     Field("joint_angles", 3, "rad", "own joint angles", noisy=True),
 )
+
+_GP_PHASES = GP_OBSERVATION.phases
 
 #: TH's observation (Table 2.7).
 TH_OBSERVATION = Layout(
@@ -94,17 +101,34 @@ def parameter_count(sizes: list[int]) -> int:
     return sum(r * c for r, c in layer_shapes(sizes))
 
 
-def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
-    """Network output for inputs x (..., sizes[0]) (Eq. 2.22-2.24)."""
+def layers(theta: np.ndarray, sizes: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """[(W^T, b)] of each layer of theta (views, no copies), for several forward passes with one theta."""
+    out = []
     offset = 0
-    shapes = layer_shapes(sizes)
-    for k, (rows, cols) in enumerate(shapes):
+    for rows, cols in layer_shapes(sizes):
         Q = theta[offset:offset + rows * cols].reshape(rows, cols)
         offset += rows * cols
-        x = x @ Q[:, :-1].T + Q[:, -1]
-        if k < len(shapes) - 1:
+        out.append((Q[:, :-1].T, Q[:, -1]))
+    return out
+
+
+def forward_layers(weights: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
+    """Network output for inputs x (..., sizes[0]) through `layers(theta, sizes)` (Eq. 2.22-2.24)."""
+    last = len(weights) - 1
+    for k, (W_T, b) in enumerate(weights):
+        x = x @ W_T + b
+        if k < last:
             x = np.maximum(x, 0.0)
     return x
+
+
+def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
+    """Network output for inputs x (..., sizes[0]) (Eq. 2.22-2.24)."""
+    return forward_layers(layers(theta, sizes), x)
+
+
+#: Noise seeds whose draws a network keeps (a generation's episodes use a handful).
+NOISE_CACHE_SEEDS = 16
 
 
 @dataclass
@@ -179,6 +203,7 @@ class PolicyNetwork(LeafSystem):
             raise ValueError(f"initial weights: expected {self.num_parameters} values, got {initial.shape}")
         self.weights_index = self.DeclareNumericParameter(BasicVector(initial))
         self.noise_seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
+        self._noise_draws: dict[int, dict[tuple[int, tuple[int, ...]], np.ndarray]] = {}
 
     def weights(self, context: Context) -> np.ndarray:
         return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
@@ -202,10 +227,30 @@ class PolicyNetwork(LeafSystem):
             return obs
         seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
         step = int(round(context.get_time() / self.period))
-        shape = (*obs.shape[:-1], self._num_noisy)
-        obs[..., self._noisy] += np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise,
-                                                                                                 shape)
+        obs[..., self._noisy] += self._noise_draw(seed, step, (*obs.shape[:-1], self._num_noisy))
         return obs
+
+    def _noise_now(self, context: Context, rows: tuple[int, ...]) -> np.ndarray:
+        """This step's noise for observations of leading shape `rows`: (*rows, noisy entries); empty (of the same
+        number of dimensions) without noise."""
+        if self.noise <= 0:
+            return np.zeros((0,) * (len(rows) + 1))
+        seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
+        return self._noise_draw(seed, int(round(context.get_time() / self.period)), (*rows, self._num_noisy))
+
+    def _noise_draw(self, seed: int, step: int, shape: tuple[int, ...]) -> np.ndarray:
+        """The noise of (seed, step): N(0, noise^2) from a generator seeded [seed, step, num_parameters]."""
+        draws = self._noise_draws.get(seed)
+        if draws is None:
+            if len(self._noise_draws) >= NOISE_CACHE_SEEDS:
+                del self._noise_draws[next(iter(self._noise_draws))]  # the oldest seed
+            draws = self._noise_draws[seed] = {}
+        draw = draws.get((step, shape))
+        if draw is None:
+            draw = np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise, shape)
+            draw.flags.writeable = False
+            draws[(step, shape)] = draw
+        return draw
 
 
 class GaitPhaseNetwork(PolicyNetwork):
@@ -244,9 +289,19 @@ class GaitPhaseNetwork(PolicyNetwork):
         self.generator_state_port = declare_input(self, "generator_state")
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self.joint_state_port = declare_input(self, "joint_state")
+        self._noisy_indices = noisy_indices(GP_OBSERVATION)
         declare_output(self, "gait_phase", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
+        """(6, 25) observations, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
+        numbers)."""
+        return gp_observation(eval_vector(self.generator_state_port, context),
+                              eval_vector(self.foot_contact_force_port, context),
+                              eval_vector(self.joint_state_port, context), self.radius, self.contact_force,
+                              LEG_RELATIVE_ORDER, self._noise_now(context, (6,)), self._noisy_indices, self.noise > 0)
+
+    def reference_observation(self, context: Context) -> np.ndarray:
+        """The observation in numpy, the reference the kernel is tested against."""
         L, O = GENERATOR_STATE, GP_OBSERVATION
         x = eval_vector(self.generator_state_port, context)
         contact = (eval_vector(self.foot_contact_force_port, context) > self.contact_force).astype(float)
@@ -262,14 +317,15 @@ class GaitPhaseNetwork(PolicyNetwork):
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
+        weights = layers(theta, self.sizes)
         if not self.sequential:
-            return (forward(theta, self.sizes, obs)[:, 0] > 0).astype(float)
-        phases = GP_OBSERVATION.phases
+            return (forward_layers(weights, obs)[:, 0] > 0).astype(float)
+        phases = _GP_PHASES
         phase = obs[:, phases.start].copy()  # own phases (leg-relative entry 0), in leg order
         for leg in POLYGON_ORDER:
             o = obs[leg].copy()
             o[phases] = phase[LEG_RELATIVE_ORDER[leg]]
-            phase[leg] = float(forward(theta, self.sizes, o)[0] > 0)
+            phase[leg] = float(forward_layers(weights, o)[0] > 0)
         return phase
 
     def _calc(self, context: Context, output: BasicVector) -> None:
@@ -328,9 +384,26 @@ class TorsoHeightNetwork(PolicyNetwork):
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self.torso_state_port = declare_input(self, "torso_state")
         self.heightmap_port = declare_heightmap_input(self)
+        self._noisy_indices = noisy_indices(TH_OBSERVATION)
+        self._heightmap: Heightmap | None = None
+        self._grid: tuple = ()
         declare_output(self, "torso_height_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
+        """(25,) observation, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
+        numbers)."""
+        heightmap = eval_heightmap(self.heightmap_port, context)
+        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
+            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
+        ox, oy, tile, shape, heights = self._grid
+        return th_observation(eval_vector(self.generator_state_port, context),
+                              eval_vector(self.foot_contact_force_port, context),
+                              eval_vector(self.torso_state_port, context), ox, oy, tile, shape, heights,
+                              self.height_scale, self.contact_force, self._noise_now(context, ()),
+                              self._noisy_indices, self.noise > 0)
+
+    def reference_observation(self, context: Context) -> np.ndarray:
+        """The observation in numpy, the reference the kernel is tested against."""
         L, O, T = GENERATOR_STATE, TH_OBSERVATION, TORSO_STATE
         x = eval_vector(self.generator_state_port, context)
         torso = eval_vector(self.torso_state_port, context)
@@ -379,9 +452,26 @@ class LegLiftNetwork(PolicyNetwork):
         self.foot_contact_force_port = declare_input(self, "foot_contact_force")
         self.joint_state_port = declare_input(self, "joint_state")
         self.heightmap_port = declare_heightmap_input(self)
+        self._noisy_indices = noisy_indices(LH_OBSERVATION)
+        self._heightmap: Heightmap | None = None
+        self._grid: tuple = ()
         declare_output(self, "leg_lift_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
+        """(6, 8) observations, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
+        numbers)."""
+        heightmap = eval_heightmap(self.heightmap_port, context)
+        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
+            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
+        ox, oy, tile, shape, heights = self._grid
+        return lh_observation(eval_vector(self.generator_state_port, context),
+                              eval_vector(self.foot_contact_force_port, context),
+                              eval_vector(self.joint_state_port, context), ox, oy, tile, shape, heights,
+                              self.foot_radius, self.lift_scale, self.contact_force, self._noise_now(context, (6,)),
+                              self._noisy_indices, self.noise > 0)
+
+    def reference_observation(self, context: Context) -> np.ndarray:
+        """The observation in numpy, the reference the kernel is tested against."""
         L, O = GENERATOR_STATE, LH_OBSERVATION
         x = eval_vector(self.generator_state_port, context)
         feet = x[L.feet].reshape(6, 3)

@@ -1,8 +1,15 @@
-"""The hand-designed tripod controller of the structured algorithm (Section 2.3.2, Algorithm 4)."""
+"""The hand-designed tripod controller of the structured algorithm (Section 2.3.2, Algorithm 4).
+
+`TripodController.decide` is the rule in numpy, the reference; the system runs the same rule as one numba
+kernel (`placing`, `_decide`): the decisions are comparisons and logic, so the two give the same phases
+(tests/test_system_kernels.py checks them on every tick of real episodes), without numpy's per-call overhead on
+six-element arrays at every tick.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
@@ -10,6 +17,12 @@ from hexdrake.control.movement import SWING_PLACE
 from hexdrake.robot.hexapod import TRIPOD_GROUPS
 
 _NO_FORCE = np.zeros(6)
+_PHASE = GENERATOR_STATE.slice("phase").start
+_SUBPHASE = GENERATOR_STATE.slice("swing_subphase").start
+_STUCK = GENERATOR_STATE.slice("stuck").start
+_DISTANCE = GENERATOR_STATE.slice("distance").start
+_GROUP_OF_LEG = np.zeros(6, dtype=np.int64)
+_GROUP_OF_LEG[list(TRIPOD_GROUPS[1])] = 1
 
 
 class TripodController(LeafSystem):
@@ -61,9 +74,47 @@ class TripodController(LeafSystem):
 
     def _calc_phase(self, context, output: BasicVector) -> None:
         state = eval_vector(self.generator_state_port, context)
-        L = GENERATOR_STATE
         # The foot forces matter only to a foot being placed; reading them makes the plant compute its
         # ContactResults, so they are read only when some foot is in that sub-phase (the same decisions).
-        placing = np.any((state[L.phase] > 0.5) & (state[L.swing_subphase] == SWING_PLACE))
-        force = eval_vector(self.foot_contact_force_port, context) if placing else _NO_FORCE
-        output.SetFromVector(self.decide(state, force))
+        force = eval_vector(self.foot_contact_force_port, context) if placing(state) else _NO_FORCE
+        output.SetFromVector(self.compiled_decide(state, force))
+
+    def compiled_decide(self, generator_state: np.ndarray, foot_force: np.ndarray) -> np.ndarray:
+        """`decide` through the kernel: the same phases."""
+        return _decide(generator_state, foot_force, self.stance_threshold, self.touchdown_force, _GROUP_OF_LEG)
+
+
+@njit(cache=True)
+def placing(state):
+    """Whether some swinging foot is being placed (the only time Algorithm 4's touchdown rule reads forces)."""
+    for leg in range(6):
+        if state[_PHASE + leg] > 0.5 and state[_SUBPHASE + leg] == SWING_PLACE:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _decide(state, foot_force, stance_threshold, touchdown_force, group_of_leg):
+    """`TripodController.decide` over scalars (group_of_leg: 0 for TRIPOD_GROUPS[0], 1 for [1])."""
+    swinging_in = np.zeros(2, dtype=np.bool_)
+    stuck_in = np.zeros(2, dtype=np.bool_)
+    for leg in range(6):
+        g = group_of_leg[leg]
+        swinging_in[g] |= state[_PHASE + leg] > 0.5
+        stuck_in[g] |= state[_STUCK + leg] > 0.5
+    lift = np.zeros(2, dtype=np.bool_)
+    if not swinging_in[0] and stuck_in[1]:
+        lift[1] = True
+    # Rule 2 sees rule 1's result: group 2 now swinging keeps group 1 down.
+    if not (swinging_in[1] or lift[1]) and stuck_in[0]:
+        lift[0] = True
+    phase = np.zeros(6)
+    for leg in range(6):
+        swinging = state[_PHASE + leg] > 0.5
+        on = swinging or lift[group_of_leg[leg]]
+        arrived = state[_DISTANCE + leg] < stance_threshold
+        landed = state[_SUBPHASE + leg] == SWING_PLACE and foot_force[leg] > touchdown_force
+        if arrived or (swinging and landed):
+            on = False
+        phase[leg] = 1.0 if on else 0.0
+    return phase

@@ -23,6 +23,11 @@ The per-distance scores are undefined (NaN) without forward progress
 acceleration into the linear acceleration of a point that far from the torso
 centre; the default 0.15 m is half the torso's length.
 
+`Evaluator.accumulate` is one sample in numpy, the reference; the system runs `_accumulate`, the same
+arithmetic in the same order as one numba kernel (the power sum adds |tau| in numpy's pairwise order), with the
+acceleration's squared norm left to numpy's dot, whose rounding is its BLAS's: the sums are bit-identical
+(tests/test_system_kernels.py), without numpy's per-call overhead on 3- and 18-element arrays at every tick.
+
 Ports
   inputs  torso_state (13), joint_torque (18) N*m.
   output  episode_sums (4) `EPISODE_SUMS`: [d (m), acc_sum (m^2/s^4), power_sum (N*m*s), S (samples)].
@@ -34,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from hexdrake.contract.layout import Field, Layout
@@ -128,12 +134,73 @@ class Evaluator(LeafSystem):
         x[_X_LAST] = x_now
         return x
 
+    def compiled_accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
+        """`accumulate` through the kernel: the same numbers, bit for bit."""
+        new, a, started = _accumulate(x, torso_state, torque, self.period, self.angular_weight)
+        if started:
+            new[_ACC] += float(a @ a)
+        return new
+
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
         torso, torque = eval_vector(self.torso_state_port, context), eval_vector(self.joint_torque_port, context)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self.accumulate(x, torso, torque))
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self.compiled_accumulate(x, torso, torque))
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()
         d = x[_X_LAST] - x[_X0] if x[_STARTED] > 0.5 else 0.0
         output.SetFromVector([d, x[_ACC], x[_POWER], x[_COUNT]])
+
+
+_V_WB, _W_WB, _X_WB = TORSO_STATE.v_WB.start, TORSO_STATE.w_WB.start, TORSO_STATE.p_WB.start
+_V0, _W0, _TAU0 = _V_PREV.start, _W_PREV.start, _TAU_PREV.start
+
+
+@njit(cache=True)
+def _pairwise_abs_sum(values):
+    """sum |values| in numpy's pairwise order for fewer than 128 elements (8 running sums, then the rest)."""
+    n = values.shape[0]
+    if n < 8:
+        total = 0.0
+        for i in range(n):
+            total += abs(values[i])
+        return total
+    r = np.empty(8)
+    for j in range(8):
+        r[j] = abs(values[j])
+    i = 8
+    while i < n - n % 8:
+        for j in range(8):
+            r[j] += abs(values[i + j])
+        i += 8
+    total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+    while i < n:
+        total += abs(values[i])
+        i += 1
+    return total
+
+
+@njit(cache=True)
+def _accumulate(x, torso_state, torque, dt, angular_weight):
+    """`Evaluator.accumulate` but for Eq. 2.28's squared norm: returns (new accumulator, a, started), with a the
+    acceleration (3,) whose a . a the caller adds to acc_sum when `started` (not on the first sample)."""
+    new = x.copy()
+    x_now = torso_state[_X_WB]
+    a = np.zeros(3)
+    started = x[_STARTED] >= 0.5
+    if not started:
+        new[_X0] = x_now
+        new[_STARTED] = 1.0
+    else:
+        for k in range(3):
+            a[k] = (torso_state[_V_WB + k] - x[_V0 + k]) / dt + angular_weight * (torso_state[_W_WB + k]
+                                                                                  - x[_W0 + k]) / dt
+        new[_POWER] += _pairwise_abs_sum(x[_TAU0:_TAU0 + 18]) * dt
+    for k in range(3):
+        new[_V0 + k] = torso_state[_V_WB + k]
+        new[_W0 + k] = torso_state[_W_WB + k]
+    for k in range(18):
+        new[_TAU0 + k] = torque[k]
+    new[_COUNT] += 1
+    new[_X_LAST] = x_now
+    return new, a, started
