@@ -10,7 +10,11 @@ compares |J^-T tau| with the foot's force from ContactResults (the vector sum ov
 J at the sphere's centre and at its lowest point, in three classes of sample: the foot alone on one patch, the
 foot on two or more patches (two rock faces), and a leg link (coxa, femur, tibia) touching too, where the
 link's force enters tau and J^-T tau is no foot force at all. It prints the relative error's median, 90th
-percentile and maximum per class. The per-foot sum of patch magnitudes that `ContactForcesPerFoot` reports
+percentile and maximum per class. A third row per terrain reads the force where no other contact can enter it:
+each foot is its own body welded to its tibia, so the weld's reaction force (the plant's
+`get_reaction_forces_output_port`, the force on the foot from the tibia) and the foot's own mass times its
+acceleration less gravity give the contact force exactly, f = m (a - g) - f_reaction. The per-foot sum of patch
+magnitudes that `ContactForcesPerFoot` reports
 differs from the vector sum where a foot touches two faces; `--magnitudes` compares with that instead.
 """
 
@@ -27,6 +31,7 @@ from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 
 LOADED = 5.0  # N: a foot in stance
 CLASSES = ("foot, one patch", "foot, several patches", "a leg link touches")
+METHODS = ("centre", "lowest point", "weld reaction")
 
 
 def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str, dict[str, list[float]]]:
@@ -50,8 +55,10 @@ def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str
                 enumerate(plant.GetVelocitiesFromArray(model, np.arange(plant.num_velocities(), dtype=float)))}
     columns = [[in_model[c] for c in leg] for leg in plant_columns]
     contact_torque_port = plant.get_generalized_contact_forces_output_port(model)
+    welds = [plant.GetJointByName(f"{leg}_foot_joint", model) for leg in LEG_NAMES]
+    gravity_W = plant.gravity_field().gravity_vector()
     radius = walk.robot.foot_radius
-    errors: dict[str, dict[str, list[float]]] = {p: {c: [] for c in CLASSES} for p in ("centre", "lowest point")}
+    errors: dict[str, dict[str, list[float]]] = {p: {c: [] for c in CLASSES} for p in METHODS}
     for k in range(1, int(round(seconds / 0.02))):
         simulator.AdvanceTo(k * 0.02)
         results = plant.get_contact_results_output_port().Eval(plant_context)
@@ -70,6 +77,8 @@ def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str
                 patches[leg] += 1
         reference = magnitude if magnitudes else np.linalg.norm(f_W, axis=1)
         tau = contact_torque_port.Eval(plant_context)
+        reactions = plant.get_reaction_forces_output_port().Eval(plant_context)
+        accelerations = plant.get_body_spatial_accelerations_output_port().Eval(plant_context)
         for leg, foot in enumerate(feet):
             if reference[leg] < LOADED:
                 continue
@@ -81,6 +90,12 @@ def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str
                 J_leg = J[:, plant_columns[leg]]
                 f = np.linalg.solve(J_leg.T, tau[columns[leg]])
                 errors[point][kind].append(abs(float(np.linalg.norm(f)) - reference[leg]) / reference[leg])
+            weld = welds[leg]
+            R_WJ = weld.frame_on_child().CalcPoseInWorld(plant_context).rotation()
+            f_reaction_W = R_WJ @ reactions[int(weld.index())].translational()
+            a_W = accelerations[int(foot.index())].translational()
+            f = foot.default_mass() * (a_W - gravity_W) - f_reaction_W
+            errors["weld reaction"][kind].append(abs(float(np.linalg.norm(f)) - reference[leg]) / reference[leg])
     return errors
 
 
@@ -92,7 +107,7 @@ def main() -> None:
     parser.add_argument("--magnitudes", action="store_true",
                         help="compare with the sum of patch magnitudes (ContactForcesPerFoot) instead")
     args = parser.parse_args()
-    print("| terrain | J at | " + " | ".join(f"{c}: n, median, p90, max" for c in CLASSES) + " |")
+    print("| terrain | force from | " + " | ".join(f"{c}: n, median, p90, max" for c in CLASSES) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in CLASSES) + " |")
     for terrain in args.terrains:
         pooled: dict[str, dict[str, list[float]]] = {}
@@ -105,7 +120,7 @@ def main() -> None:
             for kind in CLASSES:
                 e = np.asarray(by_class[kind])
                 cells.append(f"{e.size}, {100 * np.median(e):.2f} %, {100 * np.percentile(e, 90):.2f} %, "
-                             f"{100 * e.max():.1f} %" if e.size else "none")
+                             f"{100 * e.max():.2f} %" if e.size else "none")
             print(f"| {terrain} | {point} | " + " | ".join(cells) + " |")
 
 

@@ -15,7 +15,7 @@ whichever system provides the output `torso_state`.
 | joint_position_target | 18 | rad | joint | leg-major [coxa, femur, tibia] x 6 |
 | torso_state | 13 | SI | W | `TORSO_STATE` |
 | joint_state | 36 | rad, rad/s | joint | `JOINT_STATE` |
-| foot_contact_force | 6 | N | W | magnitude of each foot's contact force |
+| foot_contact_force | 6 | N | W | per foot, the sum of its contacts' force magnitudes |
 | joint_torque | 18 | N*m | joint | actuation torques (after limits) |
 | generator_state | 93 | SI | W | the movement generator's state, `GENERATOR_STATE` |
 | episode_sums | 4 | SI | - | the evaluator's sums, `EPISODE_SUMS` |
@@ -105,7 +105,7 @@ SIGNALS: dict[str, Signal] = {s.name: s for s in (
     Signal("joint_position_target", 18, "rad", "joint", "leg-major joint targets"),
     Signal("torso_state", TORSO_STATE.size, "SI", "W", "TORSO_STATE"),
     Signal("joint_state", JOINT_STATE.size, "rad, rad/s", "joint", "JOINT_STATE"),
-    Signal("foot_contact_force", 6, "N", "W", "per-foot contact force magnitude"),
+    Signal("foot_contact_force", 6, "N", "W", "per foot, the sum of its contacts' force magnitudes"),
     Signal("joint_torque", 18, "N*m", "joint", "actuation torques"),
     Signal("generator_state", GENERATOR_STATE.size, "SI", "W", "GENERATOR_STATE"),
     Signal("episode_sums", EPISODE_SUMS.size, "SI", "-", "EPISODE_SUMS"),

@@ -20,7 +20,7 @@ interface every physics backend provides (hexdrake.contract.signals `PHYSICS_INP
   output torso_state (13)            [p_WB (3) m, quat_WB (4) w x y z,
                                       v_WB (3) m/s, w_WB (3) rad/s], all in W
   output joint_state (36)            [q (18) rad, v (18) rad/s], leg-major
-  output foot_contact_force (6)      N, magnitude of each foot's contact force
+  output foot_contact_force (6)      N, per foot the sum of its contact patches' force magnitudes
   output joint_torque (18)           N*m, actuation torques (PD, after limits)
   output query_object                SceneGraph query (for visualizers)
 """
@@ -98,7 +98,11 @@ def standing_state(plant: MultibodyPlant, model, params: HexapodParams, ground: 
 
 
 class ContactForcesPerFoot(LeafSystem):
-    """Magnitude of each foot's total contact force, from the plant's ContactResults.
+    """Each foot's contact force from the plant's ContactResults: the sum of its contact patches' force magnitudes.
+
+    With one patch that is the magnitude of the foot's total contact force; a foot touching two patches at once
+    (a tread and a riser's edge, two terrain tiles) gets more than that magnitude when their forces point apart.
+    The foot-force study in docs/physics.md measures both against the joints' view of the force.
 
     Input  contact_results (abstract ContactResults).
     Output foot_contact_force (6) N, in LEG_NAMES order.
