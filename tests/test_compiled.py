@@ -10,28 +10,20 @@ import dataclasses
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
 from hexdrake.control.compiled import CompiledStep
 from hexdrake.control.movement import generator_step
-from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.perception import eval_heightmap
 from hexdrake.world.terrain import PRESET_NAMES
+from tests.ticks import between_ticks
 
 
 def _ticks(walk: WalkConfig, seconds: float):
     """(generator, its context) at every generator tick of an episode with the numpy reference."""
-    walking = build_walking_diagram(walk)
-    simulator = Simulator(walking.diagram)
-    context = simulator.get_mutable_context()
-    walking.set_initial_conditions(context)
-    simulator.Initialize()
-    generator = walking.generator
-    period = walk.generator.period
-    for k in range(1, int(seconds / period)):
-        simulator.AdvanceTo(k * period + 0.5 * period)  # between two updates: the inputs the next one reads
-        yield generator, generator.GetMyContextFromRoot(context)
+    for walking, context in between_ticks(walk, seconds):
+        yield walking.generator, walking.generator.GetMyContextFromRoot(context)
 
 
 _SLOW = pytest.mark.slow

@@ -7,7 +7,6 @@ difference is a bug, and the shipped results stay reproducible with either path.
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
 
 from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
 from hexdrake.control import networks
@@ -16,21 +15,9 @@ from hexdrake.control.networks import GaitPhaseNetwork, LegLiftNetwork, NetworkC
 from hexdrake.control.tripod import placing
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.scoring.evaluator import ACCUMULATOR, Evaluator
-from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
-
-
-def _ticks(walk: WalkConfig, seconds: float):
-    """(walking diagram, root context) between every two generator ticks of an episode."""
-    walking = build_walking_diagram(walk)
-    simulator = Simulator(walking.diagram)
-    context = simulator.get_mutable_context()
-    walking.set_initial_conditions(context)
-    simulator.Initialize()
-    period = walk.generator.period
-    for k in range(1, int(seconds / period)):
-        simulator.AdvanceTo(k * period + 0.5 * period)
-        yield walking, context
+from tests.ticks import between_ticks
 
 
 def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
@@ -41,7 +28,7 @@ def _same_bits(a: np.ndarray, b: np.ndarray) -> bool:
 @pytest.mark.parametrize("terrain", PRESET_NAMES)
 def test_tripod_and_evaluator_kernels_match_the_references_at_every_tick(terrain):
     placed = touched_down = 0
-    for walking, root in _ticks(WalkConfig(terrain=terrain, policy="sa", seconds=3.0, seed=11), 3.0):
+    for walking, root in between_ticks(WalkConfig(terrain=terrain, policy="sa", seconds=3.0, seed=11), 3.0):
         controller, evaluator = walking.controller, walking.evaluator
         c = controller.GetMyContextFromRoot(root)
         state = eval_vector(controller.generator_state_port, c).copy()
@@ -79,7 +66,7 @@ def test_observation_kernels_match_the_references_at_every_tick(terrain, noise):
     kinds = set()
     walk = WalkConfig(terrain=terrain, policy="lsa", seconds=2.0, seed=12,
                       network=NetworkConfig(observation_noise=noise))
-    for walking, root in _ticks(walk, 2.0):
+    for walking, root in between_ticks(walk, 2.0):
         for network in walking.networks.values():
             c = network.GetMyContextFromRoot(root)
             fast, reference = network.observation(c), network.reference_observation(c)

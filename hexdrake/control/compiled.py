@@ -24,7 +24,7 @@ from hexdrake.contract.signals import GENERATOR_STATE
 from hexdrake.control.movement import LIFT_TERRAIN, SWING_LIFT, SWING_PLACE, SWING_TRANSLATE, GeneratorConfig
 from hexdrake.robot.hexapod import POLYGON_ORDER, HexapodParams
 from hexdrake.robot.kinematics import _REACH_MARGIN, _constants
-from hexdrake.world.heightmap import Heightmap
+from hexdrake.world.heightmap import GridArrays, Heightmap
 
 _L = GENERATOR_STATE
 PLAN, FEET, TARGETS = _L.slice("torso_plan").start, _L.slice("feet").start, _L.slice("targets").start
@@ -53,14 +53,11 @@ class CompiledStep:
                                    float(LIFT_TERRAIN.index(config.lift_terrain))])
         self._centers_B = np.ascontiguousarray(centers_B, dtype=float)
         self._turn_dirs_B = np.ascontiguousarray(turn_dirs_B, dtype=float)
-        self._heightmap: Heightmap | None = None
-        self._grid: tuple = ()
+        self._grid = GridArrays()
 
     def step(self, x: np.ndarray, command: np.ndarray, gait_phase: np.ndarray, torso_height_offset: float,
              leg_lift_offset: np.ndarray, heightmap: Heightmap, torso_state: np.ndarray) -> np.ndarray:
-        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
-            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
-        grid = self._grid
+        grid = self._grid.of(heightmap)
         return _step(np.asarray(x, dtype=float), np.asarray(command, dtype=float),
                      np.asarray(gait_phase, dtype=float), float(torso_height_offset),
                      np.asarray(leg_lift_offset, dtype=float), grid[0], grid[1], grid[2], grid[3], grid[4],

@@ -44,7 +44,7 @@ from hexdrake.control.observation_kernels import gp_observation, lh_observation,
 from hexdrake.control.policies import policy_spec
 from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
 from hexdrake.robot.kinematics import analytic_inverse_kinematics
-from hexdrake.world.heightmap import Heightmap
+from hexdrake.world.heightmap import GridArrays
 from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
 #: GP's observation of one leg (Table 2.5); six-leg blocks in the leg's own LEG_RELATIVE_ORDER.
@@ -385,17 +385,13 @@ class TorsoHeightNetwork(PolicyNetwork):
         self.torso_state_port = declare_input(self, "torso_state")
         self.heightmap_port = declare_heightmap_input(self)
         self._noisy_indices = noisy_indices(TH_OBSERVATION)
-        self._heightmap: Heightmap | None = None
-        self._grid: tuple = ()
+        self._grid = GridArrays()
         declare_output(self, "torso_height_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
         """(25,) observation, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
         numbers)."""
-        heightmap = eval_heightmap(self.heightmap_port, context)
-        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
-            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
-        ox, oy, tile, shape, heights = self._grid
+        ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
         return th_observation(eval_vector(self.generator_state_port, context),
                               eval_vector(self.foot_contact_force_port, context),
                               eval_vector(self.torso_state_port, context), ox, oy, tile, shape, heights,
@@ -453,17 +449,13 @@ class LegLiftNetwork(PolicyNetwork):
         self.joint_state_port = declare_input(self, "joint_state")
         self.heightmap_port = declare_heightmap_input(self)
         self._noisy_indices = noisy_indices(LH_OBSERVATION)
-        self._heightmap: Heightmap | None = None
-        self._grid: tuple = ()
+        self._grid = GridArrays()
         declare_output(self, "leg_lift_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
         """(6, 8) observations, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
         numbers)."""
-        heightmap = eval_heightmap(self.heightmap_port, context)
-        if heightmap is not self._heightmap:  # the heightmap port's value is cached: unpack it once
-            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
-        ox, oy, tile, shape, heights = self._grid
+        ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
         return lh_observation(eval_vector(self.generator_state_port, context),
                               eval_vector(self.foot_contact_force_port, context),
                               eval_vector(self.joint_state_port, context), ox, oy, tile, shape, heights,

@@ -141,6 +141,20 @@ class Heightmap:
         return float(self._flat[i * self._ny + j])
 
 
+class GridArrays:
+    """A heightmap's `grid_arrays()`, unpacked once per heightmap object: a port's cached value stays the same
+    object, so the compiled samplers read it without converting it again every tick."""
+
+    def __init__(self) -> None:
+        self._heightmap: Heightmap | None = None
+        self._grid: tuple[float, float, float, np.ndarray, np.ndarray] | None = None
+
+    def of(self, heightmap: Heightmap) -> tuple[float, float, float, np.ndarray, np.ndarray]:
+        if heightmap is not self._heightmap or self._grid is None:
+            self._heightmap, self._grid = heightmap, heightmap.grid_arrays()
+        return self._grid
+
+
 def _fill_holes(grid: np.ndarray, filled: np.ndarray) -> np.ndarray:
     """Iteratively sets empty tiles to the mean of their filled 8-neighbours."""
     grid = np.where(filled, grid, 0.0)
