@@ -199,8 +199,9 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
 
 # ----------------------------------------------------------------------------------- sensitivity
 def sensitivity_markdown(judged: list[Judged], sensitivity: list[Judged], feedback: str) -> str:
-    """The claims about the learned structured policies against SA, judged again with every run trained and
-    evaluated (SA too) under `feedback`; its Holm family is those re-checked claims."""
+    """The claims about the learned structured policies against SA under registration (`judged`) and judged again
+    with every run trained and evaluated (SA too) under `feedback` (`sensitivity`); each list a Holm family of
+    those re-checked claims."""
     if not sensitivity:
         return ""
     default = {j.check: j for j in judged}

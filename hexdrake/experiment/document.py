@@ -194,8 +194,11 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         parts += [f"## Sensitivity: the learned gaits under `generator.feedback: {feedback}`", "",
                   "SA+GP's and LSA's claims against SA judged again with every run trained and evaluated under "
                   f"`{feedback}` (stance feet from the measured joints; SA under it too), "
-                  f"{len(sens_config.search_seeds)} training run(s) per cell, Holm over these re-checked claims:", "",
-                  sensitivity_markdown(judged, judge_all(rechecked, summarize(sensitivity_rows)), feedback)]
+                  f"{len(sens_config.search_seeds)} training run(s) per cell. Both columns apply Holm over these "
+                  f"{len(rechecked)} re-checked claims, so they compare like with like (the main table's family is "
+                  "larger, and its verdicts of the same ratios can be weaker):", "",
+                  sensitivity_markdown(judge_all(rechecked, summary), judge_all(rechecked, summarize(sensitivity_rows)),
+                                       feedback)]
     if ppo_rows:
         ppo_terrains = list(dict.fromkeys(r["terrain"] for r in ppo_rows if r["group"] == "grid"))
         # The curves come from the shipped runs' logs (CMA-ES's and PPO's), like the training claims.
@@ -228,6 +231,10 @@ def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list
     if best_rows:
         lines.append(evaluate_command(best_rows, "runs/evaluation/training_best"))
         findings.append("--training-best runs/evaluation/training_best")
+    if sensitivity_rows:
+        feedback = sensitivity_feedback(sensitivity_rows)
+        lines.append(evaluate_command(sensitivity_rows, f"runs/evaluation/{feedback}"))
+        findings.append(f"--sensitivity runs/evaluation/{feedback}")
     if ppo_rows:
         lines.append(evaluate_command(ppo_rows, "runs/evaluation/ppo"))
         findings.append("--ppo runs/evaluation/ppo")
