@@ -1,6 +1,6 @@
 """The per-tick Python systems on their numpy references, for timing them side by side with the kernels.
 
-hexdrake runs the tripod decision, the evaluator's sample, the GP / LH observations and the movement generator's
+hexdrake runs the tripod decision, the evaluator's sample, the GP / TH / LH observations and the movement generator's
 step as compiled kernels, and keeps each network's noise draws; the numpy references compute the same numbers
 (tests/test_system_kernels.py, tests/test_compiled.py). `numpy_reference_systems()` puts this process's systems
 back on the references -- numpy decisions, samples and observations, a freshly seeded noise generator every step
@@ -17,7 +17,7 @@ import numpy as np
 
 from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
 from hexdrake.control.movement import SWING_PLACE
-from hexdrake.control.networks import GaitPhaseNetwork, LegLiftNetwork, PolicyNetwork
+from hexdrake.control.networks import GaitPhaseNetwork, LegLiftNetwork, PolicyNetwork, TorsoHeightNetwork
 from hexdrake.control.tripod import TripodController
 from hexdrake.scoring.evaluator import Evaluator
 
@@ -40,6 +40,7 @@ def numpy_reference_systems(active: bool = True) -> Iterator[None]:
     patches = [(TripodController, "_calc_phase", _tripod_calc_phase),
                (Evaluator, "compiled_accumulate", Evaluator.accumulate),
                (GaitPhaseNetwork, "observation", GaitPhaseNetwork.reference_observation),
+               (TorsoHeightNetwork, "observation", TorsoHeightNetwork.reference_observation),
                (LegLiftNetwork, "observation", LegLiftNetwork.reference_observation),
                (PolicyNetwork, "_noise_draw", _fresh_noise)] if active else []
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in patches]

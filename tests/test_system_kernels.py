@@ -1,4 +1,4 @@
-"""The per-tick kernels of the tripod controller, the evaluator and the GP / LH observations give the numpy
+"""The per-tick kernels of the tripod controller, the evaluator and the GP / TH / LH observations give the numpy
 references' numbers bit for bit, at every tick of real episodes; the networks' cached noise is the noise.
 
 Bit for bit, not to a tolerance: these kernels only copy, compare and add in the references' order, so any

@@ -129,6 +129,8 @@ def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
 
 #: Noise seeds whose draws a network keeps (a generation's episodes use a handful).
 NOISE_CACHE_SEEDS = 16
+#: Without noise the kernels get an empty draw of their observation's number of dimensions (one or two).
+_NO_NOISE = {0: np.zeros(0), 1: np.zeros((0, 0))}
 
 
 @dataclass
@@ -223,18 +225,15 @@ class PolicyNetwork(LeafSystem):
 
     def _add_noise(self, context: Context, obs: np.ndarray) -> np.ndarray:
         """Adds the observation noise to the layout's noisy entries (last axis), in place."""
-        if self.noise <= 0:
-            return obs
-        seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
-        step = int(round(context.get_time() / self.period))
-        obs[..., self._noisy] += self._noise_draw(seed, step, (*obs.shape[:-1], self._num_noisy))
+        if self.noise > 0:
+            obs[..., self._noisy] += self._noise_now(context, obs.shape[:-1])
         return obs
 
     def _noise_now(self, context: Context, rows: tuple[int, ...]) -> np.ndarray:
         """This step's noise for observations of leading shape `rows`: (*rows, noisy entries); empty (of the same
         number of dimensions) without noise."""
         if self.noise <= 0:
-            return np.zeros((0,) * (len(rows) + 1))
+            return _NO_NOISE[len(rows)]
         seed = int(context.get_numeric_parameter(self.noise_seed_index).value()[0])
         return self._noise_draw(seed, int(round(context.get_time() / self.period)), (*rows, self._num_noisy))
 
