@@ -8,6 +8,8 @@ Measured side by side in one run, per preset (seed 0, forward):
              concave terrain mesh) and of Drake at the defaults (DrakePhysicsConfig(),
              HexapodParams()), and their ratio, for each policy (untrained weights: the
              simulation's cost does not depend on them);
+  stairs/5ms the stairs rows again with the lagged contact approximation at 5 ms, beside the
+             defaults' "similar" at 10 ms (bench/study_contact_step.py);
   kernels    the speed and budget rows are measured for each kernel setting, side by side in the
              same run: "numpy" runs the generator's numpy stages (`generator.kernel: numpy`) and the
              tripod, evaluator and observations on their numpy references with fresh noise draws
@@ -17,9 +19,13 @@ Measured side by side in one run, per preset (seed 0, forward):
              multibody floor (the plant replaying the closed loop's joint targets with
              robot-terrain contact filtered out), contact (the same replay with contact,
              minus the floor), and the Python systems and their events (closed loop minus
-             the replay); "floor RTF" is the closed loop with contact disabled -- what
-             Drake could approach if contact were free. A short closed loop runs first, so
-             one-time costs (numba loading its cached kernels) stay out of the figures;
+             the replay); "callbacks" is the time inside the Python systems' callbacks,
+             timed directly (bench/callback_timer.py: it includes the C++ work their reads
+             trigger, not the simulator's dispatch into Python); "floor RTF" is the closed
+             loop with contact disabled -- what Drake could approach if contact were free. Each figure is the least of 3
+             interleaved runs (the Python column is a difference of two). A short closed loop
+             runs first, so one-time costs (numba loading its cached kernels) stay out of the
+             figures;
   converged  per seed (SA, forward): distance and final yaw at the defaults against a
              reference at a 4x smaller time step and 2x finer resolution hints; and the
              reference's own sensitivity -- the reference rerun at a 4 % smaller step. Where
@@ -36,6 +42,7 @@ import time
 
 import numpy as np
 from bench_walking import run_recording_targets  # bench/ is the script's directory
+from callback_timer import timed_callbacks
 from pydrake.geometry import CollisionFilterDeclaration
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -75,19 +82,24 @@ def _disable_contact(physics: DrakePhysics, root_context) -> None:
         CollisionFilterDeclaration().ExcludeBetween(robot, terrain))
 
 
-def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
-    """Wall seconds per simulated second: closed loop, replay with and without contact; floor RTF."""
-    Episode(build_walking_diagram(config)).run(0.5)  # one-time costs (kernels loaded) outside the timing
-    walking = build_walking_diagram(config)
-    simulator = Simulator(walking.diagram)
-    context = simulator.get_mutable_context()
-    walking.set_initial_conditions(context)
-    walking.diagram.GetInputPort("command").FixValue(context, config.command_vector())
-    simulator.Initialize()
-    wall, trajectory = run_recording_targets(walking, simulator, seconds)
-    closed = wall / seconds
+def time_budget(config: WalkConfig, seconds: float, repeats: int = 3) -> dict[str, float]:
+    """Wall seconds per simulated second: closed loop, replay with and without contact; floor RTF.
 
-    def replay(contact: bool) -> float:
+    Each figure is the least of `repeats` runs, interleaved: the Python column is a difference of two
+    figures of similar size, and the least of a few runs is what other load on the machine inflates least."""
+    Episode(build_walking_diagram(config)).run(0.5)  # one-time costs (kernels loaded) outside the timing
+
+    def closed_loop() -> tuple[float, object]:
+        walking = build_walking_diagram(config)
+        simulator = Simulator(walking.diagram)
+        context = simulator.get_mutable_context()
+        walking.set_initial_conditions(context)
+        walking.diagram.GetInputPort("command").FixValue(context, config.command_vector())
+        simulator.Initialize()
+        wall, trajectory = run_recording_targets(walking, simulator, seconds)
+        return wall / seconds, (walking, trajectory)
+
+    def replay(walking, trajectory, contact: bool) -> float:
         physics = make_drake_physics(config.robot, walking.terrain, config.physics)
         builder = DiagramBuilder()
         block = builder.AddNamedSystem("physics", physics.diagram)
@@ -103,19 +115,35 @@ def time_budget(config: WalkConfig, seconds: float) -> dict[str, float]:
         replay_simulator.AdvanceTo(seconds)
         return (time.perf_counter() - start) / seconds
 
-    with_contact, without_contact = replay(True), replay(False)
-    # The closed loop with contact disabled: the robot falls, the controller keeps running.
-    floor_simulator = Simulator(walking.diagram)
-    floor_context = floor_simulator.get_mutable_context()
-    walking.set_initial_conditions(floor_context)
-    walking.diagram.GetInputPort("command").FixValue(floor_context, config.command_vector())
-    assert isinstance(walking.physics, DrakePhysics)
-    _disable_contact(walking.physics, floor_context)
-    floor_simulator.Initialize()
-    start = time.perf_counter()
-    floor_simulator.AdvanceTo(seconds)
-    floor = (time.perf_counter() - start) / seconds
-    return {"closed": closed, "replay": with_contact, "multibody": without_contact, "floor_rtf": 1.0 / floor}
+    def floor(walking) -> float:
+        # The closed loop with contact disabled: the robot falls, the controller keeps running.
+        floor_simulator = Simulator(walking.diagram)
+        floor_context = floor_simulator.get_mutable_context()
+        walking.set_initial_conditions(floor_context)
+        walking.diagram.GetInputPort("command").FixValue(floor_context, config.command_vector())
+        assert isinstance(walking.physics, DrakePhysics)
+        _disable_contact(walking.physics, floor_context)
+        floor_simulator.Initialize()
+        start = time.perf_counter()
+        floor_simulator.AdvanceTo(seconds)
+        return (time.perf_counter() - start) / seconds
+
+    def callbacks() -> float:
+        with timed_callbacks() as times:
+            closed_loop()
+        return times.total / seconds
+
+    runs: dict[str, list[float]] = {"closed": [], "replay": [], "multibody": [], "floor": [], "callbacks": []}
+    for _ in range(repeats):
+        closed, (walking, trajectory) = closed_loop()
+        runs["closed"].append(closed)
+        runs["replay"].append(replay(walking, trajectory, True))
+        runs["multibody"].append(replay(walking, trajectory, False))
+        runs["floor"].append(floor(build_walking_diagram(config)))
+        runs["callbacks"].append(callbacks())
+    best = {name: min(values) for name, values in runs.items()}
+    return {"closed": best["closed"], "replay": best["replay"], "multibody": best["multibody"],
+            "floor_rtf": 1.0 / best["floor"], "callbacks": best["callbacks"]}
 
 
 def with_kernel(config: WalkConfig, kernel: str) -> WalkConfig:
@@ -125,11 +153,27 @@ def with_kernel(config: WalkConfig, kernel: str) -> WalkConfig:
 KERNEL_SETTINGS = ("numpy", "compiled")
 
 
+#: Lagged contact at 5 ms on the stairs, measured beside the defaults' similar contact at 10 ms
+#: (bench/study_contact_step.py).
+STAIRS_LAGGED_5MS = DrakePhysicsConfig(terrain_time_steps={"rocks": 0.01, "stairs": 0.005},
+                                       terrain_contact_approximations={})
+
+
+def drake_variants(name: str) -> list[tuple[str, DrakePhysicsConfig]]:
+    """(row label, Drake physics) to measure on preset `name`: the defaults, and on stairs the lagged 5 ms physics."""
+    rows = [(name, DrakePhysicsConfig())]
+    if name == "stairs":
+        rows.append(("stairs/5ms", STAIRS_LAGGED_5MS))
+    return rows
+
+
 def speed_table(presets: list[str], policies: list[str], seconds: float, kernels: list[str]) -> None:
     physics = DrakePhysicsConfig()
     special = ", ".join(f"{k} {v * 1e3:g} ms" for k, v in physics.terrain_time_steps.items())
+    approximations = ", ".join(f"{k} {v}" for k, v in physics.terrain_contact_approximations.items())
     print(f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig(): {physics.time_step * 1e3:g} ms "
-          f"({special}), terrain pieces; Bullet 1/240 s, terrain mesh")
+          f"({special}), {physics.discrete_contact_approximation} ({approximations}), terrain pieces; "
+          f"stairs/5ms: lagged at 5 ms; Bullet 1/240 s, terrain mesh")
     print(f"{'preset':10s} {'policy':6s} {'kernel':8s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
     for name in presets:
         for policy in policies:
@@ -137,23 +181,26 @@ def speed_table(presets: list[str], policies: list[str], seconds: float, kernels
                 base = with_kernel(WalkConfig(terrain=name, policy=policy, seconds=seconds), kernel)
                 with numpy_reference_systems(kernel == "numpy"):
                     bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
-                    drake = episode(base, seconds)
-                print(f"{name:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
-                      f"{drake.real_time_factor:10.2f} {drake.real_time_factor / bullet.real_time_factor:13.2f}",
-                      flush=True)
+                    for label, drake_physics in drake_variants(name):
+                        drake = episode(dataclasses.replace(base, physics=drake_physics), seconds)
+                        print(f"{label:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
+                              f"{drake.real_time_factor:10.2f} "
+                              f"{drake.real_time_factor / bullet.real_time_factor:13.2f}", flush=True)
 
 
 def budget_table(presets: list[str], seconds: float, kernels: list[str]) -> None:
     print(f"\nDrake time budget, SA, ms of wall time per simulated second ({seconds:g} s episodes)")
     print(f"{'preset':10s} {'kernel':8s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} "
-          f"{'floor RTF':>10s}")
+          f"{'callbacks':>10s} {'floor RTF':>10s}")
     for name in presets:
-        for kernel in kernels:
-            with numpy_reference_systems(kernel == "numpy"):
-                b = time_budget(with_kernel(WalkConfig(terrain=name, seconds=seconds), kernel), seconds)
-            print(f"{name:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
-                  f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
-                  f"{b['floor_rtf']:10.1f}", flush=True)
+        for label, drake_physics in drake_variants(name):
+            for kernel in kernels:
+                config = with_kernel(WalkConfig(terrain=name, seconds=seconds, physics=drake_physics), kernel)
+                with numpy_reference_systems(kernel == "numpy"):
+                    b = time_budget(config, seconds)
+                print(f"{label:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
+                      f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
+                      f"{b['callbacks'] * 1e3:10.1f} {b['floor_rtf']:10.1f}", flush=True)
 
 
 def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> None:

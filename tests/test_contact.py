@@ -1,6 +1,7 @@
 """Contact is hydroelastic against the real (non-convex) terrain surface."""
 
 import numpy as np
+import pytest
 from pydrake.geometry import (
     AddCompliantHydroelasticProperties,
     AddContactMaterial,
@@ -77,3 +78,37 @@ def test_standing_robot_touches_the_terrain_through_hydroelastic_contacts_only()
     weight = walking.config.robot.total_mass * 9.81
     # Standing still on the bumps (the pose is the flat-ground one), at least five feet carry the torso.
     assert np.sum(force > 0.05 * weight) >= 5 and 0.9 * weight < force.sum() < 1.3 * weight
+
+
+@pytest.mark.parametrize("approximation", ["lagged", "similar", "sap"])
+def test_each_discrete_contact_approximation_stands_the_robot_on_its_feet(approximation):
+    config = WalkConfig(terrain="flat", command="nothing",
+                        physics=DrakePhysicsConfig(discrete_contact_approximation=approximation))
+    walking = build_walking_diagram(config)
+    episode = Episode(walking)
+    episode.run(1.0)
+    plant = walking.physics.plant
+    assert plant.get_discrete_contact_approximation().name == f"k{approximation.capitalize()}"
+    force = walking.diagram.GetOutputPort("foot_contact_force").Eval(episode.context)
+    weight = config.robot.total_mass * 9.81
+    assert 0.9 * weight < force.sum() < 1.1 * weight
+    torso_z = walking.diagram.GetOutputPort("torso_state").Eval(episode.context)[2]
+    assert abs(torso_z - config.robot.default_torso_height) < 0.02
+
+
+def test_an_unknown_contact_approximation_is_refused_naming_the_accepted_ones():
+    with pytest.raises(ValueError, match=r"'tamsi' is not one of \['lagged', 'similar', 'sap'\]"):
+        DrakePhysicsConfig(discrete_contact_approximation="tamsi")  # type: ignore[arg-type]
+
+
+def test_a_presets_contact_approximation_applies_on_that_preset_only():
+    physics = DrakePhysicsConfig(terrain_contact_approximations={"stairs": "similar"})
+    approximations = {}
+    for terrain in ("stairs", "flat"):
+        walking = build_walking_diagram(WalkConfig(terrain=terrain, command="nothing", physics=physics))
+        approximations[terrain] = walking.physics.plant.get_discrete_contact_approximation().name
+    assert approximations == {"stairs": "kSimilar", "flat": "kLagged"}
+    with pytest.raises(ValueError, match=r"terrain_contact_approximations: 'moon' is not one of \['flat'"):
+        DrakePhysicsConfig(terrain_contact_approximations={"moon": "similar"})
+    with pytest.raises(ValueError, match=r"terrain_contact_approximations.stairs: 'tamsi' is not one of"):
+        DrakePhysicsConfig(terrain_contact_approximations={"stairs": "tamsi"})

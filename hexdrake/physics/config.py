@@ -24,6 +24,8 @@ from pydrake.systems.framework import Context, System
 from hexdrake.world.terrain import PRESET_NAMES, Terrain
 
 ENGINES: tuple[str, ...] = ("drake", "bullet")
+#: MultibodyPlantConfig.discrete_contact_approximation values hexdrake accepts: those SAP solves.
+CONTACT_APPROXIMATIONS: tuple[str, ...] = ("lagged", "similar", "sap")
 
 
 def _check_step(name: str, value: float) -> None:
@@ -44,12 +46,22 @@ class DrakePhysicsConfig:
       on the smooth presets (flat, bumps, big_bumps).
     terrain_time_steps: s per preset name, a smaller step where feet meet
       vertical edges: rocks 10 ms (its 3 cm edges are below the leg lift; 20 ms
-      did not converge), stairs 5 ms (its 5 cm risers stop the swing feet;
-      10 ms let them ride up). The smaller of this and `time_step` is used;
-      {} uses `time_step` everywhere. The study: bench/bench_engines.py,
-      docs/physics.md.
-    discrete_contact_approximation: "lagged" or "sap" (both SAP-family, as the
-      implicit PD actuators need), as in Drake's MultibodyPlantConfig.
+      did not converge), stairs 10 ms (with the "similar" approximation, below).
+      The smaller of this and `time_step` is used; {} uses `time_step`
+      everywhere. The studies: bench/bench_engines.py,
+      bench/study_contact_step.py, docs/physics.md.
+    discrete_contact_approximation: "lagged", "similar" or "sap" (all solved by
+      SAP, as the implicit PD actuators need), as in Drake's MultibodyPlantConfig:
+      "lagged" and "similar" approximate the same Hunt-Crossley contact
+      (`terrain_dissipation`, the robot's `hunt_crossley_dissipation`), "sap" has
+      a linear dissipation of its own.
+    terrain_contact_approximations: preset name -> discrete_contact_approximation
+      used on that preset instead ({} uses `discrete_contact_approximation`
+      everywhere): stairs "similar". A swing foot that meets a riser stops or
+      rides up; over 30 stairs seeds "similar" at 10 ms walks the 2.5 ms
+      reference's distribution (mean distance within 0.005 +- 0.029 m) where
+      "lagged" at 10 ms rides up twice as often (+0.062 +- 0.036 m);
+      bench/study_contact_step.py, docs/physics.md.
     contact_surface_representation: "polygon" or "triangle" hydroelastic
       contact surfaces, as in MultibodyPlantConfig.
     terrain_friction: Coulomb friction of the terrain (combined with the robot's).
@@ -63,8 +75,9 @@ class DrakePhysicsConfig:
 
     engine: Literal["drake"] = "drake"
     time_step: float = 0.02
-    terrain_time_steps: dict[str, float] = field(default_factory=lambda: {"rocks": 0.01, "stairs": 0.005})
-    discrete_contact_approximation: Literal["lagged", "sap"] = "lagged"
+    terrain_time_steps: dict[str, float] = field(default_factory=lambda: {"rocks": 0.01, "stairs": 0.01})
+    discrete_contact_approximation: Literal["lagged", "similar", "sap"] = "lagged"
+    terrain_contact_approximations: dict[str, str] = field(default_factory=lambda: {"stairs": "similar"})
     contact_surface_representation: Literal["polygon", "triangle"] = "polygon"
     terrain_friction: float = 0.9
     terrain_dissipation: float = 5.0
@@ -83,9 +96,19 @@ class DrakePhysicsConfig:
             if name not in PRESET_NAMES:
                 raise ValueError(f"physics.terrain_time_steps: {name!r} is not one of {list(PRESET_NAMES)}")
             _check_step(f"terrain_time_steps.{name}", step)
-        if self.discrete_contact_approximation not in ("lagged", "sap"):
+        if self.discrete_contact_approximation not in CONTACT_APPROXIMATIONS:
             raise ValueError(f"physics.discrete_contact_approximation: {self.discrete_contact_approximation!r} "
-                             "is not one of ['lagged', 'sap']")
+                             f"is not one of {list(CONTACT_APPROXIMATIONS)}")
+        if not isinstance(self.terrain_contact_approximations, dict):
+            raise ValueError(f"physics.terrain_contact_approximations: expected a mapping of preset names to "
+                             f"approximations, got {self.terrain_contact_approximations!r}")
+        for name, approximation in self.terrain_contact_approximations.items():
+            if name not in PRESET_NAMES:
+                raise ValueError(f"physics.terrain_contact_approximations: {name!r} is not one of "
+                                 f"{list(PRESET_NAMES)}")
+            if approximation not in CONTACT_APPROXIMATIONS:
+                raise ValueError(f"physics.terrain_contact_approximations.{name}: {approximation!r} is not one of "
+                                 f"{list(CONTACT_APPROXIMATIONS)}")
         if self.contact_surface_representation not in ("polygon", "triangle"):
             raise ValueError(f"physics.contact_surface_representation: {self.contact_surface_representation!r} "
                              "is not one of ['polygon', 'triangle']")
@@ -103,12 +126,23 @@ class DrakePhysicsConfig:
         """The plant step on preset `name` (see `time_step_for`)."""
         return min(self.time_step, self.terrain_time_steps.get(name, self.time_step))
 
-    def plant_config(self, time_step: float | None = None) -> MultibodyPlantConfig:
-        """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`)."""
+    def contact_approximation_for_preset(self, name: str) -> str:
+        """The discrete contact approximation on preset `name`: its `terrain_contact_approximations` entry, else
+        `discrete_contact_approximation`."""
+        return self.terrain_contact_approximations.get(name, self.discrete_contact_approximation)
+
+    def plant_config(self, time_step: float | None = None, approximation: str | None = None) -> MultibodyPlantConfig:
+        """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`; with
+        `approximation`, default `discrete_contact_approximation`)."""
         return MultibodyPlantConfig(time_step=self.time_step if time_step is None else time_step,
                                     contact_model="hydroelastic",
-                                    discrete_contact_approximation=self.discrete_contact_approximation,
+                                    discrete_contact_approximation=(self.discrete_contact_approximation
+                                                                    if approximation is None else approximation),
                                     contact_surface_representation=self.contact_surface_representation)
+
+    def plant_config_for(self, terrain: Terrain) -> MultibodyPlantConfig:
+        """The plant's config on `terrain`: its preset's step and contact approximation."""
+        return self.plant_config(self.time_step_for(terrain), self.contact_approximation_for_preset(terrain.name))
 
 
 @dataclass

@@ -196,7 +196,7 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhy
     builder = DiagramBuilder()
     # Strict hydroelastic: "hydroelastic_with_fallback" would silently give a robot shape without
     # hydroelastic properties point contact against the terrain's convex hull.
-    plant, scene_graph = AddMultibodyPlant(config.plant_config(config.time_step_for(terrain)), builder)
+    plant, scene_graph = AddMultibodyPlant(config.plant_config_for(terrain), builder)
     (model,) = Parser(plant).AddModelsFromString(params.to_urdf(), "urdf")
     add_terrain(plant, terrain, config)
     plant.Finalize()
