@@ -26,7 +26,8 @@ from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task
 
 #: The 4 ms single-mesh physics (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
-SINGLE_MESH_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_collision="mesh")
+SINGLE_MESH_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_contact_approximations={},
+                                         terrain_collision="mesh")
 
 
 def on_single_mesh_physics(config: WalkConfig) -> WalkConfig:
