@@ -22,10 +22,10 @@ Measured side by side in one run, per preset (seed 0, forward):
              the replay); "callbacks" is the time inside the Python systems' callbacks,
              timed directly (bench/callback_timer.py: it includes the C++ work their reads
              trigger, not the simulator's dispatch into Python); "floor RTF" is the closed
-             loop with contact disabled -- what Drake could approach if contact were free. Each figure is the least of 3
-             interleaved runs (the Python column is a difference of two). A short closed loop
-             runs first, so one-time costs (numba loading its cached kernels) stay out of the
-             figures;
+             loop with contact disabled -- what Drake could approach if contact were free.
+             Each figure is the least of 3 interleaved runs (the Python column is a
+             difference of two). A short closed loop runs first, so one-time costs (numba
+             loading its cached kernels) stay out of the figures;
   converged  per seed (SA, forward): distance and final yaw at the defaults against a
              reference at a 4x smaller time step and 2x finer resolution hints; and the
              reference's own sensitivity -- the reference rerun at a 4 % smaller step. Where

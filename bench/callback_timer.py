@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import functools
 import time
-from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from hexdrake.control.generator import MovementGenerator
 from hexdrake.control.networks import (
@@ -39,16 +38,9 @@ SYSTEM_CLASSES = (MovementGenerator, TripodController, Evaluator, ContactForcesP
 
 @dataclass
 class CallbackTimes:
-    """total: s in outermost callbacks; inclusive: s per "Class.method" (nested calls counted in each); calls."""
+    """total: s spent in the outermost callbacks."""
 
     total: float = 0.0
-    inclusive: Counter = field(default_factory=Counter)
-    calls: Counter = field(default_factory=Counter)
-
-    def clear(self) -> None:
-        self.total = 0.0
-        self.inclusive.clear()
-        self.calls.clear()
 
 
 @contextmanager
@@ -62,10 +54,8 @@ def timed_callbacks() -> Iterator[CallbackTimes]:
             if callable(method) and (name.startswith("_update") or name.startswith("_calc")):
                 saved.append((cls, name, method))
     for cls, name, method in saved:
-        key = f"{cls.__name__}.{name}"
-
         @functools.wraps(method)
-        def timed(*args, _method=method, _key=key, **kwargs):
+        def timed(*args, _method=method, **kwargs):
             depth[0] += 1
             start = time.perf_counter()
             try:
@@ -73,8 +63,6 @@ def timed_callbacks() -> Iterator[CallbackTimes]:
             finally:
                 spent = time.perf_counter() - start
                 depth[0] -= 1
-                times.inclusive[_key] += spent
-                times.calls[_key] += 1
                 if depth[0] == 0:
                     times.total += spent
 

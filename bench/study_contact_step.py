@@ -1,7 +1,7 @@
 """Which plant step a preset with vertical edges needs: SA's walks at several steps against one fine reference.
 
 Run: python bench/study_contact_step.py [--terrain stairs] [--seeds 15] [--first-seed 0] [--seconds 10]
-                                        [--steps 10 5] [--approximations lagged similar]
+                                        [--steps 10 5] [--approximations similar lagged]
                                         [--reference 2.5] [--finest 1.25]
 
 On stairs and rocks a swing foot that meets a riser or a rock's side either stops or rides up, and which it
@@ -34,13 +34,10 @@ import time
 import numpy as np
 
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE
+from hexdrake.experiment.statistics import Summary
 from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
-
-#: Two-sided 95 % t quantiles by degrees of freedom (the seeds' paired differences; more seeds: 1.96).
-_T95 = {1: 12.71, 2: 4.30, 3: 3.18, 4: 2.78, 5: 2.57, 6: 2.45, 7: 2.36, 8: 2.31, 9: 2.26, 10: 2.23, 11: 2.20,
-        12: 2.18, 13: 2.16, 14: 2.14, 15: 2.13, 16: 2.12, 17: 2.11, 18: 2.10, 19: 2.09, 20: 2.09}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,8 +56,7 @@ def walk_config(terrain: str, seed: int, seconds: float, setting: Setting) -> Wa
     assert isinstance(physics, DrakePhysicsConfig)
     steps = dict(physics.terrain_time_steps, **{terrain: setting.step})
     return dataclasses.replace(base, robot=robot, physics=dataclasses.replace(
-        physics, time_step=max(physics.time_step, setting.step), terrain_time_steps=steps,
-        discrete_contact_approximation=setting.approximation))
+        physics, terrain_time_steps=steps, discrete_contact_approximation=setting.approximation))
 
 
 def settings(steps_ms: list[float], approximations: list[str], reference_ms: float,
@@ -84,14 +80,6 @@ def agrees(dx: np.ndarray, yaw: np.ndarray, ref_dx: np.ndarray, ref_yaw: np.ndar
     return (np.abs(dx - ref_dx) <= np.maximum(0.1 * np.abs(ref_dx), 0.01)) & (np.abs(yaw - ref_yaw) <= 3.0)
 
 
-def interval(differences: np.ndarray) -> tuple[float, float]:
-    n = len(differences)
-    mean = float(differences.mean())
-    if n < 2:
-        return mean, math.inf
-    return mean, _T95.get(n - 1, 1.96) * float(differences.std(ddof=1)) / math.sqrt(n)
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--terrain", default="stairs")
@@ -99,7 +87,7 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0, help="held-out seed index to start at (1000 + it)")
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--steps", type=float, nargs="+", default=[10.0, 5.0], help="plant steps to test, ms")
-    parser.add_argument("--approximations", nargs="+", default=["lagged"],
+    parser.add_argument("--approximations", nargs="+", default=["similar", "lagged"],
                         choices=["lagged", "similar", "sap"], help="discrete contact approximations to run")
     parser.add_argument("--reference", type=float, default=2.5, help="the reference's step, ms")
     parser.add_argument("--finest", type=float, default=None, help="also a run at this step, foot hint /4, ms")
@@ -125,11 +113,10 @@ def main() -> None:
           "outcome | wall s per episode |")
     print("| --- | --- | --- | --- | --- |")
     for s in chosen:
-        d = dx[s.name]
-        mean, half = interval(d - dx[reference])
-        same = int(agrees(d, yaw[s.name], dx[reference], yaw[reference]).sum())
-        se = float(d.std(ddof=1)) / math.sqrt(len(d)) if len(d) > 1 else math.nan
-        print(f"| {s.name} | {d.mean():.3f} ({se:.3f}) | {mean:+.3f} +- {half:.3f} | {same} of {len(seeds)} | "
+        d, difference = Summary.of(dx[s.name]), Summary.of(dx[s.name] - dx[reference])
+        same = int(agrees(dx[s.name], yaw[s.name], dx[reference], yaw[reference]).sum())
+        print(f"| {s.name} | {d.mean:.3f} ({d.std / math.sqrt(d.n):.3f}) | {difference.mean:+.3f} +- "
+              f"{difference.high - difference.mean:.3f} | {same} of {len(seeds)} | "
               f"{wall[s.name] / len(seeds):.1f} |")
 
 
