@@ -2,7 +2,9 @@
 
 import sys
 
-from hexdrake.commands.attribute import main
-
 if __name__ == "__main__":
+    # Imported here, not at the top: a process pool's spawned workers run this module again as `__mp_main__`,
+    # and the command's imports would cost each of them a second or more for nothing.
+    from hexdrake.commands.attribute import main
+
     sys.exit(main())

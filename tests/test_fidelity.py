@@ -19,8 +19,6 @@ from hexdrake.simulation.episode import Termination
 from hexdrake.simulation.runners import SerialRunner
 from hexdrake.world.terrain import STAIRS_RANGES, make_terrain, preset, seeded_stairs
 
-#: sha256 of `make_terrain("stairs", seed=0).obj_text()` from the code before stairs were seeded (9ed95a7).
-
 
 def test_scores_divide_the_distance_by_the_configured_samples_not_by_those_taken():
     fell_early = np.array([0.1, 10.0, 5.0, 100.0])  # 0.1 m, then it fell after 100 samples

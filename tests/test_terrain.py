@@ -150,6 +150,20 @@ def test_terrain_mesh_is_valid_for_drake_rigid_hydroelastic(tmp_path):
     np.testing.assert_allclose(loaded.area, terrain.mesh.area, rtol=1e-6)
 
 
+@pytest.mark.parametrize("name", ["flat", "rocks", "stairs"])
+def test_terrain_obj_text_reads_back_as_the_mesh(name):
+    terrain = make_terrain(name, seed=3)
+    lines = terrain.obj_text().splitlines()
+    assert lines[0] == f"# hexdrake terrain {terrain.name}"
+    rows = {key: [line.split()[1:] for line in lines if line.split()[0] == key] for key in ("v", "vn", "f")}
+    np.testing.assert_allclose(np.array(rows["v"], dtype=float), terrain.mesh.vertices, atol=5e-7, rtol=0)
+    np.testing.assert_allclose(np.array(rows["vn"], dtype=float), terrain.mesh.face_normals, atol=5e-7, rtol=0)
+    corners = np.array([[c.split("//") for c in row] for row in rows["f"]], dtype=int)
+    np.testing.assert_array_equal(corners[:, :, 0] - 1, terrain.mesh.faces)
+    np.testing.assert_array_equal(corners[:, :, 1] - 1, np.repeat(np.arange(len(terrain.mesh.faces))[:, None], 3, 1))
+    assert len(lines) == 1 + len(terrain.mesh.vertices) + 2 * len(terrain.mesh.faces)
+
+
 @pytest.mark.parametrize("overrides, message", [
     ({"size": [-1.0, 2.0]}, "TerrainParams.size"),
     ({"point_density": 0.0}, r"TerrainParams.point_density: must be a finite number in \(0, 1e\+06\]"),

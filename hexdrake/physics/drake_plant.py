@@ -158,9 +158,10 @@ def _quiet_half_space_warning() -> None:
 
 
 def _obj_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> Mesh:
-    lines = [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in vertices]  # as Terrain.obj_text
-    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
-    return Mesh(InMemoryMesh(mesh_file=MemoryFile("\n".join(lines) + "\n", ".obj", name)))
+    # The vertices' text as Terrain.obj_text's, one %-format over all rows.
+    text = ("v %.6f %.6f %.6f\n" * len(vertices) % tuple(np.asarray(vertices).ravel().tolist())
+            + "f %d %d %d\n" * len(faces) % tuple((np.asarray(faces) + 1).ravel().tolist()))
+    return Mesh(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", name)))
 
 
 def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: DrakePhysicsConfig) -> None:

@@ -331,11 +331,12 @@ class Terrain:
         """Wavefront OBJ of the closed solid, one normal per face (flat shading)."""
         v, f = self.mesh.vertices, self.mesh.faces
         n = self.mesh.face_normals
-        lines = ["# hexdrake terrain " + self.name]
-        lines += [f"v {a:.6f} {b:.6f} {c:.6f}" for a, b, c in v]
-        lines += [f"vn {a:.6f} {b:.6f} {c:.6f}" for a, b, c in n]
-        lines += [f"f {a + 1}//{k + 1} {b + 1}//{k + 1} {c + 1}//{k + 1}" for k, (a, b, c) in enumerate(f)]
-        return "\n".join(lines) + "\n"
+        one = np.arange(1, len(f) + 1)
+        corners = np.column_stack([f[:, 0] + 1, one, f[:, 1] + 1, one, f[:, 2] + 1, one])
+        # One %-format over all rows: the text of per-row f"{x:.6f}" lines, several times faster.
+        return (f"# hexdrake terrain {self.name}\n" + "v %.6f %.6f %.6f\n" * len(v) % tuple(v.ravel().tolist())
+                + "vn %.6f %.6f %.6f\n" * len(n) % tuple(n.ravel().tolist())
+                + "f %d//%d %d//%d %d//%d\n" * len(f) % tuple(corners.ravel().tolist()))
 
     def save_obj(self, path: str | Path) -> Path:
         return atomic_write_text(path, self.obj_text())
