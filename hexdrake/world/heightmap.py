@@ -88,11 +88,14 @@ class Heightmap:
                 raise ValueError(f"bounds_xy: expected [[xmin, ymin], [xmax, ymax]] with max > min, got {bounds_xy}")
             lo, hi = bounds_xy
         n = np.maximum(np.ceil((hi - lo) / tile_size - 1e-9).astype(int), 1)
-        idx = np.floor((points[:, :2] - lo) / tile_size).astype(np.int64)
+        # Per axis on 1-D columns: the same elementwise arithmetic as on the (N, 2) block, several times faster.
+        i = np.floor((points[:, 0] - lo[0]) / tile_size).astype(np.int64)
+        j = np.floor((points[:, 1] - lo[1]) / tile_size).astype(np.int64)
         # A point exactly on the far edge belongs to the last tile.
-        idx = np.where(idx == n, n - 1, idx)
-        inside = np.all((idx >= 0) & (idx < n), axis=1)
-        flat = idx[inside, 0] * n[1] + idx[inside, 1]
+        i[i == n[0]] = n[0] - 1
+        j[j == n[1]] = n[1] - 1
+        inside = (i >= 0) & (i < n[0]) & (j >= 0) & (j < n[1])
+        flat = i[inside] * n[1] + j[inside]
         z = points[inside, 2]
         if len(z) == 0:
             raise ValueError("points: no point lies inside bounds_xy")
