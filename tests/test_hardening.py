@@ -543,13 +543,20 @@ def test_a_second_trainer_started_beside_a_running_one_touches_nothing(tmp_path)
     assert again.returncode == 0, again.stderr[-2000:]
 
 
+def _sigint_as_from_a_terminal() -> None:
+    """A shell starts a background job with SIGINT ignored, and its children inherit that (Python then installs
+    no KeyboardInterrupt handler); a command run from a terminal has SIGINT at its default, as here."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_ctrl_c_and_sigterm_end_training_with_a_resume_hint_and_no_traceback(tmp_path):
     for signum in (signal.SIGINT, signal.SIGTERM):
         out = tmp_path / f"run_{signum}"
         command = _train_command(out, generations=50)
         command[command.index("--workers") + 1] = "2"
-        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                   preexec_fn=_sigint_as_from_a_terminal)
         _wait_for(out / "checkpoint.npz", process, timeout=300)
         process.send_signal(signum)
         _, err = process.communicate(timeout=120)
