@@ -22,6 +22,8 @@ Ports (sizes, units and frames from hexdrake.contract.signals)
 
 from __future__ import annotations
 
+import functools
+
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
 from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
@@ -62,13 +64,15 @@ class MovementGenerator(LeafSystem):
             self._slice_output(name, GENERATOR_STATE.slice(field))
 
     def _slice_output(self, name: str, where: slice) -> OutputPort:
-        def calc(context: Context, output: BasicVector) -> None:
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
-
+        # A method, not a closure, so that bench/callback_timer.py times it with the other callbacks.
+        calc = functools.partial(self._calc_slice, where)
         if name == "joint_position_target":
             return declare_output(self, name, calc, {self.xd_ticket()})
         return self.DeclareVectorOutputPort(name, where.stop - where.start, calc,
                                             prerequisites_of_calc={self.xd_ticket()})
+
+    def _calc_slice(self, where: slice, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
 
     def set_initial_state(self, context: Context, ground: float,
                           xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
