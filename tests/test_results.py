@@ -98,3 +98,35 @@ def test_an_episode_of_the_report_reruns_to_the_same_numbers(policy):
     got = json.loads(run.stdout)
     for name in ("D", "S_d", "P_d", "distance"):
         assert f"{got[name]:.9g}" == f"{row[name]:.9g}", name
+
+
+
+SHIPPED_PPO = sorted((ROOT / "models" / "policies").glob("ppo_*.npz"))
+#: Walks a parameter file's training terrains through the walk command with torch and SB3 made unimportable.
+_WALK_WITHOUT_TORCH = """
+import json, sys
+sys.modules["torch"] = sys.modules["stable_baselines3"] = None  # any import of them raises ImportError
+from hexdrake.commands.walk import main
+for seed in json.loads(sys.argv[2]):
+    main([*json.loads(sys.argv[1]), "--seed", str(seed), "--json"])
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SHIPPED_PPO, ids=[p.stem for p in SHIPPED_PPO])
+def test_a_shipped_ppo_policy_walks_its_recorded_evaluation_without_torch(path):
+    # The file's recorded reward is D of its actor's mean action on its training terrains (noise seed 0).
+    import numpy as np
+    import yaml
+
+    with np.load(path, allow_pickle=False) as stored:
+        policy, reward, config = str(stored["policy"]), float(stored["reward"]), yaml.safe_load(str(stored["config"]))
+    walk = config["walk"]
+    arguments = ["--policy", policy, "--terrain", walk["terrain"], "--seconds", str(walk["seconds"]), "--params",
+                 str(path)]
+    run = subprocess.run([sys.executable, "-c", _WALK_WITHOUT_TORCH, json.dumps(arguments),
+                          json.dumps(config["terrain_seeds"])], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert run.returncode == 0, run.stderr[-2000:]
+    walked = [json.loads(line)["D"] for line in run.stdout.strip().splitlines()]
+    assert len(walked) == len(config["terrain_seeds"])
+    assert sum(walked) / len(walked) == pytest.approx(reward, rel=1e-9, abs=1e-12)
