@@ -19,9 +19,10 @@ dissipation model of its own); the first approximation's reference is the one ev
 
 Per configuration: the forward distances and yaw changes per seed; their mean (with its standard error over
 the seeds); the mean paired difference from the reference with a 95 % interval (t); and how many seeds end in
-the reference's outcome -- within 10 % of its distance (or 1 cm) and 3 deg of its yaw. A step is converged
-in distribution when its mean is within the interval of the reference's own sensitivity run and it agrees
-with the reference on about as many seeds as that run does.
+the reference's outcome -- within 10 % of its distance (or 1 cm) and 3 deg of its yaw; and a second table
+of the same walks' mean absolute yaw, S_d and P_d, each with its paired difference from the reference. A step
+is converged in distribution when its mean is within the interval of the reference's own sensitivity run and
+it agrees with the reference on about as many seeds as that run does.
 """
 
 from __future__ import annotations
@@ -96,6 +97,7 @@ def main() -> None:
     chosen = settings(args.steps, args.approximations, args.reference, args.finest)
     dx = {s.name: np.zeros(len(seeds)) for s in chosen}
     yaw = {s.name: np.zeros(len(seeds)) for s in chosen}
+    scores = {s.name: np.zeros((len(seeds), 2)) for s in chosen}  # S_d, P_d (NaN where undefined)
     wall = {s.name: 0.0 for s in chosen}
     print(f"{args.terrain}, SA forward {args.seconds:g} s, seeds {seeds[0]}-{seeds[-1]} (noise seed 0)")
     print(f"{'seed':>5s} " + " ".join(f"{s.name[:30]:>31s}" for s in chosen))
@@ -106,6 +108,7 @@ def main() -> None:
             result = Episode(build_walking_diagram(walk_config(args.terrain, seed, args.seconds, s))).run(args.seconds)
             wall[s.name] += time.perf_counter() - start
             dx[s.name][k], yaw[s.name][k] = result.displacement_xy[0], math.degrees(result.yaw_change)
+            scores[s.name][k] = result.S_d, result.P_d
             cells.append(f"{dx[s.name][k]:8.3f} m {yaw[s.name][k]:7.1f} deg")
         print(f"{seed:5d} " + " ".join(f"{c:>31s}" for c in cells), flush=True)
     reference = chosen[len(args.steps) * len(args.approximations)].name
@@ -118,6 +121,18 @@ def main() -> None:
         print(f"| {s.name} | {d.mean:.3f} ({d.std / math.sqrt(d.n):.3f}) | {difference.mean:+.3f} +- "
               f"{difference.high - difference.mean:.3f} | {same} of {len(seeds)} | "
               f"{wall[s.name] / len(seeds):.1f} |")
+    # The same walks by the other measures: how much they turn, and Chapter 3's smoothness and power.
+    print("\n| configuration | mean abs yaw deg | minus the reference (95 %) | S_d | minus the reference (95 %) "
+          "| P_d | minus the reference (95 %) |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for s in chosen:
+        cells = []
+        for value, ref in ((np.abs(yaw[s.name]), np.abs(yaw[reference])),
+                           (scores[s.name][:, 0], scores[reference][:, 0]),
+                           (scores[s.name][:, 1], scores[reference][:, 1])):
+            m, d = Summary.of(value), Summary.of(value - ref)  # Summary leaves out NaN (a walk that went backwards)
+            cells.append(f"{m.mean:.4g} | {d.mean:+.3g} +- {d.high - d.mean:.3g}")
+        print(f"| {s.name} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
