@@ -155,7 +155,7 @@ KERNEL_SETTINGS = ("numpy", "compiled")
 
 #: Lagged contact at 5 ms on the stairs, measured beside the defaults' similar contact at 10 ms
 #: (bench/study_contact_step.py).
-STAIRS_LAGGED_5MS = DrakePhysicsConfig(terrain_time_steps={"rocks": 0.01, "stairs": 0.005},
+STAIRS_LAGGED_5MS = DrakePhysicsConfig(terrain_time_steps=dict(DrakePhysicsConfig().terrain_time_steps, stairs=0.005),
                                        terrain_contact_approximations={})
 
 

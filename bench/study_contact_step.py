@@ -56,8 +56,11 @@ def walk_config(terrain: str, seed: int, seconds: float, setting: Setting) -> Wa
     physics = base.physics
     assert isinstance(physics, DrakePhysicsConfig)
     steps = dict(physics.terrain_time_steps, **{terrain: setting.step})
+    # The setting's approximation on this preset too: a preset's own entry (the stairs' "similar") would win.
+    approximations = dict(physics.terrain_contact_approximations, **{terrain: setting.approximation})
     return dataclasses.replace(base, robot=robot, physics=dataclasses.replace(
-        physics, terrain_time_steps=steps, discrete_contact_approximation=setting.approximation))
+        physics, terrain_time_steps=steps, discrete_contact_approximation=setting.approximation,
+        terrain_contact_approximations=approximations))
 
 
 def settings(steps_ms: list[float], approximations: list[str], reference_ms: float,

@@ -45,8 +45,9 @@ class DrakePhysicsConfig:
     time_step: s, the plant's discrete step: 20 ms, the generator's period,
       on the smooth presets (flat, bumps, big_bumps).
     terrain_time_steps: s per preset name, a smaller step where feet meet
-      vertical edges: rocks 10 ms (its 3 cm edges are below the leg lift; 20 ms
-      did not converge), stairs 10 ms (with the "similar" approximation, below).
+      vertical edges: rocks 10 ms (over 30 seeds its walks keep a 2.5 ms
+      reference's distance and yaw; at 20 ms they turn 8 deg less), stairs
+      10 ms (with the "similar" approximation, below).
       The smaller of this and `time_step` is used; {} uses `time_step`
       everywhere. The studies: bench/bench_engines.py,
       bench/study_contact_step.py, docs/physics.md.
