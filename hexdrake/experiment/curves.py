@@ -125,7 +125,7 @@ def write_curves_plot(rows: list[dict], path: Path) -> Path | None:
         ax.set_title(terrain)
         ax.set_xscale("log")
         ax.set_xlabel("simulated seconds of experience")
-        ax.set_ylabel("training reward x 1000 (mean of the episodes learned from)")
+        ax.set_ylabel("training reward x 1000")
         ax.legend(fontsize="small")
     fig.tight_layout()
     buffer = io.BytesIO()

@@ -206,7 +206,8 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         write_curves_csv(curve_rows, figure_dir / "learning_curves.csv")
         figure = write_curves_plot(curve_rows, figure_dir / "learning_curves.png")
         parts += [ppo_markdown(summarize(rows + ppo_rows), curve_rows, ppo_terrains, policies_dir, timings or {},
-                               (rel / "learning_curves.png").as_posix() if figure is not None else None)]
+                               (rel / "learning_curves.png").as_posix() if figure is not None else None,
+                               ppo_rows)]
     parts += [discussion_markdown(judged, summary, config.terrains, attribution_rows, len(config.search_seeds))]
     if replays is not None:
         parts += [replays_markdown(record_replays(rows, replays), report)]

@@ -12,9 +12,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from hexdrake.experiment.curves import mean_curve
 from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX, shipped_ppo_config
 from hexdrake.experiment.statistics import Comparison, compare, holm
+from hexdrake.scoring.evaluator import planned_samples
+from hexdrake.simulation.diagram import WalkConfig
 
 PPO_SOURCE = ("Stable-Baselines3's PPO defaults, which are the PPO paper's continuous-control settings (Schulman "
               "et al. 2017, Table 3)")
@@ -34,6 +38,9 @@ def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
 
 
 def _verdict(c: Comparison, p_holm: float, larger_is_claimed: bool) -> str:
+    if c.test.endswith("no spread") and math.isfinite(c.mean) and c.mean != 0.0:
+        # Every run of each side gave the same value: nothing for a t-test to weigh, so nothing counted either way.
+        return f"no spread to test ({'as claimed' if (c.mean > 0) == larger_is_claimed else 'against the claim'})"
     if not math.isfinite(c.low) or not math.isfinite(p_holm):
         return "inconclusive (no test)"
     if p_holm >= 0.05:
@@ -41,15 +48,28 @@ def _verdict(c: Comparison, p_holm: float, larger_is_claimed: bool) -> str:
     return "holds" if (c.mean > 0) == larger_is_claimed else "reversed"
 
 
-def _reward_at(curves: list[dict], policy: str, terrain: str, seconds: float) -> list[float]:
-    """Each run's training reward at its last point at or before `seconds` of experience."""
+def _shipped_at(curves: list[dict], policy: str, terrain: str, seconds: float) -> list[float]:
+    """Each run's shipped measure (PPO: D of the actor's mean action on the training terrains) at its last point at
+    or before `seconds` of experience."""
     values = []
     for seed in sorted({r["search_seed"] for r in curves if r["policy"] == policy and r["terrain"] == terrain}):
         points = [r for r in curves if (r["policy"], r["terrain"], r["search_seed"]) == (policy, terrain, seed)
-                  and r["simulated_seconds"] <= seconds and math.isfinite(r["exploring"])]
+                  and r["simulated_seconds"] <= seconds and math.isfinite(r["shipped"])]
         if points:
-            values.append(max(points, key=lambda r: r["simulated_seconds"])["exploring"])
+            values.append(max(points, key=lambda r: r["simulated_seconds"])["shipped"])
     return values
+
+
+def crossover_seconds(curves: list[dict], terrain: str) -> float:
+    """The first simulated seconds at which PPO-end-to-end's shipped D, mean over its runs, exceeds
+    PPO-structured's (NaN where it never does), both at the points every run of the cell has."""
+    x_lua, lua, _, _, _ = mean_curve(curves, "ppo_lua", terrain, "shipped")
+    x_lsa, lsa, _, _, _ = mean_curve(curves, "ppo_lsa", terrain, "shipped")
+    structured = dict(zip(x_lsa.tolist(), lsa.tolist()))
+    for x, value in zip(x_lua.tolist(), lua.tolist()):
+        if x in structured and value > structured[x]:
+            return float(x)
+    return math.nan
 
 
 def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[dict]:
@@ -65,6 +85,10 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
         claims.append({"claim": "PPO-structured walks smoother (S_d closer to 0)", "terrain": terrain,
                        "comparison": compare(lsa["replicates"]["S_d"], lua["replicates"]["S_d"]), "larger": True,
                        "scale": 1.0})
+        claims.append({"claim": "PPO-end-to-end falls more often than PPO-structured (fraction of the held-out "
+                                "episodes that tipped over)", "terrain": terrain,
+                       "comparison": compare(lua["replicates"]["falls"], lsa["replicates"]["falls"]),
+                       "larger": True, "scale": 1.0})
         gains = _gains(curves, "ppo_lsa", terrain)
         if gains:
             claims.append({"claim": "PPO-structured learns from the sparse reward D (training reward, last update "
@@ -73,12 +97,13 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
         cma_lsa = [r["simulated_seconds"] for r in curves if r["policy"] == "lsa" and r["terrain"] == terrain]
         if cma_lsa:
             budget = max(cma_lsa)
-            claims.append({"claim": f"PPO-structured's training reward is higher after {budget:g} simulated s "
-                                    "(CMA-ES's LSA budget): it trains faster; by construction where it leads from "
-                                    "the start (the movement generator walks from the first episode)",
+            claims.append({"claim": f"PPO-structured's D (the actor's mean action, training terrains) is higher "
+                                    f"after {budget:g} simulated s (CMA-ES's LSA budget): it trains faster; by "
+                                    "construction where it leads (the movement generator walks from the first "
+                                    "episode)",
                            "terrain": terrain, "by_construction": True,
-                           "comparison": compare(_reward_at(curves, "ppo_lsa", terrain, budget),
-                                                 _reward_at(curves, "ppo_lua", terrain, budget)),
+                           "comparison": compare(_shipped_at(curves, "ppo_lsa", terrain, budget),
+                                                 _shipped_at(curves, "ppo_lua", terrain, budget)),
                            "larger": True, "scale": 1000.0})
     counted = [c for c in claims if not c.get("by_construction")]
     for claim, p in zip(counted, holm([c["comparison"].p_value for c in counted])):
@@ -86,8 +111,34 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
         claim["verdict"] = _verdict(claim["comparison"], p, claim["larger"])
     for claim in claims:
         if claim.get("by_construction"):
-            claim["p_holm"], claim["verdict"] = math.nan, "by construction (not counted)"
+            # Leading is what the method gives; being overtaken by then is not, and is said so.
+            led = claim["comparison"].mean > 0
+            claim["p_holm"] = math.nan
+            claim["verdict"] = ("by construction (not counted)" if led or not math.isfinite(claim["comparison"].mean)
+                                else "overtaken (not counted)")
     return claims
+
+
+def optimizer_claims(summary: dict, terrains: list[str]) -> list[dict]:
+    """The same network trained by PPO and by CMA-ES: held-out D and falls, Holm-adjusted over this family."""
+    rows = []
+    for terrain in terrains:
+        for ppo, cma in (("ppo_lsa", "lsa"), ("ppo_lua", "lua")):
+            a, b = summary.get((ppo, terrain, 1.0)), summary.get((cma, terrain, 1.0))
+            if a is None or b is None:
+                continue
+            for metric, scale in (("D", 1000.0), ("falls", 1.0)):
+                rows.append({"terrain": terrain, "network": cma, "metric": metric, "scale": scale,
+                             "comparison": compare(a["replicates"][metric], b["replicates"][metric])})
+    for row, p in zip(rows, holm([r["comparison"].p_value for r in rows])):
+        row["p_holm"] = p
+        cmp = row["comparison"]
+        if cmp.test.endswith("no spread") and math.isfinite(cmp.mean) and cmp.mean != 0.0:
+            row["verdict"] = f"no spread to test ({'PPO' if cmp.mean > 0 else 'CMA-ES'} higher in every run)"
+        else:
+            row["verdict"] = ("inconclusive (no test)" if not math.isfinite(p) else "inconclusive" if p >= 0.05
+                              else "PPO higher" if cmp.mean > 0 else "CMA-ES higher")
+    return rows
 
 
 def _gains(curves: list[dict], policy: str, terrain: str) -> list[float]:
@@ -118,8 +169,24 @@ def _hyperparameters(policies_dir: Path) -> str:
     return text + (f" (the runs differ in {', '.join(differ)})" if differ else "")
 
 
+def fall_times(rows: list[dict], policy: str, terrain: str) -> list[float]:
+    """s into the episode at which each of `policy`'s held-out episodes on `terrain` that tipped over ended (its
+    evaluator samples over the planned ones, times the episode's seconds)."""
+    period = WalkConfig().generator.period
+    return [float(r["seconds"]) * float(r["samples"]) / planned_samples(float(r["seconds"]), period)
+            for r in rows if (r["group"], r["policy"], r["terrain"]) == ("grid", policy, terrain) and r["fell"]
+            and not r["error"]]
+
+
+def _training_episode_seconds(policies_dir: Path, policy: str, terrain: str) -> float:
+    """The episode length `policy`'s shipped PPO runs on `terrain` trained with (NaN without one)."""
+    for path in sorted(policies_dir.glob(f"{policy}_{terrain}_s*.npz")):
+        return float(shipped_ppo_config(path).walk.seconds)
+    return math.nan
+
+
 def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policies_dir: Path,
-                 timings: dict[str, float], figure: str | None) -> str:
+                 timings: dict[str, float], figure: str | None, episodes: list[dict] | None = None) -> str:
     lines = ["## PPO against CMA-ES", "",
              "The same networks trained by PPO (Stable-Baselines3, `python -m hexdrake.rl`) instead of CMA-ES: "
              "`ppo_lua` is LUA's network, `ppo_lsa` LSA's GP, TH and LH networks (its GP deciding every leg from one "
@@ -149,15 +216,18 @@ def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policie
               "gain; Holm-adjusted over the counted rows):", "",
               "| terrain | claim | difference [95 % interval] | ratio | Holm p | verdict |",
               "| --- | --- | --- | --- | --- | --- |"]
-    for c in ppo_claims(summary, curves, terrains):
-        cmp: Comparison = c["comparison"]
-        s = c["scale"]
-        interval = (f"{cmp.mean * s:+.3g} [{cmp.low * s:+.3g}, {cmp.high * s:+.3g}]" if math.isfinite(cmp.low)
-                    else f"{cmp.mean * s:+.3g}" if math.isfinite(cmp.mean) else "n/a")
-        # A ratio of means of opposite signs says nothing.
-        ratio = f"{cmp.ratio:.2f}" if math.isfinite(cmp.ratio) and cmp.ratio > 0 else "n/a"
-        p = f"{c['p_holm']:.3g}" if math.isfinite(c["p_holm"]) else "n/a"
-        lines.append(f"| {c['terrain']} | {c['claim']} | {interval} | {ratio} | {p} | {c['verdict']} |")
+    claims = ppo_claims(summary, curves, terrains)
+    for c in claims:
+        lines.append(f"| {c['terrain']} | {c['claim']} | " + _difference(c) + f" | {c['verdict']} |")
+    optimizers = optimizer_claims(summary, terrains)
+    if optimizers:
+        lines += ["", "The same network trained by PPO and by CMA-ES (held-out; difference PPO minus CMA-ES; Welch's t "
+                  "over training runs, Holm-adjusted over this table):", "",
+                  "| terrain | network | metric | difference [95 % interval] | ratio | Holm p | verdict |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        for r in optimizers:
+            lines.append(f"| {r['terrain']} | {r['network']} | {r['metric']} | " + _difference(r)
+                         + f" | {r['verdict']} |")
     lines += [""]
     for terrain in terrains:
         parts = []
@@ -169,4 +239,66 @@ def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policie
             lines.append(f"- {terrain}, final training reward x 1000: " + "; ".join(parts) + ".")
     if figure:
         lines += ["", f"![learning curves]({figure})"]
+    answer = _answer(summary, curves, terrains, claims, episodes or [], policies_dir)
+    if answer:
+        lines += ["", answer]
     return "\n".join(lines) + "\n"
+
+
+def _difference(row: dict) -> str:
+    """The difference [interval] | ratio | Holm p cells of a comparison row."""
+    cmp: Comparison = row["comparison"]
+    s = row["scale"]
+    interval = (f"{cmp.mean * s:+.3g} [{cmp.low * s:+.3g}, {cmp.high * s:+.3g}]" if math.isfinite(cmp.low)
+                else f"{cmp.mean * s:+.3g}" if math.isfinite(cmp.mean) else "n/a")
+    # A ratio of means of opposite signs says nothing.
+    ratio = f"{cmp.ratio:.2f}" if math.isfinite(cmp.ratio) and cmp.ratio > 0 else "n/a"
+    p = f"{row['p_holm']:.3g}" if math.isfinite(row["p_holm"]) else "n/a"
+    return f"{interval} | {ratio} | {p}"
+
+
+def _mean(summary: dict, policy: str, terrain: str, metric: str) -> float:
+    cell = summary.get((policy, terrain, 1.0))
+    return cell["summary"][metric].mean if cell is not None else math.nan
+
+
+def _said(verdicts: dict[str, str], prefix: str) -> str:
+    """The verdict of the claim whose text starts with `prefix`."""
+    return next((v for k, v in verdicts.items() if k.startswith(prefix)), "not asked")
+
+
+def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list[dict], episodes: list[dict],
+            policies_dir: Path) -> str:
+    """The paragraph that reads the section: the thesis's three claims, terrain by terrain, numbers from the above."""
+    sentences = []
+    for terrain in terrains:
+        if ("ppo_lsa", terrain, 1.0) not in summary or ("ppo_lua", terrain, 1.0) not in summary:
+            continue
+        verdicts = {c["claim"]: c["verdict"] for c in claims if c["terrain"] == terrain}
+
+        D_lsa, D_lua = _mean(summary, "ppo_lsa", terrain, "D"), _mean(summary, "ppo_lua", terrain, "D")
+        S_lsa, S_lua = _mean(summary, "ppo_lsa", terrain, "S_d"), _mean(summary, "ppo_lua", terrain, "S_d")
+        f_lsa, f_lua = _mean(summary, "ppo_lsa", terrain, "falls"), _mean(summary, "ppo_lua", terrain, "falls")
+        crossover = crossover_seconds(curves, terrain)
+        overtaken = (f"PPO-end-to-end's D passes PPO-structured's after {crossover:g} simulated s"
+                     if math.isfinite(crossover) else "PPO-end-to-end's D never passes PPO-structured's")
+        smoother = _said(verdicts, "PPO-structured walks smoother")
+        falls = _said(verdicts, "PPO-end-to-end falls more often")
+        learns = _said(verdicts, "PPO-structured learns from the sparse reward")
+        times = fall_times(episodes, "ppo_lua", terrain)
+        when = (f" (at {np.median(times):.2g} s of the episode, median; its training episodes lasted "
+                f"{_training_episode_seconds(policies_dir, 'ppo_lua', terrain):g} s)" if times else "")
+        sentences.append(
+            f"On {terrain}, PPO-end-to-end walks {D_lua / D_lsa:.2g}x PPO-structured's held-out D and falls in "
+            f"{100 * f_lua:.0f} % of its held-out episodes{when} against {100 * f_lsa:.0f} %; its S_d is "
+            f"{S_lua / S_lsa:.2g}x PPO-structured's (smoother: {smoother}; falls: {falls}). Faster training: "
+            f"{overtaken} (the structured policy's lead before that is the method's). No shaping: PPO-structured "
+            f"learns from D alone ({learns}); PPO-end-to-end was trained with LUA's shaped reward, as CMA-ES's LUA, "
+            "so whether PPO needs the shaping is not measured here.")
+    if not sentences:
+        return ""
+    counted = [c for c in claims if not c.get("by_construction")]
+    tally = {v: sum(1 for c in counted if c["verdict"] == v) for v in dict.fromkeys(c["verdict"] for c in counted)}
+    return ("**Does \"structured trains faster, walks smoother, needs no shaping\" hold against PPO?** "
+            + " ".join(sentences) + " Of the " + str(len(counted)) + " counted rows: "
+            + ", ".join(f"{n} {v}" for v, n in tally.items()) + ".")
