@@ -318,7 +318,9 @@ or all with `python -m hexdrake.evaluate`. `_s<seed>` is the training's CMA-ES s
 training run). Best training reward: the best candidate's D in training; shipped reward: the D of the shipped
 candidate, re-scored on validation terrains when the budget re-scores its best candidates (`<name>.selection.csv`
 lists them). Wall time is the training's own on the machine named; for a training that was interrupted and
-resumed, only the part after the resume.
+resumed, only the part after the resume. `ppo_<policy>_<terrain>_s<seed>.npz` and `.ppo_log.csv` (one row per
+update) are the PPO comparison's (`--part ppo`, `_s<seed>` its PPO seed); docs/results.md's PPO section gives each
+one's experience and wall time.
 
 | policy file | command | budget | G x J x episodes | best training reward | shipped reward | wall time | machine |
 | --- | --- | --- | --- | --- | --- | --- | --- |
