@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
 FILES = ROOT / "docs" / "results"
 GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv")) + \
-    sorted(FILES.glob("results_sensitivity.csv"))
+    sorted(FILES.glob("results_sensitivity.csv")) + sorted(FILES.glob("results_ppo.csv"))
 FINDINGS_COMMAND = "python -m hexdrake.findings "
 
 
@@ -45,7 +45,8 @@ def _regenerate(tmp_path: Path) -> str:
                             read_timings(timings) if timings.is_file() else None, figures=figures,
                             policies_dir=ROOT / "models" / "policies",
                             training_best=evaluations.get("training_best"),
-                            attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity)
+                            attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity,
+                            ppo=evaluations.get("ppo"))
     return report.read_text()
 
 
@@ -65,7 +66,8 @@ def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
     for path in GRIDS:
         rows = read_results_csv(path)
         expected = evaluation_config_of(rows)
-        matching = [got for got in parsed if (got.params_dir, got.speed) == (expected.params_dir, expected.speed)]
+        matching = [got for got in parsed if (got.params_dir, got.speed, got.policies) ==
+                    (expected.params_dir, expected.speed, expected.policies)]
         assert len(matching) == 1, path.name
         assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {matching[0].params_dir}
         for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep",

@@ -20,6 +20,9 @@ from hexdrake.experiment.statistics import Comparison, compare, holm
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.diagram import WalkConfig
 
+#: Where the thesis's end-to-end LUA walks the furthest (Tables 3.2, 3.3); elsewhere the structured ones do.
+END_TO_END_FURTHEST = ("flat", "bumps")
+
 PPO_SOURCE = ("Stable-Baselines3's PPO defaults, which are the PPO paper's continuous-control settings (Schulman "
               "et al. 2017, Table 3)")
 
@@ -79,9 +82,16 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
         lsa, lua = summary.get(("ppo_lsa", terrain, 1.0)), summary.get(("ppo_lua", terrain, 1.0))
         if lsa is None or lua is None:
             continue
-        claims.append({"claim": "PPO-structured walks further than PPO-end-to-end (D)", "terrain": terrain,
-                       "comparison": compare(lsa["replicates"]["D"], lua["replicates"]["D"]), "larger": True,
-                       "scale": 1000.0})
+        if terrain in END_TO_END_FURTHEST:
+            claims.append({"claim": "PPO-end-to-end walks further than PPO-structured (D; the thesis's LUA reaches "
+                                    "the furthest on flat and bumps)", "terrain": terrain,
+                           "comparison": compare(lua["replicates"]["D"], lsa["replicates"]["D"]), "larger": True,
+                           "scale": 1000.0})
+        else:
+            claims.append({"claim": "PPO-structured walks further than PPO-end-to-end (D; the thesis's LUA falls "
+                                    "behind the structured policies off the smooth terrains)", "terrain": terrain,
+                           "comparison": compare(lsa["replicates"]["D"], lua["replicates"]["D"]), "larger": True,
+                           "scale": 1000.0})
         claims.append({"claim": "PPO-structured walks smoother (S_d closer to 0)", "terrain": terrain,
                        "comparison": compare(lsa["replicates"]["S_d"], lua["replicates"]["S_d"]), "larger": True,
                        "scale": 1.0})
@@ -282,6 +292,10 @@ def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list
         crossover = crossover_seconds(curves, terrain)
         overtaken = (f"PPO-end-to-end's D passes PPO-structured's after {crossover:g} simulated s"
                      if math.isfinite(crossover) else "PPO-end-to-end's D never passes PPO-structured's")
+        further = (_said(verdicts, "PPO-end-to-end walks further") if terrain in END_TO_END_FURTHEST
+                   else _said(verdicts, "PPO-structured walks further"))
+        thesis = ("the thesis's LUA walks the furthest there" if terrain in END_TO_END_FURTHEST
+                  else "the thesis's structured policies walk further there")
         smoother = _said(verdicts, "PPO-structured walks smoother")
         falls = _said(verdicts, "PPO-end-to-end falls more often")
         learns = _said(verdicts, "PPO-structured learns from the sparse reward")
@@ -289,7 +303,8 @@ def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list
         when = (f" (at {np.median(times):.2g} s of the episode, median; its training episodes lasted "
                 f"{_training_episode_seconds(policies_dir, 'ppo_lua', terrain):g} s)" if times else "")
         sentences.append(
-            f"On {terrain}, PPO-end-to-end walks {D_lua / D_lsa:.2g}x PPO-structured's held-out D and falls in "
+            f"On {terrain}, PPO-end-to-end walks {D_lua / D_lsa:.2g}x PPO-structured's held-out D ({thesis}: "
+            f"{further}) and falls in "
             f"{100 * f_lua:.0f} % of its held-out episodes{when} against {100 * f_lsa:.0f} %; its S_d is "
             f"{S_lua / S_lsa:.2g}x PPO-structured's (smoother: {smoother}; falls: {falls}). Faster training: "
             f"{overtaken} (the structured policy's lead before that is the method's). No shaping: PPO-structured "
