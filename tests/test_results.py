@@ -85,10 +85,13 @@ def test_every_policy_in_the_report_is_the_committed_file():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("policy", ["sa", "lsa", "lua"])
-def test_an_episode_of_the_report_reruns_to_the_same_numbers(policy):
-    rows = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == policy and
-            r["group"] == "grid"]
+@pytest.mark.parametrize("grid, policy", [("results_speed1.csv", "sa"), ("results_speed1.csv", "lsa"),
+                                          ("results_speed1.csv", "lua"), ("results_ppo.csv", "ppo_lsa"),
+                                          ("results_ppo.csv", "ppo_lua")])
+def test_an_episode_of_the_report_reruns_to_the_same_numbers(grid, policy):
+    if not (FILES / grid).is_file():
+        pytest.skip(f"no {grid} in the report")
+    rows = [r for r in read_results_csv(FILES / grid) if r["policy"] == policy and r["group"] == "grid"]
     if not rows:
         pytest.skip(f"no {policy} episode in the report")
     row = min(rows, key=lambda r: (r["terrain"] != "bumps", r["search_seed"], r["terrain_seed"]))  # a fixed pick
