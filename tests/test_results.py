@@ -89,8 +89,6 @@ def test_every_policy_in_the_report_is_the_committed_file():
                                           ("results_speed1.csv", "lua"), ("results_ppo.csv", "ppo_lsa"),
                                           ("results_ppo.csv", "ppo_lua")])
 def test_an_episode_of_the_report_reruns_to_the_same_numbers(grid, policy):
-    if not (FILES / grid).is_file():
-        pytest.skip(f"no {grid} in the report")
     rows = [r for r in read_results_csv(FILES / grid) if r["policy"] == policy and r["group"] == "grid"]
     if not rows:
         pytest.skip(f"no {policy} episode in the report")

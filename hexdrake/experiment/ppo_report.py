@@ -40,9 +40,14 @@ def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
     return f"{s.mean * scale:.4g} [{s.low * scale:.4g}, {s.high * scale:.4g}] ({s.n} runs)"
 
 
+def _without_spread(c: Comparison) -> bool:
+    """Every run of each side gave the same value, the two sides different: nothing for a t-test to weigh, so
+    nothing counted either way."""
+    return c.test.endswith("no spread") and math.isfinite(c.mean) and c.mean != 0.0
+
+
 def _verdict(c: Comparison, p_holm: float, larger_is_claimed: bool) -> str:
-    if c.test.endswith("no spread") and math.isfinite(c.mean) and c.mean != 0.0:
-        # Every run of each side gave the same value: nothing for a t-test to weigh, so nothing counted either way.
+    if _without_spread(c):
         return f"no spread to test ({'as claimed' if (c.mean > 0) == larger_is_claimed else 'against the claim'})"
     if not math.isfinite(c.low) or not math.isfinite(p_holm):
         return "inconclusive (no test)"
@@ -143,7 +148,7 @@ def optimizer_claims(summary: dict, terrains: list[str]) -> list[dict]:
     for row, p in zip(rows, holm([r["comparison"].p_value for r in rows])):
         row["p_holm"] = p
         cmp = row["comparison"]
-        if cmp.test.endswith("no spread") and math.isfinite(cmp.mean) and cmp.mean != 0.0:
+        if _without_spread(cmp):
             row["verdict"] = f"no spread to test ({'PPO' if cmp.mean > 0 else 'CMA-ES'} higher in every run)"
         else:
             row["verdict"] = ("inconclusive (no test)" if not math.isfinite(p) else "inconclusive" if p >= 0.05
