@@ -2,6 +2,9 @@
 
 Bad input exits with status 2 and one line `error: ...` on stderr that names
 the field and the accepted values; usage errors from argparse do the same.
+
+The command modules import only light modules at their top (this one, hexdrake.contract, hexdrake.common and
+hexdrake.control.policies) and the library inside `main`, so that `--help` answers without loading Drake.
 """
 
 from __future__ import annotations
@@ -12,16 +15,17 @@ import signal
 import sys
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from hexdrake.common.config import ConfigError
 from hexdrake.contract.commands import COMMANDS
-from hexdrake.control.movement import FEEDBACK
+from hexdrake.contract.names import ENGINES, FEEDBACK, PRESET_NAMES
 from hexdrake.control.policies import ALL_POLICY_NAMES
-from hexdrake.physics.config import physics_config_for
-from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.world.terrain import PRESET_NAMES
+
+if TYPE_CHECKING:
+    from hexdrake.simulation.diagram import WalkConfig
 
 #: Exit status of every bad-input error.
 BAD_INPUT = 2
@@ -90,22 +94,39 @@ def command_main(main: Callable[..., int]) -> Callable[..., int]:
     return wrapped
 
 
-def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkConfig) -> None:
+@dataclass(frozen=True)
+class WalkDefaults:
+    """The defaults `add_walk_arguments` shows: a command's WalkConfig's (tests/test_commands.py checks each
+    command's against the config it builds without flags)."""
+
+    terrain: str
+    seed: int
+    command: str
+    speed: float
+    feedback: str
+    seconds: float
+    physics: str
+    policy: str
+
+
+def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) -> None:
     """The flags that set a WalkConfig's common fields (each defaulting to the config's value)."""
-    parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default: {defaults.terrain})")
+    parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default {defaults.terrain})")
     parser.add_argument("--seed", type=int, help=f"terrain seed (default {defaults.seed})")
-    parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default: {defaults.command})")
-    parser.add_argument("--speed", type=float, help="movement generator speed (default 1.0)")
+    parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default {defaults.command})")
+    parser.add_argument("--speed", type=float, help=f"movement generator speed (default {defaults.speed:g})")
     parser.add_argument("--feedback", help=f"movement generator feedback: one of {', '.join(FEEDBACK)} "
-                        f"(default: {defaults.generator.feedback})")
+                        f"(default {defaults.feedback})")
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
-    parser.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
-    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default: {defaults.policy})")
-    parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it)")
+    parser.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default {defaults.physics})")
+    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})")
+    parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it; default none)")
 
 
 def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConfig:
     """`walk` with the flags of `add_walk_arguments` applied (validated again by `dataclasses.replace`)."""
+    from hexdrake.physics.config import physics_config_for
+
     changes: dict = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy")
                      if getattr(args, k, None) is not None}
     if getattr(args, "command", None) is not None:

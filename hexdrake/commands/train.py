@@ -93,7 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         config = resolve_config(args)
         out = args.out or default_run_directory(config)
     try:
-        result = train_run(config, out, resume=args.resume, compare=not args.no_compare, progress=print)
+        result = train_run(config, out, resume=args.resume, compare=not args.no_compare,
+                           progress=lambda line: print(line, flush=True))
     except KeyboardInterrupt:
         return interrupted(f"python -m hexdrake.train --resume --out {out}")
     except TrainingError as exc:

@@ -15,46 +15,54 @@ import argparse
 import dataclasses
 import json
 import sys
+from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import (
     CliParser,
+    WalkDefaults,
     add_walk_arguments,
     apply_walk_arguments,
     command_main,
     fail,
     path_argument,
 )
-from hexdrake.common.config import load_yaml
 from hexdrake.common.files import check_output_file, load_parameters
 from hexdrake.common.limits import check_seed
-from hexdrake.control.networks import policy_parameter_count
-from hexdrake.learning.config import check_trained_for, trained_network
-from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.simulation.live import run_teleop
-from hexdrake.simulation.replay import run_episode
-from hexdrake.viewing.meshcat import start_meshcat
-from hexdrake.viewing.teleop import TELEOP_KEYS
+
+if TYPE_CHECKING:
+    from hexdrake.simulation.diagram import WalkConfig
+
+#: WalkConfig()'s values of the walk flags.
+WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
+                             seconds=20.0, physics="drake", policy="sa")
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = CliParser(prog="python -m hexdrake.walk", description=(__doc__ or "").splitlines()[0])
-    add_walk_arguments(parser, WalkConfig())
+    add_walk_arguments(parser, WALK_DEFAULTS)
     parser.add_argument("--params", type=path_argument,
-                        help="trained parameters (.npz written by python -m hexdrake.train)")
-    parser.add_argument("--noise-seed", type=int, default=0, help="observation-noise seed of the episode")
-    parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running")
+                        help="trained parameters (.npz of python -m hexdrake.train; default: the policy's initial)")
+    parser.add_argument("--noise-seed", type=int, default=0,
+                        help="observation-noise seed of the episode (default 0)")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="serve Meshcat on localhost while running (default off)")
     parser.add_argument("--meshcat-host", default="localhost",
                         help="interface Meshcat binds to (default localhost; '*' for all)")
     parser.add_argument("--teleop", action="store_true",
                         help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
-                             "space) for --seconds of simulated time, in real time")
-    parser.add_argument("--record", type=path_argument, help="write a self-contained Meshcat HTML replay here")
-    parser.add_argument("--json", action="store_true", help="print the result as one JSON object")
+                             "space) for --seconds of simulated time, in real time (default off)")
+    parser.add_argument("--record", type=path_argument,
+                        help="write a self-contained Meshcat HTML replay here (default none)")
+    parser.add_argument("--json", action="store_true",
+                        help="print the result as one JSON object (default: one line of text)")
     return parser
 
 
 def resolve_config(args: argparse.Namespace) -> WalkConfig:
     """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
+    from hexdrake.common.config import load_yaml
+    from hexdrake.simulation.diagram import WalkConfig
+
     config = load_yaml(WalkConfig, args.config) if args.config else WalkConfig()
     return apply_walk_arguments(config, args)
 
@@ -62,6 +70,13 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    from hexdrake.control.networks import policy_parameter_count
+    from hexdrake.learning.config import check_trained_for, trained_network
+    from hexdrake.simulation.live import run_teleop
+    from hexdrake.simulation.replay import run_episode
+    from hexdrake.viewing.meshcat import start_meshcat
+    from hexdrake.viewing.teleop import TELEOP_KEYS
+
     config = resolve_config(args)
     check_seed("--noise-seed", args.noise_seed)
     if args.meshcat_host != "localhost" and not args.meshcat:

@@ -2,6 +2,9 @@
 
 Conventions: R_WB = Rz(yaw) Ry(pitch) Rx(roll) (URDF's rpy); quaternions are
 [w, x, y, z] (Drake's order).
+
+Products of small matrices go through `matmul_in_order`, never numpy's `@`: `@` calls BLAS, whose kernels
+OpenBLAS picks per CPU, and the episodes' numbers would then depend on the machine.
 """
 
 from __future__ import annotations
@@ -9,6 +12,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+
+def matmul_in_order(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A @ B for stacks of matrices (..., n, m) x (..., m, p): each entry the sum over m in index order of
+    elementwise products (numpy ufuncs, one rounding each, no BLAS), so the same bits on every CPU."""
+    A, B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+    if A.ndim < 2 or B.ndim < 2 or A.shape[-1] != B.shape[-2]:
+        raise ValueError(f"matmul_in_order: shapes {A.shape} and {B.shape} do not chain (..., n, m) x (..., m, p)")
+    out = A[..., :, 0, None] * B[..., None, 0, :]
+    for k in range(1, A.shape[-1]):
+        out = out + A[..., :, k, None] * B[..., None, k, :]
+    return out
 
 
 def rot_z(yaw: float) -> np.ndarray:

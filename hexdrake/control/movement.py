@@ -43,7 +43,15 @@ from typing import Literal
 
 import numpy as np
 
-from hexdrake.contract.frames import quaternion_to_rotation, quaternion_yaw, rot_z, rpy_to_rotation, wrap_angle
+from hexdrake.contract.frames import (
+    matmul_in_order,
+    quaternion_to_rotation,
+    quaternion_yaw,
+    rot_z,
+    rpy_to_rotation,
+    wrap_angle,
+)
+from hexdrake.contract.names import FEEDBACK
 from hexdrake.contract.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE
 from hexdrake.robot.hexapod import POLYGON_ORDER, HexapodParams
 from hexdrake.robot.kinematics import analytic_inverse_kinematics, forward_kinematics, inverse_kinematics
@@ -51,7 +59,6 @@ from hexdrake.world.heightmap import Heightmap
 
 SWING_LIFT, SWING_TRANSLATE, SWING_PLACE = 0.0, 1.0, 2.0
 LIFT_TERRAIN: tuple[str, ...] = ("lift_off", "under_foot", "path_max")
-FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
 #: How a step is computed: these numpy stages (the reference), hexdrake.control.compiled's kernel (the same
 #: numbers to a few ulp, 45x faster per step), or "auto": the compiled kernel where it covers the config.
 KERNELS: tuple[str, ...] = ("auto", "numpy", "compiled")
@@ -204,7 +211,7 @@ def feet_from_joints(params: HexapodParams, joint_state: np.ndarray, torso_state
     """(6, 3) foot points in W from the measured joint angles (FK, Eq. 2.8-2.10) and the measured torso pose."""
     feet_B = forward_kinematics(params, joint_state[JOINT_STATE.q].reshape(6, 3))
     R_WB = quaternion_to_rotation(torso_state[TORSO_STATE.quat_WB])
-    return feet_B @ R_WB.T + torso_state[TORSO_STATE.p_WB]
+    return matmul_in_order(feet_B, R_WB.T) + torso_state[TORSO_STATE.p_WB]
 
 
 def follow_measured_joints(pose: PlanarPose, feet_W: np.ndarray, joint_state: np.ndarray,
@@ -392,7 +399,7 @@ def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose, i
     ik "ccd" runs the thesis's CCD (Algorithm 3) from the previous targets `q_previous`.
     """
     R_WB = rpy_to_rotation(pose.roll, pose.pitch, pose.yaw)
-    feet_B = (feet_W - (pose.x, pose.y, pose.z)) @ R_WB
+    feet_B = matmul_in_order(feet_W - (pose.x, pose.y, pose.z), R_WB)
     if ik == "ccd":
         return inverse_kinematics(params, feet_B, q_init=q_previous)
     return analytic_inverse_kinematics(params, feet_B)
@@ -408,7 +415,7 @@ def initial_state(params: HexapodParams, ground: float,
     x, y, yaw = xy_yaw
     z = ground + params.default_torso_height
     x0[L.torso_plan] = [x, y, z, 0.0, 0.0, yaw]
-    feet_W = (rot_z(yaw) @ centers_B.T).T + np.array([x, y, z])
+    feet_W = matmul_in_order(centers_B, rot_z(yaw).T) + np.array([x, y, z])
     x0[L.feet] = feet_W.ravel()
     x0[L.targets] = feet_W.ravel()
     x0[L.normal] = [0.0, 0.0, 1.0]

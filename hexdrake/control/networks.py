@@ -40,6 +40,12 @@ from hexdrake.contract.signals import (
     declare_output,
     eval_vector,
 )
+from hexdrake.control.network_kernels import (
+    forward_rows,
+    forward_vector,
+    gp_sequential_decisions,
+    layer_shape_array,
+)
 from hexdrake.control.observation_kernels import gp_observation, lh_observation, noisy_indices, th_observation
 from hexdrake.control.policies import policy_spec
 from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, POLYGON_ORDER, HexapodParams
@@ -59,6 +65,8 @@ GP_OBSERVATION = Layout(
 )
 
 _GP_PHASES = GP_OBSERVATION.phases
+_POLYGON_ORDER = np.asarray(POLYGON_ORDER, dtype=np.int64)
+_RELATIVE_ORDER = np.asarray(LEG_RELATIVE_ORDER, dtype=np.int64)
 
 #: TH's observation (Table 2.7).
 TH_OBSERVATION = Layout(
@@ -101,30 +109,17 @@ def parameter_count(sizes: list[int]) -> int:
     return sum(r * c for r, c in layer_shapes(sizes))
 
 
-def layers(theta: np.ndarray, sizes: list[int]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """[(W^T, b)] of each layer of theta (views, no copies), for several forward passes with one theta."""
-    out = []
-    offset = 0
-    for rows, cols in layer_shapes(sizes):
-        Q = theta[offset:offset + rows * cols].reshape(rows, cols)
-        offset += rows * cols
-        out.append((Q[:, :-1].T, Q[:, -1]))
-    return out
-
-
-def forward_layers(weights: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
-    """Network output for inputs x (..., sizes[0]) through `layers(theta, sizes)` (Eq. 2.22-2.24)."""
-    last = len(weights) - 1
-    for k, (W_T, b) in enumerate(weights):
-        x = x @ W_T + b
-        if k < last:
-            x = np.maximum(x, 0.0)
-    return x
-
-
 def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
-    """Network output for inputs x (..., sizes[0]) (Eq. 2.22-2.24)."""
-    return forward_layers(layers(theta, sizes), x)
+    """Network output for one input x (sizes[0],) or for a row each of x (m, sizes[0]) (Eq. 2.22-2.24), summed in
+    the fixed order of hexdrake.control.network_kernels."""
+    theta = np.ascontiguousarray(theta, dtype=float)
+    x = np.asarray(x, dtype=float)
+    shapes = layer_shape_array(sizes)
+    if x.ndim == 1:
+        return forward_vector(theta, shapes, x)
+    if x.ndim == 2:
+        return forward_rows(theta, shapes, x)
+    raise ValueError(f"network input: expected (n,) or (m, n), got shape {x.shape}")
 
 
 #: Noise seeds whose draws a network keeps (a generation's episodes use a handful).
@@ -196,6 +191,7 @@ class PolicyNetwork(LeafSystem):
         super().__init__()
         self.sizes = [int(s) for s in sizes]
         self.num_parameters = parameter_count(self.sizes)
+        self._shapes = layer_shape_array(self.sizes)
         self.period = period
         self.noise = noise
         self._noisy = self.observation_layout.noisy_columns()
@@ -213,6 +209,12 @@ class PolicyNetwork(LeafSystem):
     def observation(self, context: Context) -> np.ndarray:
         """The network's observation now (its layout's noisy fields with their noise)."""
         raise NotImplementedError(f"{type(self).__name__} defines no observation")
+
+    def _forward(self, context: Context) -> np.ndarray:
+        """The network's output for its observation now (hexdrake.control.network_kernels' order)."""
+        obs = self.observation(context)
+        theta = self.weights(context)
+        return forward_vector(theta, self._shapes, obs) if obs.ndim == 1 else forward_rows(theta, self._shapes, obs)
 
     def set_weights(self, context: Context, theta: np.ndarray) -> None:
         theta = np.asarray(theta, dtype=float)
@@ -316,16 +318,10 @@ class GaitPhaseNetwork(PolicyNetwork):
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
-        weights = layers(theta, self.sizes)
+        theta = np.ascontiguousarray(theta, dtype=float)
         if not self.sequential:
-            return (forward_layers(weights, obs)[:, 0] > 0).astype(float)
-        phases = _GP_PHASES
-        phase = obs[:, phases.start].copy()  # own phases (leg-relative entry 0), in leg order
-        for leg in POLYGON_ORDER:
-            o = obs[leg].copy()
-            o[phases] = phase[LEG_RELATIVE_ORDER[leg]]
-            phase[leg] = float(forward_layers(weights, o)[0] > 0)
-        return phase
+            return (forward_rows(theta, self._shapes, obs)[:, 0] > 0).astype(float)
+        return gp_sequential_decisions(theta, self._shapes, obs, _POLYGON_ORDER, _RELATIVE_ORDER, _GP_PHASES.start)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self.decide(self.weights(context), self.observation(context)))
@@ -414,7 +410,7 @@ class TorsoHeightNetwork(PolicyNetwork):
         return self._add_noise(context, obs)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        a = forward(self.weights(context), self.sizes, self.observation(context))
+        a = self._forward(context)
         output.SetFromVector(np.clip(a, -self.th_range, self.th_range))
 
 
@@ -475,7 +471,7 @@ class LegLiftNetwork(PolicyNetwork):
         return self._add_noise(context, obs)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
-        a = forward(self.weights(context), self.sizes, self.observation(context))[:, 0]
+        a = self._forward(context)[:, 0]
         output.SetFromVector(np.clip(a, self.lh_range[0], self.lh_range[1]))
 
 
@@ -533,7 +529,7 @@ class EndToEndNetwork(PolicyNetwork):
         context.SetDiscreteState(self._target_index, self.q_nominal.copy())
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        a = forward(self.weights(context), self.sizes, self.observation(context))
+        a = self._forward(context)
         q = self.q_nominal + np.clip(a, -self.lua_range, self.lua_range)
         discrete_state.get_mutable_vector(self._target_index).SetFromVector(np.clip(q, self.lower, self.upper))
 

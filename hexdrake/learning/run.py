@@ -95,6 +95,27 @@ def check_resumable(stored: TrainConfig, requested: TrainConfig, where: Path) ->
                           f"keeps its settings (only {', '.join(RESUMABLE_FIELDS)} may change)")
 
 
+#: Simulated seconds per wall second of one worker for LSA on big bumps at the 20 ms physics (the main job's
+#: training, docs/physics.md: 1800 simulated s in 83-89 s on 2 workers); rockier presets run slower.
+TYPICAL_SPEED_PER_WORKER = 10.0
+
+
+def opening_line(config: TrainConfig, out: Path, resume: bool, compare: bool) -> str:
+    """What a run is about to do, in one line: the policy, terrain and seeds, the episodes and their simulated
+    time, a rough wall time, what follows the training, and where it writes."""
+    seeds = config.terrain_seeds
+    episodes = config.generations * config.population * len(seeds) * config.evals
+    simulated = episodes * config.walk.seconds
+    minutes = simulated / (TYPICAL_SPEED_PER_WORKER * config.workers) / 60.0
+    after = (f"; then compares it with sa on held-out terrain seeds {' '.join(map(str, config.heldout_seeds))} "
+             "and records its best held-out episode" if compare else "")
+    return (f"{'resuming' if resume else 'training'} {config.policy} on {config.terrain} by CMA-ES (search seed "
+            f"{config.search_seed}): {config.generations} generations x {config.population} candidates x terrain "
+            f"seeds {' '.join(map(str, seeds))} x {config.evals} noise seed(s) = {episodes} episodes of "
+            f"{config.walk.seconds:g} s, roughly {max(minutes, 0.1):.1f} min on {config.workers} worker(s){after}; "
+            f"writing {out}/")
+
+
 def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compare: bool = True,
               progress: Callable[[str], None] | None = None) -> RunResult:
     """Trains `config` in the run directory `out` (see the module docstring).
@@ -120,6 +141,7 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
         raise ConfigError(f"{out} already holds a run ({', '.join(present)}); pass --resume to continue it or "
                           "choose another --out")
 
+    say(opening_line(config, out, resume, compare))
     created = make_dirs_undoably(out)
     started = False
     try:

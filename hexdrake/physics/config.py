@@ -21,9 +21,9 @@ from typing import Literal, Protocol, runtime_checkable
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import Context, System
 
+from hexdrake.contract.names import ENGINES
 from hexdrake.world.terrain import PRESET_NAMES, Terrain
 
-ENGINES: tuple[str, ...] = ("drake", "bullet")
 #: MultibodyPlantConfig.discrete_contact_approximation values hexdrake accepts: those SAP solves.
 CONTACT_APPROXIMATIONS: tuple[str, ...] = ("lagged", "similar", "sap")
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexdrake.contract.frames import rot_x, rot_z, rotation_to_rpy
+from hexdrake.contract.frames import matmul_in_order, rot_x, rot_z, rotation_to_rpy
 from hexdrake.robot.kinematics import leg_reach_to_point
 
 LEG_NAMES: tuple[str, ...] = ("lf", "lm", "lr", "rf", "rm", "rr")
@@ -227,7 +227,7 @@ class _UrdfWriter:
     def _inertial(self, mass: float, com, inertia_diag, R=None) -> str:
         I = np.diag(inertia_diag)
         if R is not None:
-            I = R @ I @ R.T
+            I = matmul_in_order(matmul_in_order(R, I), R.T)
         return (
             f'<inertial>{self._origin(com)}<mass value="{mass:.12g}"/>'
             f'<inertia ixx="{I[0, 0]:.12g}" ixy="{I[0, 1]:.12g}" ixz="{I[0, 2]:.12g}" '
@@ -237,7 +237,7 @@ class _UrdfWriter:
     def _segment_link(self, name: str, mass: float, end, collide: bool, shorten: float = 0.0) -> str:
         """A link drawn as a cylinder from its frame origin to `end` (link frame)."""
         end = np.asarray(end, dtype=float)
-        length = float(np.linalg.norm(end))
+        length = math.sqrt(float(end[0] * end[0] + end[1] * end[1] + end[2] * end[2]))
         r = self.p.link_radius
         parts = [f'<link name="{name}">']
         if length < 1e-9:
@@ -248,12 +248,12 @@ class _UrdfWriter:
         # Rotation taking the cylinder's z axis onto the segment direction.
         z = np.array([0.0, 0.0, 1.0])
         v = np.cross(z, axis)
-        c = float(np.dot(z, axis))
-        if np.linalg.norm(v) < 1e-12:
+        c = float(axis[2])  # z . axis
+        if math.sqrt(float(v[0] * v[0] + v[1] * v[1])) < 1e-12:  # v = z x axis has no z
             R = np.eye(3) if c > 0 else rot_x(math.pi)
         else:
             vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-            R = np.eye(3) + vx + vx @ vx * (1.0 / (1.0 + c))
+            R = np.eye(3) + vx + matmul_in_order(vx, vx) * (1.0 / (1.0 + c))
         mid = end / 2
         i_axial = 0.5 * mass * r * r
         i_trans = mass * (3 * r * r + length * length) / 12
@@ -298,7 +298,7 @@ class _UrdfWriter:
                 theta, d, a, alpha = dh[k]
                 link = f"{leg_name}_{joint}"
                 jname = f"{leg_name}_{joint}_joint"
-                R_joint = prev_R @ rot_z(theta)
+                R_joint = matmul_in_order(prev_R, rot_z(theta))
                 L.append(f'<joint name="{jname}" type="revolute"><parent link="{parent}"/>'
                          f'<child link="{link}"/>{self._origin(prev_xyz, R_joint)}<axis xyz="0 0 1"/>'
                          f'<limit lower="{p.joint_lower[k]:.12g}" upper="{p.joint_upper[k]:.12g}" '

@@ -23,6 +23,8 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
+from hexdrake.contract.frames import matmul_in_order
+
 
 class LegGeometry(Protocol):
     """What the kinematics reads of a robot (hexdrake.robot.hexapod.HexapodParams satisfies it): the legs'
@@ -112,7 +114,7 @@ def forward_kinematics(params: LegGeometry, q: np.ndarray) -> np.ndarray:
     dh = params.dh
     T = np.broadcast_to(mount_transforms(params), q.shape[:-2] + (6, 4, 4))
     for k in range(3):
-        T = T @ dh_matrix(dh[k, 0] + q[..., k], dh[k, 1], dh[k, 2], dh[k, 3])
+        T = matmul_in_order(T, dh_matrix(dh[k, 0] + q[..., k], dh[k, 1], dh[k, 2], dh[k, 3]))
     return T[..., :3, 3].copy()
 
 

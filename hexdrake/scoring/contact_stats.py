@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from hexdrake.contract.frames import quaternion_to_rpy, rpy_to_rotation
+from hexdrake.contract.frames import matmul_in_order, quaternion_to_rpy, rpy_to_rotation
 from hexdrake.contract.layout import Field, Layout
 from hexdrake.contract.signals import JOINT_STATE, TORSO_STATE, declare_input, declare_output, eval_vector
 from hexdrake.robot.hexapod import HexapodParams
@@ -67,7 +67,7 @@ class ContactStatistics(LeafSystem):
     def feet_W(self, torso_state: np.ndarray, joint_state: np.ndarray) -> np.ndarray:
         roll, pitch, yaw = quaternion_to_rpy(torso_state[TORSO_STATE.quat_WB])
         feet_B = forward_kinematics(self.params, joint_state[JOINT_STATE.q].reshape(6, 3))
-        return feet_B @ rpy_to_rotation(roll, pitch, yaw).T + torso_state[TORSO_STATE.p_WB]
+        return matmul_in_order(feet_B, rpy_to_rotation(roll, pitch, yaw).T) + torso_state[TORSO_STATE.p_WB]
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value().copy()

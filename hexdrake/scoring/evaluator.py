@@ -127,7 +127,7 @@ class Evaluator(LeafSystem):
         else:
             dt = self.period
             a = (v - x[_V_PREV]) / dt + self.angular_weight * (w - x[_W_PREV]) / dt
-            x[_ACC] += float(a @ a)
+            x[_ACC] += float(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])  # in this order, never BLAS's
             x[_POWER] += float(np.abs(x[_TAU_PREV]).sum()) * dt
         x[_V_PREV], x[_W_PREV], x[_TAU_PREV] = v, w, torque
         x[_COUNT] += 1
@@ -136,10 +136,7 @@ class Evaluator(LeafSystem):
 
     def compiled_accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """`accumulate` through the kernel: the same numbers, bit for bit."""
-        new, a, started = _accumulate(x, torso_state, torque, self.period, self.angular_weight)
-        if started:
-            new[_ACC] += float(a @ a)
-        return new
+        return _accumulate(x, torso_state, torque, self.period, self.angular_weight)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
@@ -182,19 +179,18 @@ def _pairwise_abs_sum(values):
 
 @njit(cache=True)
 def _accumulate(x, torso_state, torque, dt, angular_weight):
-    """`Evaluator.accumulate` but for Eq. 2.28's squared norm: returns (new accumulator, a, started), with a the
-    acceleration (3,) whose a . a the caller adds to acc_sum when `started` (not on the first sample)."""
+    """`Evaluator.accumulate`: the new accumulator."""
     new = x.copy()
     x_now = torso_state[_X_WB]
-    a = np.zeros(3)
-    started = x[_STARTED] >= 0.5
-    if not started:
+    if x[_STARTED] < 0.5:
         new[_X0] = x_now
         new[_STARTED] = 1.0
     else:
+        squared_norm = 0.0
         for k in range(3):
-            a[k] = (torso_state[_V_WB + k] - x[_V0 + k]) / dt + angular_weight * (torso_state[_W_WB + k]
-                                                                                  - x[_W0 + k]) / dt
+            a = (torso_state[_V_WB + k] - x[_V0 + k]) / dt + angular_weight * (torso_state[_W_WB + k] - x[_W0 + k]) / dt
+            squared_norm += a * a
+        new[_ACC] += squared_norm
         new[_POWER] += _pairwise_abs_sum(x[_TAU0:_TAU0 + 18]) * dt
     for k in range(3):
         new[_V0 + k] = torso_state[_V_WB + k]
@@ -203,4 +199,4 @@ def _accumulate(x, torso_state, torque, dt, angular_weight):
         new[_TAU0 + k] = torque[k]
     new[_COUNT] += 1
     new[_X_LAST] = x_now
-    return new, a, started
+    return new

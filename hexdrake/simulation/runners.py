@@ -29,12 +29,12 @@ import time
 from collections.abc import Sequence
 from typing import Literal
 
+from hexdrake.contract.names import BACKENDS
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.ray_runner import RayRunner
 from hexdrake.simulation.tasks import ClosingRunner, EpisodeCache, Runner, Task, TaskResult
 
 Backend = Literal["local", "ray"]
-BACKENDS: tuple[str, ...] = ("local", "ray")
 
 log = logging.getLogger("hexdrake.simulation.runners")
 

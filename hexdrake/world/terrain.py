@@ -52,9 +52,9 @@ from hexdrake.common.limits import (
     check_seed,
     check_vector,
 )
+from hexdrake.contract.names import PRESET_NAMES
 
 TerrainKind = Literal["flat", "simplex", "rocks", "stairs"]
-PRESET_NAMES: tuple[str, ...] = ("flat", "bumps", "big_bumps", "rocks", "stairs")
 
 
 @dataclass

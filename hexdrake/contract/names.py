@@ -1,0 +1,16 @@
+"""The names that every layer and every command line shares, in a module that imports nothing.
+
+The command lines build their parsers (and answer `--help`) from these without importing Drake, numba, trimesh
+or nevergrad; the modules that give each name its meaning import it from here.
+"""
+
+from __future__ import annotations
+
+#: The terrain presets of Table 2.12 (hexdrake.world.terrain).
+PRESET_NAMES: tuple[str, ...] = ("flat", "bumps", "big_bumps", "rocks", "stairs")
+#: The movement generator's feedback modes (hexdrake.control.movement).
+FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
+#: Where a trainer's episodes run (hexdrake.simulation.runners).
+BACKENDS: tuple[str, ...] = ("local", "ray")
+#: The physics engines (hexdrake.physics.config).
+ENGINES: tuple[str, ...] = ("drake", "bullet")
