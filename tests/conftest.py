@@ -1,7 +1,27 @@
+import glob
+import os
+import shutil
+import tempfile
+
 import numpy as np
 import pytest
 
 from hexdrake.robot.hexapod import HexapodParams
+
+
+@pytest.fixture(scope="session", autouse=True)
+def ray_sessions_in_a_scratch_folder():
+    """Ray writes each local session under $RAY_TMPDIR (default /tmp/ray) and never removes it: the suite's go to
+    a folder of its own, removed at the end. The path stays short: Ray's socket paths must fit 107 characters."""
+    folder = tempfile.mkdtemp(prefix="hxray")
+    before = os.environ.get("RAY_TMPDIR")
+    os.environ["RAY_TMPDIR"] = folder
+    yield folder
+    if before is None:
+        os.environ.pop("RAY_TMPDIR", None)
+    else:
+        os.environ["RAY_TMPDIR"] = before
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
@@ -39,3 +59,22 @@ def reachable_configurations(params: HexapodParams, n: int, seed: int) -> np.nda
         keep = np.all((g3 > 0.05) & (g3 < np.pi - 0.05) & (x1 > 0.01), axis=1)
         out.append(q[keep])
     return np.concatenate(out)[:n]
+
+
+def _scratch_entries() -> set[str]:
+    return set(glob.glob(os.path.join(tempfile.gettempdir(), "hexdrake_*")))
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    session.config.stash[_SCRATCH_BEFORE] = _scratch_entries()
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """The suite fails if it left hexdrake_* entries in the temporary folder (every test writes under tmp_path)."""
+    left = sorted(_scratch_entries() - session.config.stash.get(_SCRATCH_BEFORE, set()))
+    if left:
+        print(f"\nthe suite left {len(left)} temporary entries behind: {', '.join(left)}")
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+_SCRATCH_BEFORE = pytest.StashKey[set]()

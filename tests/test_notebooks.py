@@ -21,17 +21,20 @@ def test_the_notebooks_are_numbered_and_committed_without_outputs():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs_with_the_small_budget(path, monkeypatch):
+def test_notebook_runs_with_the_small_budget(path, monkeypatch, tmp_path):
     import nbformat
     from nbclient import NotebookClient
 
     monkeypatch.setenv("HEXDRAKE_NOTEBOOK_BUDGET", "small")
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("HEXDRAKE_NOTEBOOK_SCRATCH", str(tmp_path))  # its scratch runs go where pytest cleans up
     notebook = nbformat.read(path, as_version=4)
     for module in notebook.metadata.get("hexdrake", {}).get("requires", []):
         pytest.importorskip(module, reason=f"{path.name} needs {module} (an optional extra)")
-    # The kernel inherits this process's environment, the budget switch included.
-    NotebookClient(notebook, timeout=600, kernel_name="python3",
+    # The kernel inherits this process's environment, the budget switch included. Every cell runs (errors are
+    # kept in the outputs instead of stopping the run), so the assertion names each cell that failed.
+    NotebookClient(notebook, timeout=600, kernel_name="python3", allow_errors=True,
                    resources={"metadata": {"path": str(path.parent)}}).execute()
-    errors = [o for c in notebook.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
-    assert not errors
+    errors = [f"cell {k}: {o.ename}: {o.evalue}" for k, c in enumerate(notebook.cells) if c.cell_type == "code"
+              for o in c.outputs if o.output_type == "error"]
+    assert not errors, errors

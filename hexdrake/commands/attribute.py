@@ -16,22 +16,24 @@ import sys
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_file
 from hexdrake.common.limits import MAX_WORKERS, check_int
-from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
-from hexdrake.experiment.results import read_results_csv
 
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.attribute", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--evaluation", type=path_argument, required=True, help="evaluation directory (results.csv)")
+    p.add_argument("--evaluation", type=path_argument, required=True,
+                   help="evaluation directory holding results.csv (required)")
     p.add_argument("--terrain-seeds", type=int, default=2, help="held-out terrains per run (default 2)")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
-    p.add_argument("--out", type=path_argument, required=True, help="attribution file (.csv)")
+    p.add_argument("--out", type=path_argument, required=True, help="attribution file, .csv (required)")
     return p
 
 
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
+    from hexdrake.experiment.results import read_results_csv
+
     check_int("--terrain-seeds", args.terrain_seeds, 1, 100)
     check_int("--workers", args.workers, 1, MAX_WORKERS)
     check_output_file(args.out, "--out", suffix=".csv")

@@ -14,24 +14,31 @@ from pathlib import Path
 from hexdrake.commands.cli import CliParser, command_main, path_argument
 from hexdrake.common.files import check_output_dir, load_parameters
 from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
-from hexdrake.control.networks import NetworkConfig, policy_parameter_count
+from hexdrake.contract.names import PRESET_NAMES
 from hexdrake.control.policies import POLICY_NAMES
-from hexdrake.experiment.compare import compare_engines
-from hexdrake.learning.config import check_trained_for
-from hexdrake.simulation.diagram import WalkConfig
 
 
 @command_main
 def main(argv: list[str] | None = None) -> int:
     parser = CliParser(prog="python -m hexdrake.compare", description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"])
-    parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"])
-    parser.add_argument("--seeds", type=int, default=2)
-    parser.add_argument("--seconds", type=float, default=10.0)
-    parser.add_argument("--params", nargs="*", default=[], help="POLICY=FILE.npz (trained parameters)")
-    parser.add_argument("--transfer-generations", type=int, default=3)
-    parser.add_argument("--out", type=path_argument, default=Path("runs/compare"))
+    parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"],
+                        help=f"of {', '.join(POLICY_NAMES)} (default sa sa_lh)")
+    parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"],
+                        help=f"of {', '.join(PRESET_NAMES)} (default flat bumps)")
+    parser.add_argument("--seeds", type=int, default=2, help="terrain seeds per terrain (default 2)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="episode length in s (default 10)")
+    parser.add_argument("--params", nargs="*", default=[],
+                        help="POLICY=FILE.npz, trained parameters (default: each policy trained in each engine)")
+    parser.add_argument("--transfer-generations", type=int, default=3,
+                        help="CMA-ES generations of each engine's own training (default 3)")
+    parser.add_argument("--out", type=path_argument, default=Path("runs/compare"),
+                        help="output directory (default runs/compare)")
     args = parser.parse_args(argv)
+    from hexdrake.control.networks import NetworkConfig, policy_parameter_count
+    from hexdrake.experiment.compare import compare_engines
+    from hexdrake.learning.config import check_trained_for
+    from hexdrake.simulation.diagram import WalkConfig
+
     # Every input is checked before the first episode and before --out is created.
     check_int("--seeds", args.seeds, 1, MAX_SEEDS)
     check_int("--transfer-generations", args.transfer_generations, 0, MAX_GENERATIONS)

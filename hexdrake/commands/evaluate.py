@@ -13,14 +13,18 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir
+from hexdrake.contract.names import ENGINES, FEEDBACK, PRESET_NAMES
 from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES
-from hexdrake.experiment.evaluation import evaluate
-from hexdrake.experiment.grid import DEFAULT_PARAMS_DIR, EvaluationConfig, load_grid_parameters
-from hexdrake.experiment.report import training_logs_in
-from hexdrake.world.terrain import PRESET_NAMES
+
+if TYPE_CHECKING:
+    from hexdrake.experiment.grid import EvaluationConfig
+
+#: hexdrake.experiment.grid.DEFAULT_PARAMS_DIR (tests/test_commands.py checks they agree).
+DEFAULT_PARAMS_DIR = "models/policies"
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -33,19 +37,23 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=float, help="movement generator speed (default 1.0; 0.3 for Table 3.1)")
     p.add_argument("--seconds", type=float, help="episode length in s (default 10)")
     p.add_argument("--params-dir", type=path_argument, help=f"parameter files (default {DEFAULT_PARAMS_DIR})")
-    p.add_argument("--physics", help="drake or bullet (default drake)")
+    p.add_argument("--physics", help=f"one of {', '.join(ENGINES)} (default drake)")
     p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
-    p.add_argument("--speed-sweep", type=float, nargs="*", help="SA speeds on flat for Fig. 2.7 (none: skip)")
-    p.add_argument("--feedback", help="the movement generator's feedback (default registration; the policies must "
-                   "have been trained with it)")
+    p.add_argument("--speed-sweep", type=float, nargs="*",
+                   help="SA speeds on flat for Fig. 2.7 (default 0.2 0.4 0.6 0.8 1 1.2; the flag alone: skip)")
+    p.add_argument("--feedback", help=f"the movement generator's feedback, one of {', '.join(FEEDBACK)} (default "
+                   "registration; the policies must have been trained with it)")
     p.add_argument("--search-seeds", type=int, nargs="+",
                    help="the training runs to evaluate: <policy>_<terrain>[_speed<V>]_s<seed>.npz (default 0)")
-    p.add_argument("--out", type=path_argument, default=Path("runs/evaluation"), help="output directory")
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--out", type=path_argument, default=Path("runs/evaluation"),
+                   help="output directory (default runs/evaluation)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (default: draw them)")
     return p
 
 
 def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
+    from hexdrake.experiment.grid import EvaluationConfig
+
     changes = {name: getattr(args, name) for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds",
                                                       "physics", "workers", "speed_sweep", "search_seeds", "feedback")
                if getattr(args, name) is not None}
@@ -57,6 +65,10 @@ def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    from hexdrake.experiment.evaluation import evaluate
+    from hexdrake.experiment.grid import load_grid_parameters
+    from hexdrake.experiment.report import training_logs_in
+
     config = config_from_args(args)
     check_output_dir(args.out, "--out")
     try:

@@ -18,21 +18,23 @@ import sys
 from pathlib import Path
 
 from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
-from hexdrake.common.config import load_yaml
-from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign, run_ppo_comparison
-from hexdrake.world.terrain import PRESET_NAMES
+from hexdrake.contract.names import PRESET_NAMES
+from hexdrake.control.policies import POLICY_NAMES
 
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.experiment", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--out", type=path_argument, default=Path("runs/experiment"), help="campaign directory")
+    p.add_argument("--out", type=path_argument, default=Path("runs/experiment"),
+                   help="campaign directory (default runs/experiment)")
     p.add_argument("--budget", default="full", help="small or full (default full)")
     p.add_argument("--workers", type=int, default=2, help="parallel episode processes (default 2)")
-    p.add_argument("--config", type=path_argument, default=DEFAULT_CONFIG, help="budget file (default %(default)s)")
-    p.add_argument("--policies", nargs="+", help="subset of sa, sa_gp, sa_th, sa_lh, lsa, lua (default all)")
+    p.add_argument("--config", type=path_argument,
+                   help="budget file (default models/configs/experiment.yaml of the checkout)")
+    p.add_argument("--policies", nargs="+", help=f"subset of {', '.join(POLICY_NAMES)} (default all)")
     p.add_argument("--terrains", nargs="+", help=f"subset of {', '.join(PRESET_NAMES)} (default all)")
-    p.add_argument("--ship", type=path_argument, help="also copy each finished policy here (e.g. models/policies)")
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--ship", type=path_argument,
+                   help="also copy each finished policy here, e.g. models/policies (default: nowhere)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots (default: draw them)")
     p.add_argument("--part", default="cma_es", help="cma_es (the Chapter-3 campaign; default) or ppo (the PPO "
                    "comparison)")
     return p
@@ -45,11 +47,15 @@ def main(argv: list[str] | None = None) -> int:
         return fail(f"--budget: {args.budget!r} is not one of ['small', 'full']")
     if args.part not in ("cma_es", "ppo"):
         return fail(f"--part: {args.part!r} is not one of ['cma_es', 'ppo']")
-    budget: Budget = getattr(load_yaml(ExperimentConfig, args.config), args.budget)
+    from hexdrake.common.config import load_yaml
+    from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign, run_ppo_comparison
+
+    budget: Budget = getattr(load_yaml(ExperimentConfig, args.config or DEFAULT_CONFIG), args.budget)
     try:
         if args.part == "ppo":
             if importlib.util.find_spec("stable_baselines3") is None or importlib.util.find_spec("torch") is None:
-                return fail("--part ppo: needs the extra 'ppo' (pip install 'hexdrake[ppo]': torch, stable-baselines3)")
+                return fail("--part ppo: needs the extra 'ppo' (pip install -e \".[ppo]\" in the checkout: torch, "
+                            "stable-baselines3)")
             if args.policies or args.terrains:
                 return fail("--policies, --terrains: the PPO part trains the budget's ppo.policies on ppo.terrains")
             run_ppo_comparison(budget, args.out, args.workers, args.ship, progress=lambda line: print(line, flush=True))

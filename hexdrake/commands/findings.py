@@ -14,32 +14,39 @@ import sys
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
-from hexdrake.experiment.document import write_findings
-from hexdrake.experiment.timings import read_timings
 
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.findings", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--evaluation", type=path_argument, required=True, help="evaluation directory (speed 1.0)")
-    p.add_argument("--slow", type=path_argument, help="evaluation directory at speed 0.3 (flat)")
-    p.add_argument("--timings", type=path_argument, help="an experiment's timings.csv")
+    p.add_argument("--evaluation", type=path_argument, required=True,
+                   help="evaluation directory at speed 1.0 (required)")
+    p.add_argument("--slow", type=path_argument, help="evaluation directory at speed 0.3, flat (default none)")
+    p.add_argument("--timings", type=path_argument, help="an experiment's timings.csv (default none)")
     p.add_argument("--training-best", type=path_argument,
-                   help="evaluation directory of the runs' best training candidates (the winner's curse)")
-    p.add_argument("--attribution", type=path_argument, help="attribution.csv of python -m hexdrake.attribute")
+                   help="evaluation directory of the runs' best training candidates, the winner's curse (default none)")
+    p.add_argument("--attribution", type=path_argument,
+                   help="attribution.csv of python -m hexdrake.attribute (default none)")
     p.add_argument("--sensitivity", type=path_argument,
-                   help="evaluation directory of policies trained and evaluated under another generator feedback")
-    p.add_argument("--ppo", type=path_argument, help="evaluation directory of the PPO-trained policies")
+                   help="evaluation directory of policies trained and evaluated under another generator feedback "
+                        "(default none)")
+    p.add_argument("--ppo", type=path_argument,
+                   help="evaluation directory of the PPO-trained policies (default none)")
     p.add_argument("--policies-dir", type=path_argument,
                    help="the policies' logs and selection records (default: where results.csv's parameters are)")
-    p.add_argument("--figures", type=path_argument, help="copy the plots here and link them from the report")
-    p.add_argument("--replays", type=path_argument, help="record a success and a failure as Meshcat HTML here")
-    p.add_argument("--out", type=path_argument, required=True, help="report file (.md)")
+    p.add_argument("--figures", type=path_argument,
+                   help="copy the plots here and link them from the report (default none)")
+    p.add_argument("--replays", type=path_argument,
+                   help="record a success and a failure as Meshcat HTML here (default none)")
+    p.add_argument("--out", type=path_argument, required=True, help="report file, .md (required)")
     return p
 
 
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    from hexdrake.experiment.document import write_findings
+    from hexdrake.experiment.timings import read_timings
+
     for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo)
                                           if d is not None]:
         if not (directory / "results.csv").is_file():

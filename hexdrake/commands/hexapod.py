@@ -6,7 +6,6 @@ import sys
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import atomic_write_text, check_output_file
-from hexdrake.robot.hexapod import HexapodParams
 
 
 @command_main
@@ -15,6 +14,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = CliParser(prog="python -m hexdrake.hexapod", description=main.__doc__)
     parser.add_argument("path", nargs="?", type=path_argument, help="where to write the URDF (default: stdout)")
     args = parser.parse_args(argv)
+    from hexdrake.robot.hexapod import HexapodParams
+
     text = HexapodParams().to_urdf()
     if args.path is None:
         sys.stdout.write(text)

@@ -18,14 +18,13 @@ import logging
 import math
 import sys
 from pathlib import Path
-
-from tqdm import tqdm
+from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
-from hexdrake.common.config import load_yaml
-from hexdrake.physics.config import physics_config_for
-from hexdrake.rl.ppo_config import PPOConfig
-from hexdrake.world.terrain import PRESET_NAMES
+from hexdrake.contract.names import ENGINES, PRESET_NAMES
+
+if TYPE_CHECKING:
+    from hexdrake.rl.ppo_config import PPOConfig
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -36,18 +35,21 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0 1)")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--timesteps", type=int, help="environment steps of 20 ms (default 20480)")
-    budget.add_argument("--simulated-seconds", type=float, help="experience budget in simulated seconds")
+    budget.add_argument("--simulated-seconds", type=float,
+                        help="experience budget in simulated seconds (default: --timesteps)")
     p.add_argument("--seconds", type=float, help="episode length in s (default 6)")
     p.add_argument("--workers", type=int, help="processes the two environments step in (default 2)")
-    p.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
+    p.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default drake)")
     p.add_argument("--out", type=path_argument, help="run directory (default runs/ppo_<action>_<terrain>_s<seed>)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
-    p.add_argument("--config", type=path_argument, help="PPOConfig YAML")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint (default off)")
+    p.add_argument("--config", type=path_argument, help="PPOConfig YAML (flags override it; default none)")
     return p
 
 
 def resolve_config(args: argparse.Namespace, base: PPOConfig) -> PPOConfig:
     """`base` with the flags applied (validated again by `dataclasses.replace`)."""
+    from hexdrake.physics.config import physics_config_for
+
     walk_changes: dict = {}
     if args.action is not None:
         walk_changes["policy"] = args.action
@@ -76,7 +78,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from hexdrake.rl.ppo import stored_ppo_config, train_ppo
     except ImportError as exc:
-        return fail(f"PPO needs the extra 'ppo' (pip install 'hexdrake[ppo]'): {exc}")
+        return fail(f"PPO needs the extra 'ppo' (pip install -e \".[ppo]\" in the checkout): {exc}")
+    from tqdm import tqdm
+
+    from hexdrake.common.config import load_yaml
+    from hexdrake.rl.ppo_config import PPOConfig
+
     if args.resume:
         if args.out is None:
             return fail("--resume: give the run directory with --out")

@@ -4,20 +4,19 @@ from __future__ import annotations
 
 import sys
 
-import numpy as np
-
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import atomic_writer, check_output_file
-from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
+from hexdrake.contract.names import PRESET_NAMES
 
 
 def make_parser() -> CliParser:
     parser = CliParser(prog="python -m hexdrake.terrain",
                        description="Generate a Table 2.12 terrain as OBJ (and its point cloud).")
     parser.add_argument("name", help=f"preset: one of {', '.join(PRESET_NAMES)}")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=path_argument, required=True, help="output .obj path")
-    parser.add_argument("--points", type=path_argument, default=None, help="optional output .npy of the point cloud")
+    parser.add_argument("--seed", type=int, default=0, help="terrain seed (default 0)")
+    parser.add_argument("--out", type=path_argument, required=True, help="output .obj path (required)")
+    parser.add_argument("--points", type=path_argument, default=None,
+                        help="output .npy of the point cloud (default: not written)")
     parser.add_argument("--density", type=float, default=None, help="points per m^2 (default: preset's)")
     parser.add_argument("--noise", type=float, default=None, help="point noise std in m (default: preset's)")
     return parser
@@ -26,6 +25,10 @@ def make_parser() -> CliParser:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
+    import numpy as np
+
+    from hexdrake.world.terrain import Terrain, terrain_params
+
     overrides = {}
     if args.density is not None:
         overrides["point_density"] = args.density

@@ -25,6 +25,7 @@ import dataclasses
 import logging
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import (
     CliParser,
@@ -34,14 +35,11 @@ from hexdrake.commands.cli import (
     interrupted,
     path_argument,
 )
-from hexdrake.common.config import load_yaml
+from hexdrake.contract.names import BACKENDS, ENGINES, PRESET_NAMES
 from hexdrake.control.policies import POLICY_NAMES
-from hexdrake.learning.config import TrainConfig
-from hexdrake.learning.heldout import format_comparison
-from hexdrake.learning.run import default_run_directory, stored_config, train_run
-from hexdrake.learning.trainer import TrainingError
-from hexdrake.simulation.runners import BACKENDS
-from hexdrake.world.terrain import PRESET_NAMES
+
+if TYPE_CHECKING:
+    from hexdrake.learning.config import TrainConfig
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -49,24 +47,28 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", help=f"one of {', '.join(n for n in POLICY_NAMES if n != 'sa')} (default lsa)")
     p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default big_bumps)")
     p.add_argument("--seconds", type=float, help="episode length in s (default 6)")
-    p.add_argument("--physics", help="physics engine: drake or bullet (default drake)")
+    p.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default drake)")
     p.add_argument("--search-seed", type=int, help="CMA-ES and observation-noise seed (default 0)")
     p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0 1 2)")
-    p.add_argument("--generations", type=int)
-    p.add_argument("--population", type=int)
-    p.add_argument("--evals", type=int)
-    p.add_argument("--workers", type=int)
+    p.add_argument("--generations", type=int, help="CMA-ES generations G (default 10)")
+    p.add_argument("--population", type=int, help="candidates J per generation (default 10)")
+    p.add_argument("--evals", type=int, help="observation-noise seeds E per candidate and terrain (default 1)")
+    p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
     p.add_argument("--backend", help=f"one of {', '.join(BACKENDS)} (default local)")
     p.add_argument("--ray-address", help="with --backend ray: the cluster to join (default: start a local Ray)")
     p.add_argument("--out", type=path_argument, help="run directory (default runs/<policy>_<terrain>_s<search seed>)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
-    p.add_argument("--config", type=path_argument, help="TrainConfig YAML")
-    p.add_argument("--no-compare", action="store_true", help="skip the held-out comparison and replay")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint (default off)")
+    p.add_argument("--config", type=path_argument, help="TrainConfig YAML (flags override it; default none)")
+    p.add_argument("--no-compare", action="store_true",
+                   help="skip the held-out comparison and replay (default: compare and record)")
     return p
 
 
 def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) -> TrainConfig:
     """`base` (default: the --config file, or the defaults) with the flags applied; raises ConfigError/ValueError."""
+    from hexdrake.common.config import load_yaml
+    from hexdrake.learning.config import TrainConfig
+
     if base is None:
         base = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
     changes: dict = {name: getattr(args, name) for name in ("search_seed", "terrain_seeds", "generations",
@@ -81,6 +83,12 @@ def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) ->
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     args = make_parser().parse_args(argv)
+    from hexdrake.common.config import load_yaml
+    from hexdrake.learning.config import TrainConfig
+    from hexdrake.learning.heldout import format_comparison
+    from hexdrake.learning.run import default_run_directory, stored_config, train_run
+    from hexdrake.learning.trainer import TrainingError
+
     if args.resume:
         if args.out is None:
             return fail("--resume: give the run directory with --out")

@@ -86,18 +86,18 @@ class BulletPhysics(LeafSystem):
         self.position_gain, self.velocity_gain = config.position_gain, config.velocity_gain
         self._pb = pybullet
         self._client = pybullet.connect(pybullet.DIRECT)
-        self._files = tempfile.TemporaryDirectory(prefix="hexdrake_bullet_")
-        folder = Path(self._files.name)
-        (folder / "hexapod.urdf").write_text(params.to_urdf())
-        terrain.save_obj(folder / "terrain.obj")
         c = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(time_step, physicsClientId=c)
-        shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=str(folder / "terrain.obj"),
-                                              flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
+        # pybullet reads models from files only; each file lives just while pybullet loads it, so that no process
+        # (a pool worker ends without running finalizers) leaves one behind.
+        with tempfile.TemporaryDirectory(prefix="hexdrake_bullet_") as folder:
+            terrain.save_obj(Path(folder) / "terrain.obj")
+            shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=str(Path(folder) / "terrain.obj"),
+                                                  flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
         self._terrain = pybullet.createMultiBody(0, shape, physicsClientId=c)
         pybullet.changeDynamics(self._terrain, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
-        self._urdf = folder / "hexapod.urdf"
+        self._urdf_text = params.to_urdf()
         self._robot = self._load_robot()
         names = {pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
                  for j in range(pybullet.getNumJoints(self._robot, physicsClientId=c))}
@@ -149,7 +149,10 @@ class BulletPhysics(LeafSystem):
     def _load_robot(self) -> int:
         """Loads the robot into the world: its links' friction, its joints free (no default motor, no damping)."""
         pb, c = self._pb, self._client
-        robot = pb.loadURDF(str(self._urdf), [0, 0, 1], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        with tempfile.TemporaryDirectory(prefix="hexdrake_bullet_") as folder:
+            urdf = Path(folder) / "hexapod.urdf"
+            urdf.write_text(self._urdf_text)
+            robot = pb.loadURDF(str(urdf), [0, 0, 1], flags=pb.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         for link in range(-1, pb.getNumJoints(robot, physicsClientId=c)):
             pb.changeDynamics(robot, link, lateralFriction=self.params.friction, physicsClientId=c)
         for j in range(pb.getNumJoints(robot, physicsClientId=c)):
