@@ -178,7 +178,7 @@ def test_training_on_a_two_node_ray_cluster_gives_the_serial_numbers(tmp_path):
         for node in nodes:
             kill_tree(node.pid)
             node.wait()
-        marker = Path(os.environ.get("RAY_TMPDIR", "/tmp/ray")) / "ray_current_cluster"  # `ray start` leaves its address
+        marker = Path(os.environ.get("RAY_TMPDIR", "/tmp/ray")) / "ray_current_cluster"  # where `ray start` wrote
         with contextlib.suppress(OSError):
             if str(port) in marker.read_text():
                 marker.unlink()
