@@ -223,6 +223,26 @@ def test_a_crashed_worker_is_replaced(tmp_path):
         np.testing.assert_array_equal(got.sums, want.sums)
 
 
+@pytest.mark.slow
+def test_a_worker_retires_after_building_its_share_of_diagrams_with_the_same_numbers():
+    # Five terrain seeds, one diagram each: with two diagrams per worker, each worker is replaced after its second
+    # build, and every result is the one a single process gets.
+    walk = WalkConfig(policy="sa_lh", terrain="bumps", seconds=1.0)
+    tasks = [Task(np.zeros(9) + 0.005 * k, k, 0) for k in range(5)]
+    expected = SerialRunner(walk).map(tasks)
+    pool = PoolRunner(walk, 2, diagrams_per_worker=2)
+    try:
+        first = [p.pid for p in pool.processes]
+        results = pool.map(tasks)
+        now = [p.pid for p in pool.processes]
+    finally:
+        pool.close()
+    assert not set(first) & set(now), "every worker built two diagrams and was replaced"
+    for got, want in zip(results, expected):
+        assert got.ok, got.error
+        np.testing.assert_array_equal(got.sums, want.sums)
+
+
 def test_parameter_files_are_checked(tmp_path):
     good = save_parameters(tmp_path / "good.npz", np.ones(9), "sa_lh")
     assert load_parameters(good, policy="sa_lh", expected_size=9)["theta"].sum() == 9

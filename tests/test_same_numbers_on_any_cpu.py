@@ -92,3 +92,24 @@ def test_episodes_are_bit_identical_whichever_kernels_the_cpu_runs(variant, refe
     walks = _walk(_variants()[variant])
     for arguments, got, want in zip(EPISODES, walks, reference_walks):
         assert got == want, (variant, " ".join(arguments[:4]))
+
+
+@pytest.mark.slow
+def test_a_training_asks_the_same_candidates_whichever_kernel_the_machine_would_pick(tmp_path):
+    # pycma's covariance adaptation goes through BLAS; unpinned, the Haswell and Sandybridge kernels make its
+    # candidates differ from the third generation on. The command pins one kernel (hexdrake.common.blas).
+    zs = []
+    for core in ("Haswell", "Sandybridge") if {"avx2", "fma"} <= _cpu_flags() else ("Sandybridge", "Nehalem"):
+        out = tmp_path / core
+        run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--policy", "lsa", "--terrain", "flat",
+                              "--search-seed", "1", "--terrain-seeds", "0", "--generations", "5", "--population", "6",
+                              "--seconds", "0.3", "--workers", "1", "--no-compare", "--out", str(out)],
+                             capture_output=True, text=True, timeout=600, cwd=ROOT,
+                             env={**_base_environment(), "OPENBLAS_CORETYPE": core})
+        assert run.returncode == 0, run.stderr[-2000:]
+        import numpy as np
+
+        with np.load(out / "checkpoint.npz") as checkpoint:
+            zs.append(checkpoint["z"])
+    assert zs[0].shape == (5, 6, 61)
+    assert zs[0].tobytes() == zs[1].tobytes()

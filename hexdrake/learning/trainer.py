@@ -22,6 +22,7 @@ import nevergrad as ng
 import numpy as np
 from tqdm import tqdm
 
+from hexdrake.common.blas import blas_kernel_pinned, one_blas_thread
 from hexdrake.common.config import ConfigError, dump_yaml
 from hexdrake.common.files import atomic_write_text, save_parameters
 from hexdrake.contract.signals import EPISODE_SUMS
@@ -98,6 +99,10 @@ class Trainer:
     # --------------------------------------------------------- checkpoints
     def resume(self, checkpoint: Checkpoint | None = None) -> int:
         """Replays the checkpoint (default: the run directory's) into the optimizer; returns the generations done."""
+        with one_blas_thread():
+            return self._replay(checkpoint)
+
+    def _replay(self, checkpoint: Checkpoint | None) -> int:
         path = self.run_dir.checkpoint_path
         if checkpoint is None:
             checkpoint = load_checked_checkpoint(self.config, self.run_dir)
@@ -230,6 +235,13 @@ class Trainer:
 
     def run(self, start_generation: int = 0, on_generation: Callable[[list[dict]], None] | None = None) -> None:
         """Generations `start_generation`..G-1, saving after each; `on_generation(rows)` sees log.csv's rows so far."""
+        if not blas_kernel_pinned():
+            log.warning("CMA-ES runs on this machine's own OpenBLAS kernel: its candidates may differ in their last "
+                        "bits on another machine (python -m hexdrake.train pins one; hexdrake.common.blas)")
+        with one_blas_thread():
+            self._generations(start_generation, on_generation)
+
+    def _generations(self, start_generation: int, on_generation: Callable[[list[dict]], None] | None) -> None:
         cfg = self.config
         bar = tqdm(total=cfg.generations, initial=start_generation, disable=not self.progress, unit="gen",
                    dynamic_ncols=True, file=sys.stderr)

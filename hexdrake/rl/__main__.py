@@ -2,7 +2,10 @@
 
 import sys
 
-from hexdrake.commands.rl import main
-
 if __name__ == "__main__":
+    from hexdrake.common.blas import pin_blas_kernel
+
+    pin_blas_kernel()  # before numpy loads (hexdrake.common.blas)
+    from hexdrake.commands.rl import main
+
     sys.exit(main())

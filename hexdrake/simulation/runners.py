@@ -40,6 +40,9 @@ log = logging.getLogger("hexdrake.simulation.runners")
 
 
 _WORKER_CACHE: EpisodeCache | None = None
+#: A pool worker that has built this many diagrams sends its last result, exits and is replaced: the memory of the
+#: diagrams its cache evicted comes back only with the process (pydrake frees none; EpisodeCache.diagrams_built).
+DIAGRAMS_PER_WORKER = 12
 
 
 def _exit_with_parent(parent: int) -> None:
@@ -73,19 +76,24 @@ class SerialRunner(ClosingRunner):
         pass
 
 
-def _worker_main(connection, walk: WalkConfig) -> None:
+def _worker_main(connection, walk: WalkConfig, diagrams_per_worker: int) -> None:
     """A pool worker: build the cache once, then run tasks from the pipe until told to stop.
 
     Ctrl-C reaches every process of the terminal's group: the trainer handles it and closes its workers, so a
     worker ignores it; a trainer that is gone (its pipe broken) ends the worker quietly."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     _init_worker(walk)
+    assert _WORKER_CACHE is not None
     while True:
         try:
             task = connection.recv()
             if task is None:
                 return
-            connection.send(_run_in_worker(task))
+            result = _run_in_worker(task)
+            retiring = _WORKER_CACHE.diagrams_built >= diagrams_per_worker
+            connection.send((result, retiring))
+            if retiring:
+                return
         except (EOFError, BrokenPipeError, ConnectionResetError):
             return
 
@@ -94,18 +102,21 @@ class PoolRunner(ClosingRunner):
     """K local worker processes (spawned), fed one task at a time over pipes.
 
     A worker that dies (crash, kill) is noticed through its process sentinel:
-    its task goes back to the queue and a fresh worker replaces it.
+    its task goes back to the queue and a fresh worker replaces it. A worker that has built DIAGRAMS_PER_WORKER
+    diagrams retires with its last result and is replaced too (not counted as a crash), so memory stays bounded.
     """
 
-    def __init__(self, walk: WalkConfig, workers: int, max_restarts: int = 5):
+    def __init__(self, walk: WalkConfig, workers: int, max_restarts: int = 5,
+                 diagrams_per_worker: int = DIAGRAMS_PER_WORKER):
         self.walk, self.workers = walk, workers
         self.max_restarts = max_restarts
+        self.diagrams_per_worker = diagrams_per_worker
         self._context = multiprocessing.get_context("spawn")
         self._workers = [self._start_worker() for _ in range(workers)]
 
     def _start_worker(self):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, self.walk),
+        process = self._context.Process(target=_worker_main, args=(child, self.walk, self.diagrams_per_worker),
                                         daemon=True)
         process.start()
         child.close()
@@ -132,10 +143,16 @@ class PoolRunner(ClosingRunner):
                     continue
                 if connection in ready and connection.poll():
                     try:
-                        results[busy.pop(slot)] = connection.recv()
-                        continue
+                        result, retiring = connection.recv()
                     except (EOFError, OSError):
                         pass
+                    else:
+                        results[busy.pop(slot)] = result
+                        if retiring:
+                            process.join(timeout=10.0)
+                            connection.close()
+                            self._workers[slot] = self._start_worker()
+                        continue
                 if process.sentinel in ready or not process.is_alive():
                     i = busy.pop(slot)
                     restarts += 1

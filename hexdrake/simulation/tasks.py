@@ -58,6 +58,13 @@ class EpisodeCache:
         self.config = walk
         self._episodes: dict[int, Episode] = {}
         self._others: OrderedDict[tuple[str, int], Episode] = OrderedDict()
+        #: Diagrams this cache has built. pydrake frees no diagram with Python systems (about 38 MB each), so an
+        #: evicted one still holds its memory: a pool worker retires once it has built DIAGRAMS_PER_WORKER.
+        self.diagrams_built = 0
+
+    def _build(self, walk: WalkConfig) -> Episode:
+        self.diagrams_built += 1
+        return Episode(build_walking_diagram(walk))
 
     def episode(self, terrain_seed: int, walk: WalkConfig | None = None) -> Episode:
         if walk is not None and walk != self.config:
@@ -65,12 +72,12 @@ class EpisodeCache:
             if key in self._others:
                 self._others.move_to_end(key)
             else:
-                self._others[key] = Episode(build_walking_diagram(replace(walk, seed=terrain_seed)))
+                self._others[key] = self._build(replace(walk, seed=terrain_seed))
                 while len(self._others) > self.OTHER_CONFIGS_KEPT:
                     self._others.popitem(last=False)
             return self._others[key]
         if terrain_seed not in self._episodes:
-            self._episodes[terrain_seed] = Episode(build_walking_diagram(replace(self.config, seed=terrain_seed)))
+            self._episodes[terrain_seed] = self._build(replace(self.config, seed=terrain_seed))
         return self._episodes[terrain_seed]
 
     def run(self, task: Task) -> TaskResult:
