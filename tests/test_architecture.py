@@ -78,8 +78,10 @@ def test_no_import_cycle_counting_imports_inside_functions():
 
 
 def test_functions_import_only_optional_heavy_dependencies():
-    found = [(name, target) for name, path in _modules().items() for target, inside, tc in _imports(name, path)
-             if inside and not tc and not target.startswith(ON_DEMAND)]
+    # The command modules are the exception: each parses its flags before it loads the library, so that --help
+    # answers without Drake (tests/test_commands.py checks what their top level loads).
+    found = [(name, target) for name, path in _modules().items() if not name.startswith("hexdrake.commands.")
+             for target, inside, tc in _imports(name, path) if inside and not tc and not target.startswith(ON_DEMAND)]
     assert not found, f"imports inside functions (move them to the module's top): {found}"
 
 

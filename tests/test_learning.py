@@ -181,6 +181,21 @@ def test_resume_after_a_kill_mid_generation_gives_the_same_log(tmp_path):
 
 
 @pytest.mark.slow
+def test_the_train_command_says_what_it_trains_first_and_records_its_replay_without_a_live_server(tmp_path):
+    out = tmp_path / "run"
+    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "flat",
+                          "--generations", "1", "--population", "2", "--seconds", "0.5", "--terrain-seeds", "0",
+                          "--workers", "1", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    first = run.stdout.splitlines()[0]
+    assert first.startswith("training sa_lh on flat by CMA-ES (search seed 0): 1 generations x 2 candidates x "
+                            "terrain seeds 0 x 1 noise seed(s) = 2 episodes of 0.5 s"), first
+    assert "held-out terrain seeds 101 102 103 104" in first and first.endswith(f"writing {out}/")
+    assert (out / "best_episode.html").stat().st_size > 100_000
+    assert "Meshcat" not in run.stderr and "localhost:" not in run.stdout + run.stderr
+
+
+@pytest.mark.slow
 def test_failing_candidates_get_the_worst_reward_and_training_goes_on(tmp_path, caplog):
     config = _small_train_config(generations=1)
     trainer = Trainer(config, tmp_path, SerialRunner(config.walk), progress=False)

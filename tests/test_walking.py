@@ -124,7 +124,7 @@ def test_cli_json_and_record(tmp_path):
         assert key in result
     assert result["sim_seconds"] == pytest.approx(2.0)
     assert result["displacement_xy"][0] > 0.05
-    assert "localhost" in run.stderr  # Meshcat announced itself on localhost
+    assert "Meshcat" not in run.stderr  # a recording's server is nobody's to open: no URL is announced
     data = _recorded_paths(out.read_text())
     assert b"torso" in data and b"terrain" in data and b"lf_foot" in data
 

@@ -15,6 +15,8 @@ import contextlib
 import os
 from collections.abc import Iterator
 
+from threadpoolctl import threadpool_limits
+
 #: The OpenBLAS kernel every command runs (OPENBLAS_CORETYPE): SSE3 only, so any x86-64 CPU can run it.
 PINNED_CORETYPE = "Prescott"
 
@@ -34,7 +36,5 @@ def blas_kernel_pinned() -> bool:
 def one_blas_thread() -> Iterator[None]:
     """Runs the block with BLAS on one thread: a product split over threads sums in an order that depends on how
     many there are."""
-    from threadpoolctl import threadpool_limits
-
     with threadpool_limits(limits=1, user_api="blas"):
         yield
