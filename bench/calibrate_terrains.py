@@ -1,6 +1,7 @@
 """How rough each preset is for SA: its held-out retention (D on the preset / D on flat) against the thesis's.
 
-Run: python bench/calibrate_terrains.py [--seeds 5] [--evals 2] [--override 'rocks:{"rock_step": 0.06}' ...]
+Run: python bench/calibrate_terrains.py [--seeds 5] [--seed-base 1000] [--evals 2]
+         [--override 'rocks:{"rock_step": 0.06}' ...]
 
 The presets of hexdrake.world.terrain were calibrated with this script: SA's 10 s forward D over
 held-out terrain seeds 1000.. (the evaluation grid's), each preset with any TerrainParams overrides
@@ -39,6 +40,8 @@ def sa_D(terrain: str, overrides: dict, seeds: list[int], evals: int, workers: i
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seed-base", type=int, default=HELDOUT_SEED_BASE,
+                        help="first terrain seed (default the evaluation grid's; 500 for seeds no run uses)")
     parser.add_argument("--evals", type=int, default=2)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--override", action="append", default=[], help='PRESET:{"field": value, ...} (repeatable)')
@@ -47,17 +50,30 @@ def main() -> None:
     for text in args.override:
         name, _, data = text.partition(":")
         cases.append((name, json.loads(data)))
-    seeds = [HELDOUT_SEED_BASE + k for k in range(args.seeds)]
-    flat = float(np.mean(sa_D("flat", {}, seeds, args.evals, args.workers)))
-    print("| preset | overrides | SA D x 1000 | retention | thesis | peak to valley m | edge max m | wall s |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    seeds = [args.seed_base + k for k in range(args.seeds)]
+    flat_D = np.array(sa_D("flat", {}, seeds, args.evals, args.workers))
+    flat = float(np.mean(flat_D))
+    rng = np.random.default_rng(0)
+    print("| preset | overrides | SA D x 1000 | retention [95 % over seeds] | per-seed retention 10-90 % | thesis | "
+          "peak to valley m | edge max m | wall s |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, overrides in cases:
         t0 = time.perf_counter()
-        D = float(np.mean(sa_D(name, overrides, seeds, args.evals, args.workers)))
+        per_episode = np.array(sa_D(name, overrides, seeds, args.evals, args.workers))
+        D = float(np.mean(per_episode))
+        # The retention's interval resamples the terrain seeds of the preset and of flat (a bootstrap of the
+        # ratio of means); the per-seed spread is each seed's D over flat's mean.
+        per_seed = per_episode.reshape(len(seeds), args.evals).mean(axis=1)
+        flat_seed = flat_D.reshape(len(seeds), args.evals).mean(axis=1)
+        boot = [rng.choice(per_seed, len(seeds)).mean() / rng.choice(flat_seed, len(seeds)).mean()
+                for _ in range(4000)]
+        low, high = np.percentile(boot, [2.5, 97.5])
+        spread = np.percentile(per_seed / flat, [10, 90])
         reliefs = [corridor_relief(Terrain(terrain_params(name, s, overrides), name=name)) for s in seeds]
         thesis = f"{100 * thesis_retention(name):.0f} %" if name != "flat" else "100 %"
-        print(f"| {name} | {json.dumps(overrides) if overrides else '-'} | {1000 * D:.4g} | {100 * D / flat:.0f} % | "
-              f"{thesis} | {np.mean([r.peak_to_valley for r in reliefs]):.3f} | "
+        print(f"| {name} | {json.dumps(overrides) if overrides else '-'} | {1000 * D:.4g} | {100 * D / flat:.0f} % "
+              f"[{100 * low:.0f}, {100 * high:.0f}] | {100 * spread[0]:.0f}-{100 * spread[1]:.0f} % | {thesis} | "
+              f"{np.mean([r.peak_to_valley for r in reliefs]):.3f} | "
               f"{max(r.edge_max for r in reliefs):.3f} | {time.perf_counter() - t0:.0f} |", flush=True)
 
 
