@@ -7,6 +7,8 @@ behind" is checked by listing that directory before and after.
 import dataclasses
 import io
 import os
+import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -90,7 +92,7 @@ def test_walk_refuses_a_record_path_that_is_a_directory(workdir, capsys):
     (["--backend", "ray", "--ray-address", "nowhere"], "ray_address: expected HOST:PORT"),
     (["--out", "a_file"], "--out: a_file exists and is not a directory"),
     (["--out", "a_file/run"], "--out: a_file is not a directory"),
-    (["--resume", "--out", "a_dir"], "--resume: no checkpoint in a_dir"),
+    (["--resume", "--out", "a_dir"], "--resume: no run in a_dir (neither checkpoint.npz nor config.yaml)"),
 ])
 def test_train_refuses_bad_values(workdir, capsys, argv, message):
     refused(train.main, [*argv, "--no-compare"], workdir, capsys, message)
@@ -519,6 +521,27 @@ def _wait_for(path: Path, process: subprocess.Popen, timeout: float = 120.0) -> 
         assert process.poll() is None, process.communicate()[1][-2000:]
         assert time.monotonic() < deadline, f"{path} never appeared"
         time.sleep(0.05)
+
+
+@pytest.mark.slow
+def test_a_training_stopped_before_its_first_checkpoint_resumes_with_the_command_it_printed(tmp_path):
+    full = subprocess.run(_train_command(tmp_path / "full", generations=2), capture_output=True, text=True,
+                          timeout=600)
+    assert full.returncode == 0, full.stderr[-2000:]
+    out = tmp_path / "stopped"
+    stopped = subprocess.Popen(_train_command(out, generations=2), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    _wait_for(out / "config.yaml", stopped)
+    stopped.send_signal(signal.SIGTERM)
+    _, stderr = stopped.communicate(timeout=120)
+    assert stopped.returncode == 130, stderr[-2000:]
+    assert not (out / "checkpoint.npz").exists()  # stopped before its first generation ended
+    printed = re.search(r"resume with `python -m hexdrake\.train (.*)`", stderr)
+    assert printed, stderr[-2000:]
+    resumed = subprocess.run([sys.executable, "-m", "hexdrake.train", *shlex.split(printed.group(1))],
+                             capture_output=True, text=True, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert (out / "log.csv").read_text() == (tmp_path / "full" / "log.csv").read_text()
 
 
 @pytest.mark.slow

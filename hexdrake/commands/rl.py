@@ -88,8 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.out is None:
             return fail("--resume: give the run directory with --out")
         out: Path = args.out
-        if not (out / "checkpoint.pt").exists():
-            return fail(f"--resume: no checkpoint in {out}")
+        if not (out / "checkpoint.pt").exists() and not (out / "config.yaml").exists():
+            return fail(f"--resume: no run in {out} (neither checkpoint.pt nor config.yaml)")
         stored = stored_ppo_config(out, args.workers)
         config = resolve_config(args, load_yaml(PPOConfig, args.config) if args.config else stored)
         if dataclasses.replace(config, workers=1) != dataclasses.replace(stored, workers=1, timesteps=config.timesteps):

@@ -93,8 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.out is None:
             return fail("--resume: give the run directory with --out")
         out: Path = args.out
-        if not (out / "checkpoint.npz").exists():
-            return fail(f"--resume: no checkpoint in {out}")
+        if not (out / "checkpoint.npz").exists() and not (out / "config.yaml").exists():
+            return fail(f"--resume: no run in {out} (neither checkpoint.npz nor config.yaml)")
         stored = stored_config(out, args.workers)
         config = resolve_config(args, base=load_yaml(TrainConfig, args.config) if args.config else stored)
     else:

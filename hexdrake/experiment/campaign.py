@@ -283,7 +283,7 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
         atomic_write_text(run_dir / "config.yaml", dump_yaml(config))
         return 0.0
     t0 = time.perf_counter()
-    if (run_dir / "checkpoint.npz").is_file():
+    if (run_dir / "checkpoint.npz").is_file() or (run_dir / "config.yaml").is_file():  # resumed, maybe from 0
         train_run(stored_config(run_dir, workers), run_dir, resume=True, compare=False,
                   progress=progress)
     else:

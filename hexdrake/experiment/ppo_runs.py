@@ -114,7 +114,7 @@ def run_ppo_training(job: PPOJob, config: PPOConfig, out: Path) -> float:
     if finished_ppo(run_dir, config):
         return 0.0
     t0 = time.perf_counter()
-    train_ppo(config, run_dir, resume=(run_dir / "checkpoint.pt").is_file())
+    train_ppo(config, run_dir, resume=(run_dir / "checkpoint.pt").is_file() or (run_dir / "config.yaml").is_file())
     return time.perf_counter() - t0
 
 

@@ -132,10 +132,12 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
     run_dir = RunDirectory(out)
     resumed = None
     if resume:
-        if not run_dir.checkpoint_path.exists():
-            raise ConfigError(f"--resume: no checkpoint in {out}")
+        # A run stopped before its first checkpoint has only its config.yaml: it resumes from generation 0.
+        if not run_dir.checkpoint_path.exists() and not run_dir.config_path.exists():
+            raise ConfigError(f"--resume: no run in {out} (neither checkpoint.npz nor config.yaml)")
         check_resumable(stored_config(out, config.workers), config, out / "config.yaml")
-        resumed = load_checked_checkpoint(config, run_dir)
+        if run_dir.checkpoint_path.exists():
+            resumed = load_checked_checkpoint(config, run_dir)
     elif holds_run(out):
         present = [name for name in RUN_FILES if (out / name).exists()]
         raise ConfigError(f"{out} already holds a run ({', '.join(present)}); pass --resume to continue it or "
