@@ -204,6 +204,22 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
     assert "## The thesis's claims, one by one" in (out / "results.md").read_text()
 
 
+@pytest.mark.slow
+def test_a_campaign_rerun_with_another_budget_refuses_the_trainings_of_the_first(tmp_path, capsys):
+    argv = ["--budget", "small", "--policies", "sa_lh", "--terrains", "flat", "--workers", "1", "--no-plots",
+            "--out", str(tmp_path / "c")]
+    assert experiment_main(argv) == 0
+    capsys.readouterr()
+    budget = tmp_path / "budget.yaml"
+    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
+        "  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 2, population: 5}"))
+    log = (tmp_path / "c" / "train" / "sa_lh_flat_s0" / "log.csv").read_text()
+    assert experiment_main([*argv, "--config", str(budget)]) == 2
+    err = capsys.readouterr().err
+    assert "holds a training with population 4, but this budget asks for 5" in err, err
+    assert (tmp_path / "c" / "train" / "sa_lh_flat_s0" / "log.csv").read_text() == log
+
+
 def test_evaluation_config_checks_its_ranges():
     with pytest.raises(ValueError, match="--seeds"):
         EvaluationConfig(seeds=0)

@@ -36,7 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hexdrake.common.config import dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
+from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
 from hexdrake.common.files import (
     atomic_write_bytes,
     atomic_write_text,
@@ -71,6 +71,7 @@ from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import SelectionConfig, TrainConfig
 from hexdrake.learning.run import stored_config, train_run
+from hexdrake.learning.rundir import differences
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
@@ -271,6 +272,17 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
     """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
     config = train_config(job, budget, workers)
     run_dir = out / "train" / job.name
+    if (run_dir / "config.yaml").is_file():
+        # A training of another budget (or of changed settings) is never taken for this one's; only more
+        # generations (a budget that extends it) and another worker count may differ.
+        stored = stored_config(run_dir, workers)
+        conflicts = differences(stored, config, ignore=("workers", "generations"))
+        if stored.generations > config.generations:
+            conflicts.append(("generations", stored.generations, config.generations))
+        if conflicts:
+            name, was, asked = conflicts[0]
+            raise ConfigError(f"{run_dir}: holds a training with {name} {was!r}, but this budget asks for "
+                              f"{asked!r}; give the campaign another --out")
     if finished(run_dir, config):
         return 0.0
     if not (run_dir / "checkpoint.npz").is_file() and shipped_result(job, config, ship):
