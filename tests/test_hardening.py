@@ -125,6 +125,34 @@ def test_compare_checks_parameter_counts_before_any_episode(workdir, capsys):
             capsys, "lh.npz: policy 'sa_lh' needs 9 parameters, the file has 5")
 
 
+@pytest.mark.slow
+def test_compare_walks_a_parameter_file_in_the_networks_it_was_trained_in(workdir, capsys):
+    pytest.importorskip("pybullet")
+    from hexdrake.control.networks import NetworkConfig
+
+    walk = WalkConfig(policy="sa_lh", terrain="flat", seconds=0.5, network=NetworkConfig(lh_hidden=[4]))
+    theta = np.random.default_rng(3).normal(0.0, 0.3, 4 * 9 + 1 * 5)  # 8 inputs -> 4 -> 1
+    save_parameters(workdir / "lh4.npz", theta, "sa_lh", dump_yaml(TrainConfig(walk=walk)))
+    assert compare.main(["--policies", "sa_lh", "--terrains", "flat", "--seeds", "1", "--seconds", "0.5",
+                         "--params", "sa_lh=lh4.npz", "--out", "cmp"]) == 0
+    import csv
+
+    with open(workdir / "cmp" / "results.csv") as f:
+        drake = next(r for r in csv.DictReader(f) if r["engine"] == "drake")
+    capsys.readouterr()
+    assert walk_main_json(["--policy", "sa_lh", "--terrain", "flat", "--seed", "0", "--seconds", "0.5", "--params",
+                           "lh4.npz"], capsys)["distance"] == float(drake["distance"])
+    assert compare.main(["--policies", "sa_lh", "--params", "sa_lh=lh4.npz", "sa_lh=lh4.npz", "--out", "c2"]) == 2
+    assert "--params: sa_lh given twice" in capsys.readouterr().err
+
+
+def walk_main_json(argv: list[str], capsys) -> dict:
+    import json
+
+    assert walk.main([*argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
 @pytest.mark.parametrize("argv, message", [
     (["bumps", "--seed", "-1", "--out", "t.obj"], "seed: must be an integer in [0, 2**32), got -1"),
     (["bumps", "--density", "inf", "--out", "t.obj"], "TerrainParams.point_density: must be a finite number"),

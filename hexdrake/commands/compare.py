@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from hexdrake.control.networks import NetworkConfig, policy_parameter_count
     from hexdrake.experiment.compare import compare_engines
-    from hexdrake.learning.config import check_trained_for
+    from hexdrake.learning.config import check_trained_for, trained_network
     from hexdrake.simulation.diagram import WalkConfig
 
     # Every input is checked before the first episode and before --out is created.
@@ -45,18 +45,23 @@ def main(argv: list[str] | None = None) -> int:
     for policy in args.policies:
         for terrain in args.terrains:
             WalkConfig(terrain=terrain, policy=policy, seconds=args.seconds)  # names, seconds: validated
-    given = {}
+    given, networks = {}, {}
     for item in args.params:
         policy, _, path = item.partition("=")
         if policy not in POLICY_NAMES or not path:
             raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
-        data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, NetworkConfig()))
-        check_trained_for(path, data["config"], WalkConfig(policy=policy, seconds=args.seconds))
-        given[policy] = data["theta"]
+        if policy in given:
+            raise ValueError(f"--params: {policy} given twice; give one file per policy")
+        stored = load_parameters(path, policy=policy)
+        # The weights walk in the networks they were trained in (the file's stored settings), as walk does.
+        network = trained_network(path, stored["config"]) or NetworkConfig()
+        data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, network))
+        check_trained_for(path, data["config"], WalkConfig(policy=policy, seconds=args.seconds, network=network))
+        given[policy], networks[policy] = data["theta"], network
     check_output_dir(args.out, "--out")
     summary = compare_engines(args.policies, args.terrains, args.seeds, args.seconds, given,
                               args.transfer_generations, args.out,
-                              progress=lambda line: print(line, file=sys.stderr))
+                              progress=lambda line: print(line, file=sys.stderr), networks=networks)
     print(summary)
     return 0
 

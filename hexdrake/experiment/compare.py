@@ -27,6 +27,7 @@ from matplotlib.figure import Figure
 
 from hexdrake.common.files import atomic_write_bytes, atomic_write_text
 from hexdrake.contract.signals import CONTACT_STATS, eval_vector
+from hexdrake.control.networks import NetworkConfig
 from hexdrake.control.policies import policy_spec
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.trainer import Trainer
@@ -41,10 +42,11 @@ FIELDS = ("policy", "params_from", "terrain", "seed", "engine", "time_step", "di
 
 
 def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: float,
-                theta: np.ndarray | None) -> dict:
-    """One episode on `engine`: its scores, real-time factor, step and contact statistics."""
+                theta: np.ndarray | None, network: NetworkConfig | None = None) -> dict:
+    """One episode on `engine` (in `network`, the networks `theta` was trained in; default the defaults): its
+    scores, real-time factor, step and contact statistics."""
     config = WalkConfig(terrain=terrain, seed=seed, policy=policy, seconds=seconds,
-                        physics=physics_config_for(engine))
+                        physics=physics_config_for(engine), network=network or NetworkConfig())
     walking = build_walking_diagram(config, contact_stats=True)
     episode = Episode(walking)
     if theta is not None and theta.size:
@@ -122,10 +124,13 @@ def plot(rows: list[dict], path: Path) -> None:
 
 def compare_engines(policies: list[str], terrains: list[str], seeds: int, seconds: float,
                     given: dict[str, np.ndarray], transfer_generations: int, out: Path,
-                    progress: Callable[[str], None] | None = None) -> str:
+                    progress: Callable[[str], None] | None = None,
+                    networks: dict[str, NetworkConfig] | None = None) -> str:
     """Every policy x parameter set x terrain x seed on both engines; writes results.csv, summary.md and
     comparison.png into `out` and returns the summary. A learned policy without `given` parameters is trained
-    on each engine for `transfer_generations` (0: its initial parameters)."""
+    on each engine for `transfer_generations` (0: its initial parameters). `networks` holds, per policy of
+    `given`, the networks its parameters were trained in (a parameter file's stored settings)."""
+    networks = networks or {}
     say = progress if progress is not None else (lambda line: None)
     out.mkdir(parents=True, exist_ok=True)
     parameter_sets: dict[str, list[tuple[str, np.ndarray | None]]] = {}
@@ -148,7 +153,8 @@ def compare_engines(policies: list[str], terrains: list[str], seeds: int, second
                     for engine in ENGINES:
                         row = {"policy": policy, "params_from": source, "terrain": terrain, "seed": seed,
                                "engine": engine}
-                        row.update(run_episode(policy, terrain, seed, engine, seconds, theta))
+                        row.update(run_episode(policy, terrain, seed, engine, seconds, theta,
+                                               networks.get(policy) if source == "file" else None))
                         rows.append(row)
                         say(f"{policy:6s} {source:17s} {terrain:9s} seed {seed} {engine:6s}: "
                             f"{row['distance']:.3f} m, RTF {row['real_time_factor']:.2f}")
