@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexdrake.commands import compare, hexapod, terrain, train, walk
+from hexdrake.commands import compare, evaluate, hexapod, terrain, train, walk
 from hexdrake.common.config import dump_yaml
 from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.common.limits import MAX_WORKERS
@@ -144,6 +144,17 @@ def test_compare_walks_a_parameter_file_in_the_networks_it_was_trained_in(workdi
                            "lh4.npz"], capsys)["distance"] == float(drake["distance"])
     assert compare.main(["--policies", "sa_lh", "--params", "sa_lh=lh4.npz", "sa_lh=lh4.npz", "--out", "c2"]) == 2
     assert "--params: sa_lh given twice" in capsys.readouterr().err
+
+
+def test_evaluate_refuses_a_directory_whose_plots_no_evaluation_wrote(workdir, capsys):
+    out = workdir / "mine"
+    out.mkdir()
+    (out / "bars.png").write_bytes(b"my own figure")
+    refused(evaluate.main, ["--policies", "sa", "--terrains", "flat", "--seeds", "1", "--evals", "1", "--seconds",
+                            "0.5", "--speed-sweep", "--out", str(out)], workdir, capsys,
+            "holds bars.png but no results.csv: files no evaluation wrote")
+    assert (out / "bars.png").read_bytes() == b"my own figure"
+    assert sorted(p.name for p in out.iterdir()) == ["bars.png"]
 
 
 def walk_main_json(argv: list[str], capsys) -> dict:
