@@ -225,11 +225,16 @@ def test_oversized_and_binary_config_files_are_refused(workdir, capsys):
 
 
 # ---------------------------------------------------------- parameter files
-def _npz_with_header(path: Path, shape: tuple) -> Path:
+def _npz_with_header(path: Path, shape: tuple, member: str = "theta", descr: str = "<f8") -> Path:
+    """An .npz whose `member` declares `shape` of `descr` in its header, with 64 bytes of data after it."""
     with zipfile.ZipFile(path, "w") as archive:
         header = io.BytesIO()
-        np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False, "shape": shape})
-        archive.writestr("theta.npy", header.getvalue() + b"\0" * 64)
+        np.lib.format.write_array_header_1_0(header, {"descr": descr, "fortran_order": False, "shape": shape})
+        archive.writestr(f"{member}.npy", header.getvalue() + b"\0" * 64)
+        if member != "theta":
+            theta = io.BytesIO()
+            np.save(theta, np.ones(9))
+            archive.writestr("theta.npy", theta.getvalue())
         policy = io.BytesIO()
         np.save(policy, np.array("sa_lh"))
         archive.writestr("policy.npy", policy.getvalue())
@@ -249,6 +254,10 @@ def _npz_with_header(path: Path, shape: tuple) -> Path:
     (lambda d: np.savez(d / "p.npz", theta=np.array([object()], dtype=object), policy=np.array("sa_lh")),
      "'theta' holds Python objects (pickle), which are refused"),
     (lambda d: _npz_with_header(d / "p.npz", (10**12,)), "'theta' declares 1e+12 elements; at most 2e+07"),
+    (lambda d: _npz_with_header(d / "p.npz", (15_000_000,)), "'theta' declares 1.2e+08 bytes; at most 6.71e+07"),
+    (lambda d: _npz_with_header(d / "p.npz", (), "config", "<U2000000"),
+     "'config' declares 2e+06 characters of text; at most 1e+06"),
+    (lambda d: _npz_with_header(d / "p.npz", (), "config", "<U250000000"), "'config' declares 1e+09 bytes"),
     (lambda d: np.savez(d / "p.npz", weights=np.ones(9)), "not a hexdrake parameter file (no 'theta' array"),
 ])
 def test_corrupt_parameter_files_are_refused_with_the_reason(tmp_path, make, message):
@@ -260,12 +269,15 @@ def test_corrupt_parameter_files_are_refused_with_the_reason(tmp_path, make, mes
 
 def test_refusing_an_oversized_parameter_file_or_terrain_takes_little_memory(tmp_path):
     _npz_with_header(tmp_path / "huge.npz", (10**12,))
+    np.savez_compressed(tmp_path / "deflated.npz", theta=np.zeros(15_000_000), policy=np.array("sa_lh"))
+    assert (tmp_path / "deflated.npz").stat().st_size < 1_000_000  # 120 MB of zeros in a small file
     code = f"""
 import resource
 from hexdrake.common.files import load_parameters
 from hexdrake.world.terrain import terrain_params
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 for attempt in (lambda: load_parameters({str(tmp_path / "huge.npz")!r}),
+                lambda: load_parameters({str(tmp_path / "deflated.npz")!r}),
                 lambda: terrain_params("bumps", 0, {{"size": [99, 99], "cell_size": 0.001}}),
                 lambda: terrain_params("bumps", 0, {{"point_density": 1e6, "size": [10, 10]}})):
     try:
@@ -277,7 +289,7 @@ print((resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before) / 1024)
 """
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
-    assert float(run.stdout) < 100  # MB of peak memory added by the three refusals
+    assert float(run.stdout) < 100  # MB of peak memory added by the four refusals
 
 
 # ------------------------------------------------ checkpoints, lock, resume

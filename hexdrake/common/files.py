@@ -31,7 +31,7 @@ from typing import IO, Any
 
 import numpy as np
 
-from hexdrake.common.limits import MAX_FILE_ELEMENTS, MAX_PARAMETER_MAGNITUDE
+from hexdrake.common.limits import MAX_FILE_ARRAY_BYTES, MAX_FILE_ELEMENTS, MAX_PARAMETER_MAGNITUDE, MAX_YAML_BYTES
 
 
 class FileWriteError(ValueError):
@@ -171,7 +171,8 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
 
     Refuses, with a ValueError naming the file and the problem: a file that is
     not a zip archive, a member holding Python objects (pickle), an unexpected
-    dtype or dimension, or more than MAX_FILE_ELEMENTS elements.
+    dtype or dimension, more than MAX_FILE_ELEMENTS elements or MAX_FILE_ARRAY_BYTES bytes, or text of more
+    than MAX_YAML_BYTES characters.
     """
     path = Path(path)
     try:
@@ -213,6 +214,12 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
                     if count > MAX_FILE_ELEMENTS:
                         raise ValueError(f"{path}: '{key}' declares {count:.3g} elements; at most "
                                          f"{MAX_FILE_ELEMENTS:g} are read")
+                    if count * dtype.itemsize > MAX_FILE_ARRAY_BYTES:
+                        raise ValueError(f"{path}: '{key}' declares {count * dtype.itemsize:.3g} bytes; at most "
+                                         f"{MAX_FILE_ARRAY_BYTES:.3g} are read")
+                    if dtype.kind == "U" and count * (dtype.itemsize // 4) > MAX_YAML_BYTES:
+                        raise ValueError(f"{path}: '{key}' declares {count * (dtype.itemsize // 4):.3g} characters "
+                                         f"of text; at most {MAX_YAML_BYTES:g} are read")
                     if dtype.kind not in member_spec.kinds:
                         raise ValueError(f"{path}: '{key}' has dtype {dtype}; expected "
                                          f"{' or '.join(_KIND_NAMES[k] for k in member_spec.kinds)}")
@@ -243,7 +250,7 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
     """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length."""
     path = Path(path)
     data = read_npz(path, _PARAMETER_FILE, "parameter file")
-    theta = data["theta"].astype(np.float64)
+    theta = data["theta"].astype(np.float64, copy=False)
     stored_policy = str(data["policy"])
     config = str(data["config"]) if "config" in data else ""
     reward = float(data["reward"]) if "reward" in data else float("nan")

@@ -28,6 +28,9 @@ MAX_TERRAIN_CELLS = 300_000
 MAX_TERRAIN_POINTS = 2_000_000
 #: Elements of one array in a parameter or checkpoint file (checked from the header, before loading).
 MAX_FILE_ELEMENTS = 20_000_000
+#: Bytes of one such array once loaded: a compressed member of a small file can declare far more (the largest real
+#: one, a long training's checkpoint of candidates, is a few MB).
+MAX_FILE_ARRAY_BYTES = 64 * 2**20
 #: Largest |value| of a parameter vector read from a file (trained weights are O(1); 1e308 overflows).
 MAX_PARAMETER_MAGNITUDE = 1.0e6
 #: Search loops.
