@@ -157,6 +157,17 @@ def test_evaluate_refuses_a_directory_whose_plots_no_evaluation_wrote(workdir, c
     assert sorted(p.name for p in out.iterdir()) == ["bars.png"]
 
 
+def test_malformed_yaml_in_a_parameter_file_or_a_run_directory_is_bad_input(workdir, capsys):
+    save_parameters(workdir / "bad.npz", np.zeros(9), "sa_lh", "walk: {policy: sa_lh\n  terrain: [")
+    refused(walk.main, ["--policy", "sa_lh", "--params", "bad.npz", "--seconds", "0.1"], workdir, capsys,
+            "bad.npz: its stored training config cannot be read: malformed YAML at line")
+    run = workdir / "run"
+    run.mkdir()
+    (run / "config.yaml").write_text("search_seed: [0\n")
+    refused(train.main, ["--resume", "--out", str(run), "--no-compare"], workdir, capsys,
+            "config.yaml: malformed YAML at line")
+
+
 def walk_main_json(argv: list[str], capsys) -> dict:
     import json
 

@@ -236,7 +236,15 @@ def yaml_error_message(exc: yaml.YAMLError) -> str:
 
 def parse_yaml(text: str) -> Any:
     """Safe YAML parsing that refuses documents nesting deeper than MAX_YAML_DEPTH, whose aliases expand
-    beyond MAX_YAML_NODES nodes, or with a key given twice in one mapping."""
+    beyond MAX_YAML_NODES nodes, or with a key given twice in one mapping; malformed YAML is a ConfigError
+    naming its line and column (every caller's input error, never a traceback)."""
+    try:
+        return _parse_checked(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"malformed YAML at {yaml_error_message(exc)}") from exc
+
+
+def _parse_checked(text: str) -> Any:
     loader = _CheckingLoader(text)
     try:
         try:
@@ -276,8 +284,6 @@ def load_yaml(cls: type[T], path: str | Path) -> T:
         data = parse_yaml(text)
     except ConfigError as exc:
         raise ConfigError(f"config file {path}: {exc}") from exc
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config file {path}: malformed YAML at {yaml_error_message(exc)}") from exc
     if data is None:
         data = {}
     return load_dataclass(cls, data, where=path.name)
@@ -290,7 +296,10 @@ def stored_run_config(cls: type[T], out: Path, workers: int | None = None) -> T:
     path = out / "config.yaml"
     if not path.is_file():
         raise ConfigError(f"--resume: {out} holds no run (no config.yaml)")
-    data = parse_yaml(read_bounded(path, "config file", MAX_YAML_BYTES).decode("utf-8", errors="replace"))
+    try:
+        data = parse_yaml(read_bounded(path, "config file", MAX_YAML_BYTES).decode("utf-8", errors="replace"))
+    except (ConfigError, ValueError) as exc:
+        raise ConfigError(f"config file {path}: {exc}") from exc
     if not isinstance(data, dict):
         raise ConfigError(f"config file {path}: expected a mapping of {cls.__name__}'s fields")
     if workers is not None:
