@@ -168,6 +168,23 @@ def test_malformed_yaml_in_a_parameter_file_or_a_run_directory_is_bad_input(work
             "config.yaml: malformed YAML at line")
 
 
+@pytest.mark.parametrize("argv, message", [
+    (["--policies", "sa", "sa"], "--policies: 'sa' given more than once; list each once"),
+    (["--terrains", "flat", "rocks", "flat"], "--terrains: 'flat' given more than once"),
+    (["--speed-sweep", "0.5", "0.5"], "--speed-sweep: 0.5 given more than once"),
+    (["--search-seeds", "0", "0"], "--search-seeds: 0 given more than once; list each once"),
+])
+def test_evaluate_refuses_a_run_terrain_or_speed_given_twice(workdir, capsys, argv, message):
+    refused(evaluate.main, [*argv, "--out", "ev"], workdir, capsys, message)
+
+
+def test_experiment_refuses_a_policy_given_twice(workdir, capsys):
+    from hexdrake.commands import experiment
+
+    refused(experiment.main, ["--budget", "small", "--policies", "sa_lh", "sa_lh", "--out", "exp"], workdir, capsys,
+            "--policies: 'sa_lh' given more than once")
+
+
 def walk_main_json(argv: list[str], capsys) -> dict:
     import json
 
@@ -462,7 +479,7 @@ def test_options_that_would_be_ignored_are_refused(workdir, capsys, argv, messag
 
 def test_silent_nonsense_in_training_flags_is_refused(workdir, capsys):
     refused(train.main, ["--terrain-seeds", "1", "1", "--no-compare"], workdir, capsys,
-            "terrain_seeds: seed(s) [1] given more than once")
+            "terrain_seeds: 1 given more than once; list each once")
     refused(train.main, ["--out", "", "--no-compare"], workdir, capsys, "--out: an empty path")
     save_parameters(workdir / "huge.npz", np.full(9, 1e308), "sa_lh")
     refused(walk.main, ["--policy", "sa_lh", "--params", "huge.npz"], workdir, capsys,

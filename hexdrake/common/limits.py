@@ -87,10 +87,15 @@ def check_seeds(where: str, values: Any, minimum: int = 1) -> list[int]:
     if not isinstance(values, (list, tuple)) or not minimum <= len(values) <= MAX_SEEDS:
         raise ValueError(f"{where}: expected a list of {minimum} to {MAX_SEEDS} seeds, got {values!r}")
     seeds = [check_seed(f"{where}[{k}]", v) for k, v in enumerate(values)]
-    repeated = sorted({s for s in seeds if seeds.count(s) > 1})
-    if repeated:
-        raise ValueError(f"{where}: seed(s) {repeated} given more than once; each seed is one terrain, list it once")
+    check_distinct(where, seeds)
     return seeds
+
+
+def check_distinct(where: str, values: Any) -> None:
+    """Refuses a list that names a value twice: each value is one run, terrain or seed, counted once."""
+    repeated = sorted({v for v in values if list(values).count(v) > 1}, key=str)
+    if repeated:
+        raise ValueError(f"{where}: {', '.join(map(repr, repeated))} given more than once; list each once")
 
 
 def check_vector(where: str, values: Any, size: int, low: float | None = None, high: float | None = None) -> list:

@@ -23,7 +23,15 @@ import numpy as np
 from tqdm import tqdm
 
 from hexdrake.common.files import load_parameters
-from hexdrake.common.limits import MAX_EVALS, MAX_WORKERS, SEED_LIMIT, check_int, check_number, check_seeds
+from hexdrake.common.limits import (
+    MAX_EVALS,
+    MAX_WORKERS,
+    SEED_LIMIT,
+    check_distinct,
+    check_int,
+    check_number,
+    check_seeds,
+)
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.control.networks import NetworkConfig, policy_parameter_count
 from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES, policy_spec
@@ -108,6 +116,7 @@ class EvaluationConfig:
             for value in values:
                 if value not in accepted:
                     raise ValueError(f"--{name}: unknown {one} {value!r}; accepted values are {list(accepted)}")
+            check_distinct(f"--{name}", values)
         check_int("--seeds", self.seeds, 1, MAX_HELDOUT_SEEDS)
         check_int("--evals", self.evals, 1, MAX_EVALS)
         check_int("--workers", self.workers, 1, MAX_WORKERS)
@@ -115,6 +124,7 @@ class EvaluationConfig:
         check_number("--seconds", self.seconds, 0.0, 600.0, low_open=True)
         for v in self.speed_sweep:
             check_number("--speed-sweep", v, 0.0, 5.0, low_open=True)
+        check_distinct("--speed-sweep", self.speed_sweep)
         if self.physics not in ENGINES:
             raise ValueError(f"--physics: {self.physics!r} is not one of {list(ENGINES)}")
         check_seeds("--search-seeds", self.search_seeds)
