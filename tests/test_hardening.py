@@ -185,6 +185,20 @@ def test_experiment_refuses_a_policy_given_twice(workdir, capsys):
             "--policies: 'sa_lh' given more than once")
 
 
+def test_a_write_sweeps_the_temporaries_a_killed_writer_left(tmp_path):
+    from hexdrake.common.files import atomic_write_text
+
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()  # its pid names no process now
+    stale = tmp_path / f".log.csv.{gone.pid}.0123abcd.part"
+    alive = tmp_path / f".log.csv.{os.getppid()}.4567cdef.part"  # a writer still running keeps its temporary
+    other = tmp_path / f".best.npz.{gone.pid}.89abcdef.part"  # another file's: swept by that file's next write
+    for path in (stale, alive, other):
+        path.write_text("half")
+    atomic_write_text(tmp_path / "log.csv", "generation\n")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["log.csv", alive.name, other.name])
+
+
 def walk_main_json(argv: list[str], capsys) -> dict:
     import json
 

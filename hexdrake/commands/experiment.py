@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.util
+import shlex
 import sys
 from pathlib import Path
 
@@ -63,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
         run_campaign(budget, args.budget, args.out, args.policies, args.terrains, args.workers, args.ship,
                      plots=not args.no_plots, progress=lambda line: print(line, flush=True))
     except KeyboardInterrupt:
-        return interrupted(" ".join(["python -m hexdrake.experiment", *(argv if argv is not None else sys.argv[1:])]))
+        return interrupted(shlex.join(["python", "-m", "hexdrake.experiment",
+                                       *(argv if argv is not None else sys.argv[1:])]))
     return 0
 
 

@@ -16,6 +16,7 @@ import argparse
 import dataclasses
 import logging
 import math
+import shlex
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -105,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         with tqdm(total=steps, unit="step", file=sys.stderr, mininterval=2.0) as bar:
             run = train_ppo(config, out, resume=args.resume, progress=bar)
     except KeyboardInterrupt:
-        return interrupted(f"python -m hexdrake.rl --resume --out {out}")
+        return interrupted(f"python -m hexdrake.rl --resume --out {shlex.quote(str(out))}")
     print(f"trained ppo {config.policy} on {config.walk.terrain}: {run.policy_path} (log {run.log_path}); walk it "
           f"with python -m hexdrake.walk --policy ppo_{config.policy} --terrain {config.walk.terrain} --params "
           f"{run.policy_path}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import logging
+import shlex
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -104,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
         result = train_run(config, out, resume=args.resume, compare=not args.no_compare,
                            progress=lambda line: print(line, flush=True))
     except KeyboardInterrupt:
-        return interrupted(f"python -m hexdrake.train --resume --out {out}")
+        return interrupted(f"python -m hexdrake.train --resume --out {shlex.quote(str(out))}")
     except TrainingError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

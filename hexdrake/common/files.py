@@ -42,6 +42,30 @@ def _temporary_name(name: str) -> str:
     return f".{name}.{os.getpid()}.{secrets.token_hex(4)}.part"
 
 
+def _sweep_stale_temporaries(path: Path) -> None:
+    """Removes the temporaries of `path` that a killed writer left (its process gone): a SIGKILL mid-write leaves
+    the old file intact, and the next write of that file takes the orphan away."""
+    prefix = f".{path.name}."
+    try:
+        entries = list(path.parent.iterdir())
+    except OSError:
+        return
+    for entry in entries:
+        name = entry.name
+        if not (name.startswith(prefix) and name.endswith(".part")):
+            continue
+        pid_text = name[len(prefix):-len(".part")].split(".")[0]
+        if not pid_text.isdigit() or int(pid_text) == os.getpid():
+            continue
+        try:
+            os.kill(int(pid_text), 0)
+        except ProcessLookupError:
+            with contextlib.suppress(OSError):
+                entry.unlink()
+        except (PermissionError, OverflowError, OSError):
+            continue  # alive under another user, or no such pid value: not ours to remove
+
+
 #: The longest file name most file systems take (bytes).
 NAME_MAX = 255
 
@@ -63,6 +87,7 @@ def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_writer: mode must be 'w' or 'wb', got {mode!r}")
     path = Path(path)
+    _sweep_stale_temporaries(path)
     # Unique per writer: two processes (or threads) writing one file never share a temporary.
     tmp = path.with_name(_temporary_name(path.name))
     try:

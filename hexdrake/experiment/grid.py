@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -198,7 +199,7 @@ def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int,
     if walk.generator.feedback != WalkConfig().generator.feedback:
         parts.append(f"--feedback {walk.generator.feedback}")
     if params.path:
-        parts.append(f"--params {params.path}")
+        parts.append(f"--params {shlex.quote(str(params.path))}")
     return " ".join(parts)
 
 
