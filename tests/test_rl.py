@@ -1,5 +1,7 @@
 """The Gymnasium environments: the API contract, determinism, and the same episode CMA-ES scores."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,33 @@ def test_the_registered_ids_make_the_environment_with_its_keywords():
         HexapodEnv(terrain="moon")
     with pytest.raises(ValueError, match=r"action: 'ppo' is not one of \['lua', 'lsa'\]"):
         HexapodEnv(action="ppo")
+
+
+@pytest.mark.parametrize("keywords, message", [
+    ({"reward": [1, 2]}, "reward: expected a RewardConfig, a mapping of its fields or None, got [1, 2]"),
+    ({"reward": {"lateral": 1.0, "sideways": 2.0}}, "sideways"),
+    ({"walk": {"terrain": "rocks"}}, "walk: expected a WalkConfig or None, got dict"),
+    ({"reward_scale": "2"}, "reward_scale: must be a finite number > 0, got '2'"),
+])
+def test_a_bad_constructor_argument_is_refused_naming_it(keywords, message):
+    with pytest.raises(ValueError) as error:
+        HexapodEnv(seconds=0.2, **keywords)
+    assert message in str(error.value)
+
+
+def test_actions_that_are_not_finite_real_numbers_are_refused_before_they_reach_the_diagram():
+    env = HexapodEnv(action="lsa", terrain="flat", terrain_seed=np.int64(2), seconds=0.2)
+    assert env.walk.seed == 2
+    with pytest.raises(gymnasium.error.ResetNeeded, match="call reset"):
+        env.step(np.zeros(13))
+    env.reset(seed=np.int64(5))
+    good = env.step(np.zeros(13, dtype=np.float32))
+    for bad, message in ((np.full(13, np.nan), "entries [0, 1, 2"), (np.zeros(13, complex), "dtype complex128"),
+                         (np.zeros(12), "expected 13 values")):
+        with pytest.raises(ValueError, match=re.escape(message)):
+            env.step(bad)
+    after = env.step(np.zeros(13, dtype=np.float32))  # the refused actions changed nothing: the walk goes on
+    assert np.all(np.isfinite(after[0])) and not after[2] and good[4]["distance"] <= after[4]["distance"] + 1e-3
 
 
 def test_a_seeded_reset_repeats_the_episode_and_another_seed_changes_the_noise():

@@ -83,10 +83,19 @@ class ActionSource(LeafSystem):
             declare_output(self, "leg_lift_offset", self._leg_lift_offset)
 
     def set_action(self, context: Context, action: np.ndarray) -> None:
-        """Holds `action` (clipped to [-1, 1]) until the next call."""
-        a = np.clip(np.asarray(action, dtype=float).ravel(), -1.0, 1.0)
+        """Holds `action` (clipped to [-1, 1]) until the next call; refuses (ValueError) anything but `size` finite
+        real numbers, before it reaches the diagram."""
+        raw = np.asarray(action)
+        if raw.dtype.kind not in "biuf":
+            raise ValueError(f"action: expected {self.size} real numbers for action space {self.kind!r}, got dtype "
+                             f"{raw.dtype}")
+        a = raw.astype(float).ravel()
         if a.shape != (self.size,):
             raise ValueError(f"action: expected {self.size} values for action space {self.kind!r}, got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action: entries {np.flatnonzero(~np.isfinite(a)).tolist()} are NaN or infinite; "
+                             "expected finite numbers in [-1, 1]")
+        a = np.clip(a, -1.0, 1.0)
         context.get_mutable_numeric_parameter(self.action_index).SetFromVector(a)
 
     def _action(self, context: Context) -> np.ndarray:

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -46,6 +47,7 @@ import numpy as np
 from gymnasium import spaces
 from pydrake.systems.analysis import Simulator
 
+from hexdrake.common.config import load_dataclass
 from hexdrake.contract.frames import quaternion_to_rpy, wrap_angle
 from hexdrake.contract.signals import EPISODE_SUMS, TORSO_STATE, eval_vector
 from hexdrake.physics.config import ENGINES, physics_config_for
@@ -84,12 +86,22 @@ class HexapodEnv(gym.Env):
             raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'human']")
         if render_mode == "human" and physics != "drake":
             raise ValueError("render_mode 'human': Meshcat needs physics 'drake'")
-        if not (math.isfinite(reward_scale) and reward_scale > 0):
-            raise ValueError(f"reward_scale: must be a finite number > 0, got {reward_scale}")
+        if isinstance(reward_scale, bool) or not isinstance(reward_scale, numbers.Real) or \
+                not (math.isfinite(reward_scale) and reward_scale > 0):
+            raise ValueError(f"reward_scale: must be a finite number > 0, got {reward_scale!r}")
+        if reward is not None and not isinstance(reward, (RewardConfig, dict)):
+            raise ValueError(f"reward: expected a RewardConfig, a mapping of its fields or None, got {reward!r}")
+        if walk is not None and not isinstance(walk, WalkConfig):
+            raise ValueError(f"walk: expected a WalkConfig or None, got {type(walk).__name__}")
+        if isinstance(terrain_seed, numbers.Integral) and not isinstance(terrain_seed, bool):
+            terrain_seed = int(terrain_seed)  # numpy's integers too
+        if isinstance(seconds, numbers.Real) and not isinstance(seconds, bool):
+            seconds = float(seconds)
         base = walk if walk is not None else WalkConfig()
         self.walk = dataclasses.replace(base, policy=action, terrain=terrain, seed=terrain_seed, seconds=seconds,
                                         physics=physics_config_for(physics, base.physics))
-        self.reward_config = RewardConfig(**reward) if isinstance(reward, dict) else (reward or RewardConfig())
+        self.reward_config = load_dataclass(RewardConfig, reward, "reward") if isinstance(reward, dict) else \
+            (reward or RewardConfig())
         self.reward_scale = float(reward_scale)
         self.render_mode = render_mode
         self.kind = action
@@ -113,6 +125,7 @@ class HexapodEnv(gym.Env):
                                             shape=(self._observation().size,), dtype=np.float32)
         self._steps = 0
         self._progress = 0.0
+        self._was_reset = False
 
     # ------------------------------------------------------------ observation
     def _network_contexts(self):
@@ -141,6 +154,8 @@ class HexapodEnv(gym.Env):
     # ------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
+        if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
+            seed = int(seed)  # numpy's integers too
         super().reset(seed=seed)
         noise_seed = int(seed) if seed is not None else int(self.np_random.integers(0, 2**31))
         self.walking.set_noise_seed(self._clean, noise_seed)
@@ -152,6 +167,7 @@ class HexapodEnv(gym.Env):
         self._yaw_previous = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])[2]
         self._yaw_total, self._tilt = 0.0, 0.0
         self._steps = 0
+        self._was_reset = True
         self._progress, _ = self._progress_now()
         if self._meshcat is not None and self.walking.visualizer is not None:
             self.walking.visualizer.DeleteRecording()
@@ -159,6 +175,8 @@ class HexapodEnv(gym.Env):
         return self._observation(), {"noise_seed": noise_seed}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        if not self._was_reset:
+            raise gym.error.ResetNeeded("step: call reset() before the first step")
         self._source.set_action(self._source_context, action)
         self._steps += 1
         error = ""
