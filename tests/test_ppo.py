@@ -3,6 +3,7 @@ numpy forward pass in the walking diagram acts as Stable-Baselines3's determinis
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -135,6 +136,35 @@ def test_a_run_resumes_from_its_last_update_and_refuses_a_second_start(tmp_path)
     rows = read_log(run.log_path)
     assert [r["timesteps"] for r in rows] == [128.0, 256.0]
     assert rows[0] == first[0]  # the checkpoint's log, kept as it was
+
+
+def test_a_resume_refuses_a_checkpoint_that_is_not_this_runs(tmp_path):
+    import os
+
+    import torch
+
+    config = small("lsa", "flat", timesteps=64)
+    run = train_ppo(config, tmp_path / "run")
+    good = run.checkpoint_path.read_bytes()
+    state = torch.load(run.checkpoint_path, weights_only=True)
+    negative = dict(state, num_timesteps=-5)
+
+    def write_state(value):
+        run.checkpoint_path.unlink()
+        torch.save(value, run.checkpoint_path)
+
+    cases = [(lambda: run.checkpoint_path.write_bytes(os.urandom(300)), "not a checkpoint of this run"),
+             (lambda: run.checkpoint_path.write_bytes(b""), "not a checkpoint of this run"),
+             (lambda: write_state(negative), "num_timesteps is -5; expected a whole number >= 0"),
+             (lambda: write_state(dict(state, rows="none")), "rows is not a table"),
+             (lambda: write_state([1, 2]), "it lacks the fields"),
+             (lambda: (run.checkpoint_path.unlink(), os.mkfifo(run.checkpoint_path)), "not a regular file")]
+    for make, message in cases:
+        make()
+        with pytest.raises(ConfigError, match=re.escape(message)):
+            train_ppo(dataclasses.replace(config, timesteps=128), tmp_path / "run", resume=True)
+        run.checkpoint_path.unlink()
+        run.checkpoint_path.write_bytes(good)
 
 
 @pytest.mark.slow

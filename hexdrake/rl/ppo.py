@@ -22,6 +22,7 @@ updates (n_steps x n_envs).
 from __future__ import annotations
 
 import io
+import math
 import signal
 import time
 from dataclasses import dataclass, replace
@@ -36,7 +37,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from hexdrake.common.config import ConfigError, dump_yaml, stored_run_config, to_plain
-from hexdrake.common.files import atomic_savez, atomic_write_bytes, atomic_write_csv, atomic_write_text
+from hexdrake.common.files import atomic_savez, atomic_write_bytes, atomic_write_csv, atomic_write_text, read_bounded
 from hexdrake.common.locks import DirectoryLock
 from hexdrake.contract.signals import EPISODE_SUMS
 from hexdrake.rl.actor import actor_theta
@@ -152,18 +153,46 @@ def save_checkpoint(run: PPORun, model: PPO, rows: list[dict[str, float]], wall_
     atomic_write_bytes(run.checkpoint_path, buffer.getvalue())
 
 
+#: The largest checkpoint.pt read (the actor, critic and Adam state of LUA's network are a few MB).
+MAX_CHECKPOINT_BYTES = 64 * 2**20
+
+
 def load_checkpoint(run: PPORun, model: PPO) -> tuple[list[dict[str, float]], float]:
-    """Restores the model from the run's checkpoint; returns the log rows and the wall seconds so far."""
+    """Restores the model from the run's checkpoint; returns the log rows and the wall seconds so far. Anything
+    but a regular file of this run's checkpoint, with a non-negative step count and a log of LOG_COLUMNS rows, is
+    refused with a ConfigError naming the file (never a traceback or a hang on a FIFO)."""
+    path = run.checkpoint_path
     try:
-        state = torch.load(run.checkpoint_path, weights_only=True)
+        data = read_bounded(path, "checkpoint", MAX_CHECKPOINT_BYTES)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
+
+    def refuse(reason: str) -> ConfigError:
+        return ConfigError(f"{path}: not a checkpoint of this run ({reason})")
+
+    try:
+        state = torch.load(io.BytesIO(data), weights_only=True)
+    except Exception as exc:  # torch reports a bad archive through many types (pickle, zip, EOF, runtime)
+        raise refuse(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from exc
+    if not isinstance(state, dict) or not {"policy", "optimizer", "num_timesteps", "wall_seconds", "rows",
+                                           "rng"} <= set(state):
+        raise refuse("it lacks the fields policy, optimizer, num_timesteps, wall_seconds, rows, rng")
+    steps, wall, rows = state["num_timesteps"], state["wall_seconds"], state["rows"]
+    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
+        raise refuse(f"num_timesteps is {steps!r}; expected a whole number >= 0")
+    if isinstance(wall, bool) or not isinstance(wall, (int, float)) or not (math.isfinite(wall) and wall >= 0):
+        raise refuse(f"wall_seconds is {wall!r}; expected a finite number >= 0")
+    if not isinstance(rows, torch.Tensor) or (rows.numel() and (rows.ndim != 2 or rows.shape[1] != len(LOG_COLUMNS))):
+        raise refuse(f"rows is not a table of the log's {len(LOG_COLUMNS)} columns")
+    try:
         model.policy.load_state_dict(state["policy"])
         model.policy.optimizer.load_state_dict(state["optimizer"])
-        model.num_timesteps = int(state["num_timesteps"])
         _set_rng_state(state["rng"])
-    except (RuntimeError, KeyError, ValueError, TypeError, EOFError) as exc:
-        raise ConfigError(f"{run.checkpoint_path}: not a checkpoint of this run ({str(exc).splitlines()[0]})") from exc
-    rows = [dict(zip(LOG_COLUMNS, map(float, r), strict=True)) for r in state["rows"].tolist()]
-    return rows, float(state["wall_seconds"])
+    except (RuntimeError, KeyError, ValueError, TypeError, AttributeError, IndexError) as exc:
+        raise refuse(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from exc
+    model.num_timesteps = steps
+    rows_out = [dict(zip(LOG_COLUMNS, map(float, r), strict=True)) for r in rows.reshape(-1, len(LOG_COLUMNS)).tolist()]
+    return rows_out, float(wall)
 
 
 def exported_policy_name(config: PPOConfig) -> str:
