@@ -358,12 +358,27 @@ def _rewrite_checkpoint(path: Path, **changes) -> None:
     np.savez(path, **arrays)
 
 
+def _encrypt_flag(path: Path) -> None:
+    """Marks the archive's first member encrypted (bit 0 of its general-purpose flags), as an encrypting zip tool
+    would; zipfile then refuses to read it."""
+    data = bytearray(path.read_bytes())
+    local = data.index(b"PK\x03\x04")
+    data[local + 6] |= 1
+    central = data.index(b"PK\x01\x02")
+    data[central + 8] |= 1
+    path.write_bytes(bytes(data))
+
+
 @pytest.mark.parametrize("corrupt, message", [
     (lambda p: p.write_bytes(p.read_bytes()[:200]), "checkpoint.npz: not a checkpoint (not an .npz archive"),
     (lambda p: _rewrite_checkpoint(p, loss=np.zeros((1, 3))), "inconsistent checkpoint: 1 x 2 candidates but 1 x 3"),
     (lambda p: _rewrite_checkpoint(p, z=np.full((1, 2, 9), np.nan)), "the checkpoint contains NaN or inf"),
     (lambda p: _rewrite_checkpoint(p, best_theta=np.zeros(4)), "best_theta has 4 values; the policy has 9"),
     (lambda p: _rewrite_checkpoint(p, config=np.array("other: settings")), "made with other settings"),
+    (lambda p: _rewrite_checkpoint(p, best_reward=np.array(np.nan)), "best_reward is nan after 1 generation(s)"),
+    (lambda p: _rewrite_checkpoint(p, z=np.ones((1, 2, 9))), "generation 0's candidates are not the ones this search"),
+    (lambda p: _rewrite_checkpoint(p, episodes=np.zeros((1, 2, 3, 2))), "records 3 episodes per candidate"),
+    (lambda p: _encrypt_flag(p), "cannot be read (File"),
 ])
 def test_corrupt_checkpoints_are_refused_on_resume(finished_run, tmp_path, capsys, corrupt, message):
     run = _copy_run(finished_run, tmp_path / "copy")
@@ -558,6 +573,8 @@ def test_a_run_directory_without_a_checkpoint_is_not_overwritten(finished_run, t
     before = {p.name: p.read_bytes() for p in run.iterdir()}
     refused(train.main, ["--policy", "sa_lh", "--terrain", "flat", "--out", str(run), "--no-compare"], tmp_path,
             capsys, "already holds a run (config.yaml, log.csv, best.npz")
+    refused(train.main, ["--resume", "--out", str(run), "--no-compare"], tmp_path, capsys,
+            "but no checkpoint.npz; there is nothing to resume")
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
 
 

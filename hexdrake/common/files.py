@@ -255,6 +255,9 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
                     out[key] = np.lib.format.read_array(f, allow_pickle=False)
             except (zipfile.BadZipFile, EOFError, OSError) as exc:
                 raise ValueError(f"{path}: '{key}' is truncated or corrupt ({exc})") from exc
+            except (RuntimeError, NotImplementedError) as exc:  # zipfile: an encrypted or unknown-compression member
+                raise ValueError(f"{path}: '{key}' cannot be read ({exc}); .npz members are stored or deflated, "
+                                 "unencrypted") from exc
             except (tokenize.TokenError, SyntaxError) as exc:  # numpy parses the .npy header as a Python literal
                 raise ValueError(f"{path}: '{key}' has a corrupt .npy header") from exc
             except ValueError as exc:

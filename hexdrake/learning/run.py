@@ -138,6 +138,11 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
         check_resumable(stored_config(out, config.workers), config, out / "config.yaml")
         if run_dir.checkpoint_path.exists():
             resumed = load_checked_checkpoint(config, run_dir)
+        else:
+            results = [name for name in RUN_FILES if name != "config.yaml" and (out / name).exists()]
+            if results:  # a run's results without their checkpoint (restored from shipped files): not to redo
+                raise ConfigError(f"--resume: {out} holds {', '.join(results)} but no checkpoint.npz; there is "
+                                  "nothing to resume")
     elif holds_run(out):
         present = [name for name in RUN_FILES if (out / name).exists()]
         raise ConfigError(f"{out} already holds a run ({', '.join(present)}); pass --resume to continue it or "

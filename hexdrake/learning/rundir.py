@@ -116,7 +116,11 @@ class RunDirectory:
                               f"{z.shape[2]} parameters; this run has {population} and {num_parameters}")
         if best_theta.shape != (num_parameters,):
             raise ConfigError(f"{path}: best_theta has {best_theta.size} values; the policy has {num_parameters}")
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(loss)) and np.all(np.isfinite(best_theta))):
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(loss)) and np.all(np.isfinite(best_theta))
+                and np.all(np.isfinite(episodes))):
             raise ConfigError(f"{path}: the checkpoint contains NaN or inf")
+        if len(z) and not np.isfinite(float(data["best_reward"])):
+            raise ConfigError(f"{path}: best_reward is {float(data['best_reward'])} after {len(z)} generation(s); "
+                              "expected a finite number")
         return Checkpoint(z.astype(float), loss.astype(float), str(data["config"]), float(data["best_reward"]),
                           best_theta.astype(float), episodes.astype(float))

@@ -58,6 +58,10 @@ def load_checked_checkpoint(config: TrainConfig, run_dir: RunDirectory) -> Check
     if checkpoint.result_yaml != result_yaml(config):
         raise ConfigError(f"{path}: the checkpoint was made with other settings than {run_dir.config_path}; "
                           "use a new --out directory")
+    episodes = len(config.terrain_seeds) * config.evals
+    if checkpoint.episodes.shape[2] != episodes:
+        raise ConfigError(f"{path}: the checkpoint records {checkpoint.episodes.shape[2]} episodes per candidate; the "
+                          f"run has {episodes}")
     if len(checkpoint.z) > config.generations:
         raise ConfigError(f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for "
                           f"{config.generations}")
@@ -113,8 +117,8 @@ class Trainer:
             candidates = [self.optimizer.ask() for _ in range(self.config.population)]
             asked = np.array([c.value for c in candidates])
             if not np.array_equal(asked, zs[g]):
-                raise RuntimeError(f"{path}: replaying generation {g} asked other candidates than recorded "
-                                   "(nevergrad version changed?)")
+                raise ConfigError(f"{path}: generation {g}'s candidates are not the ones this search seed asks (the "
+                                  "file was changed, or another nevergrad or BLAS kernel made it); use a new --out")
             for c, loss in zip(candidates, losses[g]):
                 self.optimizer.tell(c, float(loss))
             self.history_z.append(zs[g])
