@@ -29,6 +29,7 @@ import dataclasses
 import io
 import math
 import multiprocessing
+import signal
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -39,6 +40,7 @@ from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, declare_input, eval_vector
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
+from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER
 
 ATTRIBUTION_COLUMNS: tuple[str, ...] = (
     "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
@@ -134,8 +136,19 @@ def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
     """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
     if workers <= 1:
         return [attribute(row) for row in rows]
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
+    # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
+    # interrupted map cancels what has not started and waits only for the episodes in flight.
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_interrupts, max_tasks_per_child=DIAGRAMS_PER_WORKER)
+    try:
         return list(pool.map(attribute, rows))
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _ignore_interrupts() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def pick_rows(rows: list[dict], terrain_seeds: int) -> list[dict]:
