@@ -44,7 +44,7 @@ def anatomy(row: dict) -> dict:
     from hexdrake.contract.signals import GENERATOR_STATE as G
     from hexdrake.contract.signals import TORSO_STATE as T
     from hexdrake.contract.signals import eval_vector
-    from hexdrake.experiment.replays import walk_of_row
+    from hexdrake.experiment.episodes import walk_of_row
     from hexdrake.scoring.evaluator import Scores, planned_samples
     from hexdrake.simulation.diagram import build_walking_diagram
     from hexdrake.simulation.episode import Episode

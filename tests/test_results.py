@@ -133,3 +133,17 @@ def test_a_shipped_ppo_policy_walks_its_recorded_evaluation_without_torch(path):
     walked = [json.loads(line)["D"] for line in run.stdout.strip().splitlines()]
     assert len(walked) == len(config["terrain_seeds"])
     assert sum(walked) / len(walked) == pytest.approx(reward, rel=1e-9, abs=1e-12)
+
+
+def test_a_rows_episode_is_rebuilt_with_its_physics_feedback_networks_and_file():
+    from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
+
+    sensitivity = next(r for r in read_results_csv(FILES / "results_sensitivity.csv") if r["params"])
+    assert walk_of_row(sensitivity).generator.feedback == "joint_fk_stance"
+    ppo = next(r for r in read_results_csv(FILES / "results_ppo.csv") if r["policy"] == "ppo_lsa")
+    assert walk_of_row(ppo).network.gp_decisions == "simultaneous"  # the networks PPO trained, not the defaults
+    row = next(r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == "lsa")
+    assert walk_of_row(dict(row, physics="bullet")).physics.engine == "bullet"
+    assert parameters_of_row(row).size == 61
+    with pytest.raises(ValueError, match="not the file the evaluation walked"):
+        parameters_of_row(dict(row, params_sha256="0" * 16))

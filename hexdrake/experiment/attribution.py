@@ -25,7 +25,6 @@ NaN for LUA, which has no plan).
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import math
 import multiprocessing
@@ -35,10 +34,11 @@ from pathlib import Path
 
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from hexdrake.common.files import atomic_write_csv, load_parameters, read_bounded
+from hexdrake.common.files import atomic_write_csv, read_bounded
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, declare_input, eval_vector
-from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
+from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
+from hexdrake.simulation.diagram import build_walking_diagram
 from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER
 
@@ -46,12 +46,6 @@ ATTRIBUTION_COLUMNS: tuple[str, ...] = (
     "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
     "plan_advance", "registration_pull", "lag", "plan_cap", "stances", "slip_per_stance", "fell")
 MAX_ATTRIBUTION_BYTES = 20_000_000
-
-
-def _walk_of(row: dict) -> WalkConfig:
-    walk = WalkConfig(terrain=row["terrain"], seed=int(row["terrain_seed"]), policy=row["policy"],
-                      seconds=float(row["seconds"]))
-    return dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=float(row["speed"])))
 
 
 class RegistrationProbe(LeafSystem):
@@ -83,12 +77,12 @@ def _plan_x(generator, root_context: Context) -> float:
 
 def attribute(row: dict) -> dict:
     """The attribution of one results.csv episode (see the module docstring)."""
-    walk = _walk_of(row)
+    walk, theta = walk_of_row(row), parameters_of_row(row)
     probe = RegistrationProbe(walk.generator.period)
     walking = build_walking_diagram(walk, contact_stats=True, extra_systems={"registration_probe": probe})
     episode = Episode(walking)  # the evaluation's own reset: clean context, parameters, noise seed
-    if row["params"]:
-        episode.set_parameters(load_parameters(row["params"], policy=row["policy"])["theta"])
+    if theta.size:
+        episode.set_parameters(theta)
     episode.reset(int(row["noise_seed"]))
     simulator, context = episode.simulator, episode.context
     walking.diagram.GetInputPort("command").FixValue(context, walk.command_vector())

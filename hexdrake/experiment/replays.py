@@ -2,15 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from pathlib import Path
 
-import numpy as np
-
-from hexdrake.common.files import load_parameters
 from hexdrake.experiment.claims import STRUCTURED
-from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
 from hexdrake.simulation.replay import record_episode
 
 
@@ -30,20 +26,12 @@ def replay_file_name(label: str, row: dict) -> str:
     return f"{label}_{row['policy']}_{row['terrain']}{run}_seed{row['terrain_seed']}.html"
 
 
-def walk_of_row(row: dict, seconds: float | None = None) -> WalkConfig:
-    """The WalkConfig of a results.csv row's episode (its length `seconds` if given)."""
-    walk = WalkConfig(terrain=row["terrain"], seed=row["terrain_seed"], policy=row["policy"],
-                      seconds=row["seconds"] if seconds is None else seconds)
-    return dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=row["speed"]))
-
-
 def record_replays(rows: list[dict], directory: Path) -> dict[str, tuple[dict, Path]]:
     """Meshcat HTML replays of `pick_replays`' episodes (the same settings as their results.csv rows)."""
     out = {}
     directory.mkdir(parents=True, exist_ok=True)
     for label, row in pick_replays(rows).items():
-        walk = walk_of_row(row)
-        theta = load_parameters(row["params"])["theta"] if row["params"] else np.zeros(0)
+        walk, theta = walk_of_row(row), parameters_of_row(row)
         path = directory / replay_file_name(label, row)
         out[label] = (row, record_episode(walk, theta, path, noise_seed=row["noise_seed"]))
     return out
