@@ -566,6 +566,27 @@ def test_findings_writes_nothing_when_an_output_or_option_is_wrong(workdir, caps
             "other.csv: not a timings file")
 
 
+def test_findings_refuses_inputs_that_do_not_belong_together_and_a_directory_being_written(workdir, capsys):
+    from hexdrake.commands import findings
+    from hexdrake.common.locks import DirectoryLock
+
+    shipped = Path(__file__).resolve().parents[1] / "docs" / "results"
+    _evaluation(workdir / "ev", (shipped / "results_speed1.csv").read_text())
+    _evaluation(workdir / "fast", (shipped / "results_speed1.csv").read_text())  # speed 1, given as the slow one
+    refused(findings.main, ["--evaluation", "ev", "--slow", "fast", "--out", "r.md"], workdir, capsys,
+            "--slow: its episodes were walked at speed 1, the --evaluation's")
+    lines = (shipped / "attribution.csv").read_text().splitlines()
+    columns = lines[0].split(",")
+    other = lines[1].split(",")
+    other[columns.index("terrain_seed")] = "4242"
+    (workdir / "other_attribution.csv").write_text("\n".join([lines[0], ",".join(other), *lines[2:]]) + "\n")
+    refused(findings.main, ["--evaluation", "ev", "--attribution", "other_attribution.csv", "--out", "r.md"],
+            workdir, capsys, f"--attribution: 1 of its {len(lines) - 1} episodes are not in the --evaluation's results")
+    with DirectoryLock(workdir / "ev").held():  # an evaluation writing into it
+        refused(findings.main, ["--evaluation", "ev", "--out", "ev/r.md"], workdir, capsys,
+                "another hexdrake process")
+
+
 # -------------------------------------------------------------- runs, resume
 def test_a_run_directory_without_a_checkpoint_is_not_overwritten(finished_run, tmp_path, capsys):
     run = _copy_run(finished_run, tmp_path / "shipped")

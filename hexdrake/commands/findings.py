@@ -10,10 +10,12 @@ How each finding is judged: hexdrake.experiment.findings; what the report holds:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
+from hexdrake.common.locks import DirectoryLock
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -63,8 +65,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.timings is not None:
         check_regular_file(args.timings, "--timings")
         timings = read_timings(args.timings)
-    report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays, args.timings,
-                            args.policies_dir, args.training_best, args.attribution, args.sensitivity, args.ppo)
+    # No evaluation may write into what the report reads or where it writes while it does (their locks).
+    read_and_written = [args.evaluation, args.slow, args.training_best, args.sensitivity, args.ppo, args.out.parent,
+                        args.figures, args.replays]
+    directories = {d.resolve(): d for d in read_and_written if d is not None and d.is_dir()}
+    with contextlib.ExitStack() as held:
+        for directory in directories.values():
+            held.enter_context(DirectoryLock(directory).held())
+        report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays,
+                                args.timings, args.policies_dir, args.training_best, args.attribution,
+                                args.sensitivity, args.ppo)
     print(f"report -> {report}")
     return 0
 

@@ -248,8 +248,10 @@ def discussion_markdown(judged: list[Judged], summary: dict, terrains: list[str]
             if math.isfinite(plan):
                 sentences.append(f"{policy} {plan:.3f} m planned and {follow:+.3f} m from following the measured "
                                  "torso")
+        lengths = sorted({float(r["seconds"]) for r in attribution if r["terrain"] == "flat"})
+        over = " or ".join(f"{s:g} s" for s in lengths) or "its episodes"
         if sentences:
-            parts += ["**What produces the distance.** On flat ground over 10 s: " + "; ".join(sentences) +
+            parts += [f"**What produces the distance.** On flat ground over {over}: " + "; ".join(sentences) +
                       " (the attribution table). Distance beyond the plan's cap is the torso running ahead of the "
                       "plan and registration following it.", ""]
     return "\n".join(parts)

@@ -101,6 +101,22 @@ def write_report(out: Path, slow: EvaluationConfig | None, timings: dict[str, fl
                           ppo=ppo if (ppo / "results.csv").is_file() else None)
 
 
+def _check_inputs_belong_together(rows: list[dict], slow_rows: list[dict], attribution_rows: list[dict],
+                                  speed: float) -> None:
+    """Refuses (ValueError) a slow evaluation walked at the main one's speed, and an attribution of episodes the
+    evaluation does not hold."""
+    if slow_rows and any(r["speed"] == speed for r in slow_rows if r["group"] == "grid"):
+        raise ValueError(f"--slow: its episodes were walked at speed {speed:g}, the --evaluation's; expected the "
+                         "slow evaluation (Table 3.1: speed 0.3)")
+    keys = ("policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds")
+    episodes = {tuple(r[k] for k in keys) for r in rows if r["group"] == "grid"}
+    foreign = [a for a in attribution_rows if tuple(a[k] for k in keys) not in episodes]
+    if foreign:
+        example = ", ".join(f"{k} {foreign[0][k]}" for k in keys)
+        raise ValueError(f"--attribution: {len(foreign)} of its {len(attribution_rows)} episodes are not in the "
+                         f"--evaluation's results (e.g. {example}); attribute that evaluation")
+
+
 def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: dict[str, float] | None = None,
                    figures: Path | None = None, replays: Path | None = None, timings_file: Path | None = None,
                    policies_dir: Path | None = None, training_best: Path | None = None,
@@ -114,6 +130,7 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     ppo_rows = read_results_csv(ppo / "results.csv") if ppo is not None else []
     attribution_rows = read_attribution_csv(attribution) if attribution is not None else []
     config = evaluation_config_of(rows)
+    _check_inputs_belong_together(rows, slow_rows, attribution_rows, config.speed)
     policies_dir = policies_dir if policies_dir is not None else Path(config.params_dir)
     summary = summarize(rows + slow_rows)
     checks = thesis_checks(config.terrains, config.policies, bool(slow_rows))
