@@ -136,6 +136,9 @@ def test_a_run_resumes_from_its_last_update_and_refuses_a_second_start(tmp_path)
     rows = read_log(run.log_path)
     assert [r["timesteps"] for r in rows] == [128.0, 256.0]
     assert rows[0] == first[0]  # the checkpoint's log, kept as it was
+    assert "timesteps: 256" in run.config_path.read_text()  # the extended budget is the run's now
+    with pytest.raises(ConfigError, match="has done 256 steps; 128 would train nothing"):
+        train_ppo(config, tmp_path / "run", resume=True)
 
 
 def test_a_resume_refuses_a_checkpoint_that_is_not_this_runs(tmp_path):
@@ -169,11 +172,13 @@ def test_a_resume_refuses_a_checkpoint_that_is_not_this_runs(tmp_path):
 
 @pytest.mark.slow
 def test_the_numbers_do_not_depend_on_the_worker_count(tmp_path):
-    thetas = []
+    thetas, logs = [], []
     for workers in (1, 2):
         run = train_ppo(small("lsa", "bumps", workers=workers), tmp_path / f"w{workers}")
         thetas.append(load_parameters(run.policy_path)["theta"])
+        logs.append([{k: v for k, v in row.items() if k != "wall_seconds"} for row in read_log(run.log_path)])
     np.testing.assert_array_equal(thetas[0], thetas[1])
+    assert logs[0] == logs[1]  # the training reward too, summed from the environments' own increments
 
 
 def test_bad_settings_are_refused_with_the_accepted_values():

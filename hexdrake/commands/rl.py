@@ -93,9 +93,13 @@ def main(argv: list[str] | None = None) -> int:
             return fail(f"--resume: no run in {out} (neither checkpoint.pt nor config.yaml)")
         stored = stored_ppo_config(out, args.workers)
         config = resolve_config(args, load_yaml(PPOConfig, args.config) if args.config else stored)
-        if dataclasses.replace(config, workers=1) != dataclasses.replace(stored, workers=1, timesteps=config.timesteps):
-            return fail(f"--resume: the flags change settings of the run in {out} beyond --workers and --timesteps; "
-                        "give only those")
+        from hexdrake.learning.rundir import differences
+
+        changed = differences(stored, config, ignore=("workers", "timesteps"))
+        if changed:
+            name, was, asked = changed[0]
+            return fail(f"--resume: {name} is {was!r} in {out / 'config.yaml'} but {asked!r} was asked; a resumed "
+                        "run keeps its settings (only --workers and --timesteps may change)")
     else:
         config = resolve_config(args, load_yaml(PPOConfig, args.config) if args.config else PPOConfig())
         out = args.out or Path("runs") / f"ppo_{config.policy}_{config.walk.terrain}_s{config.seed}"

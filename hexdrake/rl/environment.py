@@ -187,7 +187,7 @@ class HexapodEnv(gym.Env):
         torso = eval_vector(self._torso_port, self.context)
         if error or not np.all(np.isfinite(torso)):
             # The simulation failed: the episode ends here, with the worst of what a fall would cost.
-            info = {"error": error or "non-finite robot state"}
+            info = {"error": error or "non-finite robot state", "reward_unscaled": -self.reward_config.fall}
             return self._observation_or_zeros(), -self.reward_config.fall * self.reward_scale, True, False, info
         progress, terms = self._progress_now()
         roll, pitch, _ = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])
@@ -196,7 +196,7 @@ class HexapodEnv(gym.Env):
         reward = progress - self._progress - (self.reward_config.fall if terminated else 0.0)
         self._progress = progress
         truncated = not terminated and self._steps >= self.max_steps
-        info = {"distance": terms["d"], "fell": terminated, **terms}
+        info = {"distance": terms["d"], "fell": terminated, "reward_unscaled": reward, **terms}
         return self._observation(), reward * self.reward_scale, terminated, truncated, info
 
     def _observation_or_zeros(self) -> np.ndarray:

@@ -229,8 +229,12 @@ class _UpdateLog(BaseCallback):
         self.logged_at = self.model.num_timesteps
 
     def _on_step(self) -> bool:
-        rewards = np.asarray(self.locals["rewards"], dtype=float)
-        self.returns += rewards / self.config.reward_scale
+        # The environments' own float64 increments: a one-process vector env keeps rewards in float32, a
+        # multi-process one in float64, and the training reward would depend on the worker count.
+        infos = self.locals["infos"]
+        rewards = np.array([float(info["reward_unscaled"]) if "reward_unscaled" in info else
+                            float(r) / self.config.reward_scale for info, r in zip(infos, self.locals["rewards"])])
+        self.returns += rewards
         for k in np.flatnonzero(self.locals["dones"]):
             self.finished.append((float(self.returns[k]), bool(self.locals["infos"][k].get("fell", False))))
             self.returns[k] = 0.0
@@ -291,7 +295,12 @@ def train_ppo(config: PPOConfig, out: str | Path, resume: bool = False, progress
             wall = 0.0
             if resume and run.checkpoint_path.exists():
                 rows, wall = load_checkpoint(run, model)
+                if config.timesteps < model.num_timesteps:
+                    raise ConfigError(f"--timesteps: the run in {run.path} has done {model.num_timesteps} steps; "
+                                      f"{config.timesteps} would train nothing (give more to extend it)")
                 atomic_write_csv(run.log_path, LOG_COLUMNS, rows)  # the log as the checkpoint has it
+            if resume:
+                atomic_write_text(run.config_path, dump_yaml(config))  # an extended run records its new budget
             if progress is not None:
                 progress.update(model.num_timesteps)
             remaining = config.timesteps - model.num_timesteps
