@@ -199,6 +199,16 @@ def test_a_write_sweeps_the_temporaries_a_killed_writer_left(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["log.csv", alive.name, other.name])
 
 
+def test_an_out_that_is_a_broken_link_or_not_utf8_is_named_as_such(workdir, capsys):
+    (workdir / "dangling").symlink_to(workdir / "nowhere")
+    (workdir / "loop_a").symlink_to(workdir / "loop_b")
+    (workdir / "loop_b").symlink_to(workdir / "loop_a")
+    refused(train.main, ["--out", "dangling", "--no-compare"], workdir, capsys,
+            "--out: dangling is a symbolic link to")
+    refused(train.main, ["--out", "loop_a/run", "--no-compare"], workdir, capsys, "is a symbolic link that leads nowhere")
+    refused(train.main, ["--out", "run\udcff", "--no-compare"], workdir, capsys, "is not a UTF-8 path")
+
+
 def walk_main_json(argv: list[str], capsys) -> dict:
     import json
 

@@ -44,6 +44,11 @@ def path_argument(text: str) -> Path:
     """An argparse `type` for paths: refuses the empty string (which Path would read as the current directory)."""
     if not text.strip():
         raise argparse.ArgumentTypeError("an empty path; give a file or directory name")
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:  # bytes the file system encoding could not decode (surrogate escapes)
+        raise argparse.ArgumentTypeError(f"{text.encode('utf-8', 'backslashreplace').decode()!r} is not a UTF-8 "
+                                         "path; give a name of UTF-8 text") from None
     return Path(text)
 
 

@@ -317,6 +317,7 @@ def check_output_dir(path: str | Path, what: str) -> Path:
     """Refuses a run directory that is a file, or whose nearest existing ancestor is not a writable directory."""
     path = Path(path)
     check_path_length(path, what)
+    _refuse_broken_link(path, what)
     if path.exists() and not path.is_dir():
         raise ValueError(f"{what}: {path} exists and is not a directory")
     existing = path
@@ -326,6 +327,20 @@ def check_output_dir(path: str | Path, what: str) -> Path:
         raise ValueError(f"{what}: {existing} is not a directory")
     _probe_writable(existing, what)
     return path
+
+
+def _refuse_broken_link(path: Path, what: str) -> None:
+    """A symbolic link that leads nowhere (dangling, or a loop) is named as such, not met later as 'File exists'."""
+    for candidate in (path, *path.parents):
+        if not candidate.is_symlink():
+            continue
+        try:
+            candidate.stat()
+        except FileNotFoundError:
+            raise ValueError(f"{what}: {candidate} is a symbolic link to {os.readlink(candidate)}, which does not "
+                             "exist") from None
+        except OSError as exc:  # ELOOP
+            raise ValueError(f"{what}: {candidate} is a symbolic link that leads nowhere ({exc.strerror})") from None
 
 
 def check_path_length(path: Path, what: str) -> None:
