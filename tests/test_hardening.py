@@ -205,7 +205,8 @@ def test_an_out_that_is_a_broken_link_or_not_utf8_is_named_as_such(workdir, caps
     (workdir / "loop_b").symlink_to(workdir / "loop_a")
     refused(train.main, ["--out", "dangling", "--no-compare"], workdir, capsys,
             "--out: dangling is a symbolic link to")
-    refused(train.main, ["--out", "loop_a/run", "--no-compare"], workdir, capsys, "is a symbolic link that leads nowhere")
+    refused(train.main, ["--out", "loop_a/run", "--no-compare"], workdir, capsys,
+            "is a symbolic link that leads nowhere")
     refused(train.main, ["--out", "run\udcff", "--no-compare"], workdir, capsys, "is not a UTF-8 path")
 
 
