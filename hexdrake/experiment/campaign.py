@@ -332,7 +332,11 @@ candidate, re-scored on validation terrains when the budget re-scores its best c
 lists them). Wall time is the training's own on the machine named; for a training that was interrupted and
 resumed, only the part after the resume. `ppo_<policy>_<terrain>_s<seed>.npz` and `.ppo_log.csv` (one row per
 update) are the PPO comparison's (`--part ppo`, `_s<seed>` its PPO seed); docs/results.md's PPO section gives each
-one's experience and wall time.
+one's experience and wall time. A PPO file's `reward` is the D of its actor's mean action on its training terrains
+(noise seed 0) as the walk command walks it, with the networks summed in the fixed order of
+hexdrake.control.network_kernels; its log's `eval_D` was measured while it trained, with the BLAS-summed forward
+passes of the machine that trained it, and can differ from it in the chaotic end-to-end episodes. The CMA-ES
+rewards are the training's own, likewise.
 
 | policy file | command | budget | G x J x episodes | best training reward | shipped reward | wall time | machine |
 | --- | --- | --- | --- | --- | --- | --- | --- |
