@@ -95,9 +95,10 @@ def check_resumable(stored: TrainConfig, requested: TrainConfig, where: Path) ->
                           f"keeps its settings (only {', '.join(RESUMABLE_FIELDS)} may change)")
 
 
-#: Simulated seconds per wall second of one worker for LSA on big bumps at the 20 ms physics (the main job's
-#: training, docs/physics.md: 1800 simulated s in 83-89 s on 2 workers); rockier presets run slower.
-TYPICAL_SPEED_PER_WORKER = 10.0
+#: Simulated seconds per wall second of one worker for LSA on big bumps at the 20 ms physics: the main job's
+#: training, 1800 simulated s in 133 s on 2 workers (83-89 s on a quieter machine, docs/physics.md); rockier
+#: presets run slower.
+TYPICAL_SPEED_PER_WORKER = 7.0
 
 
 def opening_line(config: TrainConfig, out: Path, resume: bool, compare: bool) -> str:
