@@ -758,6 +758,9 @@ def test_an_evaluation_directory_is_locked_and_keeps_no_stale_plot(tmp_path, cap
 
     out = tmp_path / "ev"
     out.mkdir()
+    # An earlier evaluation's directory: its results and a plot this grid does not draw.
+    shipped = Path(__file__).resolve().parents[1] / "docs" / "results" / "results_speed1.csv"
+    (out / "results.csv").write_text(shipped.read_text())
     (out / "speed.png").write_bytes(b"a plot of an earlier grid")
     with DirectoryLock(out).held():
         assert evaluate.main(["--policies", "sa", "--terrains", "flat", "--seeds", "1", "--evals", "1",
