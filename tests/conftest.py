@@ -2,6 +2,7 @@ import glob
 import os
 import shutil
 import tempfile
+import time
 
 import numpy as np
 import pytest
@@ -21,7 +22,12 @@ def ray_sessions_in_a_scratch_folder():
         os.environ.pop("RAY_TMPDIR", None)
     else:
         os.environ["RAY_TMPDIR"] = before
-    shutil.rmtree(folder, ignore_errors=True)
+    # A Ray process the suite stopped may still be writing its last logs: try again for a few seconds.
+    for _ in range(10):
+        shutil.rmtree(folder, ignore_errors=True)
+        if not os.path.exists(folder):
+            break
+        time.sleep(0.5)
 
 
 @pytest.fixture(scope="session")
