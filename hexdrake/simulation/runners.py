@@ -42,6 +42,8 @@ log = logging.getLogger("hexdrake.simulation.runners")
 _WORKER_CACHE: EpisodeCache | None = None
 #: A pool worker that has built this many diagrams sends its last result, exits and is replaced: the memory of the
 #: diagrams its cache evicted comes back only with the process (pydrake frees none; EpisodeCache.diagrams_built).
+#: Twelve keeps a worker under about 1.1 GB on the meshed presets for a fifth less wall time than four
+#: (docs/reliability.md).
 DIAGRAMS_PER_WORKER = 12
 
 
