@@ -76,6 +76,7 @@ def _fixed_frame(plant, name: str, x: float, y: float):
     return FixedOffsetFrame(name, plant.world_frame(), RigidTransform([x, y, 0.0]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", PRESET_NAMES)
 def test_probe_feet_rest_on_the_generated_surface_in_both_representations(name):
     terrain = make_terrain(name, seed=3)

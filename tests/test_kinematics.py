@@ -26,6 +26,7 @@ def test_analytic_ik_recovers_the_joint_angles_exactly(params):
     np.testing.assert_allclose(analytic_inverse_kinematics(params, forward_kinematics(params, q)), q, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", [inverse_kinematics, analytic_inverse_kinematics])
 def test_unreachable_targets_give_the_closest_reachable_point(solver, params):
     rng = np.random.default_rng(11)

@@ -10,6 +10,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("torch")
+pytestmark = pytest.mark.slow  # each test trains PPO for a few hundred steps: not the quick loop
 
 from hexdrake.common.config import ConfigError  # noqa: E402
 from hexdrake.common.files import load_parameters  # noqa: E402

@@ -113,6 +113,7 @@ def _recorded_paths(html: str) -> bytes:
     return b"".join(base64.b64decode(b) for b in blobs)
 
 
+@pytest.mark.slow
 def test_cli_json_and_record(tmp_path):
     out = tmp_path / "replay.html"
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "bumps", "--seconds", "2", "--json",
