@@ -1,8 +1,8 @@
 import glob
 import os
 import shutil
+import sys
 import tempfile
-import time
 
 import numpy as np
 import pytest
@@ -22,12 +22,12 @@ def ray_sessions_in_a_scratch_folder():
         os.environ.pop("RAY_TMPDIR", None)
     else:
         os.environ["RAY_TMPDIR"] = before
-    # A Ray process the suite stopped may still be writing its last logs: try again for a few seconds.
-    for _ in range(10):
-        shutil.rmtree(folder, ignore_errors=True)
-        if not os.path.exists(folder):
-            break
-        time.sleep(0.5)
+    # Ray's driver in this process would write its session folder again at exit (its atexit shutdown): shut it
+    # down first.
+    ray = sys.modules.get("ray")
+    if ray is not None and hasattr(ray, "shutdown"):
+        ray.shutdown()
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture(scope="session")
