@@ -114,12 +114,13 @@ def forward(theta: np.ndarray, sizes: list[int], x: np.ndarray) -> np.ndarray:
     the fixed order of hexdrake.control.network_kernels."""
     theta = np.ascontiguousarray(theta, dtype=float)
     x = np.asarray(x, dtype=float)
-    shapes = layer_shape_array(sizes)
-    if x.ndim == 1:
-        return forward_vector(theta, shapes, x)
-    if x.ndim == 2:
-        return forward_rows(theta, shapes, x)
-    raise ValueError(f"network input: expected (n,) or (m, n), got shape {x.shape}")
+    if x.ndim not in (1, 2):
+        raise ValueError(f"network input: expected (n,) or (m, n), got shape {x.shape}")
+    return _forward_shaped(theta, layer_shape_array(sizes), x)
+
+
+def _forward_shaped(theta: np.ndarray, shapes: np.ndarray, x: np.ndarray) -> np.ndarray:
+    return forward_vector(theta, shapes, x) if x.ndim == 1 else forward_rows(theta, shapes, x)
 
 
 #: Noise seeds whose draws a network keeps (a generation's episodes use a handful).
@@ -212,9 +213,7 @@ class PolicyNetwork(LeafSystem):
 
     def _forward(self, context: Context) -> np.ndarray:
         """The network's output for its observation now (hexdrake.control.network_kernels' order)."""
-        obs = self.observation(context)
-        theta = self.weights(context)
-        return forward_vector(theta, self._shapes, obs) if obs.ndim == 1 else forward_rows(theta, self._shapes, obs)
+        return _forward_shaped(self.weights(context), self._shapes, self.observation(context))
 
     def set_weights(self, context: Context, theta: np.ndarray) -> None:
         theta = np.asarray(theta, dtype=float)

@@ -4,7 +4,7 @@ The networks' `reference_observation` (hexdrake.control.networks) assemble them 
 reference. Assembling is copying, one division, comparisons and the noise's additions, so these
 kernels give the same numbers bit for bit (tests/test_system_kernels.py checks them at every tick of real
 episodes); what they save is numpy's per-call overhead on six-row arrays, a few dozen calls a tick. The networks'
-forward passes stay numpy: a compiled matrix product would round differently from numpy's BLAS.
+forward passes are hexdrake.control.network_kernels'.
 """
 
 from __future__ import annotations
