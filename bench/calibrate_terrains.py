@@ -45,8 +45,10 @@ def main() -> None:
     parser.add_argument("--evals", type=int, default=2)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--override", action="append", default=[], help='PRESET:{"field": value, ...} (repeatable)')
+    parser.add_argument("--presets", nargs="*", choices=PRESET_NAMES, default=list(PRESET_NAMES),
+                        help="presets measured as they are (default all; flat is always measured)")
     args = parser.parse_args()
-    cases: list[tuple[str, dict]] = [(name, {}) for name in PRESET_NAMES]
+    cases: list[tuple[str, dict]] = [(name, {}) for name in args.presets]
     for text in args.override:
         name, _, data = text.partition(":")
         cases.append((name, json.loads(data)))

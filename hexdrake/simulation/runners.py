@@ -143,7 +143,9 @@ class PoolRunner(ClosingRunner):
             for slot, (process, connection) in enumerate(list(self._workers)):
                 if slot not in busy:
                     continue
-                if connection in ready and connection.poll():
+                # Polled whatever `ready` says: a retiring worker may have sent its result and exited since the
+                # wait, and its result is still in the pipe.
+                if connection.poll():
                     try:
                         result, retiring = connection.recv()
                     except (EOFError, OSError):
