@@ -348,3 +348,32 @@ def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
     assert experiment_main(["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship),
                             "--part", "ppo"]) == 0
     assert (ship / "ppo_lsa_flat_s0.npz").read_bytes() == before
+
+
+def test_a_shipped_policy_counts_as_trained_when_only_another_terrains_physics_changed(tmp_path):
+    from hexdrake.experiment.campaign import Budget, Job, shipped_result, train_config
+
+    budget = Budget(search_seeds=[0], selection=dataclasses.replace(Budget().selection, candidates=0))
+    job = Job("sa_lh", "flat", 1.0, 0)
+    config = train_config(job, budget, workers=2)
+
+    def ship_with(physics_changes: dict) -> Path:
+        ship = tmp_path / f"ship{len(list(tmp_path.iterdir()))}"
+        ship.mkdir()
+        walk = dataclasses.replace(config.walk, physics=dataclasses.replace(config.walk.physics, **physics_changes))
+        stored = dataclasses.replace(config, walk=walk, workers=1)
+        theta = np.zeros(policy_parameter_count("sa_lh", config.walk.network))
+        save_parameters(ship / f"{job.name}.npz", theta, "sa_lh", dump_yaml(stored))
+        rows = ["generation,a,b,c,d,best"] + [f"{g},0,0,0,0,0.001" for g in range(config.generations)]
+        (ship / f"{job.name}.log.csv").write_text("\n".join(rows) + "\n")
+        return ship
+
+    physics = config.walk.physics
+    assert shipped_result(job, config, ship_with({}))
+    other_step = {**physics.terrain_time_steps, "stairs": physics.terrain_time_steps["stairs"] / 2}
+    assert shipped_result(job, config, ship_with({"terrain_time_steps": other_step}))
+    assert shipped_result(job, config, ship_with({"terrain_contact_approximations": {}}))
+    # The step flat ground walks (the default step) is the training's own: a file trained at another is not this one.
+    assert not shipped_result(job, config, ship_with({"time_step": physics.time_step / 2}))
+    assert not shipped_result(job, config, ship_with({"terrain_time_steps": {**physics.terrain_time_steps,
+                                                                             "flat": physics.time_step / 2}}))

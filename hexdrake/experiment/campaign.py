@@ -73,6 +73,7 @@ from hexdrake.learning.config import SelectionConfig, TrainConfig
 from hexdrake.learning.run import stored_config, train_run
 from hexdrake.learning.rundir import differences
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
+from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
@@ -250,9 +251,24 @@ def finished(run_dir: Path, config: TrainConfig) -> bool:
     return done and (not config.selection.candidates or (run_dir / SELECTION_FILE).is_file())
 
 
+def _as_trained(config: TrainConfig) -> TrainConfig:
+    """`config` with Drake's per-preset physics reduced to what its training's terrain uses: a file trained on flat
+    ground is this training's whatever the stairs' step has become since (every episode of a training, its
+    selection's included, walks the terrain of its walk config)."""
+    physics = config.walk.physics
+    if not isinstance(physics, DrakePhysicsConfig):
+        return config
+    terrain = config.walk.terrain
+    physics = dataclasses.replace(
+        physics, time_step=physics.time_step_for_preset(terrain), terrain_time_steps={},
+        discrete_contact_approximation=physics.contact_approximation_for_preset(terrain),
+        terrain_contact_approximations={})
+    return dataclasses.replace(config, walk=dataclasses.replace(config.walk, physics=physics))
+
+
 def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
     """Whether `ship` already holds this job's finished policy: its file was trained with this very config (all but
-    the worker count) for all its generations. A campaign whose run directories were lost resumes from its ship."""
+    the worker count, and with the physics its terrain walks: `_as_trained`) for all its generations. A campaign whose run directories were lost resumes from its ship."""
     if ship is None:
         return False
     npz, log = ship / f"{job.name}.npz", ship / f"{job.name}.log.csv"
@@ -262,7 +278,7 @@ def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
         stored = load_dataclass(TrainConfig, parse_yaml(load_parameters(npz, policy=job.policy)["config"]), str(npz))
     except ValueError:
         return False
-    same = dataclasses.replace(stored, workers=config.workers) == config
+    same = _as_trained(dataclasses.replace(stored, workers=config.workers)) == _as_trained(config)
     selected = not config.selection.candidates or (ship / f"{job.name}.selection.csv").is_file()
     return same and selected and _logged_generations(log) >= config.generations
 
