@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, noise_seed
-from hexdrake.experiment.thesis import thesis_retention
+from hexdrake.report.thesis import thesis_retention
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.runners import make_runner

@@ -35,8 +35,8 @@ import time
 import numpy as np
 
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE
-from hexdrake.experiment.statistics import Summary
 from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.report.statistics import Summary
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import ast
 import importlib
+import re
 from pathlib import Path
 
 import pytest
@@ -119,3 +120,28 @@ def test_every_command_answers_help(capsys):
             main(["--help"])
         assert exit_info.value.code == 0
         assert f"python -m hexdrake.{name}" in capsys.readouterr().out, name
+
+
+def _layer_rows() -> dict[str, str]:
+    """docs/architecture.md's layer table: package folder -> the text of its row."""
+    rows = {}
+    for line in (PACKAGE.parent / "docs" / "architecture.md").read_text().splitlines():
+        for folder in re.findall(r"`(?:hexdrake/)?([a-z_]+)/`", line):
+            if line.startswith("| "):
+                rows[folder] = line
+    return rows
+
+
+def test_every_package_docstring_and_the_layer_table_name_every_module_of_the_package():
+    rows = _layer_rows()
+    missing = []
+    for init in sorted(PACKAGE.glob("*/__init__.py")):
+        package = init.parent
+        doc = ast.get_docstring(ast.parse(init.read_text())) or ""
+        modules = sorted(p.stem for p in package.glob("*.py") if not p.stem.startswith("__"))
+        for module in modules:
+            if not re.search(rf"\b{module}\b", doc):
+                missing.append(f"hexdrake/{package.name}/__init__.py's docstring misses {module}")
+            if not re.search(rf"`{module}`", rows.get(package.name, "")):
+                missing.append(f"docs/architecture.md's row of {package.name}/ misses `{module}`")
+    assert not missing, "\n".join(missing)

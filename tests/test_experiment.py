@@ -19,9 +19,10 @@ from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
-from hexdrake.experiment.results import read_results_csv, summarize
-from hexdrake.experiment.statistics import Summary, compare, holm
+from hexdrake.experiment.results import read_results_csv
 from hexdrake.learning.config import TrainConfig
+from hexdrake.report.statistics import Summary, compare, holm
+from hexdrake.report.summary import summarize
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.simulation.diagram import WalkConfig
 
@@ -201,7 +202,8 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
         drop = ("params", "command")
         assert [{k: v for k, v in r.items() if k not in drop} for r in a] == \
             [{k: v for k, v in r.items() if k not in drop} for r in b]
-    assert "## The thesis's claims, one by one" in (out / "results.md").read_text()
+    report = (out / "results.md").read_text()
+    assert "## The thesis's conclusions, declared before the data" in report and "## Verdicts" in report
 
 
 @pytest.mark.slow

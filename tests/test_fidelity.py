@@ -98,7 +98,8 @@ def test_the_gp_starts_at_o1_logits_with_algorithm_4s_decisions():
 @pytest.mark.slow
 def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
     from hexdrake.learning.gait import compare_gait
-    from hexdrake.learning.heldout import compare_on_heldout, format_comparison
+    from hexdrake.learning.heldout import compare_on_heldout, format_comparison, heldout_noise_seed
+    from hexdrake.simulation.replay import run_episode
 
     config = TrainConfig(terrain_seeds=[0], heldout_seeds=[101, 102], generations=3, population=6, workers=2,
                          walk=WalkConfig(policy="sa_gp", terrain="bumps", seconds=3.0))
@@ -111,7 +112,16 @@ def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
     print(f"GP decisions differing from Algorithm 4: initial {start.differing_leg_steps:.1%} of leg-steps, "
           f"best {best.differing_leg_steps:.1%} ({best.differing_steps:.1%} of steps); swing share "
           f"{best.swing_share[0]:.2f} vs {best.swing_share[1]:.2f}")
-    print(format_comparison(config, compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner)))
+    comparison = compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner)
+    # The held-out comparison walks the trained parameters and SA on every held-out seed, with the seed's own noise:
+    # SA's distances are what one episode of SA on that seed walks.
+    assert set(comparison) == {"best.npz", "sa"}
+    for seed, distance in zip(config.heldout_seeds, comparison["sa"]["per_seed_distance"]):
+        sa_walk = dataclasses.replace(config.walk, policy="sa", seed=seed)
+        alone = run_episode(sa_walk, noise_seed=heldout_noise_seed(seed))
+        assert distance == pytest.approx(alone.distance, abs=1e-12)
+    table = format_comparison(config, comparison)
+    assert all(f"{d:.3f}" in table for row in comparison.values() for d in row["per_seed_distance"])
     # Some candidate of three generations changed the gait (from the x5 tripod-like start none could).
     rates = [compare_gait(walking, trainer.theta(z)).differing_leg_steps for z in trainer.history_z[-1]]
     assert max(rates) > 0.0

@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from hexdrake.experiment.ppo_report import crossover_seconds, fall_times, optimizer_claims, ppo_claims
-from hexdrake.experiment.results import summarize
+from hexdrake.report.ppo import crossover_seconds, fall_times, optimizer_claims, ppo_claims
+from hexdrake.report.summary import summarize
 
 
 def _episode(policy: str, run: int, seed: int, distance: float, fell: bool, samples: int = 500) -> dict:

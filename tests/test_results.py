@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from hexdrake.commands.evaluate import config_from_args, make_parser
-from hexdrake.experiment.document import evaluation_config_of, write_findings
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings
+from hexdrake.report.document import evaluation_config_of, write_findings
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"

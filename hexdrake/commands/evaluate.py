@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
     from hexdrake.experiment.evaluation import evaluate
     from hexdrake.experiment.grid import load_grid_parameters
-    from hexdrake.experiment.report import training_logs_in
+    from hexdrake.report.tables import EvaluationFiles
 
     config = config_from_args(args)
     check_output_dir(args.out, "--out")
@@ -75,8 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         load_grid_parameters(config)  # every file checked before any episode
     except ValueError as exc:
         return fail(str(exc))
-    evaluate(config, args.out, plots=not args.no_plots,
-             training_logs=lambda: training_logs_in(Path(config.params_dir)))
+    evaluate(config, args.out, describer=EvaluationFiles(plots=not args.no_plots))
     print(f"{len(config.policies)} policies x {len(config.terrains)} terrains x {config.seeds} seeds x "
           f"{config.evals} evals -> {args.out / 'results.csv'}, {args.out / 'tables.md'}")
     print((args.out / "tables.md").read_text())

@@ -49,7 +49,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.part not in ("cma_es", "ppo"):
         return fail(f"--part: {args.part!r} is not one of ['cma_es', 'ppo']")
     from hexdrake.common.config import load_yaml
-    from hexdrake.experiment.campaign import DEFAULT_CONFIG, Budget, ExperimentConfig, run_campaign, run_ppo_comparison
+    from hexdrake.experiment.campaign import (
+        DEFAULT_CONFIG,
+        Budget,
+        ExperimentConfig,
+        Reporting,
+        run_campaign,
+        run_ppo_comparison,
+    )
+    from hexdrake.report.document import write_report
+    from hexdrake.report.tables import EvaluationFiles
+
+    reporting = Reporting(describer=EvaluationFiles, write_report=write_report)
 
     budget: Budget = getattr(load_yaml(ExperimentConfig, args.config or DEFAULT_CONFIG), args.budget)
     try:
@@ -59,10 +70,11 @@ def main(argv: list[str] | None = None) -> int:
                             "stable-baselines3)")
             if args.policies or args.terrains:
                 return fail("--policies, --terrains: the PPO part trains the budget's ppo.policies on ppo.terrains")
-            run_ppo_comparison(budget, args.out, args.workers, args.ship, progress=lambda line: print(line, flush=True))
+            run_ppo_comparison(budget, args.out, args.workers, args.ship, progress=lambda line: print(line, flush=True),
+                               reporting=reporting)
             return 0
         run_campaign(budget, args.budget, args.out, args.policies, args.terrains, args.workers, args.ship,
-                     plots=not args.no_plots, progress=lambda line: print(line, flush=True))
+                     plots=not args.no_plots, progress=lambda line: print(line, flush=True), reporting=reporting)
     except KeyboardInterrupt:
         return interrupted(shlex.join(["python", "-m", "hexdrake.experiment",
                                        *(argv if argv is not None else sys.argv[1:])]))

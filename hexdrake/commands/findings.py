@@ -4,7 +4,7 @@
         [--sensitivity DIR] [--ppo DIR] [--policies-dir DIR] [--timings FILE] [--figures DIR] [--replays DIR]
         --out FILE.md
 
-How each finding is judged: hexdrake.experiment.findings; what the report holds: hexdrake.experiment.document.
+How each finding is judged: hexdrake.report.secondary; what the report holds: hexdrake.report.document.
 """
 
 from __future__ import annotations
@@ -33,6 +33,9 @@ def make_parser() -> argparse.ArgumentParser:
                         "(default none)")
     p.add_argument("--ppo", type=path_argument,
                    help="evaluation directory of the PPO-trained policies (default none)")
+    p.add_argument("--pilot", type=path_argument,
+                   help="a directory of an earlier campaign's results_speed*.csv: its verdicts beside these, its run "
+                        "spread for the power table (default none)")
     p.add_argument("--policies-dir", type=path_argument,
                    help="the policies' logs and selection records (default: where results.csv's parameters are)")
     p.add_argument("--figures", type=path_argument,
@@ -46,8 +49,8 @@ def make_parser() -> argparse.ArgumentParser:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    from hexdrake.experiment.document import write_findings
     from hexdrake.experiment.timings import read_timings
+    from hexdrake.report.document import write_findings
 
     for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo)
                                           if d is not None]:
@@ -61,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
             check_output_dir(directory, flag)
     if args.attribution is not None:
         check_regular_file(args.attribution, "--attribution")
+    if args.pilot is not None and not sorted(args.pilot.glob("results_speed*.csv")):
+        return fail(f"--pilot {args.pilot}: no results_speed*.csv in it (an earlier campaign's evaluations)")
     timings = None
     if args.timings is not None:
         check_regular_file(args.timings, "--timings")
@@ -74,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             held.enter_context(DirectoryLock(directory).held())
         report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays,
                                 args.timings, args.policies_dir, args.training_best, args.attribution,
-                                args.sensitivity, args.ppo)
+                                args.sensitivity, args.ppo, args.pilot)
     print(f"report -> {report}")
     return 0
 

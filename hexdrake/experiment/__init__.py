@@ -1,3 +1,12 @@
-"""Chapter 3: the held-out grid (grid), its episodes and summaries (results), the evaluation written to a directory
-(evaluation), statistics over seeds (statistics), tables and plots (report), the thesis's findings judged
-(findings), the whole campaign (campaign, timings), Drake against Bullet (compare)."""
+"""Chapter 3 run: the held-out grid, its evaluations and the whole campaign; the report is hexdrake.report's.
+
+  grid         the held-out grid of policies x terrains x seeds, its parameter files and episode tasks;
+  evaluation   a grid run and written into one directory (results.csv, and a Describer's files);
+  results      results.csv: one row per episode, written and read back checked;
+  episodes     one results.csv row walked again: its walk config and parameters;
+  attribution  episodes re-simulated with probes: what produces the distance;
+  campaign     the Chapter-3 campaign: every training, the evaluations, the report handed in;
+  ppo_runs     the campaign's PPO trainings;
+  timings      the trainings' wall times (timings.csv);
+  compare      one episode on Drake and on Bullet side by side.
+"""

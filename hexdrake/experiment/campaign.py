@@ -11,7 +11,7 @@ population per policy -- CMA-ES's 4 + 3 ln(n) for n parameters, so LUA's 936
 weights get a larger population and more generations than the structured
 policies' 9-61 -- episode length, training terrain seeds); then evaluates every
 policy (SA too) on held-out terrain seeds (hexdrake.experiment.grid) and writes the
-report (hexdrake.experiment.findings).
+report (hexdrake.report.secondary).
 
 DIR/train/<name>/ is each training's run directory (hexdrake.learning.run: config,
 log, checkpoint after every generation, the selection); DIR/policies/<name>.npz,
@@ -55,8 +55,7 @@ from hexdrake.common.limits import (
 from hexdrake.common.locks import writing_into
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
-from hexdrake.experiment.document import write_report
-from hexdrake.experiment.evaluation import evaluate
+from hexdrake.experiment.evaluation import Describer, evaluate
 from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
 from hexdrake.experiment.ppo_runs import (
     PPOBudget,
@@ -66,7 +65,6 @@ from hexdrake.experiment.ppo_runs import (
     run_ppo_training,
     training_seconds,
 )
-from hexdrake.experiment.report import training_logs_in
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import SelectionConfig, TrainConfig
@@ -79,6 +77,17 @@ from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
 
 LEARNABLE: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa", "lua")
+
+
+@dataclass(frozen=True)
+class Reporting:
+    """How a campaign describes its evaluations and writes its report: hexdrake.report provides both (its
+    EvaluationFiles and write_report), and the commands hand them in, so that running the experiment never
+    imports the report. `describer(plots)` makes an evaluation's Describer; `write_report(out, slow, timings,
+    policies_dir, sensitivity)` writes DIR/results.md and returns its path."""
+
+    describer: Callable[[bool], Describer]
+    write_report: Callable[[Path, EvaluationConfig | None, dict[str, float], Path, Path | None], Path]
 #: The budget file: models/configs/experiment.yaml of the checkout (an editable install), else of the working directory.
 DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[2] / "models" / "configs" / "experiment.yaml",
                                    Path("models") / "configs" / "experiment.yaml") if p.is_file()),
@@ -268,7 +277,8 @@ def _as_trained(config: TrainConfig) -> TrainConfig:
 
 def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
     """Whether `ship` already holds this job's finished policy: its file was trained with this very config (all but
-    the worker count, and with the physics its terrain walks: `_as_trained`) for all its generations. A campaign whose run directories were lost resumes from its ship."""
+    the worker count, and with the physics its terrain walks: `_as_trained`) for all its generations. A campaign
+    whose run directories were lost resumes from its ship."""
     if ship is None:
         return False
     npz, log = ship / f"{job.name}.npz", ship / f"{job.name}.log.csv"
@@ -383,7 +393,7 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
 
 def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str] | None = None,
                  terrains: list[str] | None = None, workers: int = 2, ship: Path | None = None, plots: bool = True,
-                 progress: Callable[[str], None] | None = None) -> Path:
+                 progress: Callable[[str], None] | None = None, reporting: Reporting | None = None) -> Path | None:
     """Trains every job of `plan` (skipping finished ones, resuming interrupted ones), evaluates every policy on
     held-out seeds and writes the report; returns its path (`out`/results.md). See the module docstring."""
     say = progress if progress is not None else (lambda line: None)
@@ -406,12 +416,12 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
     jobs = plan(policies, terrains, budget.search_seeds, budget.sensitivity)
     with writing_into(out):
         return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
-                           timing_files, timings, say)
+                           timing_files, timings, say, reporting)
 
 
 def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], terrains: list[str],
                 evaluation: EvaluationConfig, workers: int, ship: Path | None, plots: bool, timing_files: list[Path],
-                timings: dict[str, float], say: Callable[[str], None]) -> Path:
+                timings: dict[str, float], say: Callable[[str], None], reporting: Reporting | None) -> Path | None:
     if ship is not None:
         ship.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "experiment.yaml", dump_yaml(to_plain(budget)))
@@ -426,17 +436,19 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
         publish(job, out, destinations, budget_name, timings)
     t0 = time.perf_counter()
     policies_dir = Path(evaluation.params_dir)
-    evaluate(evaluation, out / "evaluation" / "speed1", plots=plots,
-             training_logs=lambda: training_logs_in(policies_dir))
+    def describer(with_plots: bool) -> Describer | None:
+        return reporting.describer(with_plots and plots) if reporting is not None else None
+
+    evaluate(evaluation, out / "evaluation" / "speed1", describer=describer(True))
     slow = None
     if "flat" in terrains:
         slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
-        evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", plots=plots)
+        evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", describer=describer(True))
     learned = [p for p in evaluation.policies if p in LEARNABLE]
     if budget.evaluation.training_best_evals and learned and (policies_dir / "training_best").is_dir():
         best = dataclasses.replace(evaluation, policies=learned, evals=budget.evaluation.training_best_evals,
                                    params_dir=str(policies_dir / "training_best"), speed_sweep=[])
-        evaluate(best, out / "evaluation" / "training_best", plots=False)
+        evaluate(best, out / "evaluation" / "training_best", describer=describer(False))
     sensitivity, sensitivity_dir = budget.sensitivity, None
     chosen = [p for p in sensitivity.policies if p in evaluation.policies]
     if chosen and [t for t in sensitivity.terrains if t in terrains]:
@@ -444,7 +456,7 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
                                  terrains=[t for t in sensitivity.terrains if t in terrains],
                                  params_dir=str(policies_dir / sensitivity.feedback), feedback=sensitivity.feedback)
         sensitivity_dir = out / "evaluation" / sensitivity.feedback
-        evaluate(fk, sensitivity_dir, plots=False)
+        evaluate(fk, sensitivity_dir, describer=describer(False))
     if budget.evaluation.attribution_seeds:
         grid_rows = read_results_csv(out / "evaluation" / "speed1" / "results.csv")
         rows = pick_rows(grid_rows, budget.evaluation.attribution_seeds)
@@ -452,13 +464,15 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
     timings["evaluation"] = time.perf_counter() - t0
     for path in timing_files:
         write_timings(path, timings)
-    report = write_report(out, slow, timings, policies_dir, sensitivity=sensitivity_dir)
-    say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s -> {report}")
+    report = reporting.write_report(out, slow, timings, policies_dir, sensitivity_dir) if reporting else None
+    say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s"
+        + (f" -> {report}" if report is not None else ""))
     return report
 
 
 def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path | None = None,
-                       progress: Callable[[str], None] | None = None) -> Path | None:
+                       progress: Callable[[str], None] | None = None, reporting: Reporting | None = None
+                       ) -> Path | None:
     """The campaign's PPO part (`--part ppo`): trains every PPO job of the budget (skipping finished ones, resuming
     an interrupted one from its last update), evaluates them on the held-out grid into DIR/evaluation/ppo and,
     when the CMA-ES part's evaluation is there, writes the report again with the PPO section; returns its path
@@ -495,7 +509,8 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
                 for path in timing_files:
                     write_timings(path, timings)
             publish_ppo(job, out, destinations)
-        evaluate(evaluation, out / "evaluation" / "ppo", plots=False)
+        evaluate(evaluation, out / "evaluation" / "ppo",
+                 describer=reporting.describer(False) if reporting is not None else None)
         if not (out / "evaluation" / "speed1" / "results.csv").is_file():
             say("no CMA-ES evaluation in this campaign directory yet: the report waits for the CMA-ES part")
             return None
@@ -503,7 +518,9 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
         slow = (dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED)
                 if (slow_dir / "results.csv").is_file() else None)
         sensitivity = out / "evaluation" / budget.sensitivity.feedback
-        report = write_report(out, slow, timings, policies_dir,
-                              sensitivity=sensitivity if (sensitivity / "results.csv").is_file() else None)
+        if reporting is None:
+            return None
+        report = reporting.write_report(out, slow, timings, policies_dir,
+                                        sensitivity if (sensitivity / "results.csv").is_file() else None)
     say(f"PPO part done: {len(jobs)} trainings -> {report}")
     return report

@@ -248,3 +248,9 @@ def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, res
             "command": rerun_command(walk, params, task.terrain_seed, task.noise_seed)}
 
 
+def training_logs_in(directory: Path) -> dict[str, Path]:
+    """`<name>.log.csv` files next to parameter files `<name>.npz` in `directory`, by name."""
+    if not directory.is_dir():
+        return {}
+    return {p.name[: -len(".log.csv")]: p for p in sorted(directory.glob("*.log.csv"))
+            if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()}

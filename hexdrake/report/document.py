@@ -15,9 +15,23 @@ from pathlib import Path
 
 from hexdrake.common.files import atomic_write_text
 from hexdrake.experiment.attribution import read_attribution_csv
-from hexdrake.experiment.claims import thesis_checks
-from hexdrake.experiment.curves import learning_curves, write_curves_csv, write_curves_plot
-from hexdrake.experiment.discussion import (
+from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig, parse_policy_file_name
+from hexdrake.experiment.results import read_results_csv
+from hexdrake.report.claims import Check
+from hexdrake.report.conclusions import (
+    declaration_markdown,
+    judge_primary,
+    pooling_markdown,
+    power_markdown,
+    verdicts_markdown,
+)
+from hexdrake.report.conclusions import discussion_markdown as primary_paragraphs
+from hexdrake.report.curves import learning_curves, write_curves_csv, write_curves_plot
+from hexdrake.report.ppo import ppo_markdown
+from hexdrake.report.primary import Claim, primary_claims
+from hexdrake.report.replays import record_replays, replays_markdown
+from hexdrake.report.secondary import comparisons_markdown, judge_claims, secondary_claims, secondary_markdown
+from hexdrake.report.studies import (
     attribution_markdown,
     discussion_markdown,
     learning_markdown,
@@ -26,12 +40,8 @@ from hexdrake.experiment.discussion import (
     selection_rows,
     sensitivity_markdown,
 )
-from hexdrake.experiment.findings import findings_markdown, judge_all
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig, parse_policy_file_name
-from hexdrake.experiment.ppo_report import ppo_markdown
-from hexdrake.experiment.replays import record_replays, replays_markdown
-from hexdrake.experiment.report import PLOT_NAMES, tables_markdown
-from hexdrake.experiment.results import read_results_csv, summarize
+from hexdrake.report.summary import summarize
+from hexdrake.report.tables import PLOT_NAMES, tables_markdown
 from hexdrake.world.relief import relief_markdown
 
 
@@ -65,6 +75,18 @@ def evaluate_command(rows: list[dict], out: str) -> str:
         parts.append(f"--feedback {config.feedback}")
     parts += ["--speed-sweep", *(f"{v:g}" for v in config.speed_sweep), "--out", out]
     return " ".join(parts)
+
+
+def training_machines(policies_dir: Path, names: set[str]) -> list[str]:
+    """The machines the trainings `names` ran on, as models/policies/README.md's rows record them."""
+    readme = policies_dir / "README.md"
+    machines: dict[str, None] = {}
+    if readme.is_file():
+        for line in readme.read_text().splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) >= 8 and cells[0].endswith(".npz") and cells[0][: -len(".npz")] in names:
+                machines[cells[-1]] = None
+    return list(machines)
 
 
 def _evaluated_run(name: str, summary: dict) -> bool:
@@ -121,8 +143,10 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
                    figures: Path | None = None, replays: Path | None = None, timings_file: Path | None = None,
                    policies_dir: Path | None = None, training_best: Path | None = None,
                    attribution: Path | None = None, sensitivity: Path | None = None,
-                   ppo: Path | None = None) -> Path:
-    """The report at `report` (module docstring); plots and the files it reads copied to `figures`."""
+                   ppo: Path | None = None, pilot: Path | None = None) -> Path:
+    """The report at `report` (module docstring); plots and the files it reads copied to `figures`. `pilot`: a
+    directory with an earlier campaign's results_speed*.csv, whose verdicts are shown beside these and whose run
+    spread the power table uses."""
     rows = read_results_csv(speed1 / "results.csv")
     slow_rows = read_results_csv(slow_dir / "results.csv") if slow_dir is not None else []
     best_rows = read_results_csv(training_best / "results.csv") if training_best is not None else []
@@ -133,8 +157,12 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     _check_inputs_belong_together(rows, slow_rows, attribution_rows, config.speed)
     policies_dir = policies_dir if policies_dir is not None else Path(config.params_dir)
     summary = summarize(rows + slow_rows)
-    checks = thesis_checks(config.terrains, config.policies, bool(slow_rows))
-    judged = judge_all(checks, summary)
+    claims = primary_claims()
+    primary = judge_primary(summary, policies_dir, claims)
+    pilot_summary = summarize([r for path in sorted(pilot.glob("results_speed*.csv")) for r in read_results_csv(path)]
+                              ) if pilot is not None else None
+    pilot_verdicts = judge_primary(pilot_summary, policies_dir, claims) if pilot_summary else None
+    secondary = secondary_claims(config.terrains, config.policies, bool(slow_rows))
     figure_dir = figures if figures is not None else speed1
     copied = {}
     if figures is not None:
@@ -162,12 +190,23 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     parts = ["# Chapter 3 reproduced: results", "",
              f"Generated by `python -m hexdrake.findings` from {episodes} episodes (`results.csv` of each "
              "evaluation), the shipped policies' training logs and the attribution study; no number here is typed "
-             "by hand. Regenerate: see the commands at the end.", ""]
+             "by hand. Regenerate: see the commands at the end.", "",
+             "## The thesis's conclusions, declared before the data", "",
+             "The primary family (hexdrake.report.primary): the conclusions of Chapter 5 and the summary "
+             "statements of Chapters 3 and 4, each one claim as the thesis states it.", "",
+             declaration_markdown(claims), "## Verdicts", "", verdicts_markdown(primary, pilot_verdicts),
+             "## Power: the runs each claim needs", "",
+             power_markdown(claims, pilot_summary or summary, len(config.search_seeds)),
+             "Run variance on the log scale per policy and metric, pooled across its cells where Bartlett's test "
+             "does not reject equal variances (p >= 0.05; a cell whose runs all walk alike is not pooled):", "",
+             pooling_markdown(summary)]
     trainings = {k: v for k, v in (timings or {}).items() if _evaluated_run(k, summary)}
     if trainings:
         evaluation = (timings or {}).get("evaluation")
-        parts += ["## Wall time (this machine, 2 cores)", "",
+        machines = training_machines(policies_dir, set(trainings))
+        parts += ["## Wall time", "",
                   f"The {len(trainings)} trainings of the runs evaluated here: {sum(trainings.values()) / 60:.1f} min "
+                  f"on {' and '.join(machines) or 'the machines models/policies/README.md names'} "
                   "(models/policies/README.md has each training's)"
                   + (f"; the campaign's evaluation: {evaluation / 60:.1f} min." if evaluation else "."), ""]
     parts += ["## How rough the terrains are", "",
@@ -184,7 +223,12 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
                           ("training.png", "training curves (Fig. 2.25)")):
         if (figure_dir / name).is_file():
             parts += [f"![{caption}]({(rel / name).as_posix()})", ""]
-    parts += ["## The thesis's claims, one by one", "", findings_markdown(judged)]
+    parts += ["## Every comparison of the conclusions", "",
+              "Ratios a / b of the thesis's numbers and of ours with the 95 % interval (log scale), the one-sided p "
+              "in the claim's direction, the test and its replicates:", "", comparisons_markdown(primary),
+              "## Secondary statements", "",
+              "The other statements of the thesis's tables and their text (hexdrake.report.secondary), judged as "
+              "a family of their own:", "", secondary_markdown(secondary, judge_claims(secondary, summary))]
     learning = learning_markdown(policies_dir, summary)
     if learning:
         parts += ["## Training claims of the conclusions", "", learning]
@@ -206,16 +250,15 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     if sensitivity_rows:
         feedback = sensitivity_feedback(sensitivity_rows)
         sens_config = evaluation_config_of(sensitivity_rows)
-        rechecked = [c for c in checks if c.a in ("sa_gp", "lsa") and c.b == "sa" and not c.by_construction
-                     and c.terrain_a in sens_config.terrains]
+        rechecked = [Claim(f"{p} vs sa on {t}", "", "", (Check("sensitivity", "", p, "sa", t, "D"),))
+                     for t in sens_config.terrains for p in ("sa_gp", "lsa") if p in sens_config.policies]
         parts += [f"## Sensitivity: the learned gaits under `generator.feedback: {feedback}`", "",
-                  "SA+GP's and LSA's claims against SA judged again with every run trained and evaluated under "
+                  "SA+GP's and LSA's D against SA judged again with every run trained and evaluated under "
                   f"`{feedback}` (stance feet from the measured joints; SA under it too), "
                   f"{len(sens_config.search_seeds)} training run(s) per cell. Both columns apply Holm over these "
-                  f"{len(rechecked)} re-checked claims, so they compare like with like (the main table's family is "
-                  "larger, and its verdicts of the same ratios can be weaker):", "",
-                  sensitivity_markdown(judge_all(rechecked, summary), judge_all(rechecked, summarize(sensitivity_rows)),
-                                       feedback)]
+                  f"{len(rechecked)} comparisons, so they compare like with like:", "",
+                  sensitivity_markdown(judge_claims(rechecked, summary),
+                                       judge_claims(rechecked, summarize(sensitivity_rows)), feedback)]
     if ppo_rows:
         ppo_terrains = list(dict.fromkeys(r["terrain"] for r in ppo_rows if r["group"] == "grid"))
         # The curves come from the shipped runs' logs (CMA-ES's and PPO's), like the training claims.
@@ -225,11 +268,12 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
         parts += [ppo_markdown(summarize(rows + ppo_rows), curve_rows, ppo_terrains, policies_dir, timings or {},
                                (rel / "learning_curves.png").as_posix() if figure is not None else None,
                                ppo_rows)]
-    parts += [discussion_markdown(judged, summary, config.terrains, attribution_rows, len(config.search_seeds))]
+    parts += [discussion_markdown(primary, primary_paragraphs(primary, claims), summary, config.terrains,
+                                  attribution_rows, len(config.search_seeds))]
     if replays is not None:
         parts += [replays_markdown(record_replays(rows, replays), report)]
     parts += [regenerate_markdown(rows, slow_rows, best_rows, report, timings_file, figures, replays,
-                                  attribution is not None, sensitivity_rows, ppo_rows)]
+                                  attribution is not None, sensitivity_rows, ppo_rows, pilot)]
     atomic_write_text(report, "\n".join(parts).rstrip() + "\n")
     return report
 
@@ -237,7 +281,7 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
 def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list[dict], report: Path,
                         timings_file: Path | None = None, figures: Path | None = None, replays: Path | None = None,
                         attribution: bool = False, sensitivity_rows: list[dict] | None = None,
-                        ppo_rows: list[dict] | None = None) -> str:
+                        ppo_rows: list[dict] | None = None, pilot: Path | None = None) -> str:
     """The commands that rebuild the report at `report`: the evaluations, the studies, then the report."""
     lines = ["## Regenerate", "", "From the shipped policies (every table must come out identical; "
              "tests/test_results.py regenerates the committed report from its files):", "", "```",
@@ -259,8 +303,8 @@ def regenerate_markdown(rows: list[dict], slow_rows: list[dict], best_rows: list
     if attribution:
         lines.append("python -m hexdrake.attribute --evaluation runs/evaluation/speed1 --out runs/attribution.csv")
         findings.append("--attribution runs/attribution.csv")
-    for flag, path in (("--timings", timings_file), ("--figures", figures), ("--replays", replays),
-                       ("--out", report)):
+    for flag, path in (("--pilot", pilot), ("--timings", timings_file), ("--figures", figures),
+                       ("--replays", replays), ("--out", report)):
         if path is not None:
             findings.append(f"{flag} {path.as_posix()}")
     lines += [" ".join(findings), "```", ""]

@@ -4,7 +4,7 @@ Each table gives, per policy, the distance score D, the smoothness per distance 
 power per distance P_d (Section 2.6) on one terrain of Table 2.12: Table 3.1 flat at generator
 speed 0.3, Tables 3.2-3.6 flat, bumps, big bumps, rocks and stairs at speed 1.0. The thesis's D
 is in its own units (its simulator's step and scale); only ratios between its numbers are
-compared with ours (hexdrake.experiment.findings), never the numbers themselves.
+compared with ours (hexdrake.report.secondary), never the numbers themselves.
 """
 
 from __future__ import annotations

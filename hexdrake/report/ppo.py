@@ -2,9 +2,9 @@
 optimizer the field uses for end-to-end policies?
 
 Rendered from the files the campaign's PPO part writes: the held-out evaluation of ppo_lua and ppo_lsa (its
-results.csv, beside the CMA-ES grid's), `learning_curves.csv` (hexdrake.experiment.curves), the shipped runs'
+results.csv, beside the CMA-ES grid's), `learning_curves.csv` (hexdrake.report.curves), the shipped runs'
 PPO logs and the timings. The claims are the thesis's, asked of PPO's two policies; replicates are training
-runs (seeds), comparisons Welch's t over them (hexdrake.experiment.statistics), Holm-adjusted over this family.
+runs (seeds), comparisons Welch's t over them (hexdrake.report.statistics), Holm-adjusted over this family.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.experiment.curves import mean_curve
 from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX, shipped_ppo_config
-from hexdrake.experiment.statistics import Comparison, compare, holm
+from hexdrake.report.curves import mean_curve
+from hexdrake.report.statistics import Comparison, compare, holm
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.diagram import WalkConfig
 

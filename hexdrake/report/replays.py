@@ -5,8 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from hexdrake.experiment.claims import STRUCTURED
 from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
+from hexdrake.report.claims import STRUCTURED
 from hexdrake.simulation.replay import record_episode
 
 

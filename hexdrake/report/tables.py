@@ -1,5 +1,7 @@
 """Tables and plots of an evaluation (hexdrake.experiment.grid) in the layout of the thesis's Chapter 3.
 
+  summary.json   per cell, the Summary of every metric over its replicates (hexdrake.report.summary).
+
   tables.md      one table per terrain (and speed) as Tables 3.1-3.6: a row per policy,
                  D (x 1000, m per step), S_d, P_d, distance, falls as mean +- std
                  [95 % interval] over the replicates (training runs; SA: terrain seeds) and
@@ -24,10 +26,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hexdrake.common.files import atomic_write_bytes, atomic_write_text
-from hexdrake.experiment.grid import EvaluationConfig, parse_policy_file_name
-from hexdrake.experiment.results import summarize
-from hexdrake.experiment.statistics import METRICS, Summary
-from hexdrake.experiment.thesis import thesis_value
+from hexdrake.experiment.grid import EvaluationConfig, parse_policy_file_name, training_logs_in
+from hexdrake.report.statistics import METRICS, Summary
+from hexdrake.report.summary import summarize, summary_json
+from hexdrake.report.thesis import thesis_value
 
 #: The thesis's terrain letters (Table 2.12) and its table numbers (speed 1.0; flat at 0.3 is Table 3.1).
 THESIS_TERRAIN = {"flat": "a", "bumps": "b", "big_bumps": "c", "rocks": "d", "stairs": "e"}
@@ -190,9 +192,22 @@ def read_training_log(path: Path) -> dict[str, np.ndarray]:
     return {k: np.array([float(r[k]) for r in rows]) for k in ("generation", "best_so_far", "mean_reward")}
 
 
-def training_logs_in(directory: Path) -> dict[str, Path]:
-    """`<name>.log.csv` files next to parameter files `<name>.npz`."""
-    if not directory.is_dir():
-        return {}
-    return {p.name[: -len(".log.csv")]: p for p in sorted(directory.glob("*.log.csv"))
-            if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()}
+class EvaluationFiles:
+    """What an evaluation directory holds beside results.csv (hexdrake.experiment.evaluation.Describer):
+    summary.json, tables.md and, with `plots`, the plots (the training curves from the logs next to the
+    evaluated parameter files); a reused directory keeps no plot of an earlier grid."""
+
+    outputs: tuple[str, ...] = ("summary.json", "tables.md", *PLOT_NAMES)
+
+    def __init__(self, plots: bool = True):
+        self.plots = plots
+
+    def write(self, rows: list[dict], config: EvaluationConfig, out: Path) -> None:
+        summary = summarize(rows)
+        atomic_write_text(out / "summary.json", summary_json(summary))
+        write_tables(summary, config, out / "tables.md")
+        logs = training_logs_in(Path(config.params_dir))
+        written = write_plots(rows, summary, config, out, logs) if self.plots else []
+        for name in PLOT_NAMES:
+            if out / name not in written:
+                (out / name).unlink(missing_ok=True)

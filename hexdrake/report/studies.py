@@ -21,12 +21,13 @@ from pathlib import Path
 import numpy as np
 
 from hexdrake.common.files import load_parameters, read_bounded
-from hexdrake.experiment.findings import Judged, tally
 from hexdrake.experiment.grid import parse_policy_file_name
-from hexdrake.experiment.thesis import thesis_retention
+from hexdrake.report.inference import ratio_of_means, ratio_of_runs
+from hexdrake.report.thesis import thesis_retention
+from hexdrake.report.verdicts import ClaimVerdict, tally
 
-#: SA's retention must lie within this many percentage points of the thesis's (the terrain calibration).
-RETENTION_BAND = 8.0
+#: SA's retention must lie within this many percentage points of the thesis's (the terrain calibration's target).
+RETENTION_BAND = 10.0
 MAX_CSV_BYTES = 10_000_000
 ROUGH = ("bumps", "big_bumps", "rocks", "stairs")
 
@@ -41,19 +42,37 @@ def retention(summary: dict, policy: str, terrain: str) -> float:
     return _mean_D(summary, policy, terrain) / _mean_D(summary, policy, "flat")
 
 
+def retention_interval(summary: dict, policy: str, terrain: str) -> tuple[float, float]:
+    """The 95 % interval of `policy`'s retention on `terrain`: SA's over its terrain seeds (delta method), a
+    trained policy's over its runs (log scale); NaN where there is none."""
+    cell, flat = summary.get((policy, terrain, 1.0)), summary.get((policy, "flat", 1.0))
+    if cell is None or flat is None:
+        return math.nan, math.nan
+    a, b = cell["replicates"]["D"], flat["replicates"]["D"]
+    ratio = ratio_of_runs(a, b) if cell["unit"] == "training runs" else ratio_of_means(a, b)
+    return ratio.interval()
+
+
 def retention_markdown(summary: dict, policies: list[str], terrains: list[str]) -> str:
+    """Each policy's retention with its interval, beside the thesis's for the same policy."""
     rough = [t for t in ROUGH if t in terrains]
     if "flat" not in terrains or not rough:
         return ""
     lines = ["| policy | " + " | ".join(rough) + " |", "| --- |" + " --- |" * len(rough)]
     for policy in policies:
-        cells = [f"{100 * retention(summary, policy, t):.0f} %" if math.isfinite(retention(summary, policy, t))
-                 else "n/a" for t in rough]
+        cells = []
+        for t in rough:
+            value, (low, high) = retention(summary, policy, t), retention_interval(summary, policy, t)
+            text = f"{100 * value:.0f} %" if math.isfinite(value) else "n/a"
+            text += f" [{100 * low:.0f}, {100 * high:.0f}]" if math.isfinite(low) else ""
+            thesis = thesis_retention(t, policy)
+            cells.append(text + (f" (thesis {100 * thesis:.0f} %)" if math.isfinite(thesis) else ""))
         lines.append(f"| {policy} | " + " | ".join(cells) + " |")
-    lines.append("| thesis's SA | " + " | ".join(f"{100 * thesis_retention(t):.0f} %" for t in rough) + " |")
     inside = [t for t in rough if sa_retention_within_band(summary, t)]
     lines += ["", f"SA's retention is within {RETENTION_BAND:g} points of the thesis's on {len(inside)} of "
-              f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + "."]
+              f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + ". The presets were "
+              "calibrated on terrain seeds 500-539, which no training or evaluation uses; these are the held-out "
+              "seeds of the evaluation."]
     return "\n".join(lines) + "\n"
 
 
@@ -158,9 +177,10 @@ def learning_markdown(policies_dir: Path, summary: dict) -> str:
     policies = list(dict.fromkeys(p for p, _ in fractions))
     lines = ["Best training reward after the first generation, as a fraction of the run's final best (mean over "
              "runs). The structured policies start from a walking gait -- the movement generator walks whatever "
-             "its networks output -- so \"LSA learns basic locomotion in the first few iterations\" and "
-             "\"structured trains faster than LUA\" hold by construction: these fractions describe the method, "
-             "they are not evidence for it.", "",
+             "its networks output -- so \"LSA learns basic locomotion in the first few iterations\" holds by "
+             "construction (P18): these fractions describe the method, they are not evidence for it. LUA's "
+             "fractions are of its shaped reward, not of D, so they say nothing of \"structured trains faster\" "
+             "(P19).", "",
              "| policy | " + " | ".join(terrains) + " |", "| --- |" + " --- |" * len(terrains)]
     for p in policies:
         cells = [f"{100 * float(np.nanmean(fractions[p, t])):.0f} %" if (p, t) in fractions else "n/a"
@@ -198,49 +218,38 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
 
 
 # ----------------------------------------------------------------------------------- sensitivity
-def sensitivity_markdown(judged: list[Judged], sensitivity: list[Judged], feedback: str) -> str:
-    """The claims about the learned structured policies against SA under registration (`judged`) and judged again
-    with every run trained and evaluated (SA too) under `feedback` (`sensitivity`); each list a Holm family of
-    those re-checked claims."""
+def sensitivity_markdown(default: list[ClaimVerdict], sensitivity: list[ClaimVerdict], feedback: str) -> str:
+    """The comparisons of the learned structured policies against SA judged under registration (`default`) and
+    again with every run trained and evaluated (SA too) under `feedback` (`sensitivity`), each a Holm family."""
     if not sensitivity:
         return ""
-    default = {j.check: j for j in judged}
-    lines = [f"| claim | comparison | ours, registration (a/b, verdict) | ours, {feedback} (a/b, verdict) |",
-             "| --- | --- | --- | --- |"]
-    for j in sensitivity:
-        d = default.get(j.check)
-        left = f"{_num(d.comparison.ratio)}, {d.verdict}" if d else "n/a"
-        lines.append(f"| {j.check.finding} | {j.check.label()} | {left} | {_num(j.comparison.ratio)}, {j.verdict} |")
+    lines = [f"| comparison | registration: a/b, verdict | {feedback}: a/b, verdict |", "| --- | --- | --- |"]
+    for d, v in zip(default, sensitivity):
+        label = v.comparisons[0].check.label() if v.comparisons else v.name
+        left = f"{_num(d.comparisons[0].ratio.ratio)}, {d.verdict}" if d.comparisons else d.verdict
+        right = f"{_num(v.comparisons[0].ratio.ratio)}, {v.verdict}" if v.comparisons else v.verdict
+        lines.append(f"| {label} | {left} | {right} |")
     return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------- discussion
-def discussion_markdown(judged: list[Judged], summary: dict, terrains: list[str], attribution: list[dict],
-                        runs: int) -> str:
-    """The discussion: what the verdicts, the retention and the attribution say, numbers from them."""
-    counts = tally(judged)
-    counted = counts["reproduced"] + counts["reversed"] + counts["inconclusive"]
+def discussion_markdown(primary: list[ClaimVerdict], paragraphs: str, summary: dict, terrains: list[str],
+                        attribution: list[dict], runs: int) -> str:
+    """The discussion: the primary claims' verdicts by kind, a paragraph per claim (`paragraphs`), what the
+    retention and the attribution say, numbers from them."""
+    counts = tally(primary)
+    kinds = ", ".join(f"{n} {kind}" for kind, n in counts.items() if n)
     parts = ["## Discussion", "",
-             f"**What the evidence carries.** Of {counted} counted comparisons, {counts['reproduced']} reproduce the "
-             f"thesis, {counts['reversed']} reverse it and {counts['inconclusive']} are inconclusive after Holm's "
-             f"correction, with {runs} training run(s) per cell as the replicates: a claim is reproduced only where "
-             "every training run agrees well enough to survive a family of this size. "
-             f"{counts['by construction']} comparisons hold by construction and are not counted.", ""]
+             f"**What the evidence carries.** The thesis's {len(primary)} conclusions, with {runs} training run(s) "
+             f"per cell as the replicates: {kinds}. A claim holds only where every comparison in it survives the "
+             "family's correction; an undecided claim says what this n can detect.", "", paragraphs]
     rough = [t for t in ROUGH if t in terrains]
     if "flat" in terrains and rough:
         ours = ", ".join(f"{100 * retention(summary, 'sa', t):.0f} %" for t in rough)
         thesis = ", ".join(f"{100 * thesis_retention(t):.0f} %" for t in rough)
-        parts += [f"**How rough the terrains are.** SA keeps {ours} of its flat-ground D on {', '.join(rough)}; "
-                  f"the thesis's SA kept {thesis}. The presets were calibrated to these retentions "
-                  "(docs/fidelity.md gives the relief).", ""]
-    by_finding: dict[str, list[Judged]] = {}
-    for j in judged:
-        by_finding.setdefault(j.check.finding, []).append(j)
-    lines = []
-    for finding, items in by_finding.items():
-        c = tally(items)
-        lines.append(f"- {finding}: " + ", ".join(f"{n} {v}" for v, n in c.items() if n) + ".")
-    parts += ["**Claim by claim.**", ""] + lines + [""]
+        parts += [f"**How rough the terrains are.** SA keeps {ours} of its flat-ground D on {', '.join(rough)} "
+                  f"(held-out seeds); the thesis's SA kept {thesis}. The presets were calibrated to these retentions "
+                  "on seeds no run uses (docs/fidelity.md gives the relief).", ""]
     if attribution:
         sentences = []
         for policy in ("sa", "sa_gp", "lsa"):
