@@ -19,6 +19,7 @@ from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.experiment.provenance import code_version, read_provenance, record_provenance
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.learning.config import TrainConfig
 from hexdrake.report.statistics import Summary, compare, holm
@@ -245,6 +246,11 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured and p.is_file()} \
         == {k: v for k, v in shipped.items() if k not in measured and k != "training_best"}
     assert "sa_lh_flat_s0" in (tmp_path / "ship" / "timings.csv").read_text()
+    # Which code trained each run is recorded beside it, once, by the campaign that trained it.
+    provenance = read_provenance(tmp_path / "ship" / "provenance.csv")
+    assert set(provenance) == {"sa_lh_flat_s0", "sa_lh_flat_speed0.3_s0"}
+    assert {row["code"] for row in provenance.values()} == {code_version()}
+    assert {row["cma_es_blas"] for row in provenance.values()} == {"OpenBLAS Prescott"}
     assert {"sa_lh_flat_s0.selection.csv", "training_best"} <= set(shipped)
     assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
         (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
@@ -379,3 +385,15 @@ def test_a_shipped_policy_counts_as_trained_when_only_another_terrains_physics_c
     assert not shipped_result(job, config, ship_with({"time_step": physics.time_step / 2}))
     assert not shipped_result(job, config, ship_with({"terrain_time_steps": {**physics.terrain_time_steps,
                                                                              "flat": physics.time_step / 2}}))
+
+
+def test_provenance_keeps_one_row_per_run_and_refuses_another_file(tmp_path):
+    path = tmp_path / "provenance.csv"
+    record_provenance(path, "lsa_flat_s1", {"code": "abc", "networks": "n", "cma_es_blas": "b"})
+    record_provenance(path, "lsa_flat_s0", {"code": "abc", "networks": "n", "cma_es_blas": "b"})
+    record_provenance(path, "lsa_flat_s1", {"code": "def", "networks": "n", "cma_es_blas": "b"})
+    rows = read_provenance(path)
+    assert list(rows) == ["lsa_flat_s0", "lsa_flat_s1"] and rows["lsa_flat_s1"]["code"] == "def"
+    (tmp_path / "other.csv").write_text("part,wall_seconds\nx,1\n")
+    with pytest.raises(ValueError, match="not a provenance.csv"):
+        read_provenance(tmp_path / "other.csv")

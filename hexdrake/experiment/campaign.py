@@ -65,6 +65,7 @@ from hexdrake.experiment.ppo_runs import (
     run_ppo_training,
     training_seconds,
 )
+from hexdrake.experiment.provenance import record_provenance, this_code
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import SelectionConfig, TrainConfig
@@ -93,6 +94,8 @@ DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[2] / "models
                                    Path("models") / "configs" / "experiment.yaml") if p.is_file()),
                       Path("models") / "configs" / "experiment.yaml")
 SLOW_SPEED = 0.3  # Table 3.1
+#: Which code trained each shipped run (hexdrake.experiment.provenance), beside the policies.
+PROVENANCE_FILE = "provenance.csv"
 DEFAULT_FEEDBACK = "registration"  # GeneratorConfig's default
 
 
@@ -434,8 +437,12 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
             for path in timing_files:
                 write_timings(path, timings)
         publish(job, out, destinations, budget_name, timings)
+        if seconds > 0:
+            for destination in destinations:
+                record_provenance(destination / PROVENANCE_FILE, job.name, this_code())
     t0 = time.perf_counter()
     policies_dir = Path(evaluation.params_dir)
+
     def describer(with_plots: bool) -> Describer | None:
         return reporting.describer(with_plots and plots) if reporting is not None else None
 
@@ -509,6 +516,9 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
                 for path in timing_files:
                     write_timings(path, timings)
             publish_ppo(job, out, destinations)
+            if seconds_spent > 0:
+                for destination in destinations:
+                    record_provenance(destination / PROVENANCE_FILE, job.name, this_code())
         evaluate(evaluation, out / "evaluation" / "ppo",
                  describer=reporting.describer(False) if reporting is not None else None)
         if not (out / "evaluation" / "speed1" / "results.csv").is_file():

@@ -34,6 +34,7 @@ from hexdrake.report.secondary import comparisons_markdown, judge_claims, second
 from hexdrake.report.studies import (
     attribution_markdown,
     discussion_markdown,
+    provenance_markdown,
     learning_markdown,
     retention_markdown,
     selection_markdown,
@@ -209,6 +210,12 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
                   f"on {' and '.join(machines) or 'the machines models/policies/README.md names'} "
                   "(models/policies/README.md has each training's)"
                   + (f"; the campaign's evaluation: {evaluation / 60:.1f} min." if evaluation else "."), ""]
+    provenance = provenance_markdown(policies_dir, summary)
+    if provenance:
+        parts += ["## Which code trained which run", "",
+                  "Every run is evaluated by the same code (the compiled step and the fixed-order network kernels, "
+                  "the defaults); the trainings ran the code `provenance.csv` beside the policies records "
+                  "(hexdrake.experiment.provenance):", "", provenance]
     parts += ["## How rough the terrains are", "",
               "Relief of the walked corridor over the held-out seeds (hexdrake.world.relief):", "",
               relief_markdown(config.terrains, config.terrain_seeds()),

@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from hexdrake.common.files import load_parameters, read_bounded
-from hexdrake.experiment.grid import parse_policy_file_name
+from hexdrake.experiment.grid import parse_policy_file_name, policy_file_name
+from hexdrake.experiment.provenance import read_provenance
 from hexdrake.report.inference import ratio_of_means, ratio_of_runs
 from hexdrake.report.thesis import thesis_retention
 from hexdrake.report.verdicts import ClaimVerdict, tally
@@ -215,6 +216,37 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
         return math.nan, math.nan
     return (float(np.mean([r["plan_advance"] for r in rs])),
             float(np.mean([r["registration_pull"] + r["lag"] for r in rs])))
+
+
+# ----------------------------------------------------------------------------------- provenance
+def provenance_markdown(policies_dir: Path, summary: dict) -> str:
+    """The evaluated runs grouped by the arithmetic of the code that trained them (hexdrake.experiment.provenance:
+    how it summed the networks, which BLAS kernel CMA-ES ran on); every run is evaluated by this code."""
+    records = read_provenance(policies_dir / "provenance.csv")
+    groups: dict[tuple[str, str], list[tuple[str, str]]] = {}
+    seen = set()
+    for (policy, terrain, speed), cell in sorted(summary.items()):
+        for run in sorted(cell.get("runs", {})):
+            name = policy_file_name(policy, terrain, speed, run)[: -len(".npz")]
+            if run < 0 or name in seen:
+                continue  # SA: nothing trained; LUA's one file serves both speeds
+            seen.add(name)
+            row = records.get(name)
+            key = (row["networks"], row["cma_es_blas"]) if row else ("not recorded", "not recorded")
+            groups.setdefault(key, []).append((name, row["code"] if row else "not recorded"))
+    if not groups:
+        return ""
+    lines = ["| networks summed by | CMA-ES's BLAS | runs | code | cells (runs) |", "| --- | --- | --- | --- | --- |"]
+    for (networks, blas), runs in sorted(groups.items(), key=lambda kv: -len(kv[1])):
+        cells: dict[str, int] = {}
+        for name, _ in runs:
+            stem = name.rpartition("_s")[0]
+            cells[stem] = cells.get(stem, 0) + 1
+        codes = sorted({code for _, code in runs})
+        code = codes[0] if len(codes) == 1 else f"{len(codes)} commits (provenance.csv names each run's)"
+        listed = ", ".join(f"{stem} {n}" for stem, n in cells.items())
+        lines.append(f"| {networks} | {blas} | {len(runs)} | {code} | {listed} |")
+    return "\n".join(lines) + "\n"
 
 
 # ----------------------------------------------------------------------------------- sensitivity
