@@ -51,11 +51,11 @@ def test_a_fall_ends_at_its_share_of_the_planned_samples():
 def test_falls_without_spread_are_said_so_and_never_counted_as_holding():
     claims = {c["claim"].split(" (")[0]: c for c in ppo_claims(_cells([True, True, True]), [], ["flat"])}
     falls = claims["PPO-end-to-end falls more often than PPO-structured"]
-    assert falls["verdict"] == "no spread to test (as claimed)"
+    assert falls["verdict"] == "untestable at this n (identical in every run, as claimed)"
     # With spread over the runs the same claim gets a t-test, and its verdict one of the tested ones.
     claims = {c["claim"].split(" (")[0]: c for c in ppo_claims(_cells([True, False, True]), [], ["flat"])}
     falls = claims["PPO-end-to-end falls more often than PPO-structured"]
-    assert math.isfinite(falls["p_holm"]) and falls["verdict"] in ("holds", "inconclusive")
+    assert math.isfinite(falls["p_holm"]) and falls["verdict"] in ("reproduced", "consistent but undecided")
 
 
 def test_the_same_network_under_both_optimizers_is_compared_per_metric():
@@ -64,8 +64,8 @@ def test_the_same_network_under_both_optimizers_is_compared_per_metric():
     assert set(by) == {("lsa", "D"), ("lsa", "falls"), ("lua", "D"), ("lua", "falls")}
     # ppo_lua walks further than lua in every run (3.0-4.0 m against 2.0-2.6 m): a positive difference.
     assert by["lua", "D"]["comparison"].mean > 0
-    assert by["lua", "falls"]["verdict"] == "no spread to test (PPO higher in every run)"
-    assert by["lsa", "falls"]["verdict"] == "inconclusive (no test)"  # neither ever falls
+    assert by["lua", "falls"]["verdict"] == "untestable at this n (PPO higher in every run)"
+    assert by["lsa", "falls"]["verdict"] == "untestable at this n (no test)"  # neither ever falls
 
 
 def test_structured_overtaken_at_cma_es_budget_is_said_so():

@@ -8,5 +8,6 @@
   campaign     the Chapter-3 campaign: every training, the evaluations, the report handed in;
   ppo_runs     the campaign's PPO trainings;
   timings      the trainings' wall times (timings.csv);
+  provenance   which code trained which run (provenance.csv);
   compare      one episode on Drake and on Bullet side by side.
 """

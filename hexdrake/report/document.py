@@ -34,8 +34,8 @@ from hexdrake.report.secondary import comparisons_markdown, judge_claims, second
 from hexdrake.report.studies import (
     attribution_markdown,
     discussion_markdown,
-    provenance_markdown,
     learning_markdown,
+    provenance_markdown,
     retention_markdown,
     selection_markdown,
     selection_rows,

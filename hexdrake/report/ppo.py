@@ -14,9 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX, shipped_ppo_config
+from hexdrake.common.config import load_dataclass, parse_yaml
+from hexdrake.common.files import load_parameters
+from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX, shipped_ppo_config, training_seconds
+from hexdrake.learning.config import TrainConfig
 from hexdrake.report.curves import mean_curve
 from hexdrake.report.statistics import Comparison, compare, holm
+from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, UNDECIDED, UNTESTABLE
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.diagram import WalkConfig
 
@@ -47,13 +51,15 @@ def _without_spread(c: Comparison) -> bool:
 
 
 def _verdict(c: Comparison, p_holm: float, larger_is_claimed: bool) -> str:
+    """The verdict kinds of hexdrake.report.verdicts, at its ALPHA."""
+    claimed_side = math.isfinite(c.mean) and c.mean != 0.0 and (c.mean > 0) == larger_is_claimed
     if _without_spread(c):
-        return f"no spread to test ({'as claimed' if (c.mean > 0) == larger_is_claimed else 'against the claim'})"
+        return f"{UNTESTABLE} (identical in every run, {'as claimed' if claimed_side else 'against the claim'})"
     if not math.isfinite(c.low) or not math.isfinite(p_holm):
-        return "inconclusive (no test)"
-    if p_holm >= 0.05:
-        return "inconclusive"
-    return "holds" if (c.mean > 0) == larger_is_claimed else "reversed"
+        return f"{UNTESTABLE} (no test)"
+    if p_holm >= ALPHA:
+        return UNDECIDED if claimed_side else OPPOSITE
+    return REPRODUCED if claimed_side else CONTRADICTED
 
 
 def _shipped_at(curves: list[dict], policy: str, terrain: str, seconds: float) -> list[float]:
@@ -149,9 +155,9 @@ def optimizer_claims(summary: dict, terrains: list[str]) -> list[dict]:
         row["p_holm"] = p
         cmp = row["comparison"]
         if _without_spread(cmp):
-            row["verdict"] = f"no spread to test ({'PPO' if cmp.mean > 0 else 'CMA-ES'} higher in every run)"
+            row["verdict"] = f"{UNTESTABLE} ({'PPO' if cmp.mean > 0 else 'CMA-ES'} higher in every run)"
         else:
-            row["verdict"] = ("inconclusive (no test)" if not math.isfinite(p) else "inconclusive" if p >= 0.05
+            row["verdict"] = (f"{UNTESTABLE} (no test)" if not math.isfinite(p) else "undecided" if p >= ALPHA
                               else "PPO higher" if cmp.mean > 0 else "CMA-ES higher")
     return rows
 
@@ -200,6 +206,24 @@ def _training_episode_seconds(policies_dir: Path, policy: str, terrain: str) -> 
     return math.nan
 
 
+def _experience(policies_dir: Path, policy: str, terrain: str) -> str:
+    """The simulated seconds each shipped run of `policy` on `terrain` trained on: a CMA-ES run's G x J candidates
+    x episodes x episode length plus its selection's re-scoring, a PPO run's last logged step."""
+    seconds = set()
+    for path in sorted(policies_dir.glob(f"{policy}_{terrain}_s*.npz")):
+        if policy.startswith("ppo_"):
+            log = path.with_name(path.name[: -len(".npz")] + PPO_LOG_SUFFIX)
+            rows = log.read_text().strip().splitlines()[1:] if log.is_file() else []
+            if rows:
+                seconds.add(float(rows[-1].split(",")[2]))
+            continue
+        config = load_dataclass(TrainConfig, parse_yaml(load_parameters(path, policy=policy)["config"]), str(path))
+        selection = config.selection
+        rescoring = selection.candidates * len(selection.terrain_seeds) * selection.evals * config.walk.seconds
+        seconds.add(training_seconds(config) + rescoring)
+    return ", ".join(f"{s:g}" for s in sorted(seconds)) or "n/a"
+
+
 def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policies_dir: Path,
                  timings: dict[str, float], figure: str | None, episodes: list[dict] | None = None) -> str:
     lines = ["## PPO against CMA-ES", "",
@@ -211,13 +235,15 @@ def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policie
              "Hyperparameters: " + PPO_SOURCE + ": " + _hyperparameters(policies_dir) + "; the actor is the "
              "policy's own networks; no observation normalisation (the networks' observations are normalised by "
              "design).", ""]
-    lines += ["| terrain | policy | held-out D x 1000 | S_d | P_d | falls |", "| --- | --- | --- | --- | --- | --- |"]
+    lines += ["| terrain | policy | training experience, simulated s per run | held-out D x 1000 | S_d | P_d | falls |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
     for terrain in terrains:
         for policy in ("lsa", "ppo_lsa", "lua", "ppo_lua"):
             if (policy, terrain, 1.0) in summary:
-                lines.append(f"| {terrain} | {policy} | " + " | ".join(_value(summary, policy, terrain, m)
-                                                                        for m in ("D", "S_d", "P_d", "falls")) + " |")
-    lines += ["", "Wall time and experience of each PPO training (2 cores):", "",
+                lines.append(f"| {terrain} | {policy} | {_experience(policies_dir, policy, terrain)} | "
+                             + " | ".join(_value(summary, policy, terrain, m) for m in ("D", "S_d", "P_d", "falls"))
+                             + " |")
+    lines += ["", "Wall time and experience of each PPO training:", "",
               "| run | simulated s | updates | wall time |", "| --- | --- | --- | --- |"]
     for log in sorted(policies_dir.glob(f"*{PPO_LOG_SUFFIX}")):
         name = log.name[: -len(PPO_LOG_SUFFIX)]
