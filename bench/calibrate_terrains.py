@@ -1,13 +1,14 @@
-"""How rough each preset is for SA: its held-out retention (D on the preset / D on flat) against the thesis's.
+"""How rough each preset is for SA: its retention (D on the preset / D on flat) against the thesis's.
 
-Run: python bench/calibrate_terrains.py [--seeds 5] [--seed-base 1000] [--evals 2]
-         [--override 'rocks:{"rock_step": 0.06}' ...]
+Run: python bench/calibrate_terrains.py [--seeds 40] [--seed-base 500] [--evals 1] [--presets P ...]
+         [--override 'big_bumps:{"height": 0.29}' ...]
 
-The presets of hexdrake.world.terrain were calibrated with this script: SA's 10 s forward D over
-held-out terrain seeds 1000.. (the evaluation grid's), each preset with any TerrainParams overrides
-given, divided by its D on flat ground, printed beside the thesis's SA retention (Tables 3.2-3.6) and
-the corridor relief (hexdrake.world.relief). The calibration target is the thesis's retention within
-8 percentage points on every rough preset.
+The presets of hexdrake.world.terrain are calibrated with this script on the calibration terrain seeds
+(hexdrake.common.seeds: 500-539, which no training or evaluation uses): SA's 10 s forward D over those
+seeds, each preset with any TerrainParams overrides given, divided by its D on flat ground, printed with a
+bootstrap interval over the seeds and the per-seed spread, beside the thesis's SA retention (Tables
+3.2-3.6) and the corridor relief (hexdrake.world.relief). The target is the thesis's retention within 10
+percentage points on every rough preset; the report checks it again on the held-out evaluation seeds.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import time
 
 import numpy as np
 
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE, noise_seed
+from hexdrake.common.seeds import CALIBRATION_BASE, CALIBRATION_COUNT, EVALUATION_BASE, evaluation_noise_seed
 from hexdrake.report.thesis import thesis_retention
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -30,7 +31,7 @@ from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
 
 def sa_D(terrain: str, overrides: dict, seeds: list[int], evals: int, workers: int) -> list[float]:
     walk = WalkConfig(terrain=terrain, policy="sa", seconds=10.0, terrain_overrides=overrides)
-    tasks = [Task(np.zeros(0), s, noise_seed(s, e), walk) for s in seeds for e in range(evals)]
+    tasks = [Task(np.zeros(0), s, evaluation_noise_seed(s, e), walk) for s in seeds for e in range(evals)]
     samples = planned_samples(walk.seconds, walk.generator.period)
     with make_runner(walk, workers) as runner:
         results = runner.map(tasks)
@@ -39,10 +40,11 @@ def sa_D(terrain: str, overrides: dict, seeds: list[int], evals: int, workers: i
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--seed-base", type=int, default=HELDOUT_SEED_BASE,
-                        help="first terrain seed (default the evaluation grid's; 500 for seeds no run uses)")
-    parser.add_argument("--evals", type=int, default=2)
+    parser.add_argument("--seeds", type=int, default=CALIBRATION_COUNT)
+    parser.add_argument("--seed-base", type=int, default=CALIBRATION_BASE,
+                        help=f"first terrain seed (default the calibration seeds'; {EVALUATION_BASE} for the "
+                             "evaluation grid's)")
+    parser.add_argument("--evals", type=int, default=1)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--override", action="append", default=[], help='PRESET:{"field": value, ...} (repeatable)')
     parser.add_argument("--presets", nargs="*", choices=PRESET_NAMES, default=list(PRESET_NAMES),

@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE
+from hexdrake.common.seeds import EVALUATION_BASE
 from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.report.statistics import Summary
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
@@ -96,7 +96,7 @@ def main() -> None:
     parser.add_argument("--reference", type=float, default=2.5, help="the reference's step, ms")
     parser.add_argument("--finest", type=float, default=None, help="also a run at this step, foot hint /4, ms")
     args = parser.parse_args()
-    seeds = [HELDOUT_SEED_BASE + args.first_seed + k for k in range(args.seeds)]
+    seeds = [EVALUATION_BASE + args.first_seed + k for k in range(args.seeds)]
     chosen = settings(args.steps, args.approximations, args.reference, args.finest)
     dx = {s.name: np.zeros(len(seeds)) for s in chosen}
     yaw = {s.name: np.zeros(len(seeds)) for s in chosen}

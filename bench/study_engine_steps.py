@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE
+from hexdrake.common.seeds import EVALUATION_BASE
 from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsConfig
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
@@ -53,7 +53,7 @@ def main() -> None:
     parser.add_argument("--terrains", nargs="+", default=["flat", "rocks"])
     args = parser.parse_args()
     for terrain in args.terrains:
-        seeds = [HELDOUT_SEED_BASE + k for k in range(1 if terrain == "flat" else args.seeds)]
+        seeds = [EVALUATION_BASE + k for k in range(1 if terrain == "flat" else args.seeds)]
         distances: dict[str, np.ndarray] = {}
         print(f"\n{terrain}, SA {args.seconds:g} s, seeds {seeds[0]}-{seeds[-1]}\n")
         print("| configuration | forward distance per seed, m | mean m | wall s |")

@@ -97,8 +97,9 @@ def test_the_gp_starts_at_o1_logits_with_algorithm_4s_decisions():
 
 @pytest.mark.slow
 def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
+    from hexdrake.common.seeds import train_heldout_noise_seed
     from hexdrake.learning.gait import compare_gait
-    from hexdrake.learning.heldout import compare_on_heldout, format_comparison, heldout_noise_seed
+    from hexdrake.learning.heldout import compare_on_heldout, format_comparison
     from hexdrake.simulation.replay import run_episode
 
     config = TrainConfig(terrain_seeds=[0], heldout_seeds=[101, 102], generations=3, population=6, workers=2,
@@ -118,7 +119,7 @@ def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
     assert set(comparison) == {"best.npz", "sa"}
     for seed, distance in zip(config.heldout_seeds, comparison["sa"]["per_seed_distance"]):
         sa_walk = dataclasses.replace(config.walk, policy="sa", seed=seed)
-        alone = run_episode(sa_walk, noise_seed=heldout_noise_seed(seed))
+        alone = run_episode(sa_walk, noise_seed=train_heldout_noise_seed(seed))
         assert distance == pytest.approx(alone.distance, abs=1e-12)
     table = format_comparison(config, comparison)
     assert all(f"{d:.3f}" in table for row in comparison.values() for d in row["per_seed_distance"])

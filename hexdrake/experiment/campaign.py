@@ -53,10 +53,11 @@ from hexdrake.common.limits import (
     check_seeds,
 )
 from hexdrake.common.locks import writing_into
+from hexdrake.common.seeds import EVALUATION_BASE, TRAINING
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
 from hexdrake.experiment.evaluation import Describer, evaluate
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE, EvaluationConfig, policy_file_name, uses_generator
+from hexdrake.experiment.grid import EvaluationConfig, policy_file_name, uses_generator
 from hexdrake.experiment.ppo_runs import (
     PPOBudget,
     ppo_config,
@@ -164,7 +165,7 @@ class Budget:
     """
 
     seconds: float = 6.0
-    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
+    terrain_seeds: list[int] = field(default_factory=lambda: list(TRAINING))
     evals: int = 1
     search_seeds: list[int] = field(default_factory=lambda: [0])
     selection: SelectionConfig = field(default_factory=SelectionConfig)
@@ -181,8 +182,8 @@ class Budget:
     def __post_init__(self) -> None:
         check_number("seconds", self.seconds, 0.0, 600.0, low_open=True)
         check_seeds("terrain_seeds", self.terrain_seeds)
-        if any(s >= HELDOUT_SEED_BASE for s in self.terrain_seeds):
-            raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({HELDOUT_SEED_BASE} and up), "
+        if any(s >= EVALUATION_BASE for s in self.terrain_seeds):
+            raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({EVALUATION_BASE} and up), "
                              f"got {self.terrain_seeds}")
         check_int("evals", self.evals, 1, MAX_EVALS)
         check_seeds("search_seeds", self.search_seeds)
@@ -247,7 +248,7 @@ def train_config(job: Job, budget: Budget, workers: int) -> TrainConfig:
         selection = dataclasses.replace(selection, terrain_seeds=selection.terrain_seeds[:1],
                                         evals=selection.evals * len(selection.terrain_seeds))
     return TrainConfig(search_seed=job.search_seed, terrain_seeds=seeds,
-                       heldout_seeds=[HELDOUT_SEED_BASE], generations=loops.generations, population=loops.population,
+                       heldout_seeds=[EVALUATION_BASE], generations=loops.generations, population=loops.population,
                        evals=evals, workers=workers, selection=selection,
                        reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
 

@@ -1,6 +1,6 @@
 """The Chapter-3 grid: every policy on every terrain, on held-out seeds (thesis Section 3.1).
 
-For each policy x terrain it runs K held-out terrain seeds (HELDOUT_SEED_BASE + k,
+For each policy x terrain it runs K held-out terrain seeds (EVALUATION_BASE + k,
 never trained on) x E observation-noise seeds, forward, and scores D, S_d, P_d
 (Section 2.6), distance and falls per episode. The parameters of a learned policy
 come from `DIR/<policy>_<terrain>[_speed<V>].npz` (`policy_file_name`); every file
@@ -27,12 +27,12 @@ from hexdrake.common.files import load_parameters
 from hexdrake.common.limits import (
     MAX_EVALS,
     MAX_WORKERS,
-    SEED_LIMIT,
     check_distinct,
     check_int,
     check_number,
     check_seeds,
 )
+from hexdrake.common.seeds import EVALUATION_BASE, evaluation_noise_seed
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.control.networks import NetworkConfig, policy_parameter_count
 from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES, policy_spec
@@ -44,9 +44,6 @@ from hexdrake.simulation.runners import make_runner
 from hexdrake.simulation.tasks import Task, TaskResult
 from hexdrake.world.terrain import PRESET_NAMES
 
-#: Held-out terrain seeds are HELDOUT_SEED_BASE + k: training uses small seeds, and the experiment's budgets
-#: keep them below this.
-HELDOUT_SEED_BASE = 1000
 DEFAULT_PARAMS_DIR = Path("models/policies")
 DEFAULT_SPEED_SWEEP: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 MAX_HELDOUT_SEEDS = 100
@@ -84,11 +81,6 @@ def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
 
 def uses_generator(policy: str) -> bool:
     return policy_spec(policy).structured
-
-
-def noise_seed(terrain_seed: int, evaluation: int) -> int:
-    """The observation-noise seed of evaluation `evaluation` on held-out terrain `terrain_seed`."""
-    return (30_000 + 64 * terrain_seed + evaluation) % SEED_LIMIT
 
 
 @dataclass
@@ -140,7 +132,7 @@ class EvaluationConfig:
         return list(self.search_seeds) if policy_spec(policy).networks else [NO_TRAINING]
 
     def terrain_seeds(self) -> list[int]:
-        return [HELDOUT_SEED_BASE + k for k in range(self.seeds)]
+        return [EVALUATION_BASE + k for k in range(self.seeds)]
 
     def walk(self, policy: str, terrain: str, speed: float | None = None) -> WalkConfig:
         base = WalkConfig(terrain=terrain, policy=policy, seconds=self.seconds)
@@ -225,7 +217,8 @@ def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], Po
     with make_runner(groups[0][1], config.workers) as runner, \
             tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
         for group, walk, params in groups:
-            tasks = [Task(params.theta, s, noise_seed(s, e), walk) for s in seeds for e in range(config.evals)]
+            tasks = [Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds
+                     for e in range(config.evals)]
             for task, result in zip(tasks, runner.map(tasks)):
                 rows.append(_row(group, walk, params, task, result))
             bar.update(len(tasks))

@@ -20,6 +20,7 @@ from hexdrake.common.limits import (
     check_seed,
     check_seeds,
 )
+from hexdrake.common.seeds import SELECTION, TRAIN_HELDOUT
 from hexdrake.control.networks import NetworkConfig
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
 from hexdrake.scoring.reward import RewardConfig
@@ -47,7 +48,7 @@ class SelectionConfig:
     """
 
     candidates: int = 0
-    terrain_seeds: list[int] = field(default_factory=lambda: [2, 3, 4, 5])
+    terrain_seeds: list[int] = field(default_factory=lambda: list(SELECTION))
     evals: int = 1
 
     def __post_init__(self) -> None:
@@ -80,7 +81,7 @@ class TrainConfig:
 
     search_seed: int = 0
     terrain_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
-    heldout_seeds: list[int] = field(default_factory=lambda: [101, 102, 103, 104])
+    heldout_seeds: list[int] = field(default_factory=lambda: list(TRAIN_HELDOUT))
     generations: int = 10
     population: int = 10
     evals: int = 1

@@ -7,16 +7,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from hexdrake.common.limits import SEED_LIMIT
+from hexdrake.common.seeds import train_heldout_noise_seed
 from hexdrake.learning.config import TrainConfig
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.runners import Runner, Task
-
-
-def heldout_noise_seed(terrain_seed: int) -> int:
-    """The observation-noise seed of the held-out episode on `terrain_seed` (a seed, in [0, 2**32))."""
-    return (10_000 + terrain_seed) % SEED_LIMIT
 
 
 def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
@@ -26,7 +21,7 @@ def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
     runs = [(label, config.policy, theta) for label, theta in candidates.items()] + [("sa", "sa", np.zeros(0))]
     for label, policy, parameters in runs:
         with runner_factory(dataclasses.replace(config.walk, policy=policy)) as runner:
-            results = runner.map([Task(parameters, s, heldout_noise_seed(s)) for s in config.heldout_seeds])
+            results = runner.map([Task(parameters, s, train_heldout_noise_seed(s)) for s in config.heldout_seeds])
         S = planned_samples(config.walk.seconds, config.walk.generator.period)
         per_seed = [Scores.from_sums(r.sums, S) if r.ok else None for r in results]
         ok = [r.sums for r in results if r.ok]

@@ -39,8 +39,9 @@ from hexdrake.common.files import (
     make_dirs_undoably,
     remove_created,
 )
+from hexdrake.common.seeds import train_heldout_noise_seed
 from hexdrake.learning.config import TrainConfig
-from hexdrake.learning.heldout import compare_on_heldout, heldout_noise_seed
+from hexdrake.learning.heldout import compare_on_heldout
 from hexdrake.learning.rundir import RESUMABLE_FIELDS, RunDirectory, differences
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST, Trainer, load_checked_checkpoint
 from hexdrake.simulation.replay import record_episode
@@ -185,5 +186,5 @@ def _compare_and_replay(config: TrainConfig, best_theta: np.ndarray, out: Path
     distances = [d if d is not None else -np.inf for d in comparison["best.npz"]["per_seed_distance"]]
     seed = config.heldout_seeds[int(np.argmax(distances))]
     replay = record_episode(dataclasses.replace(config.walk, seed=seed), best_theta, out / "best_episode.html",
-                            noise_seed=heldout_noise_seed(seed))
+                            noise_seed=train_heldout_noise_seed(seed))
     return comparison, replay

@@ -25,6 +25,7 @@ from tqdm import tqdm
 from hexdrake.common.blas import blas_kernel_pinned, one_blas_thread
 from hexdrake.common.config import ConfigError, dump_yaml
 from hexdrake.common.files import atomic_write_text, save_parameters
+from hexdrake.common.seeds import selection_noise_seed, training_noise_seed
 from hexdrake.contract.signals import EPISODE_SUMS
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.learning.config import TrainConfig
@@ -179,7 +180,7 @@ class Trainer:
         """Rewards (J,) of the candidates and their episodes (J, K, 2): [termination code, distance m]."""
         cfg = self.config
         # Common random numbers: every candidate of a generation sees the same noise.
-        episodes = [(terrain_seed, (cfg.search_seed * 1_000_003 + generation * 1009 + e) % (2**31))
+        episodes = [(terrain_seed, training_noise_seed(cfg.search_seed, generation, e))
                     for terrain_seed in cfg.terrain_seeds for e in range(cfg.evals)]
         rewards, outcomes = self._score(thetas, episodes, f"generation {generation + 1}")
         return rewards, outcomes
@@ -220,7 +221,7 @@ class Trainer:
         population = self.config.population
         order = np.argsort(-training_rewards, kind="stable")[:selection.candidates]
         thetas = [self.theta(zs[i]) for i in order]
-        episodes = [(terrain_seed, (77_000 + 64 * terrain_seed + e) % (2**31))
+        episodes = [(terrain_seed, selection_noise_seed(terrain_seed, e))
                     for terrain_seed in selection.terrain_seeds for e in range(selection.evals)]
         rescored, _ = self._score(thetas, episodes, "selection")
         chosen = int(np.argmax(rescored))

@@ -14,8 +14,9 @@ import shutil
 from pathlib import Path
 
 from hexdrake.common.files import atomic_write_text
+from hexdrake.common.seeds import EVALUATION_BASE
 from hexdrake.experiment.attribution import read_attribution_csv
-from hexdrake.experiment.grid import HELDOUT_SEED_BASE, NO_TRAINING, EvaluationConfig, parse_policy_file_name
+from hexdrake.experiment.grid import NO_TRAINING, EvaluationConfig, parse_policy_file_name
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.report.claims import Check
 from hexdrake.report.conclusions import (
@@ -53,8 +54,8 @@ def evaluation_config_of(rows: list[dict]) -> EvaluationConfig:
     cells = {(r["policy"], r["terrain"], r["search_seed"], r["terrain_seed"]) for r in grid}
     evals = max(sum(1 for r in grid if (r["policy"], r["terrain"], r["search_seed"], r["terrain_seed"]) == key)
                 for key in cells)
-    if seeds != list(range(HELDOUT_SEED_BASE, HELDOUT_SEED_BASE + len(seeds))):
-        raise ValueError(f"results: terrain seeds {seeds} are not the held-out seeds from {HELDOUT_SEED_BASE}")
+    if seeds != list(range(EVALUATION_BASE, EVALUATION_BASE + len(seeds))):
+        raise ValueError(f"results: terrain seeds {seeds} are not the held-out seeds from {EVALUATION_BASE}")
     search_seeds = sorted({r["search_seed"] for r in grid if r["search_seed"] != NO_TRAINING}) or [0]
     params = sorted({str(Path(r["params"]).parent) for r in grid if r["params"]})
     return EvaluationConfig(policies=list(dict.fromkeys(r["policy"] for r in grid)),

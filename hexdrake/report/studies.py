@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from hexdrake.common.files import load_parameters, read_bounded
+from hexdrake.common.seeds import CALIBRATION_BASE, CALIBRATION_COUNT
 from hexdrake.experiment.grid import parse_policy_file_name, policy_file_name
 from hexdrake.experiment.provenance import read_provenance
 from hexdrake.report.inference import ratio_of_means, ratio_of_runs
@@ -72,7 +73,8 @@ def retention_markdown(summary: dict, policies: list[str], terrains: list[str]) 
     inside = [t for t in rough if sa_retention_within_band(summary, t)]
     lines += ["", f"SA's retention is within {RETENTION_BAND:g} points of the thesis's on {len(inside)} of "
               f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + ". The presets were "
-              "calibrated on terrain seeds 500-539, which no training or evaluation uses; these are the held-out "
+              f"calibrated on terrain seeds {CALIBRATION_BASE}-{CALIBRATION_BASE + CALIBRATION_COUNT - 1}, which no "
+              "training or evaluation uses; these are the held-out "
               "seeds of the evaluation."]
     return "\n".join(lines) + "\n"
 

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 
 from hexdrake.common.limits import MAX_WORKERS, check_int, check_number, check_seed, check_seeds
+from hexdrake.common.seeds import TRAINING
 from hexdrake.control.networks import NetworkConfig
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig
@@ -54,7 +55,7 @@ class PPOConfig:
     """
 
     seed: int = 0
-    terrain_seeds: list[int] = field(default_factory=lambda: [0, 1])
+    terrain_seeds: list[int] = field(default_factory=lambda: list(TRAINING))
     timesteps: int = 20480
     n_envs: int = 2
     workers: int = 2
