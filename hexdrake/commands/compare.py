@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from hexdrake.commands.cli import CliParser, command_main, path_argument
-from hexdrake.common.files import check_output_dir, load_parameters
+from hexdrake.common.files import check_output_dir
 from hexdrake.common.limits import MAX_GENERATIONS, MAX_SEEDS, check_int
 from hexdrake.contract.names import PRESET_NAMES
 from hexdrake.control.policies import POLICY_NAMES
@@ -34,9 +34,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=path_argument, default=Path("runs/compare"),
                         help="output directory (default runs/compare)")
     args = parser.parse_args(argv)
-    from hexdrake.control.networks import NetworkConfig, policy_parameter_count
     from hexdrake.experiment.compare import compare_engines
-    from hexdrake.learning.config import check_trained_for, trained_network
+    from hexdrake.learning.parameters import read_policy_file
     from hexdrake.simulation.diagram import WalkConfig
 
     # Every input is checked before the first episode and before --out is created.
@@ -52,12 +51,9 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--params: expected POLICY=FILE with POLICY one of {list(POLICY_NAMES)}, got {item!r}")
         if policy in given:
             raise ValueError(f"--params: {policy} given twice; give one file per policy")
-        stored = load_parameters(path, policy=policy)
         # The weights walk in the networks they were trained in (the file's stored settings), as walk does.
-        network = trained_network(path, stored["config"]) or NetworkConfig()
-        data = load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, network))
-        check_trained_for(path, data["config"], WalkConfig(policy=policy, seconds=args.seconds, network=network))
-        given[policy], networks[policy] = data["theta"], network
+        stored = read_policy_file(path, WalkConfig(policy=policy, seconds=args.seconds))
+        given[policy], networks[policy] = stored.theta, stored.walk.network
     check_output_dir(args.out, "--out")
     summary = compare_engines(args.policies, args.terrains, args.seeds, args.seconds, given,
                               args.transfer_generations, args.out,

@@ -12,7 +12,6 @@ exits with status 2 and a message naming the field and the accepted values.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from typing import TYPE_CHECKING
@@ -26,7 +25,7 @@ from hexdrake.commands.cli import (
     fail,
     path_argument,
 )
-from hexdrake.common.files import check_output_file, load_parameters
+from hexdrake.common.files import check_output_file
 from hexdrake.common.limits import check_seed
 
 if TYPE_CHECKING:
@@ -70,8 +69,7 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    from hexdrake.control.networks import policy_parameter_count
-    from hexdrake.learning.config import check_trained_for, trained_network
+    from hexdrake.learning.parameters import read_policy_file
     from hexdrake.simulation.live import run_teleop
     from hexdrake.simulation.replay import run_episode
     from hexdrake.viewing.meshcat import start_meshcat
@@ -90,16 +88,11 @@ def main(argv: list[str] | None = None) -> int:
     stored = None
     if args.params is not None:
         try:
-            stored = load_parameters(args.params, policy=config.policy)
-            network = trained_network(args.params, stored["config"])
-            if network is not None:
-                config = dataclasses.replace(config, network=network)
-            load_parameters(args.params, policy=config.policy,
-                            expected_size=policy_parameter_count(config.policy, config.network))
-            check_trained_for(args.params, stored["config"], config)
+            stored = read_policy_file(args.params, config)
         except ValueError as exc:
             return fail(f"--params: {exc}")
-    theta = stored["theta"] if stored is not None else None
+        config = stored.walk
+    theta = stored.theta if stored is not None else None
     meshcat = None
     if args.meshcat:
         try:

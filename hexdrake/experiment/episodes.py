@@ -9,14 +9,11 @@ replaced since the evaluation is refused rather than walked under the row's name
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import shlex
-from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.files import load_parameters
-from hexdrake.learning.config import trained_network
+from hexdrake.learning.parameters import read_policy_file
 from hexdrake.physics.config import physics_config_for
 from hexdrake.simulation.diagram import WalkConfig
 
@@ -38,12 +35,10 @@ def walk_of_row(row: dict, seconds: float | None = None) -> WalkConfig:
     changes: dict = {"generator": generator}
     if row.get("physics"):
         changes["physics"] = physics_config_for(row["physics"], walk.physics)
+    walk = dataclasses.replace(walk, **changes)
     if row.get("params"):
-        stored = load_parameters(row["params"], policy=row["policy"])
-        network = trained_network(row["params"], stored["config"])
-        if network is not None:
-            changes["network"] = network
-    return dataclasses.replace(walk, **changes)
+        walk = read_policy_file(row["params"], walk).walk
+    return walk
 
 
 def parameters_of_row(row: dict) -> np.ndarray:
@@ -51,10 +46,9 @@ def parameters_of_row(row: dict) -> np.ndarray:
     walked (its sha256 differs from the row's params_sha256)."""
     if not row.get("params"):
         return np.zeros(0)
-    path = Path(row["params"])
+    read = read_policy_file(row["params"], walk_of_row(row))
     recorded = row.get("params_sha256", "")
-    now = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    if recorded and now != recorded:
-        raise ValueError(f"{path}: not the file the evaluation walked (sha256 {now}, the row records {recorded}); "
-                         "evaluate again, or restore the file")
-    return load_parameters(path, policy=row["policy"])["theta"]
+    if recorded and read.sha256 != recorded:
+        raise ValueError(f"{read.path}: not the file the evaluation walked (sha256 {read.sha256}, the row records "
+                         f"{recorded}); evaluate again, or restore the file")
+    return read.theta

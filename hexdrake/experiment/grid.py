@@ -14,7 +14,6 @@ RESULT_COLUMNS; hexdrake.experiment.evaluation writes them and their tables.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import shlex
 import sys
 from dataclasses import dataclass, field
@@ -23,7 +22,6 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from hexdrake.common.files import load_parameters
 from hexdrake.common.limits import (
     MAX_EVALS,
     MAX_WORKERS,
@@ -34,9 +32,9 @@ from hexdrake.common.limits import (
 )
 from hexdrake.common.seeds import EVALUATION_BASE, evaluation_noise_seed
 from hexdrake.control.movement import FEEDBACK
-from hexdrake.control.networks import NetworkConfig, policy_parameter_count
+from hexdrake.control.networks import NetworkConfig
 from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES, policy_spec
-from hexdrake.learning.config import check_trained_for, trained_config, trained_network
+from hexdrake.learning.parameters import read_policy_file
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -170,17 +168,12 @@ def _checked_parameters(config: EvaluationConfig, policy: str, terrain: str, see
         raise ValueError(f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
                          f"{config.speed:g}, search seed {seed}, needs it (train it with python -m hexdrake.experiment "
                          f"or python -m hexdrake.train, or leave {policy!r} out of --policies)")
-    walk = config.walk(policy, terrain)
-    data = load_parameters(path, policy=policy)
-    network = trained_network(path, data["config"])
-    if network is not None:
-        walk = dataclasses.replace(walk, network=network)
-    load_parameters(path, policy=policy, expected_size=policy_parameter_count(policy, walk.network))
-    check_trained_for(path, data["config"], walk, terrain=terrain)
-    trained_seed = trained_config(path, data["config"]).search_seed if data["config"] else seed
+    read = read_policy_file(path, config.walk(policy, terrain), terrain=terrain)
+    trained_seed = read.trained.search_seed if read.trained is not None else seed
     if trained_seed != seed:
         raise ValueError(f"{path}: trained with search seed {trained_seed}, not {seed} as its name says")
-    return PolicyParameters(data["theta"], str(path), hashlib.sha256(path.read_bytes()).hexdigest()[:16], seed,
+    network = read.network
+    return PolicyParameters(read.theta, str(path), read.sha256, seed,
                             network if network is not None and network != NetworkConfig() else None)
 
 
