@@ -346,7 +346,10 @@ def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
     section = text[text.index("## PPO against CMA-ES"):]
     summary = summarize(rows)
     D = summary["ppo_lsa", "flat", 1.0]["summary"]["D"].mean
-    assert f"| flat | ppo_lsa | {D * 1000:.4g} (1 run) |" in section
+    # Each side's simulated training experience beside its held-out D: PPO's 5.12 s, CMA-ES's LSA 2 x 4 x 2 s
+    # candidates plus its selection's 2 x 1 x 2 s re-scoring.
+    assert f"| flat | ppo_lsa | 5.12 | {D * 1000:.4g} (1 run) |" in section
+    assert "| flat | lsa | 20 | " in section
     assert "| ppo_lsa_flat_s0 | 5.12 | 2 |" in section
     curves = (out / "evaluation" / "speed1" / "learning_curves.csv").read_text().splitlines()
     trainers = {line.split(",")[3] for line in curves[1:]}
