@@ -156,3 +156,17 @@ def test_render_mode_human_shows_the_walk_on_meshcat_and_saves_it_as_a_replay(tm
     assert sizes[1] > sizes[0] + 1000, sizes
     with pytest.raises(ValueError, match="save_replay: needs render_mode 'human'"):
         HexapodEnv(action="lsa", terrain="flat", seconds=0.2).save_replay(tmp_path / "no.html")
+
+
+def test_a_closed_environment_refuses_to_go_on_and_clears_its_meshcat_scene():
+    env = HexapodEnv(action="lsa", terrain="flat", seconds=0.2, render_mode="human")
+    env.reset(seed=0)
+    env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    meshcat = env._meshcat
+    assert meshcat is not None and meshcat.HasPath("/drake")
+    env.close()
+    assert not meshcat.HasPath("/drake")
+    with pytest.raises(gymnasium.error.ClosedEnvironmentError, match="step: the environment was closed"):
+        env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    with pytest.raises(gymnasium.error.ClosedEnvironmentError, match="reset: the environment was closed"):
+        env.reset(seed=0)

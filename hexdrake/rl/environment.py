@@ -152,8 +152,22 @@ class HexapodEnv(gym.Env):
         return (terms["d"] - shaping) / self.planned_samples, terms
 
     # ------------------------------------------------------------ gym API
+    def close(self) -> None:
+        """Ends the environment: its Meshcat scene is cleared and any further reset or step refused. The Meshcat
+        server of render_mode "human" keeps its localhost port until the process exits: Drake's Meshcat has no
+        call that stops it, and a diagram with Python systems is not collected (docs/reliability.md)."""
+        if self._meshcat is not None:
+            self._meshcat.Delete()
+        self._closed = True
+        super().close()
+
+    def _check_open(self, what: str) -> None:
+        if getattr(self, "_closed", False):
+            raise gym.error.ClosedEnvironmentError(f"{what}: the environment was closed; make a new one")
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
+        self._check_open("reset")
         if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
             seed = int(seed)  # numpy's integers too
         super().reset(seed=seed)
@@ -175,6 +189,7 @@ class HexapodEnv(gym.Env):
         return self._observation(), {"noise_seed": noise_seed}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, SupportsFloat, bool, bool, dict[str, Any]]:
+        self._check_open("step")
         if not self._was_reset:
             raise gym.error.ResetNeeded("step: call reset() before the first step")
         self._source.set_action(self._source_context, action)
