@@ -21,9 +21,12 @@ FILES = ROOT / "docs" / "results"
 GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv")) + \
     sorted(FILES.glob("results_sensitivity.csv")) + sorted(FILES.glob("results_ppo.csv"))
 FINDINGS_COMMAND = "python -m hexdrake.findings "
+#: An earlier, smaller campaign's evaluations, whose verdicts the report shows beside these (and whose run spread
+#: its power table uses).
+PILOT = FILES / "pilot"
 
 
-def _regenerate(tmp_path: Path) -> str:
+def _regenerate(tmp_path: Path, pilot: Path | None = None) -> str:
     """The report written afresh by the report's own function from the committed files, in a scratch tree laid
     out as docs/ is (so its links come out the same)."""
     evaluations = {}
@@ -46,8 +49,22 @@ def _regenerate(tmp_path: Path) -> str:
                             policies_dir=ROOT / "models" / "policies",
                             training_best=evaluations.get("training_best"),
                             attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity,
-                            ppo=evaluations.get("ppo"))
+                            ppo=evaluations.get("ppo"), pilot=pilot or (PILOT if PILOT.is_dir() else None))
     return report.read_text()
+
+
+def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):
+    pilot = tmp_path / "pilot"
+    pilot.mkdir()
+    for path in FILES.glob("results_speed*.csv"):
+        shutil.copyfile(path, pilot / path.name)
+    text = _regenerate(tmp_path / "report", pilot)
+    verdicts = text[text.index("## Verdicts"):text.index("## Power")]
+    header = next(line for line in verdicts.splitlines() if line.startswith("| # | claim |"))
+    assert header.endswith(" pilot |") and "The pilot (3 runs per cell, 5 held-out seeds):" in verdicts
+    # The same episodes as pilot and as the campaign: every claim's two verdicts agree.
+    rows = [line.split(" | ") for line in verdicts.splitlines() if line.startswith("| P")]
+    assert rows and all(row[2] == row[-1].rstrip(" |") for row in rows)
 
 
 def test_the_committed_report_is_regenerated_word_for_word_from_its_files(tmp_path):

@@ -124,12 +124,14 @@ def _counted_alpha(verdicts: list[ClaimVerdict]) -> float:
     return ALPHA / max(m, 1)
 
 
-def verdicts_markdown(verdicts: list[ClaimVerdict], pilot: list[ClaimVerdict] | None = None) -> str:
-    """The verdict of each claim with its deciding comparison; the pilot's verdicts beside them when given."""
+def verdicts_markdown(verdicts: list[ClaimVerdict], pilot: list[ClaimVerdict] | None = None,
+                      pilot_design: str = "") -> str:
+    """The verdict of each claim with its deciding comparison; the pilot's verdicts (its design in words, e.g.
+    "3 runs per cell, 5 held-out seeds") beside them when given."""
     counts = tally(verdicts)
     alpha = _counted_alpha(verdicts)
     lines = [f"Verdicts: {tally_text(verdicts)}."
-             + (f" The pilot (3 runs per cell, 5 held-out seeds): {tally_text(pilot)}." if pilot else ""), "",
+             + (f" The pilot ({pilot_design}): {tally_text(pilot)}." if pilot else ""), "",
              "p is the claim's intersection-union p (its weakest comparison's one-sided p; for a contradicted claim, "
              f"its reversal's), Holm-adjusted over the "
              f"{sum(counts[k] for k in COUNTED)} claims that have a test; \"detects\" is the smallest ratio the "

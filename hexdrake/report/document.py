@@ -79,6 +79,14 @@ def evaluate_command(rows: list[dict], out: str) -> str:
     return " ".join(parts)
 
 
+def design_text(rows: list[dict]) -> str:
+    """"R runs per cell, K held-out seeds" of an evaluation's grid rows."""
+    grid = [r for r in rows if r["group"] == "grid"]
+    runs = len({r["search_seed"] for r in grid if r["search_seed"] != NO_TRAINING})
+    seeds = len({r["terrain_seed"] for r in grid})
+    return f"{runs} run{'s' if runs != 1 else ''} per cell, {seeds} held-out seed{'s' if seeds != 1 else ''}"
+
+
 def training_machines(policies_dir: Path, names: set[str]) -> list[str]:
     """The machines the trainings `names` ran on, as models/policies/README.md's rows record them."""
     readme = policies_dir / "README.md"
@@ -161,8 +169,10 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     summary = summarize(rows + slow_rows)
     claims = primary_claims()
     primary = judge_primary(summary, policies_dir, claims)
-    pilot_summary = summarize([r for path in sorted(pilot.glob("results_speed*.csv")) for r in read_results_csv(path)]
-                              ) if pilot is not None else None
+    pilot_rows = [r for path in sorted(pilot.glob("results_speed*.csv")) for r in read_results_csv(path)] \
+        if pilot is not None else []
+    pilot_summary = summarize(pilot_rows) if pilot_rows else None
+    pilot_design = design_text(pilot_rows) if pilot_rows else ""
     pilot_verdicts = judge_primary(pilot_summary, policies_dir, claims) if pilot_summary else None
     secondary = secondary_claims(config.terrains, config.policies, bool(slow_rows))
     figure_dir = figures if figures is not None else speed1
@@ -196,7 +206,7 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
              "## The thesis's conclusions, declared before the data", "",
              "The primary family (hexdrake.report.primary): the conclusions of Chapter 5 and the summary "
              "statements of Chapters 3 and 4, each one claim as the thesis states it.", "",
-             declaration_markdown(claims), "## Verdicts", "", verdicts_markdown(primary, pilot_verdicts),
+             declaration_markdown(claims), "## Verdicts", "", verdicts_markdown(primary, pilot_verdicts, pilot_design),
              "## Power: the runs each claim needs", "",
              power_markdown(claims, pilot_summary or summary, len(config.search_seeds)),
              "Run variance on the log scale per policy and metric, pooled across its cells where Bartlett's test "
