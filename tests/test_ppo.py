@@ -105,7 +105,8 @@ def test_an_export_is_a_grid_policy_evaluated_in_the_networks_it_was_trained_in(
     import shutil
 
     from hexdrake.commands.walk import main as walk
-    from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, noise_seed, policy_file_name, run_grid
+    from hexdrake.common.seeds import evaluation_noise_seed
+    from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, policy_file_name, run_grid
 
     run = train_ppo(small("lsa", "bumps", timesteps=128), tmp_path / "run")
     shipped = tmp_path / "policies"
@@ -117,7 +118,7 @@ def test_an_export_is_a_grid_policy_evaluated_in_the_networks_it_was_trained_in(
     assert parameters["ppo_lsa", "bumps", 0].network.gp_decisions == "simultaneous"
     (row,) = run_grid(grid, parameters, progress=False)
     assert walk(["--policy", "ppo_lsa", "--terrain", "bumps", "--seed", "1000", "--seconds", "1", "--noise-seed",
-                 str(noise_seed(1000, 0)), "--params", str(shipped / policy_file_name("ppo_lsa", "bumps")),
+                 str(evaluation_noise_seed(1000, 0)), "--params", str(shipped / policy_file_name("ppo_lsa", "bumps")),
                  "--json"]) == 0
     walked = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert row["D"] == pytest.approx(walked["D"], rel=1e-12) and row["policy"] == "ppo_lsa"
