@@ -14,7 +14,7 @@ import numpy as np
 
 from hexdrake.experiment.grid import parse_policy_file_name
 from hexdrake.report.claims import Check
-from hexdrake.report.inference import RUNS_CAP, ratio_of_runs, runs_for_power
+from hexdrake.report.inference import MAX_RUNS_SEARCHED, RUNS_CAP, ratio_of_runs, runs_for_power
 from hexdrake.report.primary import LEARNING_METRIC, Claim, LearningComparison, primary_claims
 from hexdrake.report.thesis import thesis_ratio
 from hexdrake.report.verdicts import (
@@ -184,7 +184,7 @@ def runs_needed(claim: Claim, summary: dict, alpha: float) -> tuple[int | None, 
         n = runs_for_power(sd_a if math.isfinite(sd_a) else sd_b, sd_b if math.isfinite(sd_b) else 0.0, effect,
                            alpha, b_constant=constant)
         if n is None:
-            return None, f"{check.label()}: no number of runs up to 1000 (thesis effect {ratio:.3g})"
+            return None, f"{check.label()}: no number of runs up to {MAX_RUNS_SEARCHED} (thesis effect {ratio:.3g})"
         needs.append(n)
     if claim.learning:
         return None, "the learning comparison has no thesis number to aim at"

@@ -10,8 +10,6 @@ the statement says how many were.
 
 from __future__ import annotations
 
-import math
-
 from hexdrake.report.claims import SLOW_SPEED, STRUCTURED, Check
 from hexdrake.report.primary import Claim, comparison_key, primary_comparisons
 from hexdrake.report.verdicts import (
@@ -37,14 +35,13 @@ def _c(a: str, b: str, terrain: str, metric: str, speed_a: float = 1.0, speed_b:
 
 def _statements() -> list[tuple[str, str, list[Check]]]:
     slow = SLOW_SPEED
-    slow_structured = [p for p in STRUCTURED]
     return [
         ("LUA furthest at speed 0.3", "Table 3.1: LUA performed best with respect to the distance reached (LUA has "
-         "no movement generator: its one flat cell)", [_c("lua", p, "flat", "D", 1.0, slow) for p in slow_structured]),
+         "no movement generator: its one flat cell)", [_c("lua", p, "flat", "D", 1.0, slow) for p in STRUCTURED]),
         ("LUA lowest P_d at speed 0.3", "Table 3.1: ... and power consumption",
-         [_c("lua", p, "flat", "P_d", 1.0, slow) for p in slow_structured]),
+         [_c("lua", p, "flat", "P_d", 1.0, slow) for p in STRUCTURED]),
         ("LUA the roughest at speed 0.3", "Table 3.1: LUA was by a large margin the worst in smoothness",
-         [_c(p, "lua", "flat", "S_d", slow, 1.0) for p in slow_structured]),
+         [_c(p, "lua", "flat", "S_d", slow, 1.0) for p in STRUCTURED]),
         ("SA smoothest at speed 0.3", "Table 3.1: the smoothest policy was the SA",
          [_c("sa", p, "flat", "S_d", slow, slow) for p in STRUCTURED if p != "sa"]),
         ("LSA best structured at speed 0.3", "Table 3.1: from the structured algorithms, the LSA performed the best",
@@ -126,8 +123,3 @@ def comparisons_markdown(verdicts: list[ClaimVerdict]) -> str:
                          f"{interval_text(judged)} | {p_text(judged.p_for)} | {r.test} ({r.n_a}, {r.n_b}) |")
     return "\n".join(lines) + "\n"
 
-
-def opposite_count(verdicts: list[ClaimVerdict]) -> tuple[int, int]:
-    """(comparisons whose point estimate is against their claim, comparisons) over `verdicts`."""
-    judged = [j for v in verdicts for j in v.comparisons if math.isfinite(j.ratio.estimate)]
-    return sum(1 for j in judged if not j.on_claims_side), len(judged)
