@@ -41,7 +41,6 @@ import dataclasses
 import time
 
 import numpy as np
-from bench_walking import run_recording_targets  # bench/ is the script's directory
 from callback_timer import timed_callbacks
 from pydrake.geometry import CollisionFilterDeclaration
 from pydrake.systems.analysis import Simulator
@@ -53,6 +52,7 @@ from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig
 from hexdrake.physics.drake_plant import DrakePhysics, make_drake_physics
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode, EpisodeResult
+from hexdrake.simulation.physics_alone import run_recording_targets
 from hexdrake.world.terrain import PRESET_NAMES
 
 

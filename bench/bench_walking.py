@@ -23,12 +23,12 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
-from pydrake.trajectories import PiecewisePolynomial
 
 from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.physics.drake_plant import make_drake_physics
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
+from hexdrake.simulation.physics_alone import run_recording_targets
 from hexdrake.world.terrain import PRESET_NAMES
 
 
@@ -43,24 +43,6 @@ def _physics_alone(config: WalkConfig, terrain, source) -> tuple[Simulator, obje
     physics.set_standing_state(simulator.get_mutable_context(), float(terrain.height_at(np.zeros(2))))
     simulator.Initialize()
     return simulator, block, diagram
-
-
-def run_recording_targets(walking, simulator: Simulator, seconds: float) -> tuple[float, PiecewisePolynomial]:
-    """Runs the closed loop from the simulator's current state for `seconds`, sampling the joint targets just after
-    each generator step; returns the wall seconds and the targets as a zero-order hold (for replays)."""
-    context = simulator.get_mutable_context()
-    period = walking.config.generator.period
-    targets_port = walking.diagram.GetOutputPort("joint_position_target")
-    times, targets = [], []
-    steps = int(round(seconds / period))
-    t0 = time.perf_counter()
-    for k in range(steps):
-        simulator.AdvanceTo(k * period + 0.5 * period)
-        times.append(k * period)
-        targets.append(targets_port.Eval(context).copy())
-    simulator.AdvanceTo(steps * period)
-    wall = time.perf_counter() - t0
-    return wall, PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]), np.array(targets + [targets[-1]]).T)
 
 
 def real_time_factors(terrain_name: str, seconds: float, time_step: float) -> dict[str, float]:

@@ -16,7 +16,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
 #: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
 RUNNABLE = {"walk", "train", "evaluate", "findings", "attribute", "compare", "terrain", "hexapod"}
 #: Heavy optional dependencies a function may import on demand (the `bullet` and `ray` extras).
-ON_DEMAND = ("pybullet", "ray", "hexdrake.physics.bullet", "hexdrake.rl.ppo")  # extras, imported where used
+ON_DEMAND = ("pybullet", "mujoco", "ray", "hexdrake.physics.bullet", "hexdrake.physics.mujoco_block",
+             "hexdrake.rl.ppo")  # extras, imported where used
 #: Commands whose runnable name is a package's __main__ (python -m hexdrake.<name>).
 PACKAGE_COMMANDS = {"experiment", "rl"}
 

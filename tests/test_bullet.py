@@ -1,5 +1,6 @@
 """Bullet as a second physics backend: same ports, same controller, comparable walking."""
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -71,7 +72,7 @@ def test_walk_cli_on_bullet_and_refusals():
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
-    assert run.returncode == 2 and "['drake', 'bullet']" in run.stderr, run.stderr
+    assert run.returncode == 2 and "['drake', 'bullet', 'mujoco']" in run.stderr, run.stderr
     with pytest.raises(ValueError, match="Meshcat views and replays need 'drake'"):
         build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
 
@@ -79,19 +80,57 @@ def test_walk_cli_on_bullet_and_refusals():
 @pytest.mark.slow
 def test_compare_cli_writes_table_csv_and_plot(tmp_path):
     out = tmp_path / "cmp"
+    engines = ["drake", "bullet"] + (["mujoco"] if importlib.util.find_spec("mujoco") else [])
     run = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--policies", "sa", "--terrains", "flat",
-                          "--seeds", "1", "--seconds", "1.5", "--transfer-generations", "0", "--out", str(out)],
+                          "--seeds", "1", "--seconds", "1.5", "--transfer-generations", "0", "--out", str(out),
+                          "--engines", *engines],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     import csv
 
     rows = list(csv.DictReader(open(out / "results.csv")))
-    assert [r["engine"] for r in rows] == ["drake", "bullet"]
+    assert [r["engine"] for r in rows] == engines
     for r in rows:
+        assert r["seed"] == "1000"  # a held-out terrain seed
         assert float(r["distance"]) > 0.02 and float(r["real_time_factor"]) > 0
         assert 2.0 < float(r["feet_in_contact"]) <= 6.0
-    assert "Bullet / Drake ratios" in (out / "summary.md").read_text()
+        # The physics alone replaying the walk's targets costs less than the closed loop around it.
+        assert 0 < float(r["physics_wall_per_second"]) < float(r["wall_per_second"])
+    summary = (out / "summary.md").read_text()
+    assert "Each engine against Drake" in summary and "| sa | - | flat | bullet |" in summary
     assert (out / "comparison.png").stat().st_size > 1000
     bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--terrains", "moon"], capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "unknown preset 'moon'" in bad.stderr
+    bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--engines", "ode"], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "--engines: 'ode' is not one of ['drake', 'bullet', 'mujoco']" in bad.stderr
+
+
+def _foot_depths(walking, context) -> np.ndarray:
+    """How deep each foot sphere is below the terrain's surface under its centre (m; negative: above)."""
+    from hexdrake.contract.frames import quaternion_to_rpy, rpy_to_rotation
+    from hexdrake.robot.kinematics import forward_kinematics
+
+    torso = walking.diagram.GetOutputPort("torso_state").Eval(context)
+    q = walking.diagram.GetOutputPort("joint_state").Eval(context)[:18].reshape(6, 3)
+    R_WB = rpy_to_rotation(*quaternion_to_rpy(torso[3:7]))
+    p_WF = forward_kinematics(walking.config.robot, q) @ R_WB.T + torso[:3]
+    return walking.terrain.height_at(p_WF[:, :2]) + walking.config.robot.foot_radius - p_WF[:, 2]
+
+
+def test_a_foot_started_inside_the_relief_stays_buried_in_bullet_and_the_start_on_the_terrain_buries_none():
+    """The level start puts feet inside the calibrated bumps; Bullet's surface contact has no inside to push them
+    out of (Drake and MuJoCo do within 0.3 s: docs/physics.md). The start on the terrain puts none inside."""
+    level = Episode(build_walking_diagram(WalkConfig(terrain="bumps", seed=1000, physics=BULLET, start="level")))
+    level.reset(0)
+    assert _foot_depths(level.walking, level.context).max() > 0.02  # the level start buries a foot
+    level.simulator.AdvanceTo(1.0)
+    assert _foot_depths(level.walking, level.context).max() > 0.02  # ... and Bullet keeps it there
+    grounded = Episode(build_walking_diagram(WalkConfig(terrain="bumps", seed=1000, physics=BULLET,
+                                                        start="on_terrain")))
+    grounded.reset(0)
+    depth = _foot_depths(grounded.walking, grounded.context)
+    np.testing.assert_allclose(depth, -0.003, atol=1e-3)  # every foot just above the ground under it (the drop)
+    grounded.simulator.AdvanceTo(1.0)
+    assert _foot_depths(grounded.walking, grounded.context).max() < 0.01

@@ -47,11 +47,11 @@ def test_the_walk_flags_show_walkconfigs_defaults():
     config = WalkConfig()
     shown = {flag: _default_shown(text) for flag, text in _help_of(_parser("walk")).items()
              if flag in ("--terrain", "--seed", "--command", "--speed", "--feedback", "--seconds", "--physics",
-                         "--policy")}
+                         "--policy", "--start")}
     assert shown == {"--terrain": config.terrain, "--seed": str(config.seed), "--command": config.command,
                      "--speed": f"{config.generator.speed:g}", "--feedback": config.generator.feedback,
                      "--seconds": f"{config.seconds:g}", "--physics": config.physics.engine,
-                     "--policy": config.policy}
+                     "--policy": config.policy, "--start": config.start}
 
 
 def test_the_train_flags_show_trainconfigs_defaults():
@@ -103,7 +103,7 @@ def _help_text(module, capsys) -> str:
 def test_the_compare_flags_each_name_a_default(capsys):
     options = _help_text(compare_command, capsys).split("options:", 1)[1]
     entries = [e for e in re.split(r"\n\s+(?=--)", options) if e.strip().startswith("--")]
-    assert len(entries) == 7
+    assert len(entries) == 8
     for entry in entries:
         assert "default" in entry, entry
 

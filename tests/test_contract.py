@@ -26,7 +26,7 @@ from hexdrake.control.networks import (
     TorsoHeightNetwork,
 )
 from hexdrake.learning.config import TrainConfig
-from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig, PhysicsBlock
+from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig, MujocoPhysicsConfig, PhysicsBlock
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram, connect_by_name
 from hexdrake.world.perception import declare_heightmap_input
 
@@ -149,7 +149,9 @@ def test_physics_settings_are_a_union_tagged_by_engine():
     walk = load_dataclass(WalkConfig, {"physics": {"engine": "bullet", "time_step": 0.005}})
     assert walk.physics == BulletPhysicsConfig(time_step=0.005)
     assert load_dataclass(WalkConfig, {"physics": {"time_step": 0.002}}).physics == DrakePhysicsConfig(time_step=0.002)
-    with pytest.raises(ConfigError, match=r"physics.engine: 'ode' is not one of \['drake', 'bullet'\]"):
+    walk = load_dataclass(WalkConfig, {"physics": {"engine": "mujoco", "time_step": 0.001, "cone": "elliptic"}})
+    assert walk.physics == MujocoPhysicsConfig(time_step=0.001, cone="elliptic")
+    with pytest.raises(ConfigError, match=r"physics.engine: 'ode' is not one of \['drake', 'bullet', 'mujoco'\]"):
         load_dataclass(WalkConfig, {"physics": {"engine": "ode"}})
     with pytest.raises(ConfigError, match=r"unknown field\(s\) \['position_gain'\]"):
         load_dataclass(WalkConfig, {"physics": {"engine": "drake", "position_gain": 0.3}})

@@ -14,7 +14,7 @@ import pytest
 
 from hexdrake.commands.evaluate import main as evaluate_main
 from hexdrake.commands.experiment import main as experiment_main
-from hexdrake.common.config import dump_yaml
+from hexdrake.common.config import dump_yaml, to_plain
 from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
@@ -226,7 +226,7 @@ def test_a_campaign_rerun_with_another_budget_refuses_the_trainings_of_the_first
 def test_evaluation_config_checks_its_ranges():
     with pytest.raises(ValueError, match="--seeds"):
         EvaluationConfig(seeds=0)
-    with pytest.raises(ValueError, match=r"--physics: 'ode' is not one of \['drake', 'bullet'\]"):
+    with pytest.raises(ValueError, match=r"--physics: 'ode' is not one of \['drake', 'bullet', 'mujoco'\]"):
         EvaluationConfig(physics="ode")
 
 
@@ -388,6 +388,29 @@ def test_a_shipped_policy_counts_as_trained_when_only_another_terrains_physics_c
     assert not shipped_result(job, config, ship_with({"time_step": physics.time_step / 2}))
     assert not shipped_result(job, config, ship_with({"terrain_time_steps": {**physics.terrain_time_steps,
                                                                              "flat": physics.time_step / 2}}))
+
+
+def test_a_shipped_policy_that_records_no_start_trained_from_the_level_start(tmp_path):
+    """A file whose stored walk has no `start` walked from the level start: current on flat ground (both starts are
+    one state there), not on the bumps (where the level start buries feet)."""
+    from hexdrake.experiment.campaign import Budget, Job, shipped_result, train_config
+
+    budget = Budget(search_seeds=[0], selection=dataclasses.replace(Budget().selection, candidates=0))
+    for terrain, current in (("flat", True), ("bumps", False)):
+        job = Job("sa_lh", terrain, 1.0, 0)
+        config = train_config(job, budget, workers=2)
+        ship = tmp_path / terrain
+        ship.mkdir()
+        stored = to_plain(dataclasses.replace(config, workers=1))  # whatever start it has, none is recorded
+        del stored["walk"]["start"]
+        theta = np.zeros(policy_parameter_count("sa_lh", config.walk.network))
+        save_parameters(ship / f"{job.name}.npz", theta, "sa_lh", dump_yaml(stored))
+        rows = ["generation,a,b,c,d,best"] + [f"{g},0,0,0,0,0.001" for g in range(config.generations)]
+        (ship / f"{job.name}.log.csv").write_text("\n".join(rows) + "\n")
+        on_terrain = dataclasses.replace(config, walk=dataclasses.replace(config.walk, start="on_terrain"))
+        assert shipped_result(job, on_terrain, ship) is current, terrain
+        level = dataclasses.replace(config, walk=dataclasses.replace(config.walk, start="level"))
+        assert shipped_result(job, level, ship), terrain  # what the file was trained with
 
 
 def test_provenance_keeps_one_row_per_run_and_refuses_another_file(tmp_path):

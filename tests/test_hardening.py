@@ -64,7 +64,7 @@ def workdir(tmp_path, monkeypatch) -> Path:
     (["--seconds", "1e12"], "seconds: must be a finite number in (0, 600]"),
     (["--seconds", "nan"], "seconds: must be a finite number"),
     (["--speed", "nan"], "generator.speed: must be in (0, 5]"),
-    (["--physics", "ode"], "physics.engine: 'ode' is not one of ['drake', 'bullet']"),
+    (["--physics", "ode"], "physics.engine: 'ode' is not one of ['drake', 'bullet', 'mujoco']"),
     (["--record", "missing/dir/r.html"], "--record: the directory missing/dir does not exist"),
     (["--record", "a_dir"], "--record: expected a .html path"),
     (["--record", "replay.txt"], "--record: expected a .html path, got replay.txt"),

@@ -158,10 +158,32 @@ def test_cli_bad_input_exits_2(args, message, capsys):
     ("terrain: [flat\n", "malformed YAML"),
     ("terrian: flat\n", "unknown field(s) ['terrian']"),
     ("generator:\n  speed: fast\n", "generator.speed: expected a number"),
-    ("physics:\n  engine: ode\n", "physics.engine: 'ode' is not one of ['drake', 'bullet']"),
+    ("physics:\n  engine: ode\n", "physics.engine: 'ode' is not one of ['drake', 'bullet', 'mujoco']"),
 ])
 def test_cli_bad_config_exits_2(tmp_path, yaml_text, message, capsys):
     path = tmp_path / "walk.yaml"
     path.write_text(yaml_text)
     assert walk_main(["--config", str(path)]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_the_start_on_the_terrain_rests_every_foot_on_its_ground_and_the_generator_plans_from_there():
+    from hexdrake.contract.frames import quaternion_to_rpy, rpy_to_rotation
+    from hexdrake.contract.signals import GENERATOR_STATE
+    from hexdrake.robot.kinematics import forward_kinematics
+
+    walking = build_walking_diagram(WalkConfig(terrain="big_bumps", seed=1003, start="on_terrain"))
+    episode = Episode(walking)
+    episode.reset(0)
+    diagram, context, robot = walking.diagram, episode.context, walking.config.robot
+    torso = diagram.GetOutputPort("torso_state").Eval(context)
+    q = diagram.GetOutputPort("joint_state").Eval(context)[:18].reshape(6, 3)
+    p_WF = forward_kinematics(robot, q) @ rpy_to_rotation(*quaternion_to_rpy(torso[3:7])).T + torso[:3]
+    ground = walking.terrain.height_at(p_WF[:, :2])
+    np.testing.assert_allclose(p_WF[:, 2] - robot.foot_radius - ground, 0.003, atol=1e-6)  # resting, 3 mm drop
+    assert np.ptp(ground) > 0.03  # the feet stand at different heights: the start is not a flat stance
+    planned = diagram.GetOutputPort("generator_state").Eval(context)[GENERATOR_STATE.feet].reshape(6, 3)
+    np.testing.assert_allclose(planned, p_WF - [0.0, 0.0, 0.003], atol=1e-6)
+    np.testing.assert_allclose(torso[2] - 0.003, ground.mean() + robot.default_torso_height, atol=1e-9)
+    with pytest.raises(ValueError, match=r"start: 'air' is not one of \['level', 'on_terrain'\]"):
+        WalkConfig(start="air")

@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from hexdrake.common.config import ConfigError
 from hexdrake.contract.commands import COMMANDS
-from hexdrake.contract.names import ENGINES, FEEDBACK, PRESET_NAMES
+from hexdrake.contract.names import ENGINES, FEEDBACK, PRESET_NAMES, STARTS
 from hexdrake.control.policies import ALL_POLICY_NAMES
 
 if TYPE_CHECKING:
@@ -112,6 +112,7 @@ class WalkDefaults:
     seconds: float
     physics: str
     policy: str
+    start: str
 
 
 def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) -> None:
@@ -125,6 +126,8 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) 
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default {defaults.physics})")
     parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})")
+    parser.add_argument("--start", help=f"how the robot stands at t = 0: one of {', '.join(STARTS)} "
+                        f"(default {defaults.start})")
     parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it; default none)")
 
 
@@ -132,7 +135,7 @@ def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConf
     """`walk` with the flags of `add_walk_arguments` applied (validated again by `dataclasses.replace`)."""
     from hexdrake.physics.config import physics_config_for
 
-    changes: dict = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy")
+    changes: dict = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy", "start")
                      if getattr(args, k, None) is not None}
     if getattr(args, "command", None) is not None:
         changes["direction"] = None

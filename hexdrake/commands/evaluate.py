@@ -1,7 +1,7 @@
 """`python -m hexdrake.evaluate`: every policy on every terrain, on held-out seeds, with statistics (Chapter 3).
 
     python -m hexdrake.evaluate [--policies P ...] [--terrains T ...] [--seeds K] [--evals E]
-        [--speed V] [--seconds T] [--params-dir DIR] [--physics drake|bullet] [--workers K]
+        [--speed V] [--seconds T] [--params-dir DIR] [--physics drake|bullet|mujoco] [--workers K]
         [--speed-sweep V ...] [--out DIR]
 
 The grid is hexdrake.experiment.grid; what is written into --out,

@@ -1,7 +1,7 @@
 """`python -m hexdrake.rl`: PPO (Stable-Baselines3) on hexdrake's Gymnasium environments.
 
     python -m hexdrake.rl [--action lua|lsa] [--terrain NAME] [--seed S] [--terrain-seeds S ...]
-        [--timesteps N | --simulated-seconds T] [--seconds T] [--workers K] [--physics drake|bullet]
+        [--timesteps N | --simulated-seconds T] [--seconds T] [--workers K] [--physics drake|bullet|mujoco]
         [--out DIR] [--resume] [--config FILE.yaml]
 
 Trains with two environments stepped in parallel, shows progress, and after every update writes the run

@@ -2,7 +2,7 @@
 
     python -m hexdrake.train [--policy NAME] [--terrain NAME] [--search-seed S]
         [--terrain-seeds S ...] [--generations G] [--population J] [--evals E] [--seconds T]
-        [--workers K] [--backend local|ray] [--ray-address ADDRESS] [--physics drake|bullet]
+        [--workers K] [--backend local|ray] [--ray-address ADDRESS] [--physics drake|bullet|mujoco]
         [--out DIR] [--resume] [--config FILE.yaml] [--no-compare]
 
 The run directory holds `config.yaml` (the resolved TrainConfig), `log.csv`

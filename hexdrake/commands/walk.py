@@ -1,7 +1,7 @@
 """`python -m hexdrake.walk`: one walking episode of the structured algorithm (or any policy).
 
     python -m hexdrake.walk [--terrain NAME] [--seed S] [--command C] [--speed V]
-        [--seconds T] [--physics drake|bullet] [--policy NAME] [--params FILE.npz]
+        [--seconds T] [--physics drake|bullet|mujoco] [--policy NAME] [--params FILE.npz]
         [--noise-seed N] [--meshcat [--teleop]] [--record PATH.html] [--json] [--config FILE.yaml]
 
 `--config` loads a WalkConfig from YAML; flags given on the command line
@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 
 #: WalkConfig()'s values of the walk flags.
 WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
-                             seconds=20.0, physics="drake", policy="sa")
+                             seconds=20.0, physics="drake", policy="sa", start="level")
 
 
 def make_parser() -> argparse.ArgumentParser:

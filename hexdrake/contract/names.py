@@ -13,4 +13,6 @@ FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
 #: Where a trainer's episodes run (hexdrake.simulation.runners).
 BACKENDS: tuple[str, ...] = ("local", "ray")
 #: The physics engines (hexdrake.physics.config).
-ENGINES: tuple[str, ...] = ("drake", "bullet")
+ENGINES: tuple[str, ...] = ("drake", "bullet", "mujoco")
+#: How the robot stands at t = 0 (hexdrake.simulation.diagram.WalkConfig.start).
+STARTS: tuple[str, ...] = ("level", "on_terrain")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import functools
 
+import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
 from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
@@ -75,8 +76,9 @@ class MovementGenerator(LeafSystem):
         output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
 
     def set_initial_state(self, context: Context, ground: float,
-                          xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
-        context.SetDiscreteState(self._state_index, initial_state(self.params, ground, xy_yaw))
+                          xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                          feet_B: np.ndarray | None = None) -> None:
+        context.SetDiscreteState(self._state_index, initial_state(self.params, ground, xy_yaw, feet_B))
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()

@@ -407,10 +407,13 @@ def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose, i
 
 # -------------------------------------------------------------- one step
 def initial_state(params: HexapodParams, ground: float,
-                  xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
-    """The nominal stance over flat ground at height `ground`, torso at (x, y, yaw) (GENERATOR_STATE)."""
+                  xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                  feet_B: np.ndarray | None = None) -> np.ndarray:
+    """The stance at torso (x, y, yaw), the torso `default_torso_height` above `ground` (GENERATOR_STATE): the
+    nominal stance over flat ground, or the feet at `feet_B` (6, 3) m in B (a stance on the terrain,
+    `stance_on_terrain`)."""
     L = GENERATOR_STATE
-    centers_B = params.range_centers_B()
+    centers_B = params.range_centers_B() if feet_B is None else np.asarray(feet_B, dtype=float)
     x0 = np.zeros(L.size)
     x, y, yaw = xy_yaw
     z = ground + params.default_torso_height
@@ -422,6 +425,17 @@ def initial_state(params: HexapodParams, ground: float,
     x0[L.lift_ground] = ground
     x0[L.q_target] = analytic_inverse_kinematics(params, centers_B).ravel()
     return x0
+
+
+def stance_on_terrain(params: HexapodParams, heights_at_feet: np.ndarray) -> tuple[float, np.ndarray]:
+    """A standing stance whose feet rest on the terrain: each foot at its nominal x, y (torso at the origin, yaw 0)
+    with the sphere on the ground under it (`heights_at_feet` (6,) m), the torso `default_torso_height` above their
+    mean ground (Eq. 2.1). Returns that mean ground (m) and the feet in B (6, 3) m."""
+    heights = np.asarray(heights_at_feet, dtype=float)
+    mean_ground = float(heights.mean())
+    feet_B = params.range_centers_B().copy()
+    feet_B[:, 2] = heights - mean_ground - params.default_torso_height + params.foot_radius
+    return mean_ground, feet_B
 
 
 def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray, command: np.ndarray,

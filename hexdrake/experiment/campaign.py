@@ -36,7 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hexdrake.common.config import ConfigError, dump_yaml, load_dataclass, load_yaml, parse_yaml, to_plain
+from hexdrake.common.config import ConfigError, dump_yaml, load_yaml, to_plain
 from hexdrake.common.files import (
     atomic_write_bytes,
     atomic_write_text,
@@ -64,18 +64,18 @@ from hexdrake.experiment.ppo_runs import (
     ppo_plan,
     publish_ppo,
     run_ppo_training,
+    shipped_ppo,
     training_seconds,
 )
 from hexdrake.experiment.provenance import record_provenance, this_code
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
-from hexdrake.learning.config import SelectionConfig, TrainConfig
+from hexdrake.learning.config import SelectionConfig, TrainConfig, trained_config
 from hexdrake.learning.run import stored_config, train_run
 from hexdrake.learning.rundir import differences
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
-from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.scoring.reward import RewardConfig
-from hexdrake.simulation.diagram import WalkConfig
+from hexdrake.simulation.diagram import WalkConfig, as_walked
 from hexdrake.world.terrain import PRESET_NAMES
 
 LEARNABLE: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa", "lua")
@@ -265,18 +265,10 @@ def finished(run_dir: Path, config: TrainConfig) -> bool:
 
 
 def _as_trained(config: TrainConfig) -> TrainConfig:
-    """`config` with Drake's per-preset physics reduced to what its training's terrain uses: a file trained on flat
-    ground is this training's whatever the stairs' step has become since (every episode of a training, its
-    selection's included, walks the terrain of its walk config)."""
-    physics = config.walk.physics
-    if not isinstance(physics, DrakePhysicsConfig):
-        return config
-    terrain = config.walk.terrain
-    physics = dataclasses.replace(
-        physics, time_step=physics.time_step_for_preset(terrain), terrain_time_steps={},
-        discrete_contact_approximation=physics.contact_approximation_for_preset(terrain),
-        terrain_contact_approximations={})
-    return dataclasses.replace(config, walk=dataclasses.replace(config.walk, physics=physics))
+    """`config` with its walk as its episodes walk it (`as_walked` over the terrain seeds the training and its
+    selection walk): a file trained on flat ground is this training's whatever the stairs' step has become since."""
+    seeds = [*config.terrain_seeds, *config.selection.terrain_seeds]
+    return dataclasses.replace(config, walk=as_walked(config.walk, seeds))
 
 
 def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
@@ -289,7 +281,7 @@ def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
     if not npz.is_file():
         return False
     try:
-        stored = load_dataclass(TrainConfig, parse_yaml(load_parameters(npz, policy=job.policy)["config"]), str(npz))
+        stored = trained_config(npz, load_parameters(npz, policy=job.policy)["config"])
     except ValueError:
         return False
     same = _as_trained(dataclasses.replace(stored, workers=config.workers)) == _as_trained(config)
@@ -511,7 +503,11 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
             lua = train_config(Job("lua", job.terrain, 1.0, job.seed), budget, workers)
             own = train_config(Job(job.action, job.terrain, 1.0, job.seed), budget, workers)
             seconds = budget.ppo.simulated_seconds or training_seconds(lua)
-            seconds_spent = run_ppo_training(job, ppo_config(job, own, budget.ppo, workers, seconds), out)
+            config = ppo_config(job, own, budget.ppo, workers, seconds)
+            if shipped_ppo(job, config, ship):
+                say(f"  {job.name}: shipped with this config, not trained again")
+                continue
+            seconds_spent = run_ppo_training(job, config, out)
             if seconds_spent > 0:
                 timings[job.name] = seconds_spent
                 for path in timing_files:

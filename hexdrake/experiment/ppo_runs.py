@@ -21,8 +21,9 @@ from hexdrake.common.files import ArraySpec, atomic_write_bytes, read_npz
 from hexdrake.common.limits import check_int, check_number
 from hexdrake.control.policies import PPO_POLICY_NAMES
 from hexdrake.experiment.grid import policy_file_name
-from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.config import UNRECORDED_START, TrainConfig
 from hexdrake.rl.ppo_config import PPOConfig
+from hexdrake.simulation.diagram import as_walked
 from hexdrake.world.terrain import PRESET_NAMES
 
 #: The extension of a shipped PPO run's log (its columns are hexdrake.rl.ppo.LOG_COLUMNS, not CMA-ES's).
@@ -127,6 +128,28 @@ def publish_ppo(job: PPOJob, out: Path, destinations: list[Path]) -> None:
 
 
 def shipped_ppo_config(path: Path) -> PPOConfig:
-    """The PPOConfig a shipped PPO policy file was trained with (its `trainer_config`)."""
+    """The PPOConfig a shipped PPO policy file was trained with (its `trainer_config`; one that records no
+    `walk.start` trained from UNRECORDED_START)."""
     data = read_npz(path, {"trainer_config": ArraySpec("U", 0)}, "PPO policy file")
-    return load_dataclass(PPOConfig, parse_yaml(str(data["trainer_config"])) | {"workers": 1}, str(path))
+    stored = parse_yaml(str(data["trainer_config"])) | {"workers": 1}
+    if isinstance(stored.get("walk"), dict):
+        stored["walk"].setdefault("start", UNRECORDED_START)
+    return load_dataclass(PPOConfig, stored, str(path))
+
+
+def shipped_ppo(job: PPOJob, config: PPOConfig, ship: Path | None) -> bool:
+    """Whether `ship` already holds this PPO job's finished policy, trained with this very config (all but the worker
+    count, its walk as walked: `as_walked`) for all its updates."""
+    if ship is None:
+        return False
+    npz, log = ship / f"{job.name}.npz", ship / f"{job.name}{PPO_LOG_SUFFIX}"
+    if not (npz.is_file() and log.is_file()):
+        return False
+    try:
+        stored = dataclasses.replace(shipped_ppo_config(npz), workers=config.workers)
+    except ValueError:
+        return False
+    seeds = config.terrain_seeds
+    stored = dataclasses.replace(stored, walk=as_walked(stored.walk, seeds))
+    rows = len(log.read_text().strip().splitlines()) - 1
+    return stored == dataclasses.replace(config, walk=as_walked(config.walk, seeds)) and rows >= config.updates

@@ -141,13 +141,21 @@ class TrainConfig:
         return make_runner(self.walk if walk is None else walk, self.workers, self.backend, self.ray_address)
 
 
+#: The start a stored training config without a `walk.start` entry was trained from: the field's one behaviour
+#: when such files were written.
+UNRECORDED_START = "level"
+
+
 def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
-    """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's)."""
+    """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's; a
+    config that records no `walk.start` trained from `UNRECORDED_START`)."""
     try:
         data = parse_yaml(stored_yaml)
         if not isinstance(data, dict):
             raise ConfigError("expected a mapping of TrainConfig's fields")
         data["workers"] = 1
+        if isinstance(data.get("walk"), dict):
+            data["walk"].setdefault("start", UNRECORDED_START)
         return load_dataclass(TrainConfig, data, f"{path}: config")
     except (ConfigError, ValueError) as exc:
         raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc

@@ -2,24 +2,22 @@
 
 `BulletPhysics` is a LeafSystem that owns one pybullet client in DIRECT mode
 (nothing shared between instances, so several Bullet-backed diagrams can live
-in one process). It loads the same generated URDF and the same terrain mesh
-(as a concave triangle mesh, `GEOM_FORCE_CONCAVE_TRIMESH`), and position-
-controls the joints with Bullet's motor constraints (`POSITION_CONTROL`)
-capped at the servos' effort limit.
+in one process). It loads the same generated URDF and the same terrain (its
+closed mesh as a concave triangle mesh, `GEOM_FORCE_CONCAVE_TRIMESH`, or with
+`terrain_shape: heightfield` Bullet's height field where the terrain is a
+height function), and position-controls the joints with Bullet's motor
+constraints (`POSITION_CONTROL`) capped at the servos' effort limit -- or, with
+`servo: pd_torque`, applies Drake's PD law as joint torques (`TORQUE_CONTROL`).
 
-Every `time_step` (default 1/240 s, the thesis's PyBullet rate) a discrete
-update applies the joint targets, steps Bullet once and stores what the rest
-of the diagram reads in the discrete state, so the outputs are ordinary state
-outputs. If the context's state is not what this system last wrote (a reset
-from a clean clone, a new context), Bullet is first restored from it -- into a
-freshly loaded robot body, which carries none of the contact points and
-constraint impulses Bullet caches between steps -- so episodes restart cleanly
-like Drake's.
+It is stepped by hexdrake.physics.stepped.SteppedPhysics, one Bullet step per
+`time_step` (default 1/240 s, the thesis's PyBullet rate). A restore loads a
+fresh robot body, which carries none of the contact points and constraint
+impulses Bullet caches between steps.
 
 Ports (as hexdrake.physics.drake_plant):
   input  joint_position_target (18) rad
   output torso_state (13), joint_state (36), foot_contact_force (6) N, joint_torque (18) N*m
-Discrete state: `BULLET_STATE`, the four outputs stacked.
+Discrete state: hexdrake.physics.stepped.STEPPED_STATE, the four outputs stacked.
 """
 
 from __future__ import annotations
@@ -31,21 +29,11 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from hexdrake.contract.layout import Field, Layout
-from hexdrake.contract.signals import (
-    JOINT_STATE,
-    PHYSICS_OUTPUTS,
-    SIGNALS,
-    TORSO_STATE,
-    declare_input,
-    declare_output,
-    eval_vector,
-)
+from hexdrake.contract.signals import JOINT_STATE, TORSO_STATE
 from hexdrake.physics.config import BulletPhysicsConfig
+from hexdrake.physics.stepped import STEPPED_STATE, SteppedPhysics
 from hexdrake.robot.hexapod import LEG_NAMES, HexapodParams, joint_names
-from hexdrake.robot.kinematics import analytic_inverse_kinematics
 from hexdrake.world.terrain import Terrain
 
 
@@ -68,34 +56,22 @@ def _import_pybullet():
     return pybullet
 
 
-#: The discrete state: the physics outputs of the contract, in PHYSICS_OUTPUTS order.
-BULLET_STATE = Layout("bullet_state", *(Field(name, int(SIGNALS[name].size or 0), SIGNALS[name].unit)
-                                        for name in PHYSICS_OUTPUTS))
-
-
-class BulletPhysics(LeafSystem):
+class BulletPhysics(SteppedPhysics):
     """See the module docstring."""
 
     def __init__(self, params: HexapodParams, terrain: Terrain, config: BulletPhysicsConfig | None = None):
-        super().__init__()
         pybullet = _import_pybullet()
         config = BulletPhysicsConfig() if config is None else config
-        self.params = params
-        self.config = config
         time_step = config.time_step
+        super().__init__(params, time_step)
+        self.config = config
         self.position_gain, self.velocity_gain = config.position_gain, config.velocity_gain
         self._pb = pybullet
         self._client = pybullet.connect(pybullet.DIRECT)
         c = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(time_step, physicsClientId=c)
-        # pybullet reads models from files only; each file lives just while pybullet loads it, so that no process
-        # (a pool worker ends without running finalizers) leaves one behind.
-        with tempfile.TemporaryDirectory(prefix="hexdrake_bullet_") as folder:
-            terrain.save_obj(Path(folder) / "terrain.obj")
-            shape = pybullet.createCollisionShape(pybullet.GEOM_MESH, fileName=str(Path(folder) / "terrain.obj"),
-                                                  flags=pybullet.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
-        self._terrain = pybullet.createMultiBody(0, shape, physicsClientId=c)
+        self._terrain = self._add_terrain(terrain, config.terrain_shape)
         pybullet.changeDynamics(self._terrain, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
         self._urdf_text = params.to_urdf()
         self._robot = self._load_robot()
@@ -105,46 +81,32 @@ class BulletPhysics(LeafSystem):
         self._feet = [names[f"{leg}_foot_joint"] for leg in LEG_NAMES]  # a fixed joint's child link = foot
         self._effort = [params.effort_limit] * 18
 
-        self.joint_target_port = declare_input(self, "joint_position_target")
-        self._state_index = self.DeclareDiscreteState(self.standing_state(0.0))
-        self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
-        for name in PHYSICS_OUTPUTS:
-            self._slice_output(name, BULLET_STATE.slice(name))
-        self._last_written: np.ndarray | None = None
-
-    @property
-    def system(self) -> BulletPhysics:
-        return self
-
-    @property
-    def has_scene_graph(self) -> bool:
-        return False
-
-    def _slice_output(self, name: str, where: slice) -> None:
-        def calc(context, output: BasicVector) -> None:
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
-
-        declare_output(self, name, calc, {self.xd_ticket()})
-
     def __del__(self) -> None:
         try:
             self._pb.disconnect(self._client)
         except Exception:  # already disconnected or interpreter shutting down
             pass
 
-    # ------------------------------------------------------------ state
-    def standing_state(self, ground: float, drop: float = 0.003) -> np.ndarray:
-        p = self.params
-        x = np.zeros(BULLET_STATE.size)
-        torso, joints = x[BULLET_STATE.torso_state], x[BULLET_STATE.joint_state]
-        torso[TORSO_STATE.p_WB] = [0.0, 0.0, ground + drop + p.default_torso_height]
-        torso[TORSO_STATE.quat_WB.start] = 1.0
-        joints[JOINT_STATE.q] = analytic_inverse_kinematics(p, p.nominal_feet_B()).ravel()
-        return x
-
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0) -> None:
-        self.GetMyMutableContextFromRoot(root_context).SetDiscreteState(self._state_index,
-                                                                        self.standing_state(terrain_height))
+    def _add_terrain(self, terrain: Terrain, shape_kind: str) -> int:
+        """The terrain as one static body: Bullet's height field on the vertex grid, or the closed mesh."""
+        pb, c = self._pb, self._client
+        H = terrain.vertex_heights
+        if shape_kind == "heightfield" and H is not None:
+            xs, ys = terrain.xs, terrain.ys
+            # Bullet's rows run along x (x fastest in the data); it centres the field on its height range.
+            shape = pb.createCollisionShape(pb.GEOM_HEIGHTFIELD, meshScale=[xs[1] - xs[0], ys[1] - ys[0], 1.0],
+                                            heightfieldData=H.ravel(order="F").tolist(),
+                                            numHeightfieldRows=H.shape[0], numHeightfieldColumns=H.shape[1],
+                                            physicsClientId=c)
+            centre = [0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1]), 0.5 * (float(H.min()) + float(H.max()))]
+            return pb.createMultiBody(0, shape, basePosition=centre, physicsClientId=c)
+        # pybullet reads models from files only; each file lives just while pybullet loads it, so that no process
+        # (a pool worker ends without running finalizers) leaves one behind.
+        with tempfile.TemporaryDirectory(prefix="hexdrake_bullet_") as folder:
+            terrain.save_obj(Path(folder) / "terrain.obj")
+            shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(Path(folder) / "terrain.obj"),
+                                            flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
+        return pb.createMultiBody(0, shape, physicsClientId=c)
 
     def _load_robot(self) -> int:
         """Loads the robot into the world: its links' friction, its joints free (no default motor, no damping)."""
@@ -161,13 +123,12 @@ class BulletPhysics(LeafSystem):
                 pb.changeDynamics(robot, j, linearDamping=0, angularDamping=0, physicsClientId=c)
         return robot
 
-    def _restore(self, x: np.ndarray) -> None:
+    def _restore(self, torso: np.ndarray, joints: np.ndarray) -> None:
         pb, c = self._pb, self._client
         # A fresh robot body: Bullet keeps contact points and constraint impulses between steps (its warm start),
         # and a body that touched the ground at the end of one episode would carry them into the next.
         pb.removeBody(self._robot, physicsClientId=c)
         self._robot = self._load_robot()
-        torso, joints = x[BULLET_STATE.torso_state], x[BULLET_STATE.joint_state]
         w, qx, qy, qz = torso[TORSO_STATE.quat_WB]
         pb.resetBasePositionAndOrientation(self._robot, torso[TORSO_STATE.p_WB].tolist(), [qx, qy, qz, w],
                                            physicsClientId=c)
@@ -177,19 +138,25 @@ class BulletPhysics(LeafSystem):
         for k, j in enumerate(self._joints):
             pb.resetJointState(self._robot, j, float(q[k]), float(v[k]), physicsClientId=c)
 
-    def _update(self, context, discrete_state) -> None:
-        x = context.get_discrete_state(self._state_index).value()
-        if self._last_written is None or not np.array_equal(x, self._last_written):
-            self._restore(x)
+    def _step(self, joint_position_target: np.ndarray, new: np.ndarray) -> None:
         pb, c, robot = self._pb, self._client, self._robot
-        pb.setJointMotorControlArray(robot, self._joints, pb.POSITION_CONTROL,
-                                     targetPositions=eval_vector(self.joint_target_port, context).tolist(),
-                                     targetVelocities=[0.0] * 18, forces=self._effort,
-                                     positionGains=[self.position_gain] * 18,
-                                     velocityGains=[self.velocity_gain] * 18, physicsClientId=c)
+        pd_torque = None
+        if self.config.servo == "pd_torque":
+            # Drake's servo law, explicit: tau = kp (q_d - q) - kd v within the effort limit, from this step's state.
+            p = self.params
+            before = pb.getJointStates(robot, self._joints, physicsClientId=c)
+            q, v = np.array([s[0] for s in before]), np.array([s[1] for s in before])
+            pd_torque = np.clip(p.kp * (joint_position_target - q) - p.kd * v, -p.effort_limit, p.effort_limit)
+            pb.setJointMotorControlArray(robot, self._joints, pb.TORQUE_CONTROL, forces=pd_torque.tolist(),
+                                         physicsClientId=c)
+        else:
+            pb.setJointMotorControlArray(robot, self._joints, pb.POSITION_CONTROL,
+                                         targetPositions=joint_position_target.tolist(),
+                                         targetVelocities=[0.0] * 18, forces=self._effort,
+                                         positionGains=[self.position_gain] * 18,
+                                         velocityGains=[self.velocity_gain] * 18, physicsClientId=c)
         pb.stepSimulation(physicsClientId=c)
-        new = np.empty(BULLET_STATE.size)
-        torso, joints = new[BULLET_STATE.torso_state], new[BULLET_STATE.joint_state]
+        torso, joints = new[STEPPED_STATE.torso_state], new[STEPPED_STATE.joint_state]
         pos, orn = pb.getBasePositionAndOrientation(robot, physicsClientId=c)
         lin, ang = pb.getBaseVelocity(robot, physicsClientId=c)
         torso[TORSO_STATE.p_WB] = pos
@@ -199,7 +166,7 @@ class BulletPhysics(LeafSystem):
         states = pb.getJointStates(robot, self._joints, physicsClientId=c)
         joints[JOINT_STATE.q] = [s[0] for s in states]
         joints[JOINT_STATE.v] = [s[1] for s in states]
-        new[BULLET_STATE.joint_torque] = [s[3] for s in states]
+        new[STEPPED_STATE.joint_torque] = [s[3] for s in states] if pd_torque is None else pd_torque
         force = np.zeros(6)
         for point in pb.getContactPoints(bodyA=robot, bodyB=self._terrain, physicsClientId=c):
             link = point[3]
@@ -207,6 +174,4 @@ class BulletPhysics(LeafSystem):
                 normal = point[9]
                 f1, f2 = point[10], point[12]
                 force[self._feet.index(link)] += (normal * normal + f1 * f1 + f2 * f2) ** 0.5
-        new[BULLET_STATE.foot_contact_force] = force
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
-        self._last_written = new
+        new[STEPPED_STATE.foot_contact_force] = force

@@ -7,9 +7,10 @@ standing pose. Two exist:
 
   engine "drake"   hexdrake.physics.drake_plant.make_drake_physics: MultibodyPlant + SceneGraph
   engine "bullet"  hexdrake.physics.bullet.BulletPhysics: pybullet stepped in a discrete update
+  engine "mujoco"  hexdrake.physics.mujoco_block.MujocoPhysics: MuJoCo stepped in a discrete update
 
-Adding a backend is one config dataclass here (added to `PhysicsConfig`) and
-one branch in `make_physics`.
+Adding a backend is one config dataclass here (added to `PhysicsConfig`), its
+name in hexdrake.contract.names.ENGINES and one branch in `make_physics`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
+import numpy as np
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import Context, System
 
@@ -154,6 +156,15 @@ class BulletPhysicsConfig:
     position_gain, velocity_gain: POSITION_CONTROL gains (dimensionless; 0.3/0.3
       makes SA's forward distance on flat match Drake's within 1 %, docs/physics.md).
     terrain_friction: lateral friction of the terrain.
+    terrain_shape: "mesh" (the terrain's closed triangle mesh as one concave
+      shape, GEOM_FORCE_CONCAVE_TRIMESH) or "heightfield" (Bullet's height field
+      on the terrain's vertex grid where the terrain is a height function --
+      flat and the bumps; rocks and stairs, with vertical faces, keep the mesh).
+    servo: "position_control" (Bullet's velocity-level motor constraint with the
+      gains above, capped at the effort limit: the thesis's PyBullet servo) or
+      "pd_torque" (Drake's and MuJoCo's law tau = kp (q_d - q) - kd v within the
+      effort limit, applied explicitly as joint torques each step; Bullet's URDF
+      carries no rotor inertia, so it needs a step of about 1 ms to stay stable).
     """
 
     engine: Literal["bullet"] = "bullet"
@@ -161,6 +172,8 @@ class BulletPhysicsConfig:
     position_gain: float = 0.3
     velocity_gain: float = 0.3
     terrain_friction: float = 0.9
+    terrain_shape: Literal["mesh", "heightfield"] = "mesh"
+    servo: Literal["position_control", "pd_torque"] = "position_control"
 
     def __post_init__(self) -> None:
         if self.engine != "bullet":
@@ -168,9 +181,60 @@ class BulletPhysicsConfig:
         _check_step("time_step", self.time_step)
         for name in ("position_gain", "velocity_gain", "terrain_friction"):
             _check_non_negative(name, getattr(self, name))
+        if self.servo not in BULLET_SERVOS:
+            raise ValueError(f"physics.servo: {self.servo!r} is not one of {list(BULLET_SERVOS)}")
+        if self.terrain_shape not in BULLET_TERRAIN_SHAPES:
+            raise ValueError(f"physics.terrain_shape: {self.terrain_shape!r} is not one of "
+                             f"{list(BULLET_TERRAIN_SHAPES)}")
 
 
-PhysicsConfig = DrakePhysicsConfig | BulletPhysicsConfig
+#: How Bullet represents the terrain (BulletPhysicsConfig.terrain_shape).
+BULLET_TERRAIN_SHAPES: tuple[str, ...] = ("mesh", "heightfield")
+#: Bullet's servo models (BulletPhysicsConfig.servo).
+BULLET_SERVOS: tuple[str, ...] = ("position_control", "pd_torque")
+#: MuJoCo integrators hexdrake accepts: the implicit ones treat the servos' damping implicitly, as Drake's PD does.
+MUJOCO_INTEGRATORS: tuple[str, ...] = ("implicitfast", "implicit", "euler")
+#: MuJoCo friction cones.
+MUJOCO_CONES: tuple[str, ...] = ("pyramidal", "elliptic")
+
+
+@dataclass
+class MujocoPhysicsConfig:
+    """MuJoCo settings (engine "mujoco"; hexdrake.physics.mjcf builds the model).
+
+    time_step: s, MuJoCo's step, one per discrete update of the block.
+    integrator: "implicitfast" (the servos' kd and the joint damping implicit,
+      as in Drake's implicit PD), "implicit" or "euler".
+    cone: the friction cone, "pyramidal" (MuJoCo's default) or "elliptic".
+    solver_iterations: the constraint solver's iteration cap (MuJoCo's default 100).
+    terrain_friction: Coulomb friction of the terrain (MuJoCo combines it with
+      the robot's by the maximum; 0.9 both, as in Drake).
+    Contact softness is MuJoCo's default (solref 0.02 s, damping ratio 1).
+    """
+
+    engine: Literal["mujoco"] = "mujoco"
+    time_step: float = 0.002
+    integrator: Literal["implicitfast", "implicit", "euler"] = "implicitfast"
+    cone: Literal["pyramidal", "elliptic"] = "pyramidal"
+    solver_iterations: int = 100
+    terrain_friction: float = 0.9
+
+    def __post_init__(self) -> None:
+        if self.engine != "mujoco":
+            raise ValueError(f"physics.engine: {self.engine!r} is not 'mujoco'")
+        _check_step("time_step", self.time_step)
+        if self.integrator not in MUJOCO_INTEGRATORS:
+            raise ValueError(f"physics.integrator: {self.integrator!r} is not one of {list(MUJOCO_INTEGRATORS)}")
+        if self.cone not in MUJOCO_CONES:
+            raise ValueError(f"physics.cone: {self.cone!r} is not one of {list(MUJOCO_CONES)}")
+        if (not isinstance(self.solver_iterations, int) or isinstance(self.solver_iterations, bool)
+                or not 1 <= self.solver_iterations <= 10000):
+            raise ValueError(f"physics.solver_iterations: expected an integer in [1, 10000], got "
+                             f"{self.solver_iterations!r}")
+        _check_non_negative("terrain_friction", self.terrain_friction)
+
+
+PhysicsConfig = DrakePhysicsConfig | BulletPhysicsConfig | MujocoPhysicsConfig
 
 
 @runtime_checkable
@@ -187,8 +251,10 @@ class PhysicsBlock(Protocol):
         """Whether `system` exports `query_object` (needed by Meshcat)."""
         ...
 
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0) -> None:
-        """The nominal stance over flat ground at `terrain_height`, feet just above it."""
+    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0,
+                           feet_B: np.ndarray | None = None) -> None:
+        """At rest, feet just above their ground: the torso `default_torso_height` above `terrain_height`, the feet
+        at `feet_B` (6, 3) m in B (default: the nominal stance over flat ground)."""
         ...
 
 
@@ -198,4 +264,5 @@ def physics_config_for(engine: str, current: PhysicsConfig | None = None) -> Phy
         raise ValueError(f"physics.engine: {engine!r} is not one of {list(ENGINES)}")
     if current is not None and current.engine == engine:
         return current
-    return DrakePhysicsConfig() if engine == "drake" else BulletPhysicsConfig()
+    defaults = {"drake": DrakePhysicsConfig, "bullet": BulletPhysicsConfig, "mujoco": MujocoPhysicsConfig}
+    return defaults[engine]()

@@ -78,17 +78,21 @@ class DrakePhysics:
     def has_scene_graph(self) -> bool:
         return True
 
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0, drop: float = 0.003) -> None:
-        """Puts the robot in the nominal stance, feet `drop` m above flat ground at `terrain_height`."""
+    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0,
+                           feet_B: np.ndarray | None = None, drop: float = 0.003) -> None:
+        """Puts the robot at rest in a stance `drop` m above its ground: the torso `default_torso_height` above
+        `terrain_height`, the feet at `feet_B` (6, 3) m in B (default the nominal stance over flat ground)."""
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetPositionsAndVelocities(plant_context, self.model,
                                              standing_state(self.plant, self.model, self.params,
-                                                            terrain_height + drop))
+                                                            terrain_height + drop, feet_B))
 
 
-def standing_state(plant: MultibodyPlant, model, params: HexapodParams, ground: float) -> np.ndarray:
-    """Model state [q; v] (plant order) of the nominal stance over ground height `ground`."""
-    q_joints = analytic_inverse_kinematics(params, params.nominal_feet_B()).ravel()
+def standing_state(plant: MultibodyPlant, model, params: HexapodParams, ground: float,
+                   feet_B: np.ndarray | None = None) -> np.ndarray:
+    """Model state [q; v] (plant order) of the stance with the torso `default_torso_height` above `ground`, the
+    feet at `feet_B` (default the nominal stance over flat ground)."""
+    q_joints = analytic_inverse_kinematics(params, params.nominal_feet_B() if feet_B is None else feet_B).ravel()
     scratch = plant.CreateDefaultContext()
     for name, angle in zip(joint_names(), q_joints):
         cast(RevoluteJoint, plant.GetJointByName(name, model)).set_angle(scratch, angle)

@@ -14,5 +14,6 @@
   studies      retention, the winner's curse, first-generation fractions, attribution, sensitivity;
   ppo          the PPO section: PPO's claims, its learning curves, its table;
   replays      the Meshcat replays of a success and a failure;
+  engines      the engine comparison: each engine's walk with intervals, each engine against Drake per seed;
   document     results.md assembled from all of the above.
 """

@@ -220,6 +220,25 @@ def ratio_of_means(a: Sequence[float], b: Sequence[float], test: str = "ratio of
     return _combine(sides[0], sides[1], test)
 
 
+def paired_ratio_of_means(a: Sequence[float], b: Sequence[float]) -> LogRatio:
+    """log(mean a / mean b) over pairs (a_i, b_i) of one replicate each (the same terrain seed in two engines).
+
+    The delta method on the pairs: with R = mean a / mean b and d_i = a_i - R b_i, the standard error of log R is
+    sd(d) / (sqrt(n) |mean a|) on n - 1 degrees of freedom; what the pair shares (the terrain) cancels. Pairs with a
+    non-finite member are left out."""
+    pairs = np.asarray([(x, y) for x, y in zip(a, b) if np.isfinite(x) and np.isfinite(y)], dtype=float).reshape(-1, 2)
+    n = len(pairs)
+    test = "paired ratio of means (delta method)"
+    mean_a, mean_b = (float(pairs[:, 0].mean()), float(pairs[:, 1].mean())) if n else (0.0, 0.0)
+    if n < 2 or mean_a == 0 or mean_b == 0 or (mean_a > 0) != (mean_b > 0):
+        return LogRatio.none(f"{test}: fewer than 2 pairs, or means of other signs or 0", n, n)
+    residual = pairs[:, 0] - (mean_a / mean_b) * pairs[:, 1]
+    se = float(residual.std(ddof=1)) / (math.sqrt(n) * abs(mean_a))
+    if se <= RELATIVE_TOLERANCE:
+        return LogRatio(math.log(mean_a / mean_b), 0.0, math.inf, n, n, "identical in every pair")
+    return LogRatio(math.log(mean_a / mean_b), se, float(n - 1), n, n, test)
+
+
 def runs_for_power(sd_a: float, sd_b: float, effect: float, alpha: float, power: float = 0.8,
                    b_constant: bool = False) -> int | None:
     """The smallest number of runs per cell (each side alike; b a constant if `b_constant`) for which a one-sided

@@ -14,10 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.config import load_dataclass, parse_yaml
 from hexdrake.common.files import load_parameters
 from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX, shipped_ppo_config, training_seconds
-from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.config import trained_config
 from hexdrake.report.curves import mean_curve
 from hexdrake.report.statistics import Comparison, compare, holm
 from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, UNDECIDED, UNTESTABLE
@@ -217,7 +216,7 @@ def _experience(policies_dir: Path, policy: str, terrain: str) -> str:
             if rows:
                 seconds.add(float(rows[-1].split(",")[2]))
             continue
-        config = load_dataclass(TrainConfig, parse_yaml(load_parameters(path, policy=policy)["config"]), str(path))
+        config = trained_config(path, load_parameters(path, policy=policy)["config"])
         selection = config.selection
         rescoring = selection.candidates * len(selection.terrain_seeds) * selection.evals * config.walk.seconds
         seconds.add(training_seconds(config) + rescoring)

@@ -65,7 +65,7 @@ OBSERVATION_BOUND = 1e3
 class HexapodEnv(gym.Env):
     """See the module docstring. Keyword arguments:
 
-    action: "lua" or "lsa"; terrain: a preset name; terrain_seed: its seed; physics: "drake" or "bullet";
+    action: "lua" or "lsa"; terrain: a preset name; terrain_seed: its seed; physics: "drake", "bullet" or "mujoco";
     seconds: episode length (s); reward: a RewardConfig or its fields as a mapping; reward_scale: the
     reward's factor; walk: a WalkConfig to start from (its policy, terrain, seed, seconds and physics are
     replaced by the above); render_mode: None or "human".

@@ -28,6 +28,7 @@ candidate.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -39,9 +40,10 @@ from pydrake.systems.primitives import PassThrough
 
 from hexdrake.common.limits import MAX_EPISODE_SECONDS, MAX_PLANT_STEPS, check_number, check_seed, check_vector
 from hexdrake.contract.commands import COMMANDS
+from hexdrake.contract.names import STARTS
 from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS
 from hexdrake.control.generator import MovementGenerator
-from hexdrake.control.movement import GeneratorConfig
+from hexdrake.control.movement import GeneratorConfig, stance_on_terrain
 from hexdrake.control.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
 from hexdrake.control.policies import policy_spec
 from hexdrake.control.tripod import TripodController
@@ -70,9 +72,16 @@ class WalkConfig:
     command: a Table 2.1 name, or `direction` [dx, dy, turn] for an arbitrary one.
     seconds: episode length (s).
     max_tilt_deg: the episode ends when torso pitch or roll exceeds it (deg).
+    start: how the robot stands at t = 0, at rest, torso at the origin facing +x: "level" (the nominal stance
+      over flat ground at the terrain's height at the origin; on the rough presets some feet then start
+      inside the relief, which each engine resolves its own way: Drake and MuJoCo push them out, Bullet
+      keeps them buried; docs/physics.md) or "on_terrain" (each foot at its nominal x, y resting on the
+      terrain under it, the torso default_torso_height above their mean). The two are the same state on
+      flat ground and on the stairs, whose feet all stand on the flat start.
     policy: one of hexdrake.control.policies.POLICY_NAMES.
     robot, generator, network: the parts' own configs.
-    physics: the engine's config, DrakePhysicsConfig or BulletPhysicsConfig (tagged by `engine`).
+    physics: the engine's config, DrakePhysicsConfig, BulletPhysicsConfig or MujocoPhysicsConfig (tagged by
+      `engine`).
     """
 
     terrain: str = "bumps"
@@ -82,6 +91,7 @@ class WalkConfig:
     direction: list[float] | None = None
     seconds: float = 20.0
     max_tilt_deg: float = 45.0
+    start: str = "level"
     policy: str = "sa"
     robot: HexapodParams = field(default_factory=HexapodParams)
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
@@ -99,6 +109,8 @@ class WalkConfig:
             check_vector("direction", self.direction, 3, -1.0, 1.0)
         check_number("seconds", self.seconds, 0.0, MAX_EPISODE_SECONDS, low_open=True)
         check_number("max_tilt_deg", self.max_tilt_deg, 0.0, 90.0, low_open=True, high_open=True)
+        if self.start not in STARTS:
+            raise ValueError(f"start: {self.start!r} is not one of {list(STARTS)}")
         if not isinstance(self.terrain_overrides, dict):
             raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
                              f"{self.terrain_overrides!r}")
@@ -115,6 +127,35 @@ class WalkConfig:
 
     def make_terrain(self) -> Terrain:
         return Terrain(terrain_params(self.terrain, self.seed, self.terrain_overrides), name=self.terrain)
+
+
+def starts_coincide(config: WalkConfig, seeds: Sequence[int]) -> bool:
+    """Whether the "level" and "on_terrain" starts are the same state on `config`'s terrain at every seed of `seeds`:
+    the ground under every nominal foot is at the origin's height."""
+    centers_xy = config.robot.range_centers_B()[:, :2]
+    for seed in seeds:
+        terrain = dataclasses.replace(config, seed=seed).make_terrain()
+        if not np.all(terrain.height_at(centers_xy) == terrain.height_at(np.zeros(2))):
+            return False
+    return True
+
+
+def as_walked(config: WalkConfig, seeds: Sequence[int]) -> WalkConfig:
+    """`config` with what its episodes on `seeds` cannot tell apart made equal, so that two configs that walk the
+    same episodes compare equal: Drake's per-preset physics reduced to the preset `config.terrain` walks (the
+    stairs' step does not change a flat-ground walk), and the start named "on_terrain" where both starts are one
+    state on every seed (flat ground, the stairs)."""
+    if config.start != "on_terrain" and starts_coincide(config, seeds):
+        config = dataclasses.replace(config, start="on_terrain")
+    physics = config.physics
+    if isinstance(physics, DrakePhysicsConfig):
+        terrain = config.terrain
+        physics = dataclasses.replace(
+            physics, time_step=physics.time_step_for_preset(terrain), terrain_time_steps={},
+            discrete_contact_approximation=physics.contact_approximation_for_preset(terrain),
+            terrain_contact_approximations={})
+        config = dataclasses.replace(config, physics=physics)
+    return config
 
 
 @dataclass
@@ -168,13 +209,17 @@ class WalkingDiagram:
             net.set_noise_seed(net.GetMyMutableContextFromRoot(root_context), seed)
 
     def set_initial_conditions(self, root_context: Context, fix_command: bool = True) -> None:
-        """Standing pose over the terrain at the origin, generator state to match, and (unless the command input
+        """The standing pose of `config.start`, the generator state to match, and (unless the command input
         is connected, `fix_command` False) the config's command fixed. `root_context` may be an enclosing
         diagram's."""
-        ground = float(self.terrain.height_at(np.zeros(2)))
-        self.physics.set_standing_state(root_context, terrain_height=ground)
+        ground, feet_B = float(self.terrain.height_at(np.zeros(2))), None
+        if self.config.start == "on_terrain":
+            nominal_B = self.config.robot.range_centers_B()
+            ground, feet_B = stance_on_terrain(self.config.robot, self.terrain.height_at(nominal_B[:, :2]))
+        self.physics.set_standing_state(root_context, terrain_height=ground, feet_B=feet_B)
         if self.generator is not None:
-            self.generator.set_initial_state(self.generator.GetMyMutableContextFromRoot(root_context), ground)
+            self.generator.set_initial_state(self.generator.GetMyMutableContextFromRoot(root_context), ground,
+                                             feet_B=feet_B)
         if fix_command:
             self.diagram.GetInputPort("command").FixValue(self.diagram.GetMyMutableContextFromRoot(root_context),
                                                           self.config.command_vector())
