@@ -44,15 +44,13 @@ import numpy as np
 from callback_timer import timed_callbacks
 from pydrake.geometry import CollisionFilterDeclaration
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import TrajectorySource
 from reference_systems import numpy_reference_systems
 
 from hexdrake.physics.config import BulletPhysicsConfig, DrakePhysicsConfig
-from hexdrake.physics.drake_plant import DrakePhysics, make_drake_physics
+from hexdrake.physics.drake_plant import DrakePhysics
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode, EpisodeResult
-from hexdrake.simulation.physics_alone import run_recording_targets
+from hexdrake.simulation.physics_alone import physics_alone_wall, run_recording_targets
 from hexdrake.world.terrain import PRESET_NAMES
 
 
@@ -100,20 +98,7 @@ def time_budget(config: WalkConfig, seconds: float, repeats: int = 3) -> dict[st
         return wall / seconds, (walking, trajectory)
 
     def replay(walking, trajectory, contact: bool) -> float:
-        physics = make_drake_physics(config.robot, walking.terrain, config.physics)
-        builder = DiagramBuilder()
-        block = builder.AddNamedSystem("physics", physics.diagram)
-        source = builder.AddNamedSystem("targets", TrajectorySource(trajectory))
-        builder.Connect(source.get_output_port(), block.GetInputPort("joint_position_target"))
-        replay_simulator = Simulator(builder.Build())
-        replay_context = replay_simulator.get_mutable_context()
-        physics.set_standing_state(replay_context, float(walking.terrain.height_at(np.zeros(2))))
-        if not contact:
-            _disable_contact(physics, replay_context)
-        replay_simulator.Initialize()
-        start = time.perf_counter()
-        replay_simulator.AdvanceTo(seconds)
-        return (time.perf_counter() - start) / seconds
+        return physics_alone_wall(config, walking, trajectory, seconds, prepare=None if contact else _disable_contact)
 
     def floor(walking) -> float:
         # The closed loop with contact disabled: the robot falls, the controller keeps running.

@@ -1,12 +1,13 @@
 """Training benchmark: episodes per minute (1 vs 2 workers), the kernels vs the numpy references, the defaults vs
-the 4 ms single-mesh physics, reset cost.
+the 4 ms single-mesh physics and vs MuJoCo, reset cost.
 
 Run: python bench/bench_training.py [--policy lsa] [--terrain big_bumps] [--seconds 6] [--candidates 12]
 
 Every candidate is scored on the same two episodes (terrain seed 0, noise seeds 0 and 1), as a CMA-ES
 generation scores its candidates (common random numbers). Both worker counts evaluate the same candidates, in
 one run, at the current defaults and on the 4 ms single-mesh physics (4 ms step everywhere, the terrain as one
-closed mesh, 2 cm hints); the numpy references of the per-tick systems (`generator.kernel: numpy` and
+closed mesh, 2 cm hints) and in MuJoCo at its defaults (where the extra is installed); the numpy
+references of the per-tick systems (`generator.kernel: numpy` and
 bench/reference_systems.py) are timed with 1 worker, in this process. The pool's start-up (spawn + one diagram
 build per worker) is timed separately and left out of the throughput. Targets: 2 workers >= 1.8x one.
 """
@@ -15,12 +16,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import time
 
 import numpy as np
 from reference_systems import numpy_reference_systems  # bench/ is the script's directory
 
-from hexdrake.physics.config import DrakePhysicsConfig
+from hexdrake.physics.config import DrakePhysicsConfig, MujocoPhysicsConfig
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task
@@ -79,7 +81,10 @@ def main() -> None:
     config = WalkConfig(terrain=args.terrain, policy=args.policy, seconds=args.seconds)
     print(f"{args.policy} on {args.terrain}, {args.seconds:g} s episodes, {args.candidates} candidates")
     rates = {}
-    for label, cfg in (("defaults", config), ("4 ms single-mesh", on_single_mesh_physics(config))):
+    variants = [("defaults", config), ("4 ms single-mesh", on_single_mesh_physics(config))]
+    if importlib.util.find_spec("mujoco") is not None:
+        variants.append(("mujoco", dataclasses.replace(config, physics=MujocoPhysicsConfig())))
+    for label, cfg in variants:
         one, two, t_start, same = throughput(cfg, args.candidates)
         rates[label] = (one, two)
         print(f"  {label:22s} 1 worker {one:6.1f} episodes/min, 2 workers {two:6.1f} episodes/min "
@@ -87,6 +92,10 @@ def main() -> None:
               flush=True)
     (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["4 ms single-mesh"]
     print(f"  defaults / 4 ms single-mesh: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
+    if "mujoco" in rates:
+        mujoco_one, mujoco_two = rates["mujoco"]
+        print(f"  mujoco / defaults (Drake): {mujoco_one / new_one:.2f}x with 1 worker, "
+              f"{mujoco_two / new_two:.2f}x with 2")
     kernels, kernel_results = serial_throughput(config, args.candidates)
     reference_config = dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel="numpy"))
     with numpy_reference_systems():

@@ -4,7 +4,7 @@ The layout of the package is its architecture; each package imports only from th
 (the import-linter contracts in pyproject.toml):
 
   commands      the command lines: argparse and `main` only (python -m hexdrake.<name>)
-  experiment    Chapter 3: the held-out grid, results, statistics, report, findings, the campaign, Drake vs Bullet
+  experiment    Chapter 3: the held-out grid, results, statistics, report, findings, the campaign, the engines compared
   learning      CMA-ES: TrainConfig, train_run (a run directory's lifecycle), the trainer, held-out comparison
   simulation    the one diagram builder, episodes, runners (in process, process pool, Ray), replays, live teleop
   control | physics | scoring | viewing

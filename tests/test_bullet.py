@@ -14,6 +14,7 @@ from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS  # noqa: E402
 from hexdrake.physics.config import BulletPhysicsConfig, physics_config_for  # noqa: E402
 from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
 from hexdrake.simulation.episode import Episode  # noqa: E402
+from tests.engines import assert_two_diagrams_do_not_interfere  # noqa: E402
 
 BULLET = BulletPhysicsConfig()
 
@@ -36,19 +37,8 @@ def test_sa_walks_forward_on_flat_on_both_engines():
 
 
 def test_two_bullet_diagrams_in_one_process_do_not_interfere():
-    a_cfg = WalkConfig(terrain="bumps", seed=1, physics=BULLET)
-    b_cfg = WalkConfig(terrain="flat", command="turn_left", physics=BULLET)
-    alone = Episode(build_walking_diagram(a_cfg)).run(2.0).trajectory
-    a, b = Episode(build_walking_diagram(a_cfg)), Episode(build_walking_diagram(b_cfg))
-    a.reset()
-    b.reset()
-    port = a.walking.diagram.GetOutputPort("torso_state")
-    xs = []
-    for k in range(20):  # interleave: each advance of one diagram is followed by the other's
-        a.simulator.AdvanceTo(0.1 * (k + 1))
-        b.simulator.AdvanceTo(0.1 * (k + 1))
-        xs.append(port.Eval(a.context)[:2].copy())
-    np.testing.assert_array_equal(np.array(xs), alone[1:, 1:3])
+    a, b = assert_two_diagrams_do_not_interfere(WalkConfig(terrain="bumps", seed=1, physics=BULLET),
+                                                WalkConfig(terrain="flat", command="turn_left", physics=BULLET))
     assert b.walking.physics._client != a.walking.physics._client
 
 

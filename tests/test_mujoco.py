@@ -19,6 +19,7 @@ from hexdrake.robot.hexapod import HexapodParams  # noqa: E402
 from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
 from hexdrake.simulation.episode import Episode  # noqa: E402
 from hexdrake.world.terrain import make_terrain  # noqa: E402
+from tests.engines import assert_two_diagrams_do_not_interfere  # noqa: E402
 
 MUJOCO = MujocoPhysicsConfig()
 
@@ -68,19 +69,9 @@ def test_mujoco_block_has_the_engine_neutral_ports_and_resets_cleanly():
 
 
 def test_two_mujoco_diagrams_in_one_process_do_not_interfere():
-    a_cfg = WalkConfig(terrain="rocks", seed=1, physics=MUJOCO)
-    b_cfg = WalkConfig(terrain="flat", command="turn_left", physics=MUJOCO)
-    alone = Episode(build_walking_diagram(a_cfg)).run(2.0).trajectory
-    a, b = Episode(build_walking_diagram(a_cfg)), Episode(build_walking_diagram(b_cfg))
-    a.reset()
-    b.reset()
-    port = a.walking.diagram.GetOutputPort("torso_state")
-    xs = []
-    for k in range(20):
-        a.simulator.AdvanceTo(0.1 * (k + 1))
-        b.simulator.AdvanceTo(0.1 * (k + 1))
-        xs.append(port.Eval(a.context)[:2].copy())
-    np.testing.assert_array_equal(np.array(xs), alone[1:, 1:3])
+    a, b = assert_two_diagrams_do_not_interfere(WalkConfig(terrain="rocks", seed=1, physics=MUJOCO),
+                                                WalkConfig(terrain="flat", command="turn_left", physics=MUJOCO))
+    assert a.walking.physics.data is not b.walking.physics.data
 
 
 def _stepped_once(block: MujocoPhysics, torso: np.ndarray, joints: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -145,6 +136,4 @@ def test_walk_cli_on_mujoco():
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "mujoco",
                           "--seconds", "2", "--json"], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
-    assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
-    assert run.returncode == 2 and "['drake', 'bullet', 'mujoco']" in run.stderr, run.stderr
+    assert json.loads(run.stdout)["displacement_xy"][0] > 0.05  # the engine refusal: tests/test_hardening.py

@@ -9,15 +9,17 @@ share: the floor a closed loop on that engine cannot go below.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from hexdrake.contract.signals import eval_vector
 from hexdrake.physics.backend import make_physics
+from hexdrake.physics.config import PhysicsBlock
 from hexdrake.simulation.diagram import WalkConfig, WalkingDiagram
 
 
@@ -41,9 +43,10 @@ def run_recording_targets(walking: WalkingDiagram, simulator: Simulator,
 
 
 def physics_alone_wall(config: WalkConfig, walking: WalkingDiagram, trajectory: PiecewisePolynomial,
-                       seconds: float) -> float:
+                       seconds: float, prepare: Callable[[PhysicsBlock, Context], None] | None = None) -> float:
     """Wall seconds per simulated second of a fresh physics block of `config` on `walking`'s terrain, from the
-    standing pose, fed `trajectory` (joint targets, rad) for `seconds`."""
+    standing pose, fed `trajectory` (joint targets, rad) for `seconds`; `prepare(block, context)`, if given, runs
+    on the standing context first (a benchmark that switches contact off, say)."""
     physics = make_physics(config.physics, config.robot, walking.terrain)
     builder = DiagramBuilder()
     block = builder.AddNamedSystem("physics", physics.system)
@@ -51,6 +54,8 @@ def physics_alone_wall(config: WalkConfig, walking: WalkingDiagram, trajectory: 
     builder.Connect(source.get_output_port(), block.GetInputPort("joint_position_target"))
     simulator = Simulator(builder.Build())
     physics.set_standing_state(simulator.get_mutable_context(), float(walking.terrain.height_at(np.zeros(2))))
+    if prepare is not None:
+        prepare(physics, simulator.get_mutable_context())
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(seconds)
