@@ -15,5 +15,6 @@
   ppo          the PPO section: PPO's claims, its learning curves, its table;
   replays      the Meshcat replays of a success and a failure;
   engines      the engine comparison: each engine's walk with intervals, each engine against Drake per seed;
+  transfer     the transfer matrix: the policies trained in Drake, their D retained in the other engines;
   document     results.md assembled from all of the above.
 """

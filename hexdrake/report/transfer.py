@@ -1,0 +1,111 @@
+"""The transfer matrix: the policies trained in Drake, walked in the engines they were not trained in.
+
+From the same held-out grid evaluated once per engine (`python -m hexdrake.evaluate --physics E`, the same
+policies, terrains, seeds and training runs), per policy and terrain:
+
+  D in Drake        the cell's mean over its replicates (training runs; SA: the terrain seeds);
+  D retained in E   mean D in E / mean D in Drake, paired replicate by replicate (the same training run's file,
+                    or SA's same terrain seed), with the paired delta-method interval
+                    (hexdrake.report.inference.paired_ratio_of_means) over those replicates;
+  falls             the episodes that ended on the tilt limit, per engine.
+
+`transfer_markdown` gives the table and, per engine, the structured policies' retained D beside the
+end-to-end ones' (LUA and PPO's LUA: no movement generator between the network and the joints) -- the
+simulator's form of the thesis's "safe to use on a real platform": does a walk survive physics it never saw?
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from hexdrake.report.inference import LogRatio, paired_ratio_of_means
+from hexdrake.report.summary import UNTRAINED, summarize
+
+#: The reference engine, the one the policies were trained in.
+TRAINED_IN = "drake"
+#: Policies whose network drives the joints directly, with no movement generator in between.
+END_TO_END: tuple[str, ...] = ("lua", "ppo_lua")
+
+
+def _paired(reference: dict, other: dict) -> tuple[list[float], list[float]]:
+    """The D replicates of one cell in two engines, paired: by training run, or (SA) by terrain seed."""
+    if any(run != UNTRAINED for run in reference["runs"]):
+        runs = [r for r in sorted(reference["runs"]) if r in other["runs"]]
+        return [other["runs"][r]["D"] for r in runs], [reference["runs"][r]["D"] for r in runs]
+    a, b = other["per_run"].get(UNTRAINED, {}).get("D", {}), reference["per_run"][UNTRAINED]["D"]
+    seeds = [s for s in sorted(b) if s in a]
+    return [a[s] for s in seeds], [b[s] for s in seeds]
+
+
+def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
+    """One entry per (policy, terrain) of the reference engine's grid: its D, and per other engine the retained D
+    (a LogRatio of E over Drake), the pairs it rests on and the falls."""
+    summaries = {engine: summarize(list(rows)) for engine, rows in engines.items()}
+    falls = {engine: {} for engine in engines}
+    for engine, rows in engines.items():
+        for row in rows:
+            if row["group"] == "grid":
+                key = (row["policy"], row["terrain"])
+                falls[engine][key] = falls[engine].get(key, 0) + int(row["fell"])
+    reference = summaries[TRAINED_IN]
+    table = []
+    for (policy, terrain, speed), cell in reference.items():
+        finite = [v for v in cell["replicates"]["D"] if math.isfinite(v)]
+        entry = {"policy": policy, "terrain": terrain, "unit": cell["unit"],
+                 "D": float(np.mean(finite)) if finite else math.nan, "retained": {}, "pairs": {}, "of_means": {},
+                 "falls": {e: falls[e].get((policy, terrain), 0) for e in engines}}
+        for engine, summary in summaries.items():
+            if engine == TRAINED_IN or (policy, terrain, speed) not in summary:
+                continue
+            a, b = _paired(cell, summary[(policy, terrain, speed)])
+            entry["retained"][engine] = paired_ratio_of_means(a, b)
+            entry["pairs"][engine] = len(a)
+            entry.setdefault("of_means", {})[engine] = (float(np.mean(a)) / float(np.mean(b))
+                                                        if len(a) and np.mean(b) != 0 else math.nan)
+        table.append(entry)
+    return table
+
+
+def _ratio(value: LogRatio, of_means: float) -> str:
+    """The retained D with its interval; without one (a single replicate, or means of other signs: a walk that
+    went backwards) the plain ratio of the means, said so."""
+    low, high = value.interval()
+    if math.isfinite(low):
+        return f"{value.ratio:.2f} [{low:.2f}, {high:.2f}]"
+    if math.isfinite(value.ratio):
+        return f"{value.ratio:.2f}"
+    return f"{of_means:.2f} (no interval)" if math.isfinite(of_means) else "-"
+
+
+def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
+    """The transfer table and the structured-against-end-to-end lines (module docstring)."""
+    table = transfer_table(engines)
+    others = [e for e in engines if e != TRAINED_IN]
+    lines = ["| policy | terrain | replicates | D in drake | "
+             + " | ".join(f"D retained in {e} [95 %]" for e in others) + " | falls ("
+             + " / ".join(engines) + ") |",
+             "|" + " --- |" * (5 + len(others))]
+    for entry in table:
+        pairs = {e: entry["pairs"].get(e, 0) for e in others}
+        lines.append(f"| {entry['policy']} | {entry['terrain']} | {entry['unit']} ({max(pairs.values(), default=0)})"
+                     f" | {entry['D']:.3g} | " + " | ".join(_ratio(entry["retained"][e], entry["of_means"][e])
+                                                          if e in entry["retained"] else "-" for e in others)
+                     + " | " + " / ".join(str(entry["falls"][e]) for e in engines) + " |")
+    lines.append("")
+    for engine in others:
+        groups = {"structured": [], "end-to-end": []}
+        for entry in table:
+            if entry["policy"] == "sa" or engine not in entry["retained"]:
+                continue
+            ratio = entry["retained"][engine].ratio
+            ratio = ratio if math.isfinite(ratio) else entry["of_means"][engine]
+            if math.isfinite(ratio):
+                groups["end-to-end" if entry["policy"] in END_TO_END else "structured"].append(ratio)
+        described = [f"the {name} policies' cells keep {np.median(v):.2f}x of their Drake D at the median "
+                     f"({min(v):.2f} to {max(v):.2f} over {len(v)} cells)" for name, v in groups.items() if v]
+        if described:
+            lines.append(f"- In {engine}, " + "; ".join(described) + ".")
+    return "\n".join(lines) + "\n"
