@@ -109,6 +109,7 @@ def _foot_depths(walking, context) -> np.ndarray:
     return walking.terrain.height_at(p_WF[:, :2]) + walking.config.robot.foot_radius - p_WF[:, 2]
 
 
+@pytest.mark.slow
 def test_a_foot_started_inside_the_relief_stays_buried_in_bullet_and_the_start_on_the_terrain_buries_none():
     """The level start puts feet inside the calibrated bumps; Bullet's surface contact has no inside to push them
     out of (Drake and MuJoCo do within 0.3 s: docs/physics.md). The start on the terrain puts none inside."""

@@ -24,6 +24,7 @@ from tests.engines import assert_two_diagrams_do_not_interfere  # noqa: E402
 MUJOCO = MujocoPhysicsConfig()
 
 
+@pytest.mark.slow
 def test_sa_walks_on_flat_within_ten_percent_of_drake():
     distances = {}
     for engine in ("drake", "mujoco"):

@@ -167,6 +167,7 @@ def test_cli_bad_config_exits_2(tmp_path, yaml_text, message, capsys):
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_the_start_on_the_terrain_rests_every_foot_on_its_ground_and_the_generator_plans_from_there():
     from hexdrake.contract.frames import quaternion_to_rpy, rpy_to_rotation
     from hexdrake.contract.signals import GENERATOR_STATE
