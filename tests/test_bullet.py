@@ -11,26 +11,18 @@ import pytest
 pytest.importorskip("pybullet")
 
 from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS  # noqa: E402
-from hexdrake.physics.config import BulletPhysicsConfig, physics_config_for  # noqa: E402
-from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
+from hexdrake.physics.config import BulletPhysicsConfig  # noqa: E402
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram  # noqa: E402
 from hexdrake.simulation.episode import Episode  # noqa: E402
-from tests.engines import assert_two_diagrams_do_not_interfere  # noqa: E402
+from tests.engines import assert_two_diagrams_do_not_interfere, straight_flat_walks  # noqa: E402
 
 BULLET = BulletPhysicsConfig()
 
 
 @pytest.mark.slow
 def test_sa_walks_forward_on_flat_on_both_engines():
-    results = {}
-    for engine in ("drake", "bullet"):
-        walking = build_walking_diagram(WalkConfig(terrain="flat", physics=physics_config_for(engine)))
-        r = Episode(walking).run(20.0, COMMANDS["forward"])
-        dx, dy = r.displacement_xy
-        assert not r.fell, engine
-        assert dx >= 1.0, (engine, dx)
-        assert abs(dy) <= 0.1 * dx, (engine, dy)
-        assert abs(np.degrees(r.yaw_change)) <= 10, engine
-        results[engine] = dx
+    results = straight_flat_walks(("drake", "bullet"), 20.0)
+    assert min(results.values()) >= 1.0, results
     # Both follow one movement-generator plan (0.08 m/s at most); the engines differ by foot slip and
     # servo tracking, measured at 10-20 % (docs/physics.md). A 25 % band catches a broken backend.
     assert abs(results["bullet"] - results["drake"]) <= 0.25 * results["drake"], results

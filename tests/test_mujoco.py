@@ -11,29 +11,22 @@ mujoco = pytest.importorskip("mujoco")
 
 from hexdrake.contract.names import PRESET_NAMES  # noqa: E402
 from hexdrake.contract.signals import JOINT_STATE, PHYSICS_OUTPUTS, SIGNALS, TORSO_STATE  # noqa: E402
-from hexdrake.physics.config import MujocoPhysicsConfig, physics_config_for  # noqa: E402
+from hexdrake.physics.config import MujocoPhysicsConfig  # noqa: E402
 from hexdrake.physics.mjcf import mujoco_model_spec, mujoco_model_xml  # noqa: E402
 from hexdrake.physics.mujoco_block import MujocoPhysics  # noqa: E402
 from hexdrake.physics.stepped import STEPPED_STATE  # noqa: E402
 from hexdrake.robot.hexapod import HexapodParams  # noqa: E402
-from hexdrake.simulation.diagram import COMMANDS, WalkConfig, build_walking_diagram  # noqa: E402
+from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram  # noqa: E402
 from hexdrake.simulation.episode import Episode  # noqa: E402
 from hexdrake.world.terrain import make_terrain  # noqa: E402
-from tests.engines import assert_two_diagrams_do_not_interfere  # noqa: E402
+from tests.engines import assert_two_diagrams_do_not_interfere, straight_flat_walks  # noqa: E402
 
 MUJOCO = MujocoPhysicsConfig()
 
 
 @pytest.mark.slow
 def test_sa_walks_on_flat_within_ten_percent_of_drake():
-    distances = {}
-    for engine in ("drake", "mujoco"):
-        walking = build_walking_diagram(WalkConfig(terrain="flat", physics=physics_config_for(engine)))
-        r = Episode(walking).run(10.0, COMMANDS["forward"])
-        assert not r.fell, engine
-        dx, dy = r.displacement_xy
-        assert abs(dy) <= 0.1 * dx and abs(np.degrees(r.yaw_change)) <= 10, (engine, r.displacement_xy)
-        distances[engine] = dx
+    distances = straight_flat_walks(("drake", "mujoco"), 10.0)
     assert distances["mujoco"] >= 0.3, distances
     assert abs(distances["mujoco"] - distances["drake"]) <= 0.1 * distances["drake"], distances
 
