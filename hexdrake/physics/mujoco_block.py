@@ -64,8 +64,22 @@ class MujocoPhysics(SteppedPhysics):
                                     for name in joint_names()])
         self._foot_of_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name): leg
                               for leg, name in enumerate(foot_geom_names())}
+        # geom id -> leg (or -1) as an array, to pick the feet's contacts out of MuJoCo's contact arrays at once.
+        self._leg_of_geom = np.full(m.ngeom, -1)
+        for geom, leg in self._foot_of_geom.items():
+            self._leg_of_geom[geom] = leg
         self._wrench = np.zeros(6)
         self._w_W = np.zeros(3)
+        # Where each signal sits, resolved once: a slice where the addresses run in order (as they do for the
+        # URDF's joints), else the index array.
+        self._q, self._v, self._u = (_as_slice(a) for a in (self._joint_q, self._joint_v, self._actuators))
+        T, J, S = TORSO_STATE, JOINT_STATE, STEPPED_STATE
+        self._out = {name: S.slice(name) for name in ("torso_state", "joint_state", "joint_torque",
+                                                     "foot_contact_force")}
+        torso, joints = self._out["torso_state"].start, self._out["joint_state"].start
+        self._p_WB, self._quat_WB, self._v_WB, self._w_WB = (
+            _shifted(T.slice(name), torso) for name in ("p_WB", "quat_WB", "v_WB", "w_WB"))
+        self._out_q, self._out_v = _shifted(J.slice("q"), joints), _shifted(J.slice("v"), joints)
 
     def _restore(self, torso: np.ndarray, joints: np.ndarray) -> None:
         mj, m, d = self._mj, self.model, self.data
@@ -87,26 +101,38 @@ class MujocoPhysics(SteppedPhysics):
 
     def _step(self, joint_position_target: np.ndarray, new: np.ndarray) -> None:
         mj, m, d = self._mj, self.model, self.data
-        d.ctrl[self._actuators] = joint_position_target
+        d.ctrl[self._u] = joint_position_target
         # The contacts and actuator forces mj_step leaves are those it applied over the step just taken, as
         # Drake's discrete contact results are the step's: no second mj_forward at the new state.
         mj.mj_step(m, d)
-        torso, joints = new[STEPPED_STATE.torso_state], new[STEPPED_STATE.joint_state]
         fq, fv = self._free_q, self._free_v
-        torso[TORSO_STATE.p_WB] = d.qpos[fq:fq + 3]
-        torso[TORSO_STATE.quat_WB] = d.qpos[fq + 3:fq + 7]
-        torso[TORSO_STATE.v_WB] = d.qvel[fv:fv + 3]
-        mj.mju_rotVecQuat(self._w_W, d.qvel[fv + 3:fv + 6].copy(), d.qpos[fq + 3:fq + 7].copy())
-        torso[TORSO_STATE.w_WB] = self._w_W
-        joints[JOINT_STATE.q] = d.qpos[self._joint_q]
-        joints[JOINT_STATE.v] = d.qvel[self._joint_v]
-        new[STEPPED_STATE.joint_torque] = d.actuator_force[self._actuators]
+        qpos, qvel = d.qpos, d.qvel
+        new[self._p_WB] = qpos[fq:fq + 3]
+        new[self._quat_WB] = qpos[fq + 3:fq + 7]
+        new[self._v_WB] = qvel[fv:fv + 3]
+        mj.mju_rotVecQuat(self._w_W, qvel[fv + 3:fv + 6], qpos[fq + 3:fq + 7])
+        new[self._w_WB] = self._w_W
+        new[self._out_q] = qpos[self._q]
+        new[self._out_v] = qvel[self._v]
+        new[self._out["joint_torque"]] = d.actuator_force[self._u]
         force = np.zeros(6)
-        feet, wrench = self._foot_of_geom, self._wrench
-        for i in range(d.ncon):
-            contact = d.contact[i]
-            leg = feet.get(int(contact.geom1), feet.get(int(contact.geom2)))
-            if leg is not None:
+        if d.ncon:
+            legs = self._leg_of_geom[d.contact.geom]  # (ncon, 2): each side's leg, -1 for a non-foot geom
+            wrench = self._wrench
+            for i in np.flatnonzero((legs >= 0).any(axis=1)).tolist():
                 mj.mj_contactForce(m, d, i, wrench)
-                force[leg] += math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2])
-        new[STEPPED_STATE.foot_contact_force] = force
+                force[max(legs[i, 0], legs[i, 1])] += math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1]
+                                                                + wrench[2] * wrench[2])
+        new[self._out["foot_contact_force"]] = force
+
+
+def _as_slice(addresses: np.ndarray) -> slice | np.ndarray:
+    """`addresses` as the slice they span when they run one by one upward, else unchanged."""
+    first = int(addresses[0])
+    if np.array_equal(addresses, np.arange(first, first + len(addresses))):
+        return slice(first, first + len(addresses))
+    return addresses
+
+
+def _shifted(where: slice, offset: int) -> slice:
+    return slice(where.start + offset, where.stop + offset)
