@@ -19,7 +19,8 @@ ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
 FILES = ROOT / "docs" / "results"
 GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv")) + \
-    sorted(FILES.glob("results_sensitivity.csv")) + sorted(FILES.glob("results_ppo.csv"))
+    sorted(FILES.glob("results_sensitivity.csv")) + sorted(FILES.glob("results_ppo.csv")) + \
+    sorted(FILES.glob("results_transfer_*.csv"))
 FINDINGS_COMMAND = "python -m hexdrake.findings "
 #: An earlier, smaller campaign's evaluations, whose verdicts the report shows beside these (and whose run spread
 #: its power table uses).
@@ -49,7 +50,9 @@ def _regenerate(tmp_path: Path, pilot: Path | None = None) -> str:
                             policies_dir=ROOT / "models" / "policies",
                             training_best=evaluations.get("training_best"),
                             attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity,
-                            ppo=evaluations.get("ppo"), pilot=pilot or (PILOT if PILOT.is_dir() else None))
+                            ppo=evaluations.get("ppo"), pilot=pilot or (PILOT if PILOT.is_dir() else None),
+                            transfer={name.removeprefix("transfer_"): d for name, d in evaluations.items()
+                                      if name.startswith("transfer_")} or None)
     return report.read_text()
 
 

@@ -12,10 +12,12 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from pathlib import Path
 
 from hexdrake.commands.cli import CliParser, command_main, fail, path_argument
 from hexdrake.common.files import check_output_dir, check_output_file, check_regular_file
 from hexdrake.common.locks import DirectoryLock
+from hexdrake.contract.names import ENGINES
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -36,6 +38,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--pilot", type=path_argument,
                    help="a directory of an earlier campaign's results_speed*.csv: its verdicts beside these, its run "
                         "spread for the power table (default none)")
+    p.add_argument("--transfer", action="append", default=[], metavar="ENGINE=DIR",
+                   help="an evaluation directory of the same grid walked in another engine (bullet, mujoco), "
+                        "repeatable: the transfer matrix (default none)")
     p.add_argument("--policies-dir", type=path_argument,
                    help="the policies' logs and selection records (default: where results.csv's parameters are)")
     p.add_argument("--figures", type=path_argument,
@@ -52,8 +57,17 @@ def main(argv: list[str] | None = None) -> int:
     from hexdrake.experiment.timings import read_timings
     from hexdrake.report.document import write_findings
 
-    for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo)
-                                          if d is not None]:
+    transfer = {}
+    for item in args.transfer:
+        engine, _, directory = item.partition("=")
+        if engine not in ENGINES or engine == "drake" or not directory:
+            return fail(f"--transfer: expected ENGINE=DIR with ENGINE one of {[e for e in ENGINES if e != 'drake']}, "
+                        f"got {item!r}")
+        if engine in transfer:
+            return fail(f"--transfer: {engine} given twice; give one directory per engine")
+        transfer[engine] = Path(directory)
+    for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo,
+                                                      *transfer.values()) if d is not None]:
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
     # Every output and option is checked before anything is written or copied (write_findings reads and
@@ -72,14 +86,14 @@ def main(argv: list[str] | None = None) -> int:
         timings = read_timings(args.timings)
     # No evaluation may write into what the report reads or where it writes while it does (their locks).
     read_and_written = [args.evaluation, args.slow, args.training_best, args.sensitivity, args.ppo, args.out.parent,
-                        args.figures, args.replays]
+                        args.figures, args.replays, *transfer.values()]
     directories = {d.resolve(): d for d in read_and_written if d is not None and d.is_dir()}
     with contextlib.ExitStack() as held:
         for directory in directories.values():
             held.enter_context(DirectoryLock(directory).held())
         report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays,
                                 args.timings, args.policies_dir, args.training_best, args.attribution,
-                                args.sensitivity, args.ppo, args.pilot)
+                                args.sensitivity, args.ppo, args.pilot, transfer or None)
     print(f"report -> {report}")
     return 0
 

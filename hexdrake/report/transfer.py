@@ -4,8 +4,9 @@ From the same held-out grid evaluated once per engine (`python -m hexdrake.evalu
 policies, terrains, seeds and training runs), per policy and terrain:
 
   D in Drake        the cell's mean over its replicates (training runs; SA: the terrain seeds);
-  D retained in E   mean D in E / mean D in Drake, paired replicate by replicate (the same training run's file,
-                    or SA's same terrain seed), with the paired delta-method interval
+  D retained in E   mean D in E / mean D in Drake over the terrain seeds both grids walked, paired replicate by
+                    replicate (the same training run's file, or SA's same terrain seed), with the paired
+                    delta-method interval
                     (hexdrake.report.inference.paired_ratio_of_means) over those replicates;
   falls             the episodes that ended on the tilt limit, per engine.
 
@@ -44,6 +45,12 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
     """One entry per (policy, terrain) of the reference engine's grid: its D, and per other engine the retained D
     (a LogRatio of E over Drake), the pairs it rests on and the falls."""
     summaries = {engine: summarize(list(rows)) for engine, rows in engines.items()}
+    # Drake's grid may hold more terrain seeds than another engine's: each comparison uses the seeds both walked.
+    references = {}
+    for engine, rows in engines.items():
+        seeds = {(r["policy"], r["terrain"], r["terrain_seed"]) for r in rows}
+        references[engine] = summarize([r for r in engines[TRAINED_IN]
+                                        if (r["policy"], r["terrain"], r["terrain_seed"]) in seeds])
     falls = {engine: {} for engine in engines}
     for engine, rows in engines.items():
         for row in rows:
@@ -60,7 +67,7 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
         for engine, summary in summaries.items():
             if engine == TRAINED_IN or (policy, terrain, speed) not in summary:
                 continue
-            a, b = _paired(cell, summary[(policy, terrain, speed)])
+            a, b = _paired(references[engine][(policy, terrain, speed)], summary[(policy, terrain, speed)])
             entry["retained"][engine] = paired_ratio_of_means(a, b)
             entry["pairs"][engine] = len(a)
             entry.setdefault("of_means", {})[engine] = (float(np.mean(a)) / float(np.mean(b))
