@@ -74,11 +74,10 @@ def _other_shape_touches(walking) -> bool:
                    for p in pb.getContactPoints(bodyA=physics._robot, bodyB=physics._terrain, physicsClientId=c))
     if engine == "mujoco":
         model, data = physics.model, physics.data
-        feet = set(physics._foot_of_geom)
         for i in range(data.ncon):
             contact = data.contact[i]
             robot = contact.geom1 if model.geom_bodyid[contact.geom1] != 0 else contact.geom2
-            if int(robot) not in feet:
+            if physics._leg_of_geom[int(robot)] < 0:
                 return True
         return False
     return False  # Drake: counted from its contact results below

@@ -146,6 +146,13 @@ class TrainConfig:
 UNRECORDED_START = "level"
 
 
+def with_recorded_start(stored: dict) -> dict:
+    """A stored config's mapping with its walk's start made explicit (`UNRECORDED_START` where none is recorded)."""
+    if isinstance(stored.get("walk"), dict):
+        stored["walk"].setdefault("start", UNRECORDED_START)
+    return stored
+
+
 def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
     """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's; a
     config that records no `walk.start` trained from `UNRECORDED_START`)."""
@@ -154,8 +161,7 @@ def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
         if not isinstance(data, dict):
             raise ConfigError("expected a mapping of TrainConfig's fields")
         data["workers"] = 1
-        if isinstance(data.get("walk"), dict):
-            data["walk"].setdefault("start", UNRECORDED_START)
+        with_recorded_start(data)
         return load_dataclass(TrainConfig, data, f"{path}: config")
     except (ConfigError, ValueError) as exc:
         raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc

@@ -58,21 +58,17 @@ class MujocoPhysics(SteppedPhysics):
         free = m.joint("torso_free")
         self._free_q, self._free_v = int(free.qposadr[0]), int(free.dofadr[0])
         ids = [mujoco.mj_name2id(m, joint, name) for name in joint_names()]
-        self._joint_q = np.array([m.jnt_qposadr[j] for j in ids])
-        self._joint_v = np.array([m.jnt_dofadr[j] for j in ids])
-        self._actuators = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{name}_servo")
-                                    for name in joint_names()])
-        self._foot_of_geom = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name): leg
-                              for leg, name in enumerate(foot_geom_names())}
-        # geom id -> leg (or -1) as an array, to pick the feet's contacts out of MuJoCo's contact arrays at once.
-        self._leg_of_geom = np.full(m.ngeom, -1)
-        for geom, leg in self._foot_of_geom.items():
-            self._leg_of_geom[geom] = leg
-        self._wrench = np.zeros(6)
-        self._w_W = np.zeros(3)
+        actuators = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{name}_servo") for name in joint_names()]
         # Where each signal sits, resolved once: a slice where the addresses run in order (as they do for the
         # URDF's joints), else the index array.
-        self._q, self._v, self._u = (_as_slice(a) for a in (self._joint_q, self._joint_v, self._actuators))
+        self._q, self._v, self._u = (_as_slice(np.array(a)) for a in ([m.jnt_qposadr[j] for j in ids],
+                                                                       [m.jnt_dofadr[j] for j in ids], actuators))
+        # geom id -> leg (or -1), to pick the feet's contacts out of MuJoCo's contact arrays at once.
+        self._leg_of_geom = np.full(m.ngeom, -1)
+        for leg, name in enumerate(foot_geom_names()):
+            self._leg_of_geom[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)] = leg
+        self._wrench = np.zeros(6)
+        self._w_W = np.zeros(3)
         T, J, S = TORSO_STATE, JOINT_STATE, STEPPED_STATE
         self._out = {name: S.slice(name) for name in ("torso_state", "joint_state", "joint_torque",
                                                      "foot_contact_force")}
@@ -94,9 +90,9 @@ class MujocoPhysics(SteppedPhysics):
         mj.mju_negQuat(quat_inverse, np.ascontiguousarray(torso[TORSO_STATE.quat_WB]))
         mj.mju_rotVecQuat(w_B, np.ascontiguousarray(torso[TORSO_STATE.w_WB]), quat_inverse)
         d.qvel[fv + 3:fv + 6] = w_B
-        d.qpos[self._joint_q] = joints[JOINT_STATE.q]
-        d.qvel[self._joint_v] = joints[JOINT_STATE.v]
-        d.ctrl[self._actuators] = joints[JOINT_STATE.q]
+        d.qpos[self._q] = joints[JOINT_STATE.q]
+        d.qvel[self._v] = joints[JOINT_STATE.v]
+        d.ctrl[self._u] = joints[JOINT_STATE.q]
         mj.mj_forward(m, d)
 
     def _step(self, joint_position_target: np.ndarray, new: np.ndarray) -> None:
