@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from hexdrake.common.config import ConfigError
 from hexdrake.contract.commands import COMMANDS
-from hexdrake.contract.names import ENGINES, FEEDBACK, PRESET_NAMES, STARTS
+from hexdrake.contract.names import COURSE, ENGINES, FEEDBACK, PRESET_NAMES, STARTS, SWITCH
 from hexdrake.control.policies import ALL_POLICY_NAMES
 
 if TYPE_CHECKING:
@@ -113,11 +113,12 @@ class WalkDefaults:
     physics: str
     policy: str
     start: str
+    switchable: bool = False
 
 
 def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) -> None:
     """The flags that set a WalkConfig's common fields (each defaulting to the config's value)."""
-    parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default {defaults.terrain})")
+    parser.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} or {COURSE} (default {defaults.terrain})")
     parser.add_argument("--seed", type=int, help=f"terrain seed (default {defaults.seed})")
     parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default {defaults.command})")
     parser.add_argument("--speed", type=float, help=f"movement generator speed (default {defaults.speed:g})")
@@ -125,7 +126,8 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) 
                         f"(default {defaults.feedback})")
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default {defaults.physics})")
-    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})")
+    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})"
+                        + (f", or {SWITCH}" if defaults.switchable else ""))
     parser.add_argument("--start", help=f"how the robot stands at t = 0: one of {', '.join(STARTS)} "
                         f"(default {defaults.start})")
     parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it; default none)")

@@ -3,6 +3,7 @@
     python -m hexdrake.walk [--terrain NAME] [--seed S] [--command C] [--speed V]
         [--seconds T] [--physics drake|bullet|mujoco] [--policy NAME] [--params FILE.npz]
         [--noise-seed N] [--meshcat [--teleop]] [--record PATH.html] [--json] [--config FILE.yaml]
+    python -m hexdrake.walk --terrain course --policy switch [--switch-policy lsa] [--switch-estimator oracle]
 
 `--config` loads a WalkConfig from YAML; flags given on the command line
 override it. `--json` prints one JSON object (see EpisodeResult). Bad input
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import (
@@ -27,13 +29,14 @@ from hexdrake.commands.cli import (
 )
 from hexdrake.common.files import check_output_file
 from hexdrake.common.limits import check_seed
+from hexdrake.contract.names import PRESET_NAMES, SWITCH
 
 if TYPE_CHECKING:
     from hexdrake.simulation.diagram import WalkConfig
 
 #: WalkConfig()'s values of the walk flags.
 WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
-                             seconds=20.0, physics="drake", policy="sa", start="level")
+                             seconds=20.0, physics="drake", policy="sa", start="level", switchable=True)
 
 
 def make_parser() -> argparse.ArgumentParser:
@@ -41,6 +44,16 @@ def make_parser() -> argparse.ArgumentParser:
     add_walk_arguments(parser, WALK_DEFAULTS)
     parser.add_argument("--params", type=path_argument,
                         help="trained parameters (.npz of python -m hexdrake.train; default: the policy's initial)")
+    parser.add_argument("--switch-policy", default="lsa",
+                        help="with --policy switch: the policy whose trained files are switched (default lsa)")
+    parser.add_argument("--switch-estimator", default="classifier",
+                        help="with --policy switch: what picks the file, 'classifier' (the terrain estimate from "
+                             "the heightmap) or 'oracle' (a course's true segment) (default classifier)")
+    parser.add_argument("--bank", type=path_argument, default=Path("models/policies"),
+                        help="with --policy switch: the directory of the trained files, POLICY_PRESET_sK.npz "
+                             "(default models/policies)")
+    parser.add_argument("--search-seed", type=int, default=0,
+                        help="with --policy switch: the training run K of the files (default 0)")
     parser.add_argument("--noise-seed", type=int, default=0,
                         help="observation-noise seed of the episode (default 0)")
     parser.add_argument("--meshcat", action="store_true",
@@ -58,18 +71,28 @@ def make_parser() -> argparse.ArgumentParser:
 
 
 def resolve_config(args: argparse.Namespace) -> WalkConfig:
-    """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError."""
+    """The config file (or defaults) with command-line flags applied; raises ConfigError/ValueError. `--policy
+    switch` walks `--switch-policy` switched (WalkConfig.switch)."""
+    import dataclasses
+
     from hexdrake.common.config import load_yaml
+    from hexdrake.control.switcher import SwitchConfig
     from hexdrake.simulation.diagram import WalkConfig
 
     config = load_yaml(WalkConfig, args.config) if args.config else WalkConfig()
-    return apply_walk_arguments(config, args)
+    switched = args.policy == SWITCH
+    if switched:
+        args.policy = args.switch_policy
+    config = apply_walk_arguments(config, args)
+    if switched:
+        config = dataclasses.replace(config, switch=SwitchConfig(estimator=args.switch_estimator))
+    return config
 
 
 @command_main
 def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
-    from hexdrake.learning.parameters import read_policy_file
+    from hexdrake.learning.parameters import read_policy_bank, read_policy_file
     from hexdrake.simulation.live import run_teleop
     from hexdrake.simulation.replay import run_episode
     from hexdrake.viewing.meshcat import start_meshcat
@@ -86,13 +109,22 @@ def main(argv: list[str] | None = None) -> int:
     if args.record is not None:
         check_output_file(args.record, "--record", suffix=".html")
     stored = None
+    if config.switch is not None:
+        if args.params is not None:
+            return fail("--params: not with --policy switch (its files come from --bank and --search-seed)")
+        check_seed("--search-seed", args.search_seed)
+        try:
+            bank = read_policy_bank(args.bank, config, args.search_seed)
+        except ValueError as exc:
+            return fail(f"--bank: {exc}")
+        config = bank.walk
     if args.params is not None:
         try:
             stored = read_policy_file(args.params, config)
         except ValueError as exc:
             return fail(f"--params: {exc}")
         config = stored.walk
-    theta = stored.theta if stored is not None else None
+    theta = stored.theta if stored is not None else bank.theta if config.switch is not None else None
     meshcat = None
     if args.meshcat:
         try:
@@ -118,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     out = result.to_json()
     out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed,
                policy=config.policy)
+    if config.switch is not None:
+        out.update(switched=config.switch.presets, estimator=config.switch.estimator, search_seed=args.search_seed)
     if args.json:
         print(json.dumps(out))
     else:
@@ -126,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
               f"yaw {result.yaw_change:+.3f} rad, {result.termination.value} after {result.sim_seconds:.1f} s "
               f"(real-time factor {result.real_time_factor:.2f}); D {result.D:.4g}, S_d {result.S_d:.4g}, "
               f"P_d {result.P_d:.4g}")
+        for when, x, before, after in result.switches:
+            print(f"  switched at {when:.2f} s (x {x:.2f} m): {PRESET_NAMES[int(before)]} -> "
+                  f"{PRESET_NAMES[int(after)]}")
     return 0
 
 

@@ -7,7 +7,9 @@ Terrain seeds (`Terrain` of `hexdrake.world.terrain`), by what they are for; no 
   SELECTION     2-5      the validation terrains a run re-scores its best candidates on;
   TRAIN_HELDOUT 101-104  the `train` command's own held-out comparison after a run;
   CALIBRATION   500-539  the terrain calibration (bench/calibrate_terrains.py); nothing trains or evaluates there;
-  EVALUATION    1000-    the held-out evaluation grid (hexdrake.experiment.grid), never trained on.
+  COURSE_FIT    200-279  the courses (hexdrake.world.course) the terrain classifier is fitted on;
+  EVALUATION    1000-    the held-out evaluation grid (hexdrake.experiment.grid), never trained on;
+  COURSE_EVALUATION 3000-  the held-out courses the estimator and the switched policies are scored on.
 
 Noise seeds (the observation noise of one episode) are derived from what the episode is, each purpose with its own
 offset so that no two purposes share a noise seed; the four rules below are the ones every shipped number was made
@@ -25,6 +27,9 @@ CALIBRATION_BASE = 500
 CALIBRATION_COUNT = 40
 #: Held-out evaluation terrain seeds are EVALUATION_BASE + k; training seeds must stay below it.
 EVALUATION_BASE = 1000
+COURSE_FIT: tuple[int, ...] = tuple(range(200, 280))
+#: Held-out course seeds are COURSE_EVALUATION_BASE + k.
+COURSE_EVALUATION_BASE = 3000
 
 _CMA_ES_LIMIT = 2**31  # CMA-ES's episodes keep the 31-bit range they were drawn in
 
@@ -48,6 +53,10 @@ def train_heldout_noise_seed(terrain_seed: int) -> int:
 def evaluation_noise_seed(terrain_seed: int, evaluation: int) -> int:
     """The noise seed of evaluation `evaluation` on held-out terrain `terrain_seed` (the grid's)."""
     return (30_000 + 64 * terrain_seed + evaluation) % SEED_LIMIT
+
+
+def course_evaluation_seeds(count: int) -> list[int]:
+    return [COURSE_EVALUATION_BASE + k for k in range(count)]
 
 
 def calibration_seeds() -> list[int]:

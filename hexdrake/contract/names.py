@@ -8,6 +8,12 @@ from __future__ import annotations
 
 #: The terrain presets of Table 2.12 (hexdrake.world.terrain).
 PRESET_NAMES: tuple[str, ...] = ("flat", "bumps", "big_bumps", "rocks", "stairs")
+#: The mixed terrain: segments of the presets in a row (hexdrake.world.course).
+COURSE = "course"
+#: Every terrain a walk can be on: the presets and the course.
+TERRAIN_NAMES: tuple[str, ...] = (*PRESET_NAMES, COURSE)
+#: The walk command's name for a switched walk: one policy's trained files, switched by a terrain estimate.
+SWITCH = "switch"
 #: The movement generator's feedback modes (hexdrake.control.movement).
 FEEDBACK: tuple[str, ...] = ("registration", "joint_fk", "joint_fk_stance")
 #: Where a trainer's episodes run (hexdrake.simulation.runners).

@@ -20,6 +20,9 @@ whichever system provides the output `torso_state`.
 | generator_state | 93 | SI | W | the movement generator's state, `GENERATOR_STATE` |
 | episode_sums | 4 | SI | - | the evaluator's sums, `EPISODE_SUMS` |
 | contact_stats | 5 | SI | - | `CONTACT_STATS` |
+| terrain_estimate | 5 | - | - | p(preset) under the torso, PRESET_NAMES order |
+| active_policy | 1 | - | - | index (PRESET_NAMES) of the policy a switcher feeds the networks |
+| policy_parameters | abstract | - | - | numpy array: the parameter vector a switcher feeds the networks |
 | heightmap | abstract | m | W | `hexdrake.world.heightmap.Heightmap` |
 | point_cloud | abstract | m | W | numpy array (N, 3) |
 
@@ -110,6 +113,10 @@ SIGNALS: dict[str, Signal] = {s.name: s for s in (
     Signal("generator_state", GENERATOR_STATE.size, "SI", "W", "GENERATOR_STATE"),
     Signal("episode_sums", EPISODE_SUMS.size, "SI", "-", "EPISODE_SUMS"),
     Signal("contact_stats", CONTACT_STATS.size, "SI", "-", "CONTACT_STATS"),
+    Signal("terrain_estimate", 5, "-", "-", "p(preset) under the torso, PRESET_NAMES order"),
+    Signal("active_policy", 1, "-", "-", "index (PRESET_NAMES) of the policy a switcher feeds the networks"),
+    Signal("policy_parameters", None, "-", "-", "the parameter vector a switcher feeds the networks",
+           lambda: np.zeros(0)),
     Signal("heightmap", None, "m", "W", "Heightmap (hexdrake.world.heightmap; its systems pass the model value)"),
     Signal("point_cloud", None, "m", "W", "(N, 3) points", lambda: np.zeros((1, 3))),
 )}

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Literal, cast
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, InputPort, LeafSystem
 
 from hexdrake.common.limits import MAX_HIDDEN_WIDTH, check_int, check_number, check_vector
 from hexdrake.contract.frames import quaternion_to_rpy
@@ -202,10 +202,27 @@ class PolicyNetwork(LeafSystem):
             raise ValueError(f"initial weights: expected {self.num_parameters} values, got {initial.shape}")
         self.weights_index = self.DeclareNumericParameter(BasicVector(initial))
         self.noise_seed_index = self.DeclareNumericParameter(BasicVector([0.0]))
+        self._parameters_port: InputPort | None = None
+        self._parameters_offset = 0
         self._noise_draws: dict[int, dict[tuple[int, tuple[int, ...]], np.ndarray]] = {}
 
     def weights(self, context: Context) -> np.ndarray:
+        """The weights the network runs: its numeric parameter, or its slice of a switcher's `policy_parameters`
+        (`read_weights_from_input`)."""
+        if self._parameters_port is not None:
+            fed = cast(np.ndarray, self._parameters_port.Eval(context))
+            return fed[self._parameters_offset:self._parameters_offset + self.num_parameters]
         return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
+
+    def context_weights(self, context: Context) -> np.ndarray:
+        """The network's own weights parameter (what `set_weights` wrote)."""
+        return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
+
+    def read_weights_from_input(self, offset: int) -> None:
+        """Runs the weights at [offset, offset + num_parameters) of the input `policy_parameters` (a policy
+        switcher's, hexdrake.control.switcher) instead of the numeric parameter. Call before building the diagram."""
+        self._parameters_offset = int(offset)
+        self._parameters_port = declare_input(self, "policy_parameters")
 
     def observation(self, context: Context) -> np.ndarray:
         """The network's observation now (its layout's noisy fields with their noise)."""

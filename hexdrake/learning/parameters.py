@@ -58,3 +58,42 @@ def read_policy_file(path: str | Path, walk: WalkConfig, terrain: str | None = N
     check_trained_for(path, stored, walk, terrain=terrain)
     return PolicyFile(path, data["theta"], walk, trained, network, float(data["reward"]),
                       hashlib.sha256(raw).hexdigest()[:16])
+
+
+@dataclass(frozen=True)
+class PolicyBank:
+    """The parameter files of a switched walk (hexdrake.control.switcher), read for it.
+
+    files: one PolicyFile per preset of the walk's `switch.presets`, in that order; theta: their parameter
+    vectors concatenated in that order (the switched diagram's parameter vector); walk: the walk asked for, in
+    the networks the files were trained in."""
+
+    files: tuple[PolicyFile, ...]
+    theta: np.ndarray
+    walk: WalkConfig
+
+
+def bank_file(directory: str | Path, policy: str, preset: str, search_seed: int) -> Path:
+    """Where the campaign ships `policy` trained on `preset` at `search_seed` (models/policies naming)."""
+    return Path(directory) / f"{policy}_{preset}_s{search_seed}.npz"
+
+
+def read_policy_bank(directory: str | Path, walk: WalkConfig, search_seed: int = 0) -> PolicyBank:
+    """Reads, for the switched walk `walk` (its `switch` set), the file of `walk.policy` trained on each preset of
+    `walk.switch.presets` at `search_seed` from `directory`: each through `read_policy_file` (refused when
+    trained on another terrain than its name says, or for another robot, speed or feedback), and all of them
+    trained in the same networks (ValueError naming the file that differs)."""
+    if walk.switch is None:
+        raise ValueError("read_policy_bank: the walk is not switched (its `switch` is None)")
+    files = []
+    for preset in walk.switch.presets:
+        path = bank_file(directory, walk.policy, preset, search_seed)
+        if not path.is_file():
+            raise ValueError(f"{path}: no such file; a switched {walk.policy!r} walk needs one trained on each of "
+                             f"{walk.switch.presets} at search seed {search_seed}")
+        files.append(read_policy_file(path, walk, terrain=preset))
+    odd = next((f for f in files if f.network != files[0].network), None)
+    if odd is not None:
+        raise ValueError(f"{odd.path}: trained in other networks than {files[0].path}; a bank's entries must share "
+                         "their networks")
+    return PolicyBank(tuple(files), np.concatenate([f.theta for f in files]), files[0].walk)

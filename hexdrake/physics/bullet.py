@@ -34,6 +34,7 @@ from hexdrake.contract.signals import JOINT_STATE, TORSO_STATE
 from hexdrake.physics.config import BulletPhysicsConfig
 from hexdrake.physics.stepped import STEPPED_STATE, SteppedPhysics
 from hexdrake.robot.hexapod import LEG_NAMES, HexapodParams, joint_names
+from hexdrake.world.course import Course, terrain_parts
 from hexdrake.world.terrain import Terrain
 
 
@@ -59,7 +60,7 @@ def _import_pybullet():
 class BulletPhysics(SteppedPhysics):
     """See the module docstring."""
 
-    def __init__(self, params: HexapodParams, terrain: Terrain, config: BulletPhysicsConfig | None = None):
+    def __init__(self, params: HexapodParams, terrain: Terrain | Course, config: BulletPhysicsConfig | None = None):
         pybullet = _import_pybullet()
         config = BulletPhysicsConfig() if config is None else config
         time_step = config.time_step
@@ -71,8 +72,10 @@ class BulletPhysics(SteppedPhysics):
         c = self._client
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(time_step, physicsClientId=c)
-        self._terrain = self._add_terrain(terrain, config.terrain_shape)
-        pybullet.changeDynamics(self._terrain, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
+        # One static body per terrain part (a course's segments, each its preset's own shape).
+        self._terrain_bodies = [self._add_terrain(part, config.terrain_shape) for part in terrain_parts(terrain)]
+        for body in self._terrain_bodies:
+            pybullet.changeDynamics(body, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
         self._urdf_text = params.to_urdf()
         self._robot = self._load_robot()
         names = {pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
@@ -168,10 +171,11 @@ class BulletPhysics(SteppedPhysics):
         joints[JOINT_STATE.v] = [s[1] for s in states]
         new[STEPPED_STATE.joint_torque] = [s[3] for s in states] if pd_torque is None else pd_torque
         force = np.zeros(6)
-        for point in pb.getContactPoints(bodyA=robot, bodyB=self._terrain, physicsClientId=c):
-            link = point[3]
-            if link in self._feet:
-                normal = point[9]
-                f1, f2 = point[10], point[12]
-                force[self._feet.index(link)] += (normal * normal + f1 * f1 + f2 * f2) ** 0.5
+        for body in self._terrain_bodies:
+            for point in pb.getContactPoints(bodyA=robot, bodyB=body, physicsClientId=c):
+                link = point[3]
+                if link in self._feet:
+                    normal = point[9]
+                    f1, f2 = point[10], point[12]
+                    force[self._feet.index(link)] += (normal * normal + f1 * f1 + f2 * f2) ** 0.5
         new[STEPPED_STATE.foot_contact_force] = force

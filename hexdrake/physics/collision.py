@@ -78,17 +78,27 @@ class TerrainCollision:
         return np.where(np.isfinite(tops), tops, np.nan).reshape(xy.shape[:-1])
 
 
-def terrain_collision(terrain: Terrain, kind: TerrainCollisionKind = "pieces") -> TerrainCollision:
-    """The collision geometry of `terrain` in representation `kind` ("pieces" or "mesh")."""
+def terrain_collision(terrain: Terrain, kind: TerrainCollisionKind = "pieces",
+                      bounded: bool = False) -> TerrainCollision:
+    """The collision geometry of `terrain` in representation `kind` ("pieces" or "mesh").
+
+    `bounded` (a segment of a course, with neighbours) keeps flat ground to the terrain's own rectangle: one
+    box from z_base to the ground instead of the unbounded half space (level ground; sloped ground is tiles).
+    """
     if kind not in TERRAIN_COLLISION_KINDS:
         raise ValueError(f"terrain_collision: {kind!r} is not one of {list(TERRAIN_COLLISION_KINDS)}")
     if kind == "mesh":
         return TerrainCollision("mesh")
     params = terrain.params
+    if params.kind == "flat" and bounded:
+        if params.slope == 0:
+            (x0, y0), (x1, y1) = terrain.bounds_xy
+            return TerrainCollision("boxes", boxes=np.array([[x0, y0, terrain.z_base, x1, y1, params.base_height]]))
+        return TerrainCollision("mesh_tiles", tiles=surface_tiles(terrain.surface.vertices, terrain.surface.faces))
     if params.kind == "flat":
         slope = math.tan(math.radians(params.slope))
         normal = np.array([-slope, 0.0, 1.0]) / math.hypot(slope, 1.0)
-        return TerrainCollision("half_space", normal_W=normal, point_W=np.zeros(3))
+        return TerrainCollision("half_space", normal_W=normal, point_W=np.array([0.0, 0.0, params.base_height]))
     if terrain.cell_heights is not None:
         boxes = merged_cell_boxes(terrain.xs, terrain.ys, terrain.cell_heights, terrain.z_base)
         if len(boxes) <= MAX_TERRAIN_BOXES:

@@ -16,6 +16,7 @@ name in hexdrake.contract.names.ENGINES and one branch in `make_physics`.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
@@ -24,6 +25,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.framework import Context, System
 
 from hexdrake.contract.names import ENGINES
+from hexdrake.world.course import Course, terrain_presets
 from hexdrake.world.terrain import PRESET_NAMES, Terrain
 
 #: MultibodyPlantConfig.discrete_contact_approximation values hexdrake accepts: those SAP solves.
@@ -121,18 +123,30 @@ class DrakePhysicsConfig:
             raise ValueError(f"physics.terrain_collision: {self.terrain_collision!r} "
                              "is not one of ['pieces', 'mesh']")
 
-    def time_step_for(self, terrain: Terrain) -> float:
-        """The plant step on `terrain`: its preset's entry of `terrain_time_steps` if smaller, else `time_step`."""
-        return self.time_step_for_preset(terrain.name)
+    def time_step_for(self, terrain: Terrain | Course) -> float:
+        """The plant step on `terrain`: the smallest of its presets' `time_step_for_preset` (a course holds
+        several)."""
+        return self.time_step_for_presets(terrain_presets(terrain))
 
     def time_step_for_preset(self, name: str) -> float:
-        """The plant step on preset `name` (see `time_step_for`)."""
+        """The plant step on preset `name`: its entry of `terrain_time_steps` if smaller, else `time_step`."""
         return min(self.time_step, self.terrain_time_steps.get(name, self.time_step))
+
+    def time_step_for_presets(self, names: Sequence[str]) -> float:
+        """The plant step on ground holding every preset of `names`: the smallest of theirs."""
+        return min(self.time_step_for_preset(name) for name in names)
 
     def contact_approximation_for_preset(self, name: str) -> str:
         """The discrete contact approximation on preset `name`: its `terrain_contact_approximations` entry, else
         `discrete_contact_approximation`."""
         return self.terrain_contact_approximations.get(name, self.discrete_contact_approximation)
+
+    def contact_approximation_for_presets(self, names: Sequence[str]) -> str:
+        """The approximation on ground holding every preset of `names`: a preset's own entry of
+        `terrain_contact_approximations` where one has one (the stairs' "similar", which their risers need),
+        else `discrete_contact_approximation`."""
+        own = [self.terrain_contact_approximations[n] for n in names if n in self.terrain_contact_approximations]
+        return own[0] if own else self.discrete_contact_approximation
 
     def plant_config(self, time_step: float | None = None, approximation: str | None = None) -> MultibodyPlantConfig:
         """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`; with
@@ -143,9 +157,10 @@ class DrakePhysicsConfig:
                                                                     if approximation is None else approximation),
                                     contact_surface_representation=self.contact_surface_representation)
 
-    def plant_config_for(self, terrain: Terrain) -> MultibodyPlantConfig:
-        """The plant's config on `terrain`: its preset's step and contact approximation."""
-        return self.plant_config(self.time_step_for(terrain), self.contact_approximation_for_preset(terrain.name))
+    def plant_config_for(self, terrain: Terrain | Course) -> MultibodyPlantConfig:
+        """The plant's config on `terrain`: its presets' step and contact approximation."""
+        return self.plant_config(self.time_step_for(terrain),
+                                 self.contact_approximation_for_presets(terrain_presets(terrain)))
 
 
 @dataclass

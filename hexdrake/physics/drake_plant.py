@@ -57,6 +57,7 @@ from hexdrake.physics.collision import terrain_collision
 from hexdrake.physics.config import DrakePhysicsConfig
 from hexdrake.robot.hexapod import LEG_NAMES, HexapodParams, joint_names
 from hexdrake.robot.kinematics import analytic_inverse_kinematics
+from hexdrake.world.course import Course, terrain_parts
 from hexdrake.world.terrain import Terrain
 
 
@@ -144,7 +145,7 @@ class ContactForcesPerFoot(LeafSystem):
         output.SetFromVector(force)
 
 
-def terrain_mesh_shape(terrain: Terrain) -> Mesh:
+def terrain_mesh_shape(terrain: Terrain | Course) -> Mesh:
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(terrain.obj_text(), ".obj", f"terrain_{terrain.name}")))
 
 
@@ -168,32 +169,38 @@ def _obj_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> Mesh:
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", name)))
 
 
-def add_terrain(plant: MultibodyPlant, terrain: Terrain, config: DrakePhysicsConfig) -> None:
-    """Registers the terrain welded to the world: rigid hydroelastic collision shapes and the visual mesh."""
+def add_terrain(plant: MultibodyPlant, terrain: Terrain | Course, config: DrakePhysicsConfig) -> None:
+    """Registers the terrain welded to the world: rigid hydroelastic collision shapes and the visual mesh.
+
+    A course registers each segment's pieces (its own preset's), named "terrain_<segment>..."."""
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(dissipation=config.terrain_dissipation,
                        friction=CoulombFriction(config.terrain_friction, config.terrain_friction),
                        properties=props)
     world = plant.world_body()
-    mesh = terrain_mesh_shape(terrain)
-    collision = terrain_collision(terrain, config.terrain_collision)
-    if collision.shape == "half_space":
-        _quiet_half_space_warning()
-        plant.RegisterCollisionGeometry(world, RigidTransform(HalfSpace.MakePose(collision.normal_W,
-                                                                                 collision.point_W)),
-                                        HalfSpace(), "terrain", props)
-    elif collision.shape == "boxes":
-        for k, (x0, y0, z0, x1, y1, z1) in enumerate(collision.boxes):
-            plant.RegisterCollisionGeometry(world, RigidTransform([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]),
-                                            Box(x1 - x0, y1 - y0, z1 - z0), f"terrain_box_{k}", props)
-    elif collision.shape == "mesh_tiles":
-        for k, (vertices, faces) in enumerate(collision.tiles):
-            plant.RegisterCollisionGeometry(world, RigidTransform(), _obj_mesh(vertices, faces, f"terrain_tile_{k}"),
-                                            f"terrain_tile_{k}", props)
-    else:
-        plant.RegisterCollisionGeometry(world, RigidTransform(), mesh, "terrain", props)
-    plant.RegisterVisualGeometry(world, RigidTransform(), mesh, "terrain_visual", np.array([0.55, 0.5, 0.42, 1.0]))
+    parts = terrain_parts(terrain)
+    for index, part in enumerate(parts):
+        name = "terrain" if len(parts) == 1 else f"terrain_{index}"
+        collision = terrain_collision(part, config.terrain_collision, bounded=len(parts) > 1)
+        if collision.shape == "half_space":
+            _quiet_half_space_warning()
+            plant.RegisterCollisionGeometry(world, RigidTransform(HalfSpace.MakePose(collision.normal_W,
+                                                                                     collision.point_W)),
+                                            HalfSpace(), name, props)
+        elif collision.shape == "boxes":
+            for k, (x0, y0, z0, x1, y1, z1) in enumerate(collision.boxes):
+                plant.RegisterCollisionGeometry(world,
+                                                RigidTransform([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]),
+                                                Box(x1 - x0, y1 - y0, z1 - z0), f"{name}_box_{k}", props)
+        elif collision.shape == "mesh_tiles":
+            for k, (vertices, faces) in enumerate(collision.tiles):
+                plant.RegisterCollisionGeometry(world, RigidTransform(), _obj_mesh(vertices, faces, f"{name}_tile_{k}"),
+                                                f"{name}_tile_{k}", props)
+        else:
+            plant.RegisterCollisionGeometry(world, RigidTransform(), terrain_mesh_shape(part), name, props)
+    plant.RegisterVisualGeometry(world, RigidTransform(), terrain_mesh_shape(terrain), "terrain_visual",
+                                 np.array([0.55, 0.5, 0.42, 1.0]))
 
 
 def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhysicsConfig) -> DrakePhysics:

@@ -29,7 +29,7 @@ candidate.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,12 +40,13 @@ from pydrake.systems.primitives import PassThrough
 
 from hexdrake.common.limits import MAX_EPISODE_SECONDS, MAX_PLANT_STEPS, check_number, check_seed, check_vector
 from hexdrake.contract.commands import COMMANDS
-from hexdrake.contract.names import STARTS
+from hexdrake.contract.names import COURSE, STARTS, TERRAIN_NAMES
 from hexdrake.contract.signals import PHYSICS_OUTPUTS, SIGNALS
 from hexdrake.control.generator import MovementGenerator
 from hexdrake.control.movement import GeneratorConfig, stance_on_terrain
 from hexdrake.control.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
-from hexdrake.control.policies import policy_spec
+from hexdrake.control.policies import POLICY_NAMES, policy_spec
+from hexdrake.control.switcher import PolicySwitcher, SwitchConfig
 from hexdrake.control.tripod import TripodController
 from hexdrake.physics.backend import make_physics
 from hexdrake.physics.config import DrakePhysicsConfig, PhysicsBlock, PhysicsConfig
@@ -53,22 +54,26 @@ from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.scoring.contact_stats import ContactStatistics
 from hexdrake.scoring.evaluator import Evaluator
 from hexdrake.viewing.camera import CameraFollower
+from hexdrake.world.course import Course, course_params
 from hexdrake.world.perception import HeightmapSystem, PointCloudSource
-from hexdrake.world.terrain import PRESET_NAMES, Terrain, terrain_params
+from hexdrake.world.terrain import Terrain, terrain_params
+from hexdrake.world.terrain_classifier import load_classifier
+from hexdrake.world.terrain_estimator import TerrainEstimator, TrueTerrain
 
 #: Inputs the diagram exports rather than feeds (by contract name).
 EXPORTED_INPUTS: tuple[str, ...] = ("command",)
 #: Outputs the diagram exports, in this order, when some system provides them.
 EXPORTED_OUTPUTS: tuple[str, ...] = ("generator_state", "joint_position_target", *PHYSICS_OUTPUTS, "episode_sums",
-                                     "contact_stats")
+                                     "contact_stats", "terrain_estimate", "active_policy")
 
 
 @dataclass
 class WalkConfig:
     """One walking episode's setup.
 
-    terrain: preset name (Table 2.12); seed: the terrain's seed;
-    terrain_overrides: TerrainParams fields to change (e.g. {"point_noise": 0.005}).
+    terrain: preset name (Table 2.12) or "course" (hexdrake.world.course); seed: the terrain's seed;
+    terrain_overrides: TerrainParams fields to change (e.g. {"point_noise": 0.005}); on a course, CourseParams
+      fields (e.g. {"order": ["flat", "rocks"]}).
     command: a Table 2.1 name, or `direction` [dx, dy, turn] for an arbitrary one.
     seconds: episode length (s).
     max_tilt_deg: the episode ends when torso pitch or roll exceeds it (deg).
@@ -80,6 +85,8 @@ class WalkConfig:
       flat ground and on the stairs, whose feet all stand on the flat start.
     policy: one of hexdrake.control.policies.POLICY_NAMES.
     robot, generator, network: the parts' own configs.
+    switch: a switched walk (hexdrake.control.switcher.SwitchConfig): the policy's parameter vector is then a bank
+      of one vector per preset, fed to the networks by a switcher on a terrain estimate; None walks one vector.
     physics: the engine's config, DrakePhysicsConfig, BulletPhysicsConfig or MujocoPhysicsConfig (tagged by
       `engine`).
     """
@@ -96,12 +103,19 @@ class WalkConfig:
     robot: HexapodParams = field(default_factory=HexapodParams)
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
+    switch: SwitchConfig | None = None
     physics: PhysicsConfig = field(default_factory=DrakePhysicsConfig)
 
     def __post_init__(self) -> None:
-        policy_spec(self.policy)
-        if self.terrain not in PRESET_NAMES:
-            raise ValueError(f"terrain: unknown preset {self.terrain!r}; accepted values are {list(PRESET_NAMES)}")
+        spec = policy_spec(self.policy)
+        if self.switch is not None and not spec.networks:
+            raise ValueError(f"switch: policy {self.policy!r} has no networks, so nothing to switch; use one of "
+                             f"{[name for name in POLICY_NAMES if policy_spec(name).networks]}")
+        if self.switch is not None and self.switch.estimator == "oracle" and self.terrain != COURSE:
+            raise ValueError(f"switch.estimator: 'oracle' reads a course's segments; terrain {self.terrain!r} is not "
+                             f"{COURSE!r}")
+        if self.terrain not in TERRAIN_NAMES:
+            raise ValueError(f"terrain: unknown terrain {self.terrain!r}; accepted values are {list(TERRAIN_NAMES)}")
         check_seed("seed", self.seed)
         if self.direction is None and self.command not in COMMANDS:
             raise ValueError(f"command: {self.command!r} is not one of {list(COMMANDS)}")
@@ -114,8 +128,7 @@ class WalkConfig:
         if not isinstance(self.terrain_overrides, dict):
             raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
                              f"{self.terrain_overrides!r}")
-        terrain_params(self.terrain, self.seed, self.terrain_overrides)  # types and ranges, before any mesh
-        step = (self.physics.time_step_for_preset(self.terrain) if isinstance(self.physics, DrakePhysicsConfig)
+        step = (self.physics.time_step_for_presets(self.presets()) if isinstance(self.physics, DrakePhysicsConfig)
                 else self.physics.time_step)
         steps = self.seconds / step
         if steps > MAX_PLANT_STEPS:
@@ -125,7 +138,17 @@ class WalkConfig:
     def command_vector(self) -> np.ndarray:
         return np.asarray(self.direction if self.direction is not None else COMMANDS[self.command], dtype=float)
 
-    def make_terrain(self) -> Terrain:
+    def presets(self) -> list[str]:
+        """The presets the walk's ground holds (a course's segments', or the preset itself), its settings checked
+        (types and ranges, before any mesh)."""
+        if self.terrain == COURSE:
+            return list(dict.fromkeys(course_params(self.seed, self.terrain_overrides).drawn_order()))
+        terrain_params(self.terrain, self.seed, self.terrain_overrides)
+        return [self.terrain]
+
+    def make_terrain(self) -> Terrain | Course:
+        if self.terrain == COURSE:
+            return Course(course_params(self.seed, self.terrain_overrides))
         return Terrain(terrain_params(self.terrain, self.seed, self.terrain_overrides), name=self.terrain)
 
 
@@ -149,10 +172,10 @@ def as_walked(config: WalkConfig, seeds: Sequence[int]) -> WalkConfig:
         config = dataclasses.replace(config, start="on_terrain")
     physics = config.physics
     if isinstance(physics, DrakePhysicsConfig):
-        terrain = config.terrain
+        presets = config.presets()
         physics = dataclasses.replace(
-            physics, time_step=physics.time_step_for_preset(terrain), terrain_time_steps={},
-            discrete_contact_approximation=physics.contact_approximation_for_preset(terrain),
+            physics, time_step=physics.time_step_for_presets(presets), terrain_time_steps={},
+            discrete_contact_approximation=physics.contact_approximation_for_presets(presets),
             terrain_contact_approximations={})
         config = dataclasses.replace(config, physics=physics)
     return config
@@ -164,7 +187,7 @@ class WalkingDiagram:
 
     diagram: Diagram
     config: WalkConfig
-    terrain: Terrain
+    terrain: Terrain | Course
     physics: PhysicsBlock
     generator: MovementGenerator | None
     controller: TripodController | None
@@ -173,10 +196,13 @@ class WalkingDiagram:
     networks: dict[str, PolicyNetwork]
     meshcat: Meshcat | None = None
     visualizer: Any = None
+    switcher: PolicySwitcher | None = None
 
     @property
     def num_parameters(self) -> int:
-        return sum(net.num_parameters for net in self.networks.values())
+        """The length of the parameter vector: the networks' weights, times the bank's entries when switched."""
+        entry = sum(net.num_parameters for net in self.networks.values())
+        return entry * (len(self.switcher.presets) if self.switcher is not None else 1)
 
     def initial_parameters(self) -> np.ndarray:
         """The default parameter vector (each network's declared initial weights)."""
@@ -184,7 +210,9 @@ class WalkingDiagram:
         return self.get_parameters(context)
 
     def get_parameters(self, root_context: Context) -> np.ndarray:
-        parts = [net.weights(net.GetMyContextFromRoot(root_context)) for net in self.networks.values()]
+        if self.switcher is not None:
+            return self.switcher.bank(self.switcher.GetMyContextFromRoot(root_context)).copy()
+        parts = [net.context_weights(net.GetMyContextFromRoot(root_context)) for net in self.networks.values()]
         return np.concatenate(parts) if parts else np.zeros(0)
 
     def set_parameters(self, root_context: Context, theta: np.ndarray) -> None:
@@ -194,10 +222,15 @@ class WalkingDiagram:
             raise ValueError(f"parameters: expected real numbers, got dtype {theta.dtype}")
         theta = theta.astype(float)
         if theta.shape != (self.num_parameters,):
-            raise ValueError(f"policy {self.config.policy!r} has {self.num_parameters} parameters, "
+            entries = len(self.switcher.presets) if self.switcher is not None else 1
+            bank = f" ({entries} switched vectors of {self.num_parameters // entries})" if entries > 1 else ""
+            raise ValueError(f"policy {self.config.policy!r} has {self.num_parameters} parameters{bank}, "
                              f"got a vector of shape {theta.shape}")
         if not np.all(np.isfinite(theta)):
             raise ValueError("parameters contain NaN or inf")
+        if self.switcher is not None:
+            self.switcher.set_bank(self.switcher.GetMyMutableContextFromRoot(root_context), theta)
+            return
         offset = 0
         for net in self.networks.values():
             net.set_weights(net.GetMyMutableContextFromRoot(root_context), theta[offset:offset + net.num_parameters])
@@ -256,7 +289,8 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
     return providers
 
 
-def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, terrain: Terrain | None = None,
+def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
+                          terrain: Terrain | Course | None = None,
                           contact_stats: bool = False, extra_systems: dict[str, System] | None = None
                           ) -> WalkingDiagram:
     """Builds the diagram of `config.policy` (see hexdrake.control.policies) from `config`.
@@ -282,14 +316,17 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, te
 
     physics_system = add("physics", physics.system)
     evaluator = add("evaluator", Evaluator(period))
-    generator = controller = heightmap = None
-    if spec.structured:
+    generator = controller = heightmap = switcher = None
+    if spec.structured or config.switch is not None:
         add("point_cloud", PointCloudSource(terrain.points))
         heightmap = add("heightmap", HeightmapSystem(config.generator.tile_size, bounds_xy=terrain.bounds_xy))
+    if spec.structured:
         generator = add("generator", MovementGenerator(config.robot, config.generator))
         controller = add("controller", TripodController())
     networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
                 for kind in spec.networks}
+    if config.switch is not None:
+        switcher = add("policy_switcher", _switched(config.switch, networks, terrain, period, add))
     for name, system in (extra_systems or {}).items():
         add(name, system)
     if contact_stats:
@@ -314,4 +351,19 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None, te
     diagram = builder.Build()
     diagram.set_name("hexdrake_walk")
     return WalkingDiagram(diagram, config, terrain, physics, generator, controller, heightmap, evaluator, networks,
-                          meshcat, visualizer)
+                          meshcat, visualizer, switcher)
+
+
+def _switched(switch: SwitchConfig, networks: dict[str, PolicyNetwork], terrain: Terrain | Course, period: float,
+              add: Callable[[str, System], Any]) -> PolicySwitcher:
+    """The switcher of a switched walk, its estimate's source added, and the networks set to read its output."""
+    offset = 0
+    for net in networks.values():
+        net.read_weights_from_input(offset)
+        offset += net.num_parameters
+    if switch.estimator == "oracle":
+        assert isinstance(terrain, Course)  # WalkConfig refuses an oracle off a course
+        add("terrain_oracle", TrueTerrain(terrain))
+    else:
+        add("terrain_estimator", TerrainEstimator(load_classifier(switch.classifier)))
+    return PolicySwitcher(switch, offset, period)

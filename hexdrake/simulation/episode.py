@@ -40,6 +40,10 @@ class EpisodeResult:
     D, S_d, P_d, distance: the Section 2.6 scores of this episode (hexdrake.scoring.evaluator),
     episode_sums: the evaluator's raw sums [d, acc_sum, power_sum, S].
     trajectory: (k, 4) samples [t, x, y, yaw] every check period.
+    switch_trace: a switched walk's (k, 4) samples [t, x, estimated preset, active preset] every check period
+      (presets as indices into PRESET_NAMES; the estimate's most probable one), else (0, 4);
+    switches: a switched walk's schedule, one [t, x, from preset, to preset] row per switch (t the switch's
+      own time, x the torso's at the next check), else empty.
     """
 
     displacement_xy: list[float]
@@ -57,10 +61,13 @@ class EpisodeResult:
     episode_sums: list[float] = field(default_factory=list)
     error: str = ""
     trajectory: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
+    switch_trace: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 4)))
+    switches: list[list[float]] = field(default_factory=list)
 
     def to_json(self) -> dict:
         out = asdict(self)
         out.pop("trajectory")
+        out.pop("switch_trace")
         out["termination"] = self.termination.value
         # JSON has no NaN: undefined per-distance scores become null.
         return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in out.items()}
@@ -78,6 +85,9 @@ class Episode:
         self._clean = self.context.Clone()
         self._torso_port = walking.diagram.GetOutputPort("torso_state")
         self._sums_port = walking.diagram.GetOutputPort("episode_sums")
+        switched = walking.switcher is not None
+        self._estimate_port = walking.diagram.GetOutputPort("terrain_estimate") if switched else None
+        self._active_port = walking.diagram.GetOutputPort("active_policy") if switched else None
 
     def reset(self, noise_seed: int | None = None) -> None:
         """Back to the clean initial context (with `noise_seed` for the observation noise, if given)."""
@@ -103,6 +113,9 @@ class Episode:
         yaw0 = quaternion_to_rpy(start_state[T.quat_WB])[2]
         yaw_prev, yaw_total = yaw0, 0.0
         samples = [[0.0, start_state[0], start_state[1], 0.0]]
+        trace: list[list[float]] = []
+        switches: list[list[float]] = []
+        self._trace(trace, switches, start_state[0])
         termination, error, worst_tilt = Termination.TIME_LIMIT, "", 0.0
         t0 = time.perf_counter()
         t, chunk = 0.0, 0
@@ -120,6 +133,7 @@ class Episode:
                 yaw_total += wrap_angle(yaw - yaw_prev)
                 yaw_prev = yaw
                 samples.append([t, state[0], state[1], yaw_total])
+                self._trace(trace, switches, state[0])
                 worst_tilt = max(worst_tilt, abs(roll), abs(pitch))
                 if abs(roll) > max_tilt or abs(pitch) > max_tilt:
                     termination = Termination.TILT
@@ -147,4 +161,18 @@ class Episode:
             episode_sums=sums.tolist(),
             error=error,
             trajectory=np.asarray(samples),
+            switch_trace=np.asarray(trace).reshape(-1, 4),
+            switches=switches,
         )
+
+    def _trace(self, trace: list[list[float]], switches: list[list[float]], x: float) -> None:
+        """A switched walk's sample now: the estimate and the active policy, and a schedule row if it switched."""
+        if self._estimate_port is None or self._active_port is None or self.walking.switcher is None:
+            return
+        estimate = eval_vector(self._estimate_port, self.context)
+        active = float(eval_vector(self._active_port, self.context)[0])
+        if trace and active != trace[-1][3]:
+            switcher = self.walking.switcher
+            _, when = switcher.switches(switcher.GetMyContextFromRoot(self.context))
+            switches.append([when, float(x), trace[-1][3], active])
+        trace.append([self.context.get_time(), float(x), float(np.argmax(estimate)), active])

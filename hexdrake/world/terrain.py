@@ -79,6 +79,11 @@ class TerrainParams:
     step_start, step_length, step_height, step_count: stairs (m, m, m, -).
     corridor_width, wall_height: the stairs' U-shaped corridor (m).
     base_depth: m, thickness of the solid below the terrain's lowest point.
+    base_height: m, height added everywhere (a course's segments stand at the level the previous left off).
+    end_margin, end_blend: m; with end_blend > 0 the relief (simplex and rocks noise) is flat within end_margin
+      of both x ends and blends back in over the next end_blend, so that neighbouring segments of a course
+      (hexdrake.world.course) meet at base_height with no step.
+    holds_start: whether the terrain must cover the robot's start at the origin (a course's later segments do not).
     """
 
     kind: TerrainKind = "flat"
@@ -101,6 +106,10 @@ class TerrainParams:
     corridor_width: float = 0.9
     wall_height: float = 0.2
     base_depth: float = 0.1
+    base_height: float = 0.0
+    end_margin: float = 0.0
+    end_blend: float = 0.0
+    holds_start: bool = True
 
     def __post_init__(self) -> None:
         kinds = ("flat", "simplex", "rocks", "stairs")
@@ -112,10 +121,13 @@ class TerrainParams:
                            ("step_length", 10.0), ("corridor_width", 100.0), ("base_depth", 10.0)):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high, low_open=True)
         for name, high in (("height", 2.0), ("point_noise", 0.5), ("start_pad_radius", 10.0), ("start_pad_blend", 10.0),
-                           ("step_height", 1.0), ("wall_height", 2.0)):
+                           ("step_height", 1.0), ("wall_height", 2.0), ("end_margin", 10.0), ("end_blend", 10.0)):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high)
         check_number("TerrainParams.slope", self.slope, -45.0, 45.0, low_open=True, high_open=True)
         check_number("TerrainParams.step_start", self.step_start, -100.0, 100.0)
+        check_number("TerrainParams.base_height", self.base_height, -100.0, 100.0)
+        if not isinstance(self.holds_start, bool):
+            raise ValueError(f"TerrainParams.holds_start: expected true or false, got {self.holds_start!r}")
         check_int("TerrainParams.step_count", self.step_count, 0, 1000)
         if self.kind == "stairs" and self.step_count * self.step_height > MAX_STAIRS_RISE:
             raise ValueError(f"TerrainParams.step_count: {self.step_count} steps of {self.step_height:g} m rise "
@@ -123,7 +135,7 @@ class TerrainParams:
                              "or lower steps)")
         check_seed("TerrainParams.seed", self.seed)
         px, py = self.position
-        if not (px - length / 2 <= -START_CLEARANCE and px + length / 2 >= START_CLEARANCE
+        if self.holds_start and not (px - length / 2 <= -START_CLEARANCE and px + length / 2 >= START_CLEARANCE
                 and py - width / 2 <= -START_CLEARANCE and py + width / 2 >= START_CLEARANCE):
             raise ValueError(f"TerrainParams.size/position: the terrain {self.size} m centred at {self.position} "
                              f"does not hold the robot's start (the origin, +-{START_CLEARANCE:g} m); the robot "
@@ -205,12 +217,24 @@ def _simplex(params: TerrainParams, x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def _pad_weight(params: TerrainParams, X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    if params.start_pad_radius <= 0:
-        return np.ones_like(X)
-    r = np.hypot(X, Y)
-    if params.start_pad_blend <= 0:
-        return (r > params.start_pad_radius).astype(float)
-    t = np.clip((r - params.start_pad_radius) / params.start_pad_blend, 0.0, 1.0)
+    """The relief's weight at (X, Y): 0 on the start pad and the end strips, 1 at full relief (smoothstep between)."""
+    weight = np.ones_like(X)
+    if params.start_pad_radius > 0:
+        r = np.hypot(X, Y)
+        if params.start_pad_blend <= 0:
+            weight = (r > params.start_pad_radius).astype(float)
+        else:
+            weight = _smoothstep((r - params.start_pad_radius) / params.start_pad_blend)
+    if params.end_blend > 0:
+        x_low = params.position[0] - params.size[0] / 2
+        x_high = params.position[0] + params.size[0] / 2
+        to_end = np.minimum(X - x_low, x_high - X)
+        weight = weight * _smoothstep((to_end - params.end_margin) / params.end_blend)
+    return weight
+
+
+def _smoothstep(t: np.ndarray) -> np.ndarray:
+    t = np.clip(t, 0.0, 1.0)
     return t * t * (3 - 2 * t)
 
 
@@ -267,7 +291,7 @@ class Terrain:
         h = np.zeros_like(X)
         if p.kind == "simplex" and p.height > 0:
             h = p.height * _simplex(p, self.xs, self.ys) * _pad_weight(p, X, Y)
-        return h + self._slope(X)
+        return h + self._slope(X) + p.base_height
 
     def _cell_heights(self) -> np.ndarray:
         p = self.params
@@ -283,7 +307,7 @@ class Terrain:
             h = k * p.step_height
             top = p.step_count * p.step_height
             h = np.where(np.abs(Y) > p.corridor_width / 2, top + p.wall_height, h)
-        return h + self._slope(X)
+        return h + self._slope(X) + p.base_height
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Exact surface height (m) at points xy (..., 2) inside the terrain."""
@@ -329,17 +353,22 @@ class Terrain:
     # ----------------------------------------------------------------- output
     def obj_text(self) -> str:
         """Wavefront OBJ of the closed solid, one normal per face (flat shading)."""
-        v, f = self.mesh.vertices, self.mesh.faces
-        n = self.mesh.face_normals
-        one = np.arange(1, len(f) + 1)
-        corners = np.column_stack([f[:, 0] + 1, one, f[:, 1] + 1, one, f[:, 2] + 1, one])
-        # One %-format over all rows: the text of per-row f"{x:.6f}" lines, several times faster.
-        return (f"# hexdrake terrain {self.name}\n" + "v %.6f %.6f %.6f\n" * len(v) % tuple(v.ravel().tolist())
-                + "vn %.6f %.6f %.6f\n" * len(n) % tuple(n.ravel().tolist())
-                + "f %d//%d %d//%d %d//%d\n" * len(f) % tuple(corners.ravel().tolist()))
+        return mesh_obj_text(self.mesh, self.name)
 
     def save_obj(self, path: str | Path) -> Path:
         return atomic_write_text(path, self.obj_text())
+
+
+def mesh_obj_text(mesh: trimesh.Trimesh, name: str) -> str:
+    """Wavefront OBJ of `mesh`, one normal per face (flat shading)."""
+    v, f = mesh.vertices, mesh.faces
+    n = mesh.face_normals
+    one = np.arange(1, len(f) + 1)
+    corners = np.column_stack([f[:, 0] + 1, one, f[:, 1] + 1, one, f[:, 2] + 1, one])
+    # One %-format over all rows: the text of per-row f"{x:.6f}" lines, several times faster.
+    return (f"# hexdrake terrain {name}\n" + "v %.6f %.6f %.6f\n" * len(v) % tuple(v.ravel().tolist())
+            + "vn %.6f %.6f %.6f\n" * len(n) % tuple(n.ravel().tolist())
+            + "f %d//%d %d//%d %d//%d\n" * len(f) % tuple(corners.ravel().tolist()))
 
 
 # ---------------------------------------------------------------- mesh parts
