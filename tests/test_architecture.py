@@ -14,7 +14,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
 #: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
-RUNNABLE = {"walk", "train", "evaluate", "findings", "attribute", "compare", "terrain", "hexapod", "estimator"}
+RUNNABLE = {"walk", "train", "evaluate", "findings", "attribute", "compare", "terrain", "hexapod", "estimator",
+            "courses"}
 #: Heavy optional dependencies a function may import on demand (the `bullet` and `ray` extras).
 ON_DEMAND = ("pybullet", "mujoco", "ray", "hexdrake.physics.bullet", "hexdrake.physics.mujoco_block",
              "hexdrake.rl.ppo")  # extras, imported where used

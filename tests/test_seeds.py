@@ -21,5 +21,6 @@ def test_no_two_purposes_share_a_noise_seed():
     train_heldout = {seeds.train_heldout_noise_seed(t) for t in seeds.TRAIN_HELDOUT}
     evaluation = {seeds.evaluation_noise_seed(seeds.EVALUATION_BASE + k, e) for k in range(100) for e in range(8)}
     calibration = {seeds.evaluation_noise_seed(t, e) for t in seeds.calibration_seeds() for e in range(8)}
-    sets = [training, selection, train_heldout, evaluation, calibration]
+    courses = {seeds.course_noise_seed(c) for c in seeds.course_evaluation_seeds(100)}
+    sets = [training, selection, train_heldout, evaluation, calibration, courses]
     assert sum(len(s) for s in sets) == len(set().union(*sets))

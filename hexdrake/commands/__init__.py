@@ -1,3 +1,3 @@
 """The command lines: each module holds only its argparse parser and `main`, and calls the library. They run
 as `python -m hexdrake.<name>` (walk, train, evaluate, attribute, findings, experiment, compare, terrain, hexapod,
-rl, estimator); cli holds what they share."""
+rl, estimator, courses); cli holds what they share."""

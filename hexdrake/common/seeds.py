@@ -55,6 +55,11 @@ def evaluation_noise_seed(terrain_seed: int, evaluation: int) -> int:
     return (30_000 + 64 * terrain_seed + evaluation) % SEED_LIMIT
 
 
+def course_noise_seed(course_seed: int) -> int:
+    """The noise seed of every walk on held-out course `course_seed` (each policy sees the same noise there)."""
+    return (90_000_000 + course_seed) % SEED_LIMIT
+
+
 def course_evaluation_seeds(count: int) -> list[int]:
     return [COURSE_EVALUATION_BASE + k for k in range(count)]
 

@@ -9,5 +9,6 @@
   ppo_runs     the campaign's PPO trainings;
   timings      the trainings' wall times (timings.csv);
   provenance   which code trained which run (provenance.csv);
-  compare      one episode on Drake and on Bullet side by side.
+  compare      one episode on Drake and on Bullet side by side;
+  courses      the mixed-course evaluation: switched policies against each single one and the oracle.
 """

@@ -16,5 +16,6 @@
   replays      the Meshcat replays of a success and a failure;
   engines      the engine comparison: each engine's walk with intervals, each engine against Drake per seed;
   transfer     the transfer matrix: the policies trained in Drake, their D retained in the other engines;
+  courses      the mixed-course section: the switcher's claims, segment times, the estimate's confusion;
   document     results.md assembled from all of the above.
 """

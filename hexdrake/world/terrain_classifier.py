@@ -184,13 +184,15 @@ def confusion(classifier: TerrainClassifier, seeds: Sequence[int], tile_size: fl
     return matrix
 
 
-def confusion_markdown(matrix: np.ndarray) -> str:
-    """A confusion matrix as a markdown table of row shares (%), with each row's count."""
-    lines = ["| true \\ estimated | " + " | ".join(PRESET_NAMES) + " | windows |",
+def confusion_markdown(matrix: np.ndarray, counted: str = "windows") -> str:
+    """A confusion matrix as a markdown table of row shares (%), with each row's count of `counted`."""
+    lines = ["| true \\ estimated | " + " | ".join(PRESET_NAMES) + f" | {counted} |",
              "| --- |" + " --- |" * (len(PRESET_NAMES) + 1)]
     for k, name in enumerate(PRESET_NAMES):
         total = int(matrix[k].sum())
-        shares = [f"**{100 * v / total:.0f}**" if j == k else f"{100 * v / total:.0f}" if total else "-"
-                  for j, v in enumerate(matrix[k])]
+        if not total:
+            lines.append(f"| {name} | " + " | ".join("-" for _ in PRESET_NAMES) + " | 0 |")
+            continue
+        shares = [f"**{100 * v / total:.0f}**" if j == k else f"{100 * v / total:.0f}" for j, v in enumerate(matrix[k])]
         lines.append(f"| {name} | " + " | ".join(shares) + f" | {total} |")
     return "\n".join(lines) + "\n"

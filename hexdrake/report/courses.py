@@ -1,0 +1,163 @@
+"""The mixed-course section: the switched policies against each single policy and the oracle (one course walk each).
+
+Read from the rows of hexdrake.experiment.courses. The unit of a comparison is a pair (course, training run): both
+policies walked the same course with files of the same training run and the same observation noise, so
+`paired_ratio_of_means` over the pairs removes what the course does to both. Claims, tested one-sided at the
+report's ALPHA and worded like every verdict of the report (hexdrake.report.verdicts):
+
+  switch_vs_best_single  the switcher's mean D above the best single policy's (the single file with the highest
+                         mean D over every pair), which the issue asks it at least to match;
+  switch_vs_oracle       the switcher's mean D above 0.9 x the oracle's (within 10 % of switching on the truth).
+
+The design's power is stated before the numbers: the smallest ratio the paired test detects at 80 % with these
+pairs' spread. Per preset, the time the torso took to cross each segment of it says where a walk is lost, and the
+active policy's confusion against the true segment says why.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from hexdrake.contract.names import PRESET_NAMES
+from hexdrake.experiment.courses import MAX_SEGMENTS_RECORDED, read_confusion
+from hexdrake.report.inference import LogRatio, paired_ratio_of_means
+from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, UNDECIDED, UNTESTABLE
+from hexdrake.world.terrain_classifier import confusion_markdown
+
+ORACLE_SHARE = 0.9
+
+
+def _by_pair(rows: Sequence[dict], variant: str, preset: str = "") -> dict[tuple[int, int], dict]:
+    return {(int(r["course"]), int(r["search_seed"])): r for r in rows
+            if r["variant"] == variant and (not preset or r["preset"] == preset)}
+
+
+def paired_d(rows: Sequence[dict], a: tuple[str, str], b: tuple[str, str]) -> tuple[list[float], list[float]]:
+    """D of variant a and variant b (each (variant, preset)) over the pairs both walked, in pair order."""
+    left, right = _by_pair(rows, *a), _by_pair(rows, *b)
+    pairs = sorted(set(left) & set(right))
+    return [float(left[p]["D"]) for p in pairs], [float(right[p]["D"]) for p in pairs]
+
+
+def best_single(rows: Sequence[dict]) -> str:
+    """The preset whose single file has the highest mean D over every pair."""
+    means = {p: np.mean([float(r["D"]) for r in _by_pair(rows, "single", p).values()]) for p in PRESET_NAMES
+             if _by_pair(rows, "single", p)}
+    return max(means, key=lambda p: means[p])
+
+
+def verdict(ratio: LogRatio, threshold: float = 1.0) -> tuple[str, float, float]:
+    """(verdict, one-sided p for, p against) of "ratio > threshold"."""
+    if not ratio.testable:
+        return UNTESTABLE, math.nan, math.nan
+    shifted = LogRatio(ratio.estimate - math.log(threshold), ratio.se, ratio.df, ratio.n_a, ratio.n_b, ratio.test)
+    p_for, p_against = shifted.p_greater(), shifted.p_less()
+    if p_for < ALPHA:
+        return REPRODUCED, p_for, p_against
+    if p_against < ALPHA:
+        return CONTRADICTED, p_for, p_against
+    return (UNDECIDED if shifted.estimate > 0 else OPPOSITE), p_for, p_against
+
+
+def crossing_seconds(rows: Sequence[dict], variant: str, preset: str = "") -> dict[str, list[float]]:
+    """Per preset, the seconds each walk of `variant` took to cross each segment of that preset (NaN: not crossed;
+    segments the walk never reached are left out)."""
+    out: dict[str, list[float]] = {p: [] for p in PRESET_NAMES}
+    for r in rows:
+        if r["variant"] != variant or (preset and r["preset"] != preset):
+            continue
+        entered = 0.0
+        for k in range(min(int(r["segments"]), MAX_SEGMENTS_RECORDED)):
+            crossed = float(r[f"crossing_{k}"])
+            out[str(r[f"segment_{k}"])].append(crossed - entered if math.isfinite(crossed) else math.nan)
+            if not math.isfinite(crossed):
+                break
+            entered = crossed
+    return out
+
+
+def _mean_text(values: Sequence[float]) -> str:
+    crossed = [v for v in values if math.isfinite(v)]
+    if not values:
+        return "-"
+    return f"{np.mean(crossed):.1f} s ({len(crossed)}/{len(values)})" if crossed else f"none of {len(values)}"
+
+
+def courses_markdown(rows: Sequence[dict]) -> str:
+    """The section's markdown: the design and its power, the table of walks, the claims, the segments, the
+    estimate's confusion."""
+    courses = sorted({int(r["course"]) for r in rows})
+    runs = sorted({int(r["search_seed"]) for r in rows})
+    seconds = sorted({float(r["seconds"]) for r in rows})
+    best = best_single(rows)
+    switch_best = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("single", best)))
+    switch_oracle = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("oracle", "")))
+    lines = [f"Held-out courses {courses[0]}-{courses[-1]} ({len(courses)}), one {seconds[0]:g} s walk each per "
+             f"training run ({', '.join(str(r) for r in runs)}): {rows[0]['policy']}'s file of each preset walked "
+             "over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
+             "the true segment (oracle). Comparisons pair the same course and training run; before the numbers, "
+             f"the design detects (one-sided, alpha {ALPHA:g}, 80 %) a ratio of "
+             f"{switch_best.minimum_detectable(ALPHA):.2f} against the best single and "
+             f"{switch_oracle.minimum_detectable(ALPHA):.2f} against the oracle.", "",
+             "| walk | D x 1000 | S_d | P_d | distance m | falls | switches |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    variants = [("switch", ""), ("oracle", "")] + [("single", p) for p in PRESET_NAMES]
+    for variant, preset in variants:
+        walks = list(_by_pair(rows, variant, preset).values())
+        if not walks:
+            continue
+        per_run = [np.mean([float(w["D"]) for w in walks if int(w["search_seed"]) == r]) for r in runs]
+        spread = f" ± {np.std(per_run, ddof=1) * 1000:.2f}" if len(per_run) > 1 else ""
+        name = f"{variant} ({preset})" if preset else variant
+        lines.append(f"| {name}{' (best single)' if preset == best else ''} | "
+                     f"{np.mean([float(w['D']) for w in walks]) * 1000:.2f}{spread} | "
+                     f"{np.nanmean([float(w['S_d']) for w in walks]):.4g} | "
+                     f"{np.nanmean([float(w['P_d']) for w in walks]):.4g} | "
+                     f"{np.mean([float(w['distance']) for w in walks]):.2f} | "
+                     f"{np.mean([int(w['fell']) for w in walks]):.2f} | "
+                     f"{np.mean([int(w['switches']) for w in walks]):.1f} |")
+    lines += ["", "D's ± is the standard deviation over the training runs' means over the courses.", "",
+              "| claim | ratio [95 %] | p | verdict |", "| --- | --- | --- | --- |"]
+    for name, ratio, threshold in (("switch's D above the best single's", switch_best, 1.0),
+                                   (f"switch's D above {ORACLE_SHARE:g} x the oracle's", switch_oracle, ORACLE_SHARE)):
+        kind, p_for, p_against = verdict(ratio, threshold)
+        low, high = ratio.interval()
+        p = p_against if kind == CONTRADICTED else p_for
+        lines.append(f"| {name} | {ratio.ratio:.3f} [{low:.3f}, {high:.3f}] | {p:.3g} | {kind} |")
+    lines += ["", "Seconds to cross a segment of each preset (crossed / reached):", "",
+              f"| preset | switch | oracle | single ({best}) |", "| --- | --- | --- | --- |"]
+    times = {v: crossing_seconds(rows, v, p) for v, p in (("switch", ""), ("oracle", ""), ("single", best))}
+    for preset in PRESET_NAMES:
+        lines.append(f"| {preset} | " + " | ".join(_mean_text(times[v][preset]) for v in times) + " |")
+    estimate = sum((read_confusion(r["estimate_confusion"]) for r in rows if r["variant"] == "switch"),
+                   np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64))
+    active = sum((read_confusion(r["active_confusion"]) for r in rows if r["variant"] == "switch"),
+                 np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64))
+    lines += ["", "The estimate against the true segment under the torso, over the switched walks' samples (every "
+              "0.1 s, off the start pad), in % of each row; then the active policy after the hysteresis:", "",
+              confusion_markdown(estimate, "samples"), confusion_markdown(active, "samples")]
+    return "\n".join(lines)
+
+
+def course_figure(trace: np.ndarray, segments: Sequence[tuple[str, float, float]], path: Path) -> Path:
+    """One switched walk along x: the true segments shaded, the estimate and the active policy as steps."""
+    figure = Figure(figsize=(8, 3))
+    axes = figure.add_subplot()
+    for name, start, end in segments:
+        axes.axvspan(start, end, color=f"C{PRESET_NAMES.index(name)}", alpha=0.15, lw=0)
+        axes.text(0.5 * (start + end), len(PRESET_NAMES) - 0.75, name, ha="center", fontsize=8, clip_on=True)
+    axes.step(trace[:, 1], trace[:, 2], where="post", label="estimate", lw=1)
+    axes.step(trace[:, 1], trace[:, 3], where="post", label="active policy", lw=2, alpha=0.7)
+    axes.set_yticks(range(len(PRESET_NAMES)), PRESET_NAMES)
+    axes.set_ylim(-0.5, len(PRESET_NAMES) - 0.5)
+    axes.set_xlabel("torso x (m)")
+    axes.set_xlim(0.0, max(float(trace[:, 1].max()) + 0.1, 0.5))
+    axes.legend(loc="lower right", fontsize=8)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    return path

@@ -1,0 +1,80 @@
+"""The mixed-course evaluation and its report section, on a small run of real walks and on constructed rows."""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from hexdrake.contract.names import PRESET_NAMES
+from hexdrake.experiment.courses import (
+    COURSE_COLUMNS,
+    CourseEvaluationConfig,
+    course_tasks,
+    evaluate_courses,
+    read_confusion,
+    segment_crossings,
+)
+from hexdrake.report.courses import best_single, courses_markdown, crossing_seconds, verdict
+from hexdrake.report.inference import LogRatio
+from hexdrake.report.verdicts import CONTRADICTED, REPRODUCED, UNDECIDED
+from hexdrake.world.course import make_course
+
+
+def test_segment_crossings_read_the_trajectory():
+    course = make_course(0, order=["flat", "rocks"], segment_length=[1.0, 1.0])
+    trajectory = np.array([[0.0, 0.0, 0, 0], [5.0, 0.6, 0, 0], [9.0, 1.05, 0, 0], [20.0, 1.6, 0, 0]])
+    assert segment_crossings(course, trajectory)[0] == 9.0
+    assert math.isnan(segment_crossings(course, trajectory)[1])
+
+
+def _row(course, variant, preset, seed, d, crossings=(10.0, 30.0)):
+    row = {"course": course, "variant": variant, "preset": preset, "search_seed": seed, "D": d, "S_d": -1.0,
+           "P_d": 40.0, "distance": d * 500, "fell": 0, "switches": 1, "seconds": 60.0, "policy": "lsa",
+           "segments": 2, "segment_0": "flat", "segment_1": "rocks", "crossing_0": crossings[0],
+           "crossing_1": crossings[1]}
+    for k in range(2, 8):
+        row[f"segment_{k}"], row[f"crossing_{k}"] = "", float("nan")
+    eye = " ".join(str(v) for v in (np.eye(5, dtype=int) * 10).ravel())
+    row["estimate_confusion"] = row["active_confusion"] = eye
+    return row
+
+
+def test_the_section_names_the_best_single_and_judges_both_claims():
+    rows = []
+    rng = np.random.default_rng(0)
+    for course in range(10):
+        for seed in (0, 1, 2):
+            base = 0.002 * (1 + 0.2 * rng.standard_normal())
+            for k, preset in enumerate(PRESET_NAMES):
+                rows.append(_row(course, "single", preset, seed, base * (0.8 if k else 1.0)))
+            switch = base * 1.3 * (1 + 0.02 * rng.standard_normal())  # not a constant ratio: a testable pair
+            rows.append(_row(course, "switch", "", seed, switch, crossings=(10.0, 25.0)))
+            rows.append(_row(course, "oracle", "", seed, base * 1.35 * (1 + 0.02 * rng.standard_normal())))
+    assert best_single(rows) == "flat"
+    text = courses_markdown(rows)
+    assert "| single (flat) (best single) |" in text
+    claims = [line for line in text.splitlines() if line.startswith("| switch's D above")]
+    assert claims[0].endswith(f"| {REPRODUCED} |") and claims[1].endswith(f"| {REPRODUCED} |")
+    assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
+
+
+def test_a_verdict_says_contradicted_where_the_data_oppose():
+    worse = LogRatio(math.log(0.8), 0.02, 20.0, 21, 21, "t")
+    assert verdict(worse, 1.0)[0] == CONTRADICTED
+    assert verdict(LogRatio(math.log(1.01), 0.05, 20.0, 21, 21, "t"), 1.0)[0] == UNDECIDED
+
+
+@pytest.mark.slow
+def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
+    config = CourseEvaluationConfig(courses=1, seconds=3.0, search_seeds=[0], workers=1)
+    rows = evaluate_courses(config, tmp_path, progress=False)
+    assert len(rows) == len(course_tasks(config)) == 7
+    with open(tmp_path / "results.csv") as f:
+        assert list(csv.DictReader(f).fieldnames or []) == list(COURSE_COLUMNS)
+    switched = next(r for r in rows if r["variant"] == "switch")
+    assert read_confusion(switched["estimate_confusion"]).sum() > 0 or all(r["distance"] < 0.35 for r in rows)
+    assert all(r["distance"] > 0.05 and not r["fell"] for r in rows)
+    (tmp_path / "rows" / f"{course_tasks(config)[0].key}.json").unlink()
+    again = evaluate_courses(config, tmp_path, progress=False)  # only the missing walk runs, the same numbers
+    assert again == rows
