@@ -10,7 +10,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 
 
 def test_the_notebooks_are_numbered_and_committed_without_outputs():
-    assert [p.name[:2] for p in NOTEBOOKS] == [f"{k:02d}" for k in range(1, 9)]
+    assert [p.name[:2] for p in NOTEBOOKS] == [f"{k:02d}" for k in range(1, 10)]
     for path in NOTEBOOKS:
         cells = json.loads(path.read_text())["cells"]
         assert cells[0]["cell_type"] == "markdown" and "Time at full budget" in "".join(cells[0]["source"])

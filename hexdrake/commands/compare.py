@@ -27,7 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policies", nargs="+", default=["sa", "sa_lh"],
                         help=f"of {', '.join(POLICY_NAMES)} (default sa sa_lh)")
     parser.add_argument("--terrains", nargs="+", default=["flat", "bumps"],
-                        help=f"of {', '.join(PRESET_NAMES)} (default flat bumps)")
+                        help=f"of {', '.join(PRESET_NAMES)} or course (default flat bumps)")
     parser.add_argument("--seeds", type=int, default=2,
                         help="held-out terrain seeds per terrain, from 1000 (default 2)")
     parser.add_argument("--engines", nargs="+", default=list(ENGINES),
