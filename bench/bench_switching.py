@@ -5,7 +5,8 @@ Run: python bench/bench_switching.py [--seconds 20] [--seed 3] [--repeats 3]
 Side by side in one run, on course `seed` from the start on the terrain: LSA with one file (lsa_flat_s0), the bank
 of its five files switched on the classifier's estimate, and on the true segment (the oracle); the wall seconds
 per simulated second of each (the best of `repeats` episodes, each from a reset, after one warm-up), and the ratio
-to the single file's (the walks differ: each goes as far as its policies take it, onto other segments). The window features and the filter run every 0.1 s, the switcher every generator tick.
+to the single file's (the walks differ: each goes as far as its policies take it, onto other segments). The
+window features and the filter run every 0.1 s, the switcher every generator tick.
 """
 
 from __future__ import annotations
