@@ -111,7 +111,7 @@ def test_train_refuses_an_unreachable_ray_cluster_quickly(workdir, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["--seeds", "0"], "--seeds: must be an integer in [1, 1000], got 0"),
     (["--seconds", "inf"], "seconds: must be a finite number in (0, 600], got inf"),
-    (["--terrains", "moon"], "unknown preset 'moon'"),
+    (["--terrains", "moon"], "unknown terrain 'moon'"),
     (["--policies", "sa_lh", "--params", "sa_lh=random.npz"], "random.npz: not a parameter file"),
     (["--out", "a_file"], "--out: a_file exists and is not a directory"),
 ])

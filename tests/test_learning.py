@@ -282,7 +282,7 @@ def test_parameter_files_are_checked(tmp_path):
     (["--policy", "xyz"], "accepted values are"),
     (["--population", "1"], "population: must be >= 2"),
     (["--generations", "0"], "generations: must be an integer in [1, "),
-    (["--terrain", "moon"], "unknown preset 'moon'"),
+    (["--terrain", "moon"], "unknown terrain 'moon'"),
 ])
 def test_train_cli_bad_input_exits_2(args, message, tmp_path, capsys):
     from hexdrake.commands.train import main

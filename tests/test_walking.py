@@ -138,7 +138,7 @@ def test_meshcat_binds_to_localhost():
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--terrain", "hills"], "accepted values are ['flat', 'bumps', 'big_bumps', 'rocks', 'stairs']"),
+    (["--terrain", "hills"], "accepted values are ['flat', 'bumps', 'big_bumps', 'rocks', 'stairs', 'course']"),
     (["--command", "jump"], "is not one of ['nothing', 'forward'"),
     (["--seconds", "-1"], "seconds: must be a finite number in (0, 600]"),
     (["--speed", "-2"], "generator.speed: must be in (0, 5]"),
