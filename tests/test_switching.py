@@ -167,3 +167,25 @@ def test_walk_cli_walks_the_shipped_files_switched(capsys):
     walk = dataclasses.replace(WalkConfig(policy="lsa", terrain="course", switch=SwitchConfig()))
     with pytest.raises(ValueError, match="no such file"):
         read_policy_bank("models/policies", walk, search_seed=7)
+
+
+@pytest.mark.slow
+def test_meshcat_shows_the_active_policy_over_the_robot():
+    """A switched walk viewed in Meshcat: the marker of the policy switched to is the visible one afterwards."""
+    from hexdrake.viewing.meshcat import start_meshcat
+    from hexdrake.viewing.policy_marker import MARKER_PATH
+
+    meshcat = start_meshcat()
+    walk = WalkConfig(terrain="course", seed=3, policy="lsa", start="on_terrain", seconds=8.0,
+                      terrain_overrides={"order": ["bumps", "flat"]}, switch=SwitchConfig())
+    bank = read_policy_bank("models/policies", walk)
+    walking = build_walking_diagram(bank.walk, meshcat=meshcat)
+    episode = Episode(walking)
+    episode.set_parameters(bank.theta)
+    result = episode.run()
+    assert [row[2:] for row in result.switches] == [[PRESET_NAMES.index("flat"), PRESET_NAMES.index("bumps")]]
+
+    def visible(preset: str) -> bool:  # the packed message ends with msgpack's true (0xc3) or false (0xc2)
+        return bytes(meshcat._GetPackedProperty(f"{MARKER_PATH}/{preset}", "visible"))[-1] == 0xC3
+
+    assert visible("bumps") and not visible("flat") and not visible("rocks")

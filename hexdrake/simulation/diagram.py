@@ -15,8 +15,9 @@ LUA: lua_network (observation of Table 2.11) -> physics directly.
 Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics.config),
 "evaluator", "point_cloud", "heightmap", "generator", "controller",
 "gp_network", "th_network", "lh_network", "lua_network", optionally
-"contact_stats", and with Meshcat "meshcat_visualizer" and "camera_follower". Every port is named after a signal
-of the contract (hexdrake.contract.signals) and `connect_by_name` wires each input to
+"contact_stats", with a switch "terrain_estimator" (or "terrain_oracle") and "policy_switcher", and with Meshcat
+"meshcat_visualizer" and "camera_follower" (and for a switched walk "active_policy_marker"). Every port is named
+after a signal of the contract (hexdrake.contract.signals) and `connect_by_name` wires each input to
 the system providing the output of the same name; where two systems provide
 one signal, the later one feeds it (a network replaces the tripod
 controller's default for the signal it provides). The diagram is named
@@ -54,6 +55,7 @@ from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.scoring.contact_stats import ContactStatistics
 from hexdrake.scoring.evaluator import Evaluator
 from hexdrake.viewing.camera import CameraFollower
+from hexdrake.viewing.policy_marker import ActivePolicyMarker
 from hexdrake.world.course import Course, course_params
 from hexdrake.world.perception import HeightmapSystem, PointCloudSource
 from hexdrake.world.terrain import Terrain, terrain_params
@@ -348,6 +350,10 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
         visualizer.set_name("meshcat_visualizer")
         camera = builder.AddNamedSystem("camera_follower", CameraFollower(meshcat))
         builder.Connect(physics_system.GetOutputPort("torso_state"), camera.GetInputPort("torso_state"))
+        if switcher is not None:
+            marker = builder.AddNamedSystem("active_policy_marker", ActivePolicyMarker(meshcat, switcher.presets))
+            builder.Connect(physics_system.GetOutputPort("torso_state"), marker.GetInputPort("torso_state"))
+            builder.Connect(switcher.GetOutputPort("active_policy"), marker.GetInputPort("active_policy"))
     diagram = builder.Build()
     diagram.set_name("hexdrake_walk")
     return WalkingDiagram(diagram, config, terrain, physics, generator, controller, heightmap, evaluator, networks,
