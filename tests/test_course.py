@@ -50,6 +50,19 @@ def test_each_segment_is_its_preset_at_the_preset_roughness():
         np.testing.assert_array_equal(course.label_at(inside), PRESET_NAMES.index(segment.preset))
 
 
+def test_each_segment_keeps_its_presets_relief():
+    from hexdrake.world.relief import corridor_relief, course_relief
+
+    for preset, relief in course_relief(make_course(1)):
+        alone = corridor_relief(make_terrain(preset, 1))
+        if preset == "flat":
+            assert relief.peak_to_valley == 0.0
+        elif preset == "stairs":
+            assert relief.edges > 0 and 0.04 <= relief.edge_median <= 0.06
+        else:  # the same noise at the same amplitude: the same order of relief as the preset (another seed)
+            assert 0.4 * alone.peak_to_valley < relief.peak_to_valley < 2.0 * alone.peak_to_valley, preset
+
+
 def test_the_order_and_lengths_come_from_the_seed_and_an_order_can_be_given():
     assert [s.preset for s in make_course(4).segments] == [s.preset for s in make_course(4).segments]
     drawn = {tuple(s.preset for s in make_course(seed).segments) for seed in range(12)}

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexdrake.world.course import Course
 from hexdrake.world.terrain import Terrain, make_terrain
 
 CORRIDOR_X: tuple[float, float] = (-0.3, 1.1)
@@ -33,8 +34,9 @@ class Relief:
     edge_max: float
 
 
-def corridor_relief(terrain: Terrain) -> Relief:
-    xs = np.arange(CORRIDOR_X[0], CORRIDOR_X[1] + 1e-9, CORRIDOR_STEP)
+def corridor_relief(terrain: Terrain, x_range: tuple[float, float] = CORRIDOR_X) -> Relief:
+    """The relief of `terrain` under the corridor, x in `x_range` (m; by default the forward walk's)."""
+    xs = np.arange(x_range[0], x_range[1] + 1e-9, CORRIDOR_STEP)
     ys = np.arange(-CORRIDOR_HALF_WIDTH, CORRIDOR_HALF_WIDTH + 1e-9, CORRIDOR_STEP)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     heights = terrain.height_at(np.stack([X, Y], axis=-1))
@@ -53,6 +55,13 @@ def corridor_relief(terrain: Terrain) -> Relief:
         return Relief(peak_to_valley, 0.0, 0, 0.0, 0.0)
     # A wall crossed by several grid lines counts once per crossing: the heights are what matters, not the count.
     return Relief(peak_to_valley, 0.0, int(len(jumps)), float(np.median(jumps)), float(jumps.max()))
+
+
+def course_relief(course: Course) -> list[tuple[str, Relief]]:
+    """Each segment's preset and relief under the corridor over the segment's own x range (a course holds several
+    presets: one relief for the whole would mix them)."""
+    return [(segment.preset, corridor_relief(part, (max(segment.x_start, CORRIDOR_X[0]), segment.x_end)))
+            for segment, part in zip(course.segments, course.parts)]
 
 
 def relief_markdown(presets: list[str], seeds: list[int]) -> str:
