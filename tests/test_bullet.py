@@ -83,7 +83,7 @@ def test_compare_cli_writes_table_csv_and_plot(tmp_path):
     assert (out / "comparison.png").stat().st_size > 1000
     bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--terrains", "moon"], capture_output=True,
                          text=True)
-    assert bad.returncode == 2 and "unknown preset 'moon'" in bad.stderr
+    assert bad.returncode == 2 and "unknown terrain 'moon'" in bad.stderr
     bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--engines", "ode"], capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "--engines: 'ode' is not one of ['drake', 'bullet', 'mujoco']" in bad.stderr
