@@ -258,6 +258,18 @@ def test_a_worker_retires_after_building_its_share_of_diagrams_with_the_same_num
         np.testing.assert_array_equal(got.sums, want.sums)
 
 
+def test_one_worker_runs_in_a_process_of_its_own_once_its_diagrams_would_outgrow_one_share():
+    from hexdrake.simulation.runners import make_runner
+
+    walk = WalkConfig(policy="sa_lh", terrain="bumps", seconds=1.0)
+    assert isinstance(make_runner(walk, 1, diagrams=3, diagrams_per_worker=3), SerialRunner)
+    runner = make_runner(walk, 1, diagrams=4, diagrams_per_worker=3)
+    try:
+        assert isinstance(runner, PoolRunner) and len(runner.processes) == 1
+    finally:
+        runner.close()
+
+
 def test_parameter_files_are_checked(tmp_path):
     good = save_parameters(tmp_path / "good.npz", np.ones(9), "sa_lh")
     assert load_parameters(good, policy="sa_lh", expected_size=9)["theta"].sum() == 9

@@ -39,6 +39,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--params-dir", type=path_argument, help=f"parameter files (default {DEFAULT_PARAMS_DIR})")
     p.add_argument("--physics", help=f"one of {', '.join(ENGINES)} (default drake)")
     p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
+    p.add_argument("--diagrams-per-worker", type=int,
+                   help="diagrams a worker process builds before a fresh one replaces it: pydrake frees none, so "
+                        "this bounds each process's memory (default: hexdrake.simulation.runners')")
     p.add_argument("--speed-sweep", type=float, nargs="*",
                    help="SA speeds on flat for Fig. 2.7 (default 0.2 0.4 0.6 0.8 1 1.2; the flag alone: skip)")
     p.add_argument("--feedback", help=f"the movement generator's feedback, one of {', '.join(FEEDBACK)} (default "
@@ -55,7 +58,8 @@ def config_from_args(args: argparse.Namespace) -> EvaluationConfig:
     from hexdrake.experiment.grid import EvaluationConfig
 
     changes = {name: getattr(args, name) for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds",
-                                                      "physics", "workers", "speed_sweep", "search_seeds", "feedback")
+                                                      "physics", "workers", "speed_sweep", "search_seeds", "feedback",
+                                                      "diagrams_per_worker")
                if getattr(args, name) is not None}
     if args.params_dir is not None:
         changes["params_dir"] = str(args.params_dir)

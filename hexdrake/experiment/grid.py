@@ -38,7 +38,7 @@ from hexdrake.learning.parameters import read_policy_file
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.simulation.runners import make_runner
+from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER, make_runner
 from hexdrake.simulation.tasks import Task, TaskResult
 from hexdrake.world.terrain import PRESET_NAMES
 
@@ -98,6 +98,7 @@ class EvaluationConfig:
     speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
     search_seeds: list[int] = field(default_factory=lambda: [0])
     feedback: str = "registration"
+    diagrams_per_worker: int = DIAGRAMS_PER_WORKER
 
     def __post_init__(self) -> None:
         for name, one, accepted in (("policies", "policy", ALL_POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
@@ -111,6 +112,7 @@ class EvaluationConfig:
         check_int("--seeds", self.seeds, 1, MAX_HELDOUT_SEEDS)
         check_int("--evals", self.evals, 1, MAX_EVALS)
         check_int("--workers", self.workers, 1, MAX_WORKERS)
+        check_int("--diagrams-per-worker", self.diagrams_per_worker, 1, 1000)
         check_number("--speed", self.speed, 0.0, 5.0, low_open=True)
         check_number("--seconds", self.seconds, 0.0, 600.0, low_open=True)
         for v in self.speed_sweep:
@@ -207,7 +209,8 @@ def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], Po
     seeds = config.terrain_seeds()
     total = len(groups) * len(seeds) * config.evals
     rows: list[dict] = []
-    with make_runner(groups[0][1], config.workers) as runner, \
+    with make_runner(groups[0][1], config.workers, diagrams=len(groups) * len(seeds),
+                     diagrams_per_worker=config.diagrams_per_worker) as runner, \
             tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
         for group, walk, params in groups:
             tasks = [Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds

@@ -186,14 +186,19 @@ class PoolRunner(ClosingRunner):
 
 
 def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
-                ray_address: str | None = None) -> Runner:
-    """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address)."""
+                ray_address: str | None = None, diagrams: int = 0,
+                diagrams_per_worker: int = DIAGRAMS_PER_WORKER) -> Runner:
+    """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address).
+
+    `diagrams`, the number of diagrams the tasks will build (0: a few), sends one worker's tasks to a pool of one
+    process too when they exceed `diagrams_per_worker`: pydrake frees no diagram, and only a process that retires
+    gives their memory back."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: {backend!r} is not one of {list(BACKENDS)}")
     if backend == "ray":
         return RayRunner(walk, workers, ray_address)
     if ray_address is not None:
         raise ValueError("ray_address: only used with backend 'ray'")
-    if workers <= 1:
+    if workers <= 1 and diagrams <= diagrams_per_worker:
         return SerialRunner(walk)
-    return PoolRunner(walk, workers)
+    return PoolRunner(walk, max(workers, 1), diagrams_per_worker=diagrams_per_worker)
