@@ -370,3 +370,13 @@ def test_selection_terrains_may_not_be_training_or_held_out_terrains():
         _small_train_config(terrain_seeds=[0, 1], selection=SelectionConfig(candidates=2, terrain_seeds=[0, 9]))
     with pytest.raises(ValueError, match="selection.candidates"):
         SelectionConfig(candidates=-1)
+
+
+@pytest.mark.parametrize("policy", ["sa", "sa_gp", "sa_th", "sa_lh", "lsa", "lua"])
+def test_the_starting_parameters_are_the_diagrams_without_building_it(policy):
+    from hexdrake.control.networks import NetworkConfig, initial_policy_parameters
+
+    for network in (NetworkConfig(), NetworkConfig(gp_hidden=[4])):
+        walk = WalkConfig(policy=policy, terrain="flat", network=network)
+        np.testing.assert_array_equal(initial_policy_parameters(policy, network),
+                                      build_walking_diagram(walk).initial_parameters())

@@ -570,13 +570,27 @@ def policy_parameter_count(policy: str, config: NetworkConfig) -> int:
     return sum(parameter_count(network_sizes(kind, config)) for kind in policy_spec(policy).networks)
 
 
+def initial_weights(kind: str, config: NetworkConfig) -> np.ndarray:
+    """The weights network `kind` starts from: the tripod-like GP of `tripod_like_gp_weights` for a single-layer
+    GP, zeros otherwise (what `make_network` declares)."""
+    if kind == "gp" and not config.gp_hidden:
+        return tripod_like_gp_weights(config.gp_initial_scale)
+    return np.zeros(parameter_count(network_sizes(kind, config)))
+
+
+def initial_policy_parameters(policy: str, config: NetworkConfig) -> np.ndarray:
+    """The parameter vector `policy` starts from (its networks' `initial_weights`, hexdrake.control.policies
+    order), without building a diagram."""
+    parts = [initial_weights(kind, config) for kind in policy_spec(policy).networks]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
 def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period: float) -> PolicyNetwork:
     """The network `kind` ("gp", "th", "lh" or "lua") for a robot, with its configured architecture."""
     noise = config.observation_noise
     if kind == "gp":
-        return GaitPhaseNetwork(params, config.gp_hidden, period, noise,
-                                initial=tripod_like_gp_weights(config.gp_initial_scale) if not config.gp_hidden
-                                else None, sequential=config.gp_decisions == "sequential")
+        return GaitPhaseNetwork(params, config.gp_hidden, period, noise, initial=initial_weights("gp", config),
+                                sequential=config.gp_decisions == "sequential")
     if kind == "th":
         return TorsoHeightNetwork(params, config.th_hidden, period, noise, config.th_range)
     if kind == "lh":

@@ -10,7 +10,6 @@ deterministic for a seed) and checks that each re-asked candidate equals the rec
 from __future__ import annotations
 
 import csv
-import dataclasses
 import io
 import logging
 import sys
@@ -27,11 +26,11 @@ from hexdrake.common.config import ConfigError, dump_yaml
 from hexdrake.common.files import atomic_write_text, save_parameters
 from hexdrake.common.seeds import selection_noise_seed, training_noise_seed
 from hexdrake.contract.signals import EPISODE_SUMS
-from hexdrake.control.networks import policy_parameter_count
+from hexdrake.control.networks import initial_policy_parameters, network_sizes, parameter_count, policy_parameter_count
+from hexdrake.control.policies import policy_spec
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.rundir import Checkpoint, RunDirectory, result_yaml
 from hexdrake.scoring.evaluator import Scores, planned_samples
-from hexdrake.simulation.diagram import build_walking_diagram
 from hexdrake.simulation.episode import Termination
 from hexdrake.simulation.runners import Runner, Task
 
@@ -80,10 +79,11 @@ class Trainer:
         self.run_dir = RunDirectory(self.out)
         self.runner = runner
         self.progress = progress
-        walking = build_walking_diagram(dataclasses.replace(config.walk, seed=config.terrain_seeds[0]))
-        self.theta0 = walking.initial_parameters()
-        self.scale = np.concatenate([np.full(net.num_parameters, config.search_scale[name])
-                                     for name, net in walking.networks.items()])
+        network = config.walk.network
+        self.theta0 = initial_policy_parameters(config.walk.policy, network)
+        kinds = policy_spec(config.walk.policy).networks
+        self.scale = np.concatenate([np.full(parameter_count(network_sizes(kind, network)), config.search_scale[kind])
+                                     for kind in kinds]) if kinds else np.zeros(0)
         parametrization = ng.p.Array(init=np.zeros(len(self.theta0))).set_mutation(sigma=config.sigma)
         parametrization.random_state = np.random.RandomState(config.search_seed)
         self.optimizer = ng.optimizers.ParametrizedCMA(popsize=config.population)(
