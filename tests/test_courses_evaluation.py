@@ -13,6 +13,7 @@ from hexdrake.experiment.courses import (
     course_tasks,
     evaluate_courses,
     read_confusion,
+    read_course_csv,
     segment_crossings,
 )
 from hexdrake.report.courses import best_single, courses_markdown, crossing_seconds, verdict
@@ -31,6 +32,7 @@ def test_segment_crossings_read_the_trajectory():
 def _row(course, variant, preset, seed, d, crossings=(10.0, 30.0)):
     row = {"course": course, "variant": variant, "preset": preset, "search_seed": seed, "D": d, "S_d": -1.0,
            "P_d": 40.0, "distance": d * 500, "fell": 0, "switches": 1, "seconds": 60.0, "policy": "lsa",
+           "noise_seed": 7, "termination": "time_limit",
            "segments": 2, "segment_0": "flat", "segment_1": "rocks", "crossing_0": crossings[0],
            "crossing_1": crossings[1]}
     for k in range(2, 8):
@@ -59,6 +61,23 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
 
 
+def test_a_course_results_file_is_read_checked(tmp_path):
+    rows = [_row(0, "switch", "", 0, 0.002)]
+    path = tmp_path / "results.csv"
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, COURSE_COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    assert read_course_csv(path)[0]["D"] == 0.002
+    text = path.read_text().replace(",switch,", ",teleport,")
+    path.write_text(text)
+    with pytest.raises(ValueError, match="variant 'teleport'"):
+        read_course_csv(path)
+    path.write_text("course,variant\n1,switch\n")
+    with pytest.raises(ValueError, match="missing column"):
+        read_course_csv(path)
+
+
 def test_a_verdict_says_contradicted_where_the_data_oppose():
     worse = LogRatio(math.log(0.8), 0.02, 20.0, 21, 21, "t")
     assert verdict(worse, 1.0)[0] == CONTRADICTED
@@ -75,6 +94,10 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
     switched = next(r for r in rows if r["variant"] == "switch")
     assert read_confusion(switched["estimate_confusion"]).sum() > 0 or all(r["distance"] < 0.35 for r in rows)
     assert all(r["distance"] > 0.05 and not r["fell"] for r in rows)
+    read = read_course_csv(tmp_path / "results.csv")
+    assert [(r["course"], r["variant"], r["preset"]) for r in read] == \
+        [(r["course"], r["variant"], r["preset"]) for r in rows]
+    assert [r["D"] for r in read] == pytest.approx([r["D"] for r in rows], rel=1e-8)  # the CSV's 9 digits
     (tmp_path / "rows" / f"{course_tasks(config)[0].key}.json").unlink()
     again = evaluate_courses(config, tmp_path, progress=False)  # only the missing walk runs, the same numbers
     assert again == rows

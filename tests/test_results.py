@@ -52,8 +52,20 @@ def _regenerate(tmp_path: Path, pilot: Path | None = None) -> str:
                             attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity,
                             ppo=evaluations.get("ppo"), pilot=pilot or (PILOT if PILOT.is_dir() else None),
                             transfer={name.removeprefix("transfer_"): d for name, d in evaluations.items()
-                                      if name.startswith("transfer_")} or None)
+                                      if name.startswith("transfer_")} or None, courses=_courses_dir(tmp_path))
     return report.read_text()
+
+
+def _courses_dir(tmp_path: Path) -> Path | None:
+    """The committed course evaluation laid out as python -m hexdrake.courses wrote it, if there is one."""
+    if not (FILES / "results_courses.csv").is_file():
+        return None
+    directory = tmp_path / "evaluation" / "courses"
+    directory.mkdir(parents=True)
+    shutil.copyfile(FILES / "results_courses.csv", directory / "results.csv")
+    if (FILES / "course.png").is_file():
+        shutil.copyfile(FILES / "course.png", directory / "course.png")
+    return directory
 
 
 def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):

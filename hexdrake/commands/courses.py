@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     from hexdrake.common.files import atomic_write_text, check_output_dir
     from hexdrake.experiment.courses import CourseEvaluationConfig, evaluate_courses
     from hexdrake.learning.parameters import read_policy_bank
-    from hexdrake.report.courses import course_figure, courses_markdown
+    from hexdrake.report.courses import COURSE_FIGURE, course_figure, courses_markdown
     from hexdrake.simulation.diagram import build_walking_diagram
     from hexdrake.simulation.episode import Episode
     from hexdrake.world.course import Course
@@ -60,8 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     result = episode.run(noise_seed=course_noise_seed(walk.seed))
     assert isinstance(walking.terrain, Course)
     segments = [(s.preset, s.x_start, s.x_end) for s in walking.terrain.segments]
-    course_figure(result.switch_trace, segments, args.out / "course.png")
-    print(f"{len(rows)} walks -> {args.out / 'results.csv'}, {args.out / 'courses.md'}, {args.out / 'course.png'}")
+    course_figure(result.switch_trace, segments, args.out / COURSE_FIGURE)
+    print(f"{len(rows)} walks -> {args.out / 'results.csv'}, {args.out / 'courses.md'}, {args.out / COURSE_FIGURE}")
     return 0
 
 

@@ -41,6 +41,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--transfer", action="append", default=[], metavar="ENGINE=DIR",
                    help="an evaluation directory of the same grid walked in another engine (bullet, mujoco), "
                         "repeatable: the transfer matrix (default none)")
+    p.add_argument("--courses", type=path_argument,
+                   help="the directory of python -m hexdrake.courses: the mixed-course section (default none)")
     p.add_argument("--policies-dir", type=path_argument,
                    help="the policies' logs and selection records (default: where results.csv's parameters are)")
     p.add_argument("--figures", type=path_argument,
@@ -67,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
             return fail(f"--transfer: {engine} given twice; give one directory per engine")
         transfer[engine] = Path(directory)
     for directory in [args.evaluation] + [d for d in (args.slow, args.training_best, args.sensitivity, args.ppo,
-                                                      *transfer.values()) if d is not None]:
+                                                      args.courses, *transfer.values()) if d is not None]:
         if not (directory / "results.csv").is_file():
             return fail(f"{directory}: no results.csv (run python -m hexdrake.evaluate --out {directory} first)")
     # Every output and option is checked before anything is written or copied (write_findings reads and
@@ -86,14 +88,14 @@ def main(argv: list[str] | None = None) -> int:
         timings = read_timings(args.timings)
     # No evaluation may write into what the report reads or where it writes while it does (their locks).
     read_and_written = [args.evaluation, args.slow, args.training_best, args.sensitivity, args.ppo, args.out.parent,
-                        args.figures, args.replays, *transfer.values()]
+                        args.figures, args.replays, args.courses, *transfer.values()]
     directories = {d.resolve(): d for d in read_and_written if d is not None and d.is_dir()}
     with contextlib.ExitStack() as held:
         for directory in directories.values():
             held.enter_context(DirectoryLock(directory).held())
         report = write_findings(args.evaluation, args.slow, args.out, timings, args.figures, args.replays,
                                 args.timings, args.policies_dir, args.training_best, args.attribution,
-                                args.sensitivity, args.ppo, args.pilot, transfer or None)
+                                args.sensitivity, args.ppo, args.pilot, transfer or None, args.courses)
     print(f"report -> {report}")
     return 0
 

@@ -30,6 +30,17 @@ from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, 
 from hexdrake.world.terrain_classifier import confusion_markdown
 
 ORACLE_SHARE = 0.9
+#: The plot of one switched walk the courses command draws (and the report links).
+COURSE_FIGURE = "course.png"
+
+
+def courses_command(rows: Sequence[dict], out: str) -> str:
+    """The command that walks `rows`' evaluation again into `out`."""
+    courses = len({int(r["course"]) for r in rows})
+    seeds = " ".join(str(s) for s in sorted({int(r["search_seed"]) for r in rows}))
+    seconds = float(rows[0]["seconds"])
+    return (f"python -m hexdrake.courses --courses {courses} --seconds {seconds:g} --policy {rows[0]['policy']} "
+            f"--search-seeds {seeds} --out {out}")
 
 
 def _by_pair(rows: Sequence[dict], variant: str, preset: str = "") -> dict[tuple[int, int], dict]:
