@@ -41,7 +41,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, help="parallel episode processes (default 2)")
     p.add_argument("--diagrams-per-worker", type=int,
                    help="diagrams a worker process builds before a fresh one replaces it: pydrake frees none, so "
-                        "this bounds each process's memory (default: hexdrake.simulation.runners')")
+                        "this bounds each process's memory (default 3: about 580 MB per process)")
     p.add_argument("--speed-sweep", type=float, nargs="*",
                    help="SA speeds on flat for Fig. 2.7 (default 0.2 0.4 0.6 0.8 1 1.2; the flag alone: skip)")
     p.add_argument("--feedback", help=f"the movement generator's feedback, one of {', '.join(FEEDBACK)} (default "

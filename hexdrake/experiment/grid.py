@@ -38,7 +38,7 @@ from hexdrake.learning.parameters import read_policy_file
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER, make_runner
+from hexdrake.simulation.runners import make_runner
 from hexdrake.simulation.tasks import Task, TaskResult
 from hexdrake.world.terrain import PRESET_NAMES
 
@@ -81,6 +81,12 @@ def uses_generator(policy: str) -> bool:
     return policy_spec(policy).structured
 
 
+#: Diagrams an evaluation worker builds before a fresh process replaces it. bench/bench_evaluate_memory.py (sa and
+#: lsa on bumps, rocks and stairs x 16 seeds, 4 s, 2 workers): the largest process peaks at 579 MB with 3, in 335 s,
+#: and at 1096 MB with 12, in 291 s.
+EVALUATION_DIAGRAMS_PER_WORKER = 3
+
+
 @dataclass
 class EvaluationConfig:
     """The grid: policies x terrains x `seeds` held-out terrains x `evals` noise seeds, `seconds` each, for the
@@ -98,7 +104,7 @@ class EvaluationConfig:
     speed_sweep: list[float] = field(default_factory=lambda: list(DEFAULT_SPEED_SWEEP))
     search_seeds: list[int] = field(default_factory=lambda: [0])
     feedback: str = "registration"
-    diagrams_per_worker: int = DIAGRAMS_PER_WORKER
+    diagrams_per_worker: int = EVALUATION_DIAGRAMS_PER_WORKER
 
     def __post_init__(self) -> None:
         for name, one, accepted in (("policies", "policy", ALL_POLICY_NAMES), ("terrains", "terrain", PRESET_NAMES)):
