@@ -191,6 +191,32 @@ def read_bounded(path: str | Path, what: str, limit: int) -> bytes:
     return data
 
 
+def read_number_csv(path: str | Path, label: str, kind: str, columns: Sequence[str], floats: Iterable[str],
+                    integers: Iterable[str] = (), limit: int = MAX_YAML_BYTES * 50, empty: str | None = None
+                    ) -> list[dict]:
+    """The rows of a CSV file of at most `limit` bytes (`label` names it in read errors), the `floats` and `integers`
+    columns converted; ValueError naming the file and, as the case may be, the missing columns (the file is then not
+    `kind`, e.g. "an attribution.csv"), a file with no rows (`empty` given: what to do about it), or the line and
+    column of a value that is not a number."""
+    text = read_bounded(path, label, limit).decode("utf-8", errors="replace")
+    reader = csv.DictReader(io.StringIO(text))
+    missing = [c for c in columns if c not in (reader.fieldnames or [])]
+    if missing:
+        raise ValueError(f"{path}: not {kind} (missing column(s) {missing})")
+    rows = list(reader)
+    if not rows and empty is not None:
+        raise ValueError(f"{path}: {empty}")
+    integers = set(integers)
+    names = [*floats, *integers]
+    for line, row in enumerate(rows, 2):
+        for k in names:
+            try:
+                row[k] = int(row[k]) if k in integers else float(row[k])
+            except (TypeError, ValueError):
+                raise ValueError(f"{path}, line {line}: column {k!r} holds {row[k]!r}, not a number") from None
+    return rows
+
+
 def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[str, np.ndarray]:
     """Reads the members `spec` names from an .npz file, checking each header before loading any data.
 

@@ -24,8 +24,6 @@ NaN for LUA, which has no plan).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import multiprocessing
 import signal
@@ -34,7 +32,7 @@ from pathlib import Path
 
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
 
-from hexdrake.common.files import atomic_write_csv, read_bounded
+from hexdrake.common.files import atomic_write_csv, read_number_csv
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STATE, declare_input, eval_vector
 from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
@@ -164,17 +162,5 @@ def write_attribution_csv(rows: list[dict], path: Path) -> Path:
 
 def read_attribution_csv(path: Path) -> list[dict]:
     """The rows of an attribution.csv, numbers as numbers (ValueError naming the file and what is wrong)."""
-    text = read_bounded(path, "attribution", MAX_ATTRIBUTION_BYTES).decode("utf-8", errors="replace")
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in ATTRIBUTION_COLUMNS if c not in (reader.fieldnames or [])]
-    if missing:
-        raise ValueError(f"{path}: not an attribution.csv (missing column(s) {missing})")
-    out = []
-    for line, row in enumerate(reader, 2):
-        for k in ATTRIBUTION_COLUMNS[2:]:
-            try:
-                row[k] = float(row[k])
-            except ValueError:
-                raise ValueError(f"{path}, line {line}: column {k!r} holds {row[k]!r}, not a number") from None
-        out.append(row)
-    return out
+    return read_number_csv(path, "attribution", "an attribution.csv", ATTRIBUTION_COLUMNS, ATTRIBUTION_COLUMNS[2:],
+                           limit=MAX_ATTRIBUTION_BYTES)

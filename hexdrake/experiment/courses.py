@@ -17,9 +17,7 @@ is written at the end from every row.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import json
 import multiprocessing
 from collections.abc import Sequence
@@ -28,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.files import atomic_write_csv, atomic_write_text, read_bounded
+from hexdrake.common.files import atomic_write_csv, atomic_write_text, read_number_csv
 from hexdrake.common.limits import check_int, check_number, check_seeds
 from hexdrake.common.locks import writing_into
 from hexdrake.common.seeds import course_evaluation_seeds, course_noise_seed
@@ -202,20 +200,9 @@ _INTEGER = ("course", "search_seed", "noise_seed", "fell", "switches", "segments
 def read_course_csv(path: Path) -> list[dict]:
     """The rows of a course evaluation's results.csv, numbers as numbers (ValueError naming the file, the line and
     the column of anything that is not one)."""
-    text = read_bounded(path, "course results", MAX_COURSE_RESULTS_BYTES).decode("utf-8", errors="replace")
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in COURSE_COLUMNS if c not in (reader.fieldnames or [])]
-    if missing:
-        raise ValueError(f"{path}: not a results.csv of python -m hexdrake.courses (missing column(s) {missing})")
-    rows = list(reader)
-    if not rows:
-        raise ValueError(f"{path}: no walks (only a header)")
+    rows = read_number_csv(path, "course results", "a results.csv of python -m hexdrake.courses", COURSE_COLUMNS,
+                           _NUMERIC, _INTEGER, MAX_COURSE_RESULTS_BYTES, "no walks (only a header)")
     for line, row in enumerate(rows, 2):
-        for key in _NUMERIC + _INTEGER:
-            try:
-                row[key] = int(row[key]) if key in _INTEGER else float(row[key])
-            except (TypeError, ValueError):
-                raise ValueError(f"{path}, line {line}: column {key!r} holds {row[key]!r}, not a number") from None
         if row["variant"] not in VARIANTS:
             raise ValueError(f"{path}, line {line}: variant {row['variant']!r} is not one of {list(VARIANTS)}")
         for name in ("estimate_confusion", "active_confusion"):

@@ -6,11 +6,9 @@ report recomputes every number (hexdrake.report.summary), never from a stored me
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
-from hexdrake.common.files import atomic_write_csv, read_bounded
+from hexdrake.common.files import atomic_write_csv, read_number_csv
 
 #: The largest results.csv read (a full campaign's grid is about 0.3 MB).
 MAX_RESULTS_BYTES = 100_000_000
@@ -20,7 +18,6 @@ RESULT_COLUMNS = ("group", "policy", "terrain", "speed", "terrain_seed", "noise_
                   "error", "d", "acc_sum", "power_sum", "samples", "command")
 
 
-
 def write_results_csv(rows: list[dict], path: Path) -> None:
     atomic_write_csv(path, RESULT_COLUMNS, rows)
 
@@ -28,20 +25,7 @@ def write_results_csv(rows: list[dict], path: Path) -> None:
 def read_results_csv(path: Path) -> list[dict]:
     """The rows of a results.csv, numbers as numbers; ValueError naming the file, the line and the column of
     anything that is not a grid's results (a missing column, no episodes, a value that is not a number)."""
-    numeric = {"speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"}
-    integer = {"terrain_seed", "noise_seed", "fell", "search_seed"}
-    text = read_bounded(path, "results", MAX_RESULTS_BYTES).decode("utf-8", errors="replace")
-    reader = csv.DictReader(io.StringIO(text))
-    missing = [c for c in RESULT_COLUMNS if c not in (reader.fieldnames or [])]
-    if missing:
-        raise ValueError(f"{path}: not a results.csv of python -m hexdrake.evaluate (missing column(s) {missing})")
-    rows = list(reader)
-    if not rows:
-        raise ValueError(f"{path}: no episodes (only a header); run python -m hexdrake.evaluate to fill it")
-    for line, row in enumerate(rows, 2):
-        for k in numeric | integer:
-            try:
-                row[k] = int(row[k]) if k in integer else float(row[k])
-            except (TypeError, ValueError):
-                raise ValueError(f"{path}, line {line}: column {k!r} holds {row[k]!r}, not a number") from None
-    return rows
+    return read_number_csv(path, "results", "a results.csv of python -m hexdrake.evaluate", RESULT_COLUMNS,
+                           ("speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"),
+                           ("terrain_seed", "noise_seed", "fell", "search_seed"), MAX_RESULTS_BYTES,
+                           "no episodes (only a header); run python -m hexdrake.evaluate to fill it")
