@@ -32,10 +32,11 @@ from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_ou
 
 SWITCH_ESTIMATORS: tuple[str, ...] = ("classifier", "oracle")
 
-# Discrete state: [active (index into presets), candidate (-1 none), candidate held (s), switches,
-# time of the last switch (s, -1 none), phase at the last tick (6)].
-_ACTIVE, _CANDIDATE, _HELD, _SWITCHES, _LAST_SWITCH = 0, 1, 2, 3, 4
-_PHASE = slice(5, 11)
+# The tracking state group: [candidate (-1 none), candidate held (s), time of the last switch (s, -1 none),
+# phase at the last tick (6)]. The active entry is a group of its own, so that the networks' parameters (which
+# depend on it alone) are computed again only when it changes, not at every tick.
+_CANDIDATE, _HELD, _LAST_SWITCH = 0, 1, 2
+_PHASE = slice(3, 9)
 
 
 @dataclass
@@ -77,8 +78,8 @@ class PolicySwitcher(LeafSystem):
     Output policy_parameters (abstract numpy array (n,): the active entry of the bank);
            active_policy (1): the active entry's preset as an index into PRESET_NAMES.
     Numeric parameter: the bank, (len(presets) * n,), entry k at [k n, (k + 1) n).
-    Discrete state (11): [active bank index, candidate (-1 none), candidate held (s), switches so far,
-      time of the last switch (s, -1 none), each leg's phase at the last tick (6)]; updated every `period` s.
+    Discrete state, two groups updated every `period` s: the active bank index (1); and [candidate (-1 none),
+      candidate held (s), time of the last switch (s, -1 none), each leg's phase at the last tick (6)].
     """
 
     def __init__(self, config: SwitchConfig, entry_size: int, period: float):
@@ -89,18 +90,19 @@ class PolicySwitcher(LeafSystem):
         self.presets: Sequence[str] = tuple(config.presets)
         self._preset_index = np.array([PRESET_NAMES.index(p) for p in self.presets], dtype=np.int64)
         self.bank_index = self.DeclareNumericParameter(BasicVector(np.zeros(len(self.presets) * self.entry_size)))
-        initial = np.zeros(11)
-        initial[_ACTIVE], initial[_CANDIDATE], initial[_LAST_SWITCH] = config.initial(), -1.0, -1.0
-        self._state_index = self.DeclareDiscreteState(initial)
+        self._active_index = self.DeclareDiscreteState(np.array([float(config.initial())]))
+        tracking = np.zeros(9)
+        tracking[_CANDIDATE], tracking[_LAST_SWITCH] = -1.0, -1.0
+        self._tracking_index = self.DeclareDiscreteState(tracking)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.terrain_estimate_port = declare_input(self, "terrain_estimate")
         self.generator_state_port = declare_input(self, "generator_state")
-        state_ticket = {self.discrete_state_ticket(self._state_index)}
+        active_ticket = {self.discrete_state_ticket(self._active_index)}
         bank_ticket = self.numeric_parameter_ticket(NumericParameterIndex(self.bank_index))
         self.policy_parameters_port = self.DeclareAbstractOutputPort(
             "policy_parameters", lambda: AbstractValue.Make(np.zeros(self.entry_size)), self._parameters,
-            prerequisites_of_calc=state_ticket | {bank_ticket})
-        self.active_policy_port = declare_output(self, "active_policy", self._active, state_ticket)
+            prerequisites_of_calc=active_ticket | {bank_ticket})
+        self.active_policy_port = declare_output(self, "active_policy", self._active, active_ticket)
 
     def bank(self, context: Context) -> np.ndarray:
         return cast(np.ndarray, context.get_numeric_parameter(self.bank_index).value())
@@ -112,18 +114,21 @@ class PolicySwitcher(LeafSystem):
                              f"{bank.shape}")
         context.get_mutable_numeric_parameter(self.bank_index).SetFromVector(bank)
 
-    def switches(self, context: Context) -> tuple[int, float]:
-        """(switches so far, time of the last one in s, -1 before any)."""
-        state = context.get_discrete_state(self._state_index).get_value()
-        return int(state[_SWITCHES]), float(state[_LAST_SWITCH])
+    def last_switch(self, context: Context) -> float:
+        """The time (s) of the last switch, -1 before any."""
+        return float(context.get_discrete_state(self._tracking_index).get_value()[_LAST_SWITCH])
+
+    def _active_entry(self, context: Context) -> int:
+        return int(context.get_discrete_state(self._active_index).get_value()[0])
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        state = context.get_discrete_state(self._state_index).get_value().copy()
+        state = context.get_discrete_state(self._tracking_index).get_value().copy()
+        active = self._active_entry(context)
         estimate = eval_vector(self.terrain_estimate_port, context)
         phase = eval_vector(self.generator_state_port, context)[GENERATOR_STATE.phase]
         in_bank = estimate[self._preset_index]
         best = int(np.argmax(in_bank))
-        if best != int(state[_ACTIVE]) and in_bank[best] >= self.config.enter_probability:
+        if best != active and in_bank[best] >= self.config.enter_probability:
             if best == int(state[_CANDIDATE]):
                 state[_HELD] += self.period
             else:
@@ -132,18 +137,16 @@ class PolicySwitcher(LeafSystem):
             state[_CANDIDATE], state[_HELD] = -1.0, 0.0
         stance_change = bool(np.any(phase != state[_PHASE])) and context.get_time() > 0.0
         if state[_CANDIDATE] >= 0 and state[_HELD] >= self.config.hold_seconds - 1e-9 and stance_change:
-            state[_ACTIVE] = state[_CANDIDATE]
-            state[_SWITCHES] += 1
+            active = int(state[_CANDIDATE])
             state[_LAST_SWITCH] = context.get_time()
             state[_CANDIDATE], state[_HELD] = -1.0, 0.0
         state[_PHASE] = phase
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(state)
+        discrete_state.get_mutable_vector(self._tracking_index).SetFromVector(state)
+        discrete_state.get_mutable_vector(self._active_index).SetFromVector([float(active)])
 
     def _parameters(self, context: Context, output: AbstractValue) -> None:
-        active = int(context.get_discrete_state(self._state_index).get_value()[_ACTIVE])
-        n = self.entry_size
+        active, n = self._active_entry(context), self.entry_size
         output.set_value(self.bank(context)[active * n:(active + 1) * n].copy())
 
     def _active(self, context: Context, output: BasicVector) -> None:
-        active = int(context.get_discrete_state(self._state_index).get_value()[_ACTIVE])
-        output.SetFromVector([float(self._preset_index[active])])
+        output.SetFromVector([float(self._preset_index[self._active_entry(context)])])

@@ -85,9 +85,9 @@ class Episode:
         self._clean = self.context.Clone()
         self._torso_port = walking.diagram.GetOutputPort("torso_state")
         self._sums_port = walking.diagram.GetOutputPort("episode_sums")
-        switched = walking.switcher is not None
-        self._estimate_port = walking.diagram.GetOutputPort("terrain_estimate") if switched else None
-        self._active_port = walking.diagram.GetOutputPort("active_policy") if switched else None
+        diagram = walking.diagram
+        self._switch_ports = ((diagram.GetOutputPort("terrain_estimate"), diagram.GetOutputPort("active_policy"))
+                              if walking.switcher is not None else None)
 
     def reset(self, noise_seed: int | None = None) -> None:
         """Back to the clean initial context (with `noise_seed` for the observation noise, if given)."""
@@ -167,12 +167,13 @@ class Episode:
 
     def _trace(self, trace: list[list[float]], switches: list[list[float]], x: float) -> None:
         """A switched walk's sample now: the estimate and the active policy, and a schedule row if it switched."""
-        if self._estimate_port is None or self._active_port is None or self.walking.switcher is None:
+        switcher = self.walking.switcher
+        if self._switch_ports is None or switcher is None:
             return
-        estimate = eval_vector(self._estimate_port, self.context)
-        active = float(eval_vector(self._active_port, self.context)[0])
+        estimate_port, active_port = self._switch_ports
+        estimate = eval_vector(estimate_port, self.context)
+        active = float(eval_vector(active_port, self.context)[0])
         if trace and active != trace[-1][3]:
-            switcher = self.walking.switcher
-            _, when = switcher.switches(switcher.GetMyContextFromRoot(self.context))
+            when = switcher.last_switch(switcher.GetMyContextFromRoot(self.context))
             switches.append([when, float(x), trace[-1][3], active])
         trace.append([self.context.get_time(), float(x), float(np.argmax(estimate)), active])

@@ -30,7 +30,7 @@ from hexdrake.common.config import load_dataclass
 from hexdrake.common.files import atomic_write_text
 from hexdrake.common.limits import check_int, check_number, check_seed, check_vector
 from hexdrake.contract.names import COURSE, PRESET_NAMES
-from hexdrake.world.terrain import Terrain, TerrainParams, mesh_obj_text, preset, seeded_stairs
+from hexdrake.world.terrain import Terrain, TerrainParams, mesh_obj_text, terrain_params
 
 #: The fewest treads a stairs segment of a course climbs.
 MIN_COURSE_STEPS = 3
@@ -123,30 +123,30 @@ def course_params(seed: int = 0, overrides: dict | None = None, where: str = "te
     return load_dataclass(CourseParams, data, where)
 
 
-def segment_params(params: CourseParams) -> list[tuple[TerrainParams, float, float]]:
-    """Each segment's TerrainParams and x range [start, end) (m), in order along x: each starts where the one
-    before ends, exactly (a terrain's own bounds, position +- size / 2, may differ from these in the last bit)."""
+def segment_params(params: CourseParams) -> list[tuple[CourseSegment, TerrainParams]]:
+    """Each segment and its terrain's TerrainParams, in order along x: each segment starts where the one before
+    ends, exactly (a terrain's own bounds, position +- size / 2, may differ from these in the last bit)."""
     rng = np.random.default_rng([params.seed, 0x5E6])
     x, level, out = -params.behind, 0.0, []
     for index, name in enumerate(params.drawn_order()):
         length = float(rng.uniform(*params.segment_length))
         terrain_seed = int(rng.integers(0, 2**31 - 1))
-        data = {f.name: getattr(preset(name), f.name) for f in dataclasses.fields(TerrainParams)}
+        drawn = terrain_params(name, terrain_seed, where=f"course segment {index} ({name})")  # the stairs' seeded
+        changes: dict = {}
         if name == "stairs":
-            data.update(seeded_stairs(terrain_seed))
-            treads = max(int((length - 2 * STAIRS_LANDING) // data["step_length"]), MIN_COURSE_STEPS)
-            length = 2 * STAIRS_LANDING + treads * data["step_length"]
-            data.update(step_count=treads, step_start=x + STAIRS_LANDING)
+            treads = max(int((length - 2 * STAIRS_LANDING) // drawn.step_length), MIN_COURSE_STEPS)
+            length = 2 * STAIRS_LANDING + treads * drawn.step_length
+            changes.update(step_count=treads, step_start=x + STAIRS_LANDING)
         if index == 0:
             length += params.behind  # the first segment's own length starts at the origin
-        data.update(size=[length, params.width], position=[x + length / 2, 0.0], seed=terrain_seed,
-                    base_height=level, end_margin=params.end_margin, end_blend=params.end_blend,
-                    point_density=params.point_density, point_noise=params.point_noise, holds_start=index == 0)
-        if index > 0:
-            data["start_pad_radius"] = 0.0
-        out.append((load_dataclass(TerrainParams, data, f"course segment {index} ({name})"), x, x + length))
-        if name == "stairs":
-            level += data["step_count"] * data["step_height"]
+        else:
+            changes.update(start_pad_radius=0.0)
+        terrain = dataclasses.replace(drawn, size=[length, params.width], position=[x + length / 2, 0.0],
+                                      base_height=level, end_margin=params.end_margin, end_blend=params.end_blend,
+                                      point_density=params.point_density, point_noise=params.point_noise,
+                                      holds_start=index == 0, **changes)
+        out.append((CourseSegment(name, x, x + length, level), terrain))
+        level += terrain.step_count * terrain.step_height if name == "stairs" else 0.0
         x += length
     return out
 
@@ -165,11 +165,11 @@ class Course:
         self.params = params
         self.name = COURSE
         drawn = segment_params(params)
-        self.parts = [Terrain(p, name=n) for (p, _, _), n in zip(drawn, params.drawn_order())]
-        self.segments = [CourseSegment(t.name, float(start), float(end), t.params.base_height)
-                         for t, (_, start, end) in zip(self.parts, drawn)]
+        self.segments = [segment for segment, _ in drawn]
+        self.parts = [Terrain(terrain, name=segment.preset) for segment, terrain in drawn]
         self.presets = list(dict.fromkeys(s.preset for s in self.segments))
         self._x_ends = np.array([s.x_end for s in self.segments])
+        self._labels = np.array([PRESET_NAMES.index(s.preset) for s in self.segments])
         self.bounds_xy = np.array([[self.segments[0].x_start, -params.width / 2],
                                    [self.segments[-1].x_end, params.width / 2]])
         self.mesh = trimesh.util.concatenate([t.mesh for t in self.parts])
@@ -184,8 +184,7 @@ class Course:
 
     def label_at(self, x: np.ndarray) -> np.ndarray:
         """The preset index (into PRESET_NAMES) of the ground at each x (m): the course's ground truth."""
-        names = np.array([PRESET_NAMES.index(s.preset) for s in self.segments])
-        return names[self.segment_index(x)]
+        return self._labels[self.segment_index(x)]
 
     def height_at(self, xy: np.ndarray) -> np.ndarray:
         """Exact surface height (m) at points xy (..., 2): the height of the segment under each point."""
