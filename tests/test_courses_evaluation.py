@@ -86,14 +86,15 @@ def test_a_verdict_says_contradicted_where_the_data_oppose():
 
 @pytest.mark.slow
 def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
-    config = CourseEvaluationConfig(courses=1, seconds=3.0, search_seeds=[0], workers=1)
+    config = CourseEvaluationConfig(courses=1, seconds=6.0, search_seeds=[0], workers=1)
     rows = evaluate_courses(config, tmp_path, progress=False)
     assert len(rows) == len(course_tasks(config)) == 7
     with open(tmp_path / "results.csv") as f:
         assert list(csv.DictReader(f).fieldnames or []) == list(COURSE_COLUMNS)
-    switched = next(r for r in rows if r["variant"] == "switch")
-    assert read_confusion(switched["estimate_confusion"]).sum() > 0 or all(r["distance"] < 0.35 for r in rows)
     assert all(r["distance"] > 0.05 and not r["fell"] for r in rows)
+    for row in rows:  # the samples past the start pad (every 0.1 s), counted for the switched walks only
+        counted = read_confusion(row["estimate_confusion"]).sum()
+        assert (counted > 0) == (row["variant"] != "single"), row["variant"]
     read = read_course_csv(tmp_path / "results.csv")
     assert [(r["course"], r["variant"], r["preset"]) for r in read] == \
         [(r["course"], r["variant"], r["preset"]) for r in rows]

@@ -129,13 +129,11 @@ def course_row(task: CourseTask, walk: WalkConfig, course: Course, result: Episo
     for k in range(MAX_SEGMENTS_RECORDED):
         row[f"segment_{k}"] = course.segments[k].preset if k < len(course.segments) else ""
         row[f"crossing_{k}"] = crossings[k] if k < len(crossings) else float("nan")
-    trace = result.switch_trace
-    on_course = trace[:, 1] >= START_PAD_CLEAR if len(trace) else np.zeros(0, dtype=bool)
-    truth = course.label_at(trace[on_course, 1]) if len(trace) else np.zeros(0, dtype=int)
+    trace = result.switch_trace[result.switch_trace[:, 1] >= START_PAD_CLEAR]  # (0, 4) for a walk not switched
+    truth = course.label_at(trace[:, 1])
     for name, column in (("estimate_confusion", 2), ("active_confusion", 3)):
         matrix = np.zeros((len(PRESET_NAMES), len(PRESET_NAMES)), dtype=np.int64)
-        if len(trace):
-            np.add.at(matrix, (truth, trace[on_course, column].astype(int)), 1)
+        np.add.at(matrix, (truth, trace[:, column].astype(int)), 1)
         row[name] = " ".join(str(v) for v in matrix.ravel())
     return row
 

@@ -10,9 +10,9 @@ where ds is the torso's horizontal travel since the last update (m), q the class
 (hexdrake.world.terrain_classifier) of the window around the torso now, and C = 5. The exponent tempers each
 window's evidence by how far the torso moved since the last one: neighbouring windows overlap, so their evidence is
 not independent. The first update takes q as it is. It is exteroceptive only: on the calibrated presets the
-heightmap's windows separate flat ground, rocks and stairs from each other and from the smooth presets, and what
-they confuse (bumps with big bumps, the same noise at two amplitudes) joint torques and torso motion confuse as
-well (docs/fidelity.md).
+heightmap's windows separate flat ground, rocks and stairs from each other and from the smooth presets, and confuse
+bumps with big bumps (the same noise at two amplitudes; docs/fidelity.md). Joint torques, foot forces and torso
+motion are not used; whether they would tell those two apart is not measured.
 """
 
 from __future__ import annotations
