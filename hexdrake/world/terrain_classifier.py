@@ -4,8 +4,9 @@ The model is p(c | f) = softmax_c(b_c + sum_k W_ck z_k) with z = (f - mean) / sc
 hexdrake.world.terrain_features and c one of the five presets (PRESET_NAMES order). It is fitted in the project
 (`fit_classifier`: L2-regularised maximum likelihood, full-batch gradient descent with a fixed step count from
 zero weights, so a fit is a function of its data) rather than taken from a learning library: fourteen features
-and five classes need 75 numbers (and 28 for the standardisation), the features already separate the presets (their roughness, edges and edge
-directions differ by construction), and a library's predict would run BLAS in the tick. `probabilities` is a
+and five classes need 75 numbers (and 28 for the standardisation), the features already separate most of the
+presets (their roughness, edges and edge directions differ by construction), and a library's predict would run
+BLAS in the tick. `probabilities` is a
 compiled loop in a fixed order, like the networks' forward passes.
 
 Training windows (`course_windows`) are the heightmaps of whole courses (hexdrake.world.course) under torso poses
