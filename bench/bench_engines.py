@@ -11,10 +11,9 @@ Measured side by side in one run, per preset (seed 0, forward):
   stairs/5ms the stairs rows again with the lagged contact approximation at 5 ms, beside the
              defaults' "similar" at 10 ms (bench/study_contact_step.py);
   kernels    the speed and budget rows are measured for each kernel setting, side by side in the
-             same run: "numpy" runs the generator's numpy stages (`generator.kernel: numpy`) and the
-             tripod, evaluator and observations on their numpy references with fresh noise draws
-             (bench/reference_systems.py); "compiled" is the defaults (the generator's compiled
-             step of hexdrake.control.compiled and the systems' kernels);
+             same run: "numpy" runs the generator's stages, the tripod, evaluator and observations on
+             their numpy oracles with fresh noise draws (bench/reference_systems.py); "compiled" is the
+             library (the stages of hexdrake.control.stages and the systems' kernels);
   budget     where Drake's closed-loop time per simulated second goes (SA): the
              multibody floor (the plant replaying the closed loop's joint targets with
              robot-terrain contact filtered out), contact (the same replay with contact,
@@ -131,10 +130,6 @@ def time_budget(config: WalkConfig, seconds: float, repeats: int = 3) -> dict[st
             "floor_rtf": 1.0 / best["floor"], "callbacks": best["callbacks"]}
 
 
-def with_kernel(config: WalkConfig, kernel: str) -> WalkConfig:
-    return dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel=kernel))
-
-
 KERNEL_SETTINGS = ("numpy", "compiled")
 
 
@@ -163,7 +158,7 @@ def speed_table(presets: list[str], policies: list[str], seconds: float, kernels
     for name in presets:
         for policy in policies:
             for kernel in kernels:
-                base = with_kernel(WalkConfig(terrain=name, policy=policy, seconds=seconds), kernel)
+                base = WalkConfig(terrain=name, policy=policy, seconds=seconds)
                 with numpy_reference_systems(kernel == "numpy"):
                     bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
                     for label, drake_physics in drake_variants(name):
@@ -180,7 +175,7 @@ def budget_table(presets: list[str], seconds: float, kernels: list[str]) -> None
     for name in presets:
         for label, drake_physics in drake_variants(name):
             for kernel in kernels:
-                config = with_kernel(WalkConfig(terrain=name, seconds=seconds, physics=drake_physics), kernel)
+                config = WalkConfig(terrain=name, seconds=seconds, physics=drake_physics)
                 with numpy_reference_systems(kernel == "numpy"):
                     b = time_budget(config, seconds)
                 print(f"{label:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "

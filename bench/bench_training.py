@@ -7,8 +7,8 @@ Every candidate is scored on the same two episodes (terrain seed 0, noise seeds 
 generation scores its candidates (common random numbers). Both worker counts evaluate the same candidates, in
 one run, at the current defaults and on the 4 ms single-mesh physics (4 ms step everywhere, the terrain as one
 closed mesh, 2 cm hints) and in MuJoCo at its defaults (where the extra is installed); the numpy
-references of the per-tick systems (`generator.kernel: numpy` and
-bench/reference_systems.py) are timed with 1 worker, in this process. The pool's start-up (spawn + one diagram
+oracles of the per-tick systems (the generator's stages among them, bench/reference_systems.py) are timed with
+1 worker, in this process. The pool's start-up (spawn + one diagram
 build per worker) is timed separately and left out of the throughput. Targets: 2 workers >= 1.8x one.
 """
 
@@ -97,12 +97,11 @@ def main() -> None:
         print(f"  mujoco / defaults (Drake): {mujoco_one / new_one:.2f}x with 1 worker, "
               f"{mujoco_two / new_two:.2f}x with 2")
     kernels, kernel_results = serial_throughput(config, args.candidates)
-    reference_config = dataclasses.replace(config, generator=dataclasses.replace(config.generator, kernel="numpy"))
     with numpy_reference_systems():
-        reference, reference_results = serial_throughput(reference_config, args.candidates)
-    # The generator's compiled step agrees with its numpy stages to rounding, not bit for bit.
+        reference, reference_results = serial_throughput(config, args.candidates)
+    # The kernels give the oracles' numbers bit for bit: the gap is 0 unless something broke.
     distance_gap = max(abs(float(a.sums[0]) - float(b.sums[0])) for a, b in zip(kernel_results, reference_results))
-    print(f"  kernels {kernels:6.1f} / numpy references {reference:6.1f} episodes/min with 1 worker: "
+    print(f"  kernels {kernels:6.1f} / numpy oracles {reference:6.1f} episodes/min with 1 worker: "
           f"{kernels / reference:.2f}x; largest distance difference {distance_gap:.2g} m", flush=True)
 
     walking = build_walking_diagram(config)

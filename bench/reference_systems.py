@@ -1,25 +1,44 @@
-"""The per-tick Python systems on their numpy references, for timing them side by side with the kernels.
+"""The per-tick Python systems on their numpy oracles, for timing them side by side with the library's kernels.
 
-hexdrake runs the tripod decision, the evaluator's sample, the GP / TH / LH observations and the movement generator's
-step as compiled kernels, and keeps each network's noise draws; the numpy references compute the same numbers
-(tests/test_system_kernels.py, tests/test_compiled.py). `numpy_reference_systems()` puts this process's systems
-back on the references -- numpy decisions, samples and observations, a freshly seeded noise generator every step
--- so a benchmark can time both in one run. Combine it with `generator.kernel: numpy` for the generator's step.
-It patches classes in this process only (not in pool workers).
+hexdrake runs the movement generator's step, the tripod decision, the evaluator's sample and the GP / TH / LH
+observations as compiled kernels, and keeps each network's noise draws; the numpy oracles in tests/reference/
+compute the same numbers (tests/test_compiled.py, tests/test_system_kernels.py). `numpy_reference_systems()` puts
+this process's systems on the oracles -- the generator's numpy stages, numpy decisions, samples and observations,
+a freshly seeded noise generator every step -- so a benchmark can time both in one run. It patches classes in
+this process only (not in pool workers).
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 
 from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
+from hexdrake.control.generator import MovementGenerator
 from hexdrake.control.movement import SWING_PLACE
 from hexdrake.control.networks import GaitPhaseNetwork, LegLiftNetwork, PolicyNetwork, TorsoHeightNetwork
 from hexdrake.control.tripod import TripodController
 from hexdrake.scoring.evaluator import Evaluator
+from hexdrake.world.perception import eval_heightmap
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the oracles live in the checkout's tests/
+from tests.reference.movement import generator_step  # noqa: E402
+from tests.reference.systems import OBSERVATIONS, evaluator_accumulate, tripod_decide  # noqa: E402
+
+
+def _generator_update(self: MovementGenerator, context, discrete_state) -> None:
+    x = context.get_discrete_state(self._state_index).value()
+    inputs = (eval_vector(self.command_port, context), eval_vector(self.gait_phase_port, context),
+              float(eval_vector(self.torso_height_offset_port, context)[0]),
+              eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
+              eval_vector(self.torso_state_port, context))
+    joint_state = eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
+    new = generator_step(self.params, self.config, x, *inputs, joint_state=joint_state)
+    discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
 
 
 def _tripod_calc_phase(self: TripodController, context, output) -> None:
@@ -27,7 +46,16 @@ def _tripod_calc_phase(self: TripodController, context, output) -> None:
     L = GENERATOR_STATE
     placing = np.any((state[L.phase] > 0.5) & (state[L.swing_subphase] == SWING_PLACE))
     force = eval_vector(self.foot_contact_force_port, context) if placing else np.zeros(6)
-    output.SetFromVector(self.decide(state, force))
+    output.SetFromVector(tripod_decide(self, state, force))
+
+
+def _evaluator_accumulate(self: Evaluator, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
+    return evaluator_accumulate(self, x, torso_state, torque)
+
+
+def _observation_of(cls: type):
+    oracle = OBSERVATIONS[cls]
+    return lambda self, context: oracle(self, context)
 
 
 def _fresh_noise(self: PolicyNetwork, seed: int, step: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -36,12 +64,12 @@ def _fresh_noise(self: PolicyNetwork, seed: int, step: int, shape: tuple[int, ..
 
 @contextmanager
 def numpy_reference_systems(active: bool = True) -> Iterator[None]:
-    """Within the block, the systems compute through their numpy references (nothing changes if not `active`)."""
-    patches = [(TripodController, "_calc_phase", _tripod_calc_phase),
-               (Evaluator, "compiled_accumulate", Evaluator.accumulate),
-               (GaitPhaseNetwork, "observation", GaitPhaseNetwork.reference_observation),
-               (TorsoHeightNetwork, "observation", TorsoHeightNetwork.reference_observation),
-               (LegLiftNetwork, "observation", LegLiftNetwork.reference_observation),
+    """Within the block, the systems compute through their numpy oracles (nothing changes if not `active`)."""
+    patches = [(MovementGenerator, "_update", _generator_update),
+               (TripodController, "_calc_phase", _tripod_calc_phase),
+               (Evaluator, "accumulate", _evaluator_accumulate),
+               *((cls, "observation", _observation_of(cls)) for cls in (GaitPhaseNetwork, TorsoHeightNetwork,
+                                                                        LegLiftNetwork)),
                (PolicyNetwork, "_noise_draw", _fresh_noise)] if active else []
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in patches]
     try:

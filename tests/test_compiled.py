@@ -1,9 +1,10 @@
-"""The compiled generator step computes what the numpy stages compute, step by step, on every preset.
+"""The library's compiled generator step computes what the numpy oracle computes, tick by tick, on every preset,
+for every feedback, lift terrain and IK.
 
-Each tick of a real episode (run with the numpy reference) hands the same state and inputs to both; the new
-states must agree to rounding. Whole episodes are not compared: on rocks and stairs a foot target that lands a
-rounding error from a tile's edge samples the neighbouring tile, and the walk diverges from there (chaos, not a
-difference in the step).
+Each tick of a real episode hands the same state and inputs to both; the new states must be the same bits (both
+sum in one order, call the same libm and contract no multiply-add).
+Whole episodes are not compared: on rocks and stairs a foot target that lands a rounding error from a tile's edge
+samples the neighbouring tile, and the walk diverges from there (chaos, not a difference in the step).
 """
 
 import dataclasses
@@ -12,21 +13,35 @@ import numpy as np
 import pytest
 
 from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
-from hexdrake.control.compiled import CompiledStep
-from hexdrake.control.movement import generator_step
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.perception import eval_heightmap
 from hexdrake.world.terrain import PRESET_NAMES
+from tests.reference.movement import generator_step
 from tests.ticks import between_ticks
 
-
-def _ticks(walk: WalkConfig, seconds: float):
-    """(generator, its context) at every generator tick of an episode with the numpy reference."""
-    for walking, context in between_ticks(walk, seconds):
-        yield walking.generator, walking.generator.GetMyContextFromRoot(context)
-
-
 _SLOW = pytest.mark.slow
+
+
+def _worst_difference(walk: WalkConfig, seconds: float) -> tuple[float, int, float]:
+    """(the largest state difference between the library's step and the oracle's, the swings seen, the largest
+    change of a joint target) over every generator tick of an episode of `walk`."""
+    worst, swings, q_moved = 0.0, 0, 0.0
+    for walking, root in between_ticks(walk, seconds):
+        generator = walking.generator
+        context = generator.GetMyContextFromRoot(root)
+        x = context.get_discrete_state(generator._state_index).value().copy()
+        inputs = (eval_vector(generator.command_port, context), eval_vector(generator.gait_phase_port, context),
+                  float(eval_vector(generator.torso_height_offset_port, context)[0]),
+                  eval_vector(generator.leg_lift_offset_port, context),
+                  eval_heightmap(generator.heightmap_port, context), eval_vector(generator.torso_state_port, context))
+        joint_state = eval_vector(generator.joint_state_port, context)
+        reference = generator_step(generator.params, generator.config, x, *inputs, joint_state=joint_state)
+        library = generator._step.step(x, *inputs, joint_state if generator._step.needs_joint_state else None)
+        worst = max(worst, float(np.max(np.abs(reference - library))))
+        swings += int(np.sum(reference[GENERATOR_STATE.phase]))
+        q = GENERATOR_STATE.q_target
+        q_moved = max(q_moved, float(np.max(np.abs(reference[q] - x[q]))))
+    return worst, swings, q_moved
 
 
 @pytest.mark.parametrize("terrain", PRESET_NAMES)
@@ -35,23 +50,19 @@ _SLOW = pytest.mark.slow
                                                   pytest.param("sa", "under_foot", marks=_SLOW)])
 def test_every_step_agrees_with_the_numpy_stages(terrain, policy, lift_terrain):
     walk = WalkConfig(terrain=terrain, policy=policy, seconds=3.0)
-    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, lift_terrain=lift_terrain,
-                                                                   kernel="numpy"))
-    compiled = None
-    worst = 0.0
-    swings = 0
-    for generator, context in _ticks(walk, 3.0 if policy == "sa" else 2.0):
-        if compiled is None:
-            compiled = CompiledStep(generator.params, generator.config, generator._centers_B, generator._turn_dirs_B)
-        x = context.get_discrete_state(generator._state_index).value().copy()
-        inputs = (eval_vector(generator.command_port, context), eval_vector(generator.gait_phase_port, context),
-                  float(eval_vector(generator.torso_height_offset_port, context)[0]),
-                  eval_vector(generator.leg_lift_offset_port, context),
-                  eval_heightmap(generator.heightmap_port, context), eval_vector(generator.torso_state_port, context))
-        reference = generator_step(generator.params, generator.config, x, *inputs, generator._centers_B,
-                                   generator._turn_dirs_B)
-        fast = compiled.step(x, *inputs)
-        worst = max(worst, float(np.max(np.abs(reference - fast))))
-        swings += int(np.sum(reference[GENERATOR_STATE.phase]))
-    assert worst < 1e-12, f"largest difference {worst:.3g}"
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, lift_terrain=lift_terrain))
+    worst, swings, _ = _worst_difference(walk, 3.0 if policy == "sa" else 2.0)
+    assert worst == 0.0, f"largest difference {worst:.3g}"
     assert swings > 0  # the episode stepped: legs swung
+
+
+@pytest.mark.parametrize("terrain", ["bumps", pytest.param("stairs", marks=_SLOW)])
+@pytest.mark.parametrize("feedback, ik", [("joint_fk", "analytic"), ("joint_fk_stance", "analytic"),
+                                          ("registration", "ccd"), pytest.param("joint_fk_stance", "ccd",
+                                                                                marks=_SLOW)])
+def test_the_joint_feedbacks_and_the_ccd_agree_with_the_numpy_stages(terrain, feedback, ik):
+    walk = WalkConfig(terrain=terrain, policy="sa", seconds=2.0)
+    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, feedback=feedback, ik=ik))
+    worst, swings, q_moved = _worst_difference(walk, 2.0)
+    assert worst == 0.0, f"largest difference {worst:.3g}"
+    assert swings > 0 and q_moved > 1e-3  # legs swung and the joint targets moved

@@ -1,8 +1,9 @@
 """The per-tick kernels of the tripod controller, the evaluator and the GP / TH / LH observations give the numpy
-references' numbers bit for bit, at every tick of real episodes; the networks' cached noise is the noise.
+oracles' numbers (tests/reference/systems.py) bit for bit, at every tick of real episodes; the networks' cached
+noise is the noise.
 
-Bit for bit, not to a tolerance: these kernels only copy, compare and add in the references' order, so any
-difference is a bug, and the shipped results stay reproducible with either path.
+Bit for bit, not to a tolerance: these kernels only copy, compare and add in the oracles' order, so any
+difference is a bug.
 """
 
 import numpy as np
@@ -17,6 +18,7 @@ from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.scoring.evaluator import ACCUMULATOR, Evaluator
 from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.world.terrain import PRESET_NAMES
+from tests.reference.systems import OBSERVATIONS, evaluator_accumulate, tripod_decide
 from tests.ticks import between_ticks
 
 
@@ -38,12 +40,12 @@ def test_tripod_and_evaluator_kernels_match_the_references_at_every_tick(terrain
         assert placing(state) == bool(being_placed.any())
         placed += int(being_placed.any())
         touched_down += int(np.any(being_placed & (force > controller.touchdown_force)))
-        assert _same_bits(controller.compiled_decide(state, force), controller.decide(state, force))
+        assert _same_bits(controller.decide(state, force), tripod_decide(controller, state, force))
 
         e = evaluator.GetMyContextFromRoot(root)
         x = e.get_discrete_state(0).value().copy()
         torso, torque = eval_vector(evaluator.torso_state_port, e), eval_vector(evaluator.joint_torque_port, e)
-        assert _same_bits(evaluator.compiled_accumulate(x, torso, torque), evaluator.accumulate(x, torso, torque))
+        assert _same_bits(evaluator.accumulate(x, torso, torque), evaluator_accumulate(evaluator, x, torso, torque))
     assert placed > 0
     if terrain != "flat":  # on rough ground some foot lands early, on higher ground: the touchdown rule acts
         assert touched_down > 0
@@ -57,7 +59,7 @@ def test_evaluator_kernel_matches_on_arbitrary_samples():
         x[ACCUMULATOR.index("started")] = float(trial % 5 != 0)  # some first samples
         torso = rng.normal(size=13) * 10.0 ** rng.integers(-3, 4)
         torque = rng.normal(size=18) * 10.0 ** rng.integers(-3, 4)
-        assert _same_bits(evaluator.compiled_accumulate(x, torso, torque), evaluator.accumulate(x, torso, torque))
+        assert _same_bits(evaluator.accumulate(x, torso, torque), evaluator_accumulate(evaluator, x, torso, torque))
 
 
 @pytest.mark.parametrize("terrain, noise", [("big_bumps", 0.01), ("stairs", 0.01), ("bumps", 0.0)])
@@ -69,7 +71,7 @@ def test_observation_kernels_match_the_references_at_every_tick(terrain, noise):
     for walking, root in between_ticks(walk, 2.0):
         for network in walking.networks.values():
             c = network.GetMyContextFromRoot(root)
-            fast, reference = network.observation(c), network.reference_observation(c)
+            fast, reference = network.observation(c), OBSERVATIONS[type(network)](network, c)
             assert _same_bits(fast, reference), type(network).__name__
             kinds.add(type(network))
             if isinstance(network, GaitPhaseNetwork):

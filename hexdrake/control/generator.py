@@ -1,6 +1,6 @@
 """The movement generator (thesis Section 2.1, Algorithms 1-2) as a Drake LeafSystem.
 
-A thin shell around `hexdrake.control.movement.generator_step`: every `period` s one
+A thin shell around `hexdrake.control.stages.MovementStep`: every `period` s one
 discrete update reads the inputs and writes the next state.
 
 Ports (sizes, units and frames from hexdrake.contract.signals)
@@ -11,7 +11,8 @@ Ports (sizes, units and frames from hexdrake.contract.signals)
     leg_lift_offset (6)      m, h_i of Eq. 2.2 per leg.
     heightmap                abstract `Heightmap`.
     torso_state (13)         measured, TORSO_STATE.
-    joint_state (36)         measured, JOINT_STATE (read with feedback "joint_fk").
+    joint_state (36)         measured, JOINT_STATE (read by the feedbacks "joint_fk" and
+                             "joint_fk_stance").
   outputs
     joint_position_target (18)  rad, leg-major.
     generator_state (93)        the whole discrete state, GENERATOR_STATE.
@@ -28,8 +29,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem, OutputPort
 
 from hexdrake.contract.signals import GENERATOR_STATE, declare_input, declare_output, eval_vector
-from hexdrake.control.compiled import CompiledStep
-from hexdrake.control.movement import GeneratorConfig, generator_step, initial_state, turn_directions_B
+from hexdrake.control.movement import GeneratorConfig, initial_state
+from hexdrake.control.stages import MovementStep
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
@@ -40,23 +41,20 @@ _STATE_SLICE_OUTPUTS = (("gait_phase_state", "phase"), ("stuck", "stuck"), ("dis
 
 
 class MovementGenerator(LeafSystem):
-    """Algorithms 1-2 of the thesis; see the module docstring for ports and hexdrake.control.movement for the steps."""
+    """Algorithms 1-2 of the thesis; see the module docstring for ports and hexdrake.control.stages for the steps."""
 
     def __init__(self, params: HexapodParams, config: GeneratorConfig):
         super().__init__()
         self.params = params
         self.config = config
-        self._centers_B = params.range_centers_B()
-        self._turn_dirs_B = turn_directions_B(params)
-        self._compiled = (CompiledStep(params, config, self._centers_B, self._turn_dirs_B)
-                          if config.uses_compiled_kernel() else None)
+        self._step = MovementStep(params, config)
         self.command_port = declare_input(self, "command")
         self.gait_phase_port = declare_input(self, "gait_phase")
         self.torso_height_offset_port = declare_input(self, "torso_height_offset")
         self.leg_lift_offset_port = declare_input(self, "leg_lift_offset")
         self.heightmap_port = declare_heightmap_input(self)
         self.torso_state_port = declare_input(self, "torso_state")
-        self.joint_state_port = declare_input(self, "joint_state")  # used by feedback "joint_fk"
+        self.joint_state_port = declare_input(self, "joint_state")  # read by the "joint_fk" feedbacks only
         self._state_index = self.DeclareDiscreteState(initial_state(params, 0.0))
         self.DeclarePeriodicDiscreteUpdateEvent(config.period, 0.0, self._update)
         self.generator_state_port = self.DeclareStateOutputPort("generator_state", self._state_index)
@@ -86,11 +84,6 @@ class MovementGenerator(LeafSystem):
                   float(eval_vector(self.torso_height_offset_port, context)[0]),
                   eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
                   eval_vector(self.torso_state_port, context))
-        if self._compiled is not None:
-            new = self._compiled.step(x, *inputs)
-        else:
-            joint_state = (eval_vector(self.joint_state_port, context) if self.config.feedback != "registration"
-                           else None)
-            new = generator_step(self.params, self.config, x, *inputs, self._centers_B, self._turn_dirs_B,
-                                 joint_state)
+        joint_state = eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
+        new = self._step.step(x, *inputs, joint_state)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)

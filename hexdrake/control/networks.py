@@ -33,7 +33,6 @@ from hexdrake.common.limits import MAX_HIDDEN_WIDTH, check_int, check_number, ch
 from hexdrake.contract.frames import quaternion_to_rpy
 from hexdrake.contract.layout import Field, Layout
 from hexdrake.contract.signals import (
-    GENERATOR_STATE,
     JOINT_STATE,
     TORSO_STATE,
     declare_input,
@@ -310,27 +309,12 @@ class GaitPhaseNetwork(PolicyNetwork):
         declare_output(self, "gait_phase", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
-        """(6, 25) observations, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
-        numbers)."""
+        """(6, 25) observations, assembled by hexdrake.control.observation_kernels (the numpy oracle's
+        numbers, tests/reference/systems.py)."""
         return gp_observation(eval_vector(self.generator_state_port, context),
                               eval_vector(self.foot_contact_force_port, context),
                               eval_vector(self.joint_state_port, context), self.radius, self.contact_force,
                               LEG_RELATIVE_ORDER, self._noise_now(context, (6,)), self._noisy_indices, self.noise > 0)
-
-    def reference_observation(self, context: Context) -> np.ndarray:
-        """The observation in numpy, the reference the kernel is tested against."""
-        L, O = GENERATOR_STATE, GP_OBSERVATION
-        x = eval_vector(self.generator_state_port, context)
-        contact = (eval_vector(self.foot_contact_force_port, context) > self.contact_force).astype(float)
-        q = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
-        obs = np.empty((6, O.size))
-        obs[:, O.phases] = x[L.phase][LEG_RELATIVE_ORDER]
-        obs[:, O.stuck] = x[L.stuck][LEG_RELATIVE_ORDER]
-        obs[:, O.contacts] = contact[LEG_RELATIVE_ORDER]
-        obs[:, O.distance.start] = x[L.distance] / self.radius
-        obs[:, O.normal] = x[L.normal]
-        obs[:, O.joint_angles] = q
-        return self._add_noise(context, obs)
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
@@ -400,30 +384,14 @@ class TorsoHeightNetwork(PolicyNetwork):
         declare_output(self, "torso_height_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
-        """(25,) observation, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
-        numbers)."""
+        """(25,) observation, assembled by hexdrake.control.observation_kernels (the numpy oracle's
+        numbers, tests/reference/systems.py)."""
         ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
         return th_observation(eval_vector(self.generator_state_port, context),
                               eval_vector(self.foot_contact_force_port, context),
                               eval_vector(self.torso_state_port, context), ox, oy, tile, shape, heights,
                               self.height_scale, self.contact_force, self._noise_now(context, ()),
                               self._noisy_indices, self.noise > 0)
-
-    def reference_observation(self, context: Context) -> np.ndarray:
-        """The observation in numpy, the reference the kernel is tested against."""
-        L, O, T = GENERATOR_STATE, TH_OBSERVATION, TORSO_STATE
-        x = eval_vector(self.generator_state_port, context)
-        torso = eval_vector(self.torso_state_port, context)
-        heightmap = eval_heightmap(self.heightmap_port, context)
-        p_WB = torso[T.p_WB]
-        obs = np.empty(O.size)
-        obs[O.phases] = x[L.phase]
-        obs[O.stuck] = x[L.stuck]
-        obs[O.contacts] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
-        obs[O.normal] = x[L.normal]
-        obs[O.rpy] = quaternion_to_rpy(torso[T.quat_WB])
-        obs[O.height.start] = (p_WB[2] - heightmap.sample_one(p_WB[0], p_WB[1])) / self.height_scale
-        return self._add_noise(context, obs)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         a = self._forward(context)
@@ -464,27 +432,14 @@ class LegLiftNetwork(PolicyNetwork):
         declare_output(self, "leg_lift_offset", self._calc)
 
     def observation(self, context: Context) -> np.ndarray:
-        """(6, 8) observations, assembled by hexdrake.control.observation_kernels (`reference_observation`'s
-        numbers)."""
+        """(6, 8) observations, assembled by hexdrake.control.observation_kernels (the numpy oracle's
+        numbers, tests/reference/systems.py)."""
         ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
         return lh_observation(eval_vector(self.generator_state_port, context),
                               eval_vector(self.foot_contact_force_port, context),
                               eval_vector(self.joint_state_port, context), ox, oy, tile, shape, heights,
                               self.foot_radius, self.lift_scale, self.contact_force, self._noise_now(context, (6,)),
                               self._noisy_indices, self.noise > 0)
-
-    def reference_observation(self, context: Context) -> np.ndarray:
-        """The observation in numpy, the reference the kernel is tested against."""
-        L, O = GENERATOR_STATE, LH_OBSERVATION
-        x = eval_vector(self.generator_state_port, context)
-        feet = x[L.feet].reshape(6, 3)
-        ground = eval_heightmap(self.heightmap_port, context).sample(feet[:, :2])
-        obs = np.empty((6, O.size))
-        obs[:, O.normal] = x[L.normal]
-        obs[:, O.joint_angles] = eval_vector(self.joint_state_port, context)[JOINT_STATE.q].reshape(6, 3)
-        obs[:, O.contact.start] = eval_vector(self.foot_contact_force_port, context) > self.contact_force
-        obs[:, O.foot_height.start] = (feet[:, 2] - self.foot_radius - ground) / self.lift_scale
-        return self._add_noise(context, obs)
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         a = self._forward(context)[:, 0]

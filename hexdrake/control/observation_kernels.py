@@ -1,10 +1,9 @@
 """The GP, TH and LH networks' observations (Tables 2.5, 2.7 and 2.9) as compiled kernels.
 
-The networks' `reference_observation` (hexdrake.control.networks) assemble them with numpy and are the
-reference. Assembling is copying, one division, comparisons and the noise's additions, so these
-kernels give the same numbers bit for bit (tests/test_system_kernels.py checks them at every tick of real
-episodes); what they save is numpy's per-call overhead on six-row arrays, a few dozen calls a tick. The networks'
-forward passes are hexdrake.control.network_kernels'.
+Assembling is copying, one division, comparisons and the noise's additions, so these kernels give the numbers
+of the numpy oracle (tests/reference/systems.py) bit for bit; tests/test_system_kernels.py checks them at
+every tick of real episodes. What they save is numpy's per-call overhead on six-row arrays, a few dozen calls
+a tick. The networks' forward passes are hexdrake.control.network_kernels'.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """The hand-designed tripod controller of the structured algorithm (Section 2.3.2, Algorithm 4).
 
-`TripodController.decide` is the rule in numpy, the reference; the system runs the same rule as one numba
-kernel (`placing`, `_decide`): the decisions are comparisons and logic, so the two give the same phases
-(tests/test_system_kernels.py checks them on every tick of real episodes), without numpy's per-call overhead on
-six-element arrays at every tick.
+`TripodController.decide` runs the rule as one numba kernel (`placing`, `_decide`) over the six legs' scalars,
+without numpy's per-call overhead on six-element arrays at every tick. The decisions are comparisons and logic:
+tests/test_system_kernels.py requires the numpy oracle's phases (tests/reference/systems.py) on every tick of
+real episodes.
 """
 
 from __future__ import annotations
@@ -57,30 +57,15 @@ class TripodController(LeafSystem):
         declare_output(self, "torso_height_offset", lambda c, o: o.SetFromVector([0.0]), {self.nothing_ticket()})
         declare_output(self, "leg_lift_offset", lambda c, o: o.SetFromVector(np.zeros(6)), {self.nothing_ticket()})
 
-    def decide(self, generator_state: np.ndarray, foot_force: np.ndarray) -> np.ndarray:
-        L = GENERATOR_STATE
-        swinging = generator_state[L.phase] > 0.5
-        phase = swinging.copy()
-        stuck = generator_state[L.stuck] > 0.5
-        g1, g2 = self._groups
-        if not phase[g1].any() and stuck[g2].any():
-            phase[g2] = True
-        if not phase[g2].any() and stuck[g1].any():
-            phase[g1] = True
-        arrived = generator_state[L.distance] < self.stance_threshold
-        landed = (generator_state[L.swing_subphase] == SWING_PLACE) & (foot_force > self.touchdown_force)
-        phase[arrived | (swinging & landed)] = False
-        return phase.astype(float)
-
     def _calc_phase(self, context, output: BasicVector) -> None:
         state = eval_vector(self.generator_state_port, context)
         # The foot forces matter only to a foot being placed; reading them makes the plant compute its
         # ContactResults, so they are read only when some foot is in that sub-phase (the same decisions).
         force = eval_vector(self.foot_contact_force_port, context) if placing(state) else _NO_FORCE
-        output.SetFromVector(self.compiled_decide(state, force))
+        output.SetFromVector(self.decide(state, force))
 
-    def compiled_decide(self, generator_state: np.ndarray, foot_force: np.ndarray) -> np.ndarray:
-        """`decide` through the kernel: the same phases."""
+    def decide(self, generator_state: np.ndarray, foot_force: np.ndarray) -> np.ndarray:
+        """Algorithm 4's gait phases (6,) from the generator's state (GENERATOR_STATE) and the foot forces (N)."""
         return _decide(generator_state, foot_force, self.stance_threshold, self.touchdown_force, _GROUP_OF_LEG)
 
 
@@ -95,7 +80,7 @@ def placing(state):
 
 @njit(cache=True)
 def _decide(state, foot_force, stance_threshold, touchdown_force, group_of_leg):
-    """`TripodController.decide` over scalars (group_of_leg: 0 for TRIPOD_GROUPS[0], 1 for [1])."""
+    """Algorithm 4 over the legs' scalars (group_of_leg: 0 for TRIPOD_GROUPS[0], 1 for [1])."""
     swinging_in = np.zeros(2, dtype=np.bool_)
     stuck_in = np.zeros(2, dtype=np.bool_)
     for leg in range(6):

@@ -21,7 +21,7 @@ from hexdrake.common.files import ArraySpec, atomic_write_bytes, read_npz
 from hexdrake.common.limits import check_int, check_number
 from hexdrake.control.policies import PPO_POLICY_NAMES
 from hexdrake.experiment.grid import policy_file_name
-from hexdrake.learning.config import TrainConfig, with_recorded_start
+from hexdrake.learning.config import TrainConfig, as_stored
 from hexdrake.rl.ppo_config import PPOConfig
 from hexdrake.simulation.diagram import as_walked
 from hexdrake.world.terrain import PRESET_NAMES
@@ -131,7 +131,7 @@ def shipped_ppo_config(path: Path) -> PPOConfig:
     """The PPOConfig a shipped PPO policy file was trained with (its `trainer_config`; one that records no
     `walk.start` trained from UNRECORDED_START)."""
     data = read_npz(path, {"trainer_config": ArraySpec("U", 0)}, "PPO policy file")
-    stored = with_recorded_start(parse_yaml(str(data["trainer_config"])) | {"workers": 1})
+    stored = as_stored(parse_yaml(str(data["trainer_config"])) | {"workers": 1})
     return load_dataclass(PPOConfig, stored, str(path))
 
 

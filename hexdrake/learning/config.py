@@ -146,22 +146,33 @@ class TrainConfig:
 UNRECORDED_START = "level"
 
 
-def with_recorded_start(stored: dict) -> dict:
-    """A stored config's mapping with its walk's start made explicit (`UNRECORDED_START` where none is recorded)."""
-    if isinstance(stored.get("walk"), dict):
-        stored["walk"].setdefault("start", UNRECORDED_START)
+#: Entries a stored config may hold that chose how the generator's step was computed, not what it computes: the
+#: step has one implementation now, giving the numbers each choice gave, bit for bit (tests/test_compiled.py).
+HOW_COMPUTED: dict[str, tuple[str, ...]] = {"generator": ("kernel",)}
+
+
+def as_stored(stored: dict) -> dict:
+    """A stored training config's mapping as this code reads it: its walk's start made explicit
+    (`UNRECORDED_START` where none is recorded) and the `HOW_COMPUTED` entries dropped."""
+    walk = stored.get("walk")
+    if isinstance(walk, dict):
+        walk.setdefault("start", UNRECORDED_START)
+        for section, keys in HOW_COMPUTED.items():
+            if isinstance(walk.get(section), dict):
+                for key in keys:
+                    walk[section].pop(key, None)
     return stored
 
 
 def trained_config(path: str | Path, stored_yaml: str) -> TrainConfig:
-    """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's; a
-    config that records no `walk.start` trained from `UNRECORDED_START`)."""
+    """The TrainConfig a parameter file was trained with (its worker count ignored: that is the machine's; read by
+    `as_stored`)."""
     try:
         data = parse_yaml(stored_yaml)
         if not isinstance(data, dict):
             raise ConfigError("expected a mapping of TrainConfig's fields")
         data["workers"] = 1
-        with_recorded_start(data)
+        as_stored(data)
         return load_dataclass(TrainConfig, data, f"{path}: config")
     except (ConfigError, ValueError) as exc:
         raise ValueError(f"{path}: its stored training config cannot be read: {exc}") from exc

@@ -23,10 +23,10 @@ The per-distance scores are undefined (NaN) without forward progress
 acceleration into the linear acceleration of a point that far from the torso
 centre; the default 0.15 m is half the torso's length.
 
-`Evaluator.accumulate` is one sample in numpy, the reference; the system runs `_accumulate`, the same
-arithmetic in the same order as one numba kernel (the power sum adds |tau| in numpy's pairwise order), with the
-acceleration's squared norm left to numpy's dot, whose rounding is its BLAS's: the sums are bit-identical
-(tests/test_system_kernels.py), without numpy's per-call overhead on 3- and 18-element arrays at every tick.
+`Evaluator.accumulate` is one sample, run as one numba kernel (`_accumulate`): the power sum adds |tau| in numpy's
+pairwise order and the acceleration's squared norm term by term, so the sums are the numpy oracle's
+(tests/reference/systems.py) bit for bit (tests/test_system_kernels.py), without numpy's per-call overhead on 3-
+and 18-element arrays at every tick.
 
 Ports
   inputs  torso_state (13), joint_torque (18) N*m.
@@ -117,31 +117,13 @@ class Evaluator(LeafSystem):
         declare_output(self, "episode_sums", self._calc, {self.xd_ticket()})
 
     def accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        """One sample j: pure function of the accumulator and the inputs."""
-        x = x.copy()
-        v, w = torso_state[TORSO_STATE.v_WB], torso_state[TORSO_STATE.w_WB]
-        x_now = torso_state[TORSO_STATE.p_WB.start]
-        if x[_STARTED] < 0.5:
-            x[_X0] = x_now
-            x[_STARTED] = 1.0
-        else:
-            dt = self.period
-            a = (v - x[_V_PREV]) / dt + self.angular_weight * (w - x[_W_PREV]) / dt
-            x[_ACC] += float(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])  # in this order, never BLAS's
-            x[_POWER] += float(np.abs(x[_TAU_PREV]).sum()) * dt
-        x[_V_PREV], x[_W_PREV], x[_TAU_PREV] = v, w, torque
-        x[_COUNT] += 1
-        x[_X_LAST] = x_now
-        return x
-
-    def compiled_accumulate(self, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-        """`accumulate` through the kernel: the same numbers, bit for bit."""
+        """One sample j: the accumulator after it, a pure function of the accumulator and the inputs."""
         return _accumulate(x, torso_state, torque, self.period, self.angular_weight)
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
         x = context.get_discrete_state(self._state_index).value()
         torso, torque = eval_vector(self.torso_state_port, context), eval_vector(self.joint_torque_port, context)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self.compiled_accumulate(x, torso, torque))
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self.accumulate(x, torso, torque))
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()

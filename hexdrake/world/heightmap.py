@@ -131,7 +131,7 @@ class Heightmap:
 
     def grid_arrays(self) -> tuple[float, float, float, np.ndarray, np.ndarray]:
         """(origin x, origin y, tile size, [nx, ny], the heights flattened row-major): what a compiled sampler
-        needs (hexdrake.control.compiled), the same tiles `sample` reads."""
+        needs (hexdrake.control.stages), the same tiles `sample` reads."""
         return (float(self.origin_xy[0]), float(self.origin_xy[1]), float(self.tile_size),
                 np.array([self._nx, self._ny], dtype=np.int64), self._flat)
 
