@@ -335,8 +335,8 @@ def tripod_like_gp_weights(scale: float = 1.0 / 30.0) -> np.ndarray:
     neighbour, i.e. the other tripod, is swinging (-30 each); a swinging leg
     keeps swinging until it is within 0.1 radii of its target (20 - 21 + 10 d).
     Only the signs of a matter for the gait; `scale` sets the logits' size: the default 1/30 gives
-    O(1) logits (largest weight 1), so CMA-ES steps of its search scale can change the gait (an
-    earlier x5 scale put the weights at 75-150, out of reach of unit steps).
+    O(1) logits (largest weight 1), so CMA-ES steps of its search scale can change the gait (a x5 scale
+    puts the weights at 75-150, out of reach of unit steps).
     """
     O = GP_OBSERVATION
     theta = np.zeros(O.size + 1)
