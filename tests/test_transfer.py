@@ -7,7 +7,7 @@ pytest.importorskip("mujoco")
 
 from hexdrake.experiment.evaluation import evaluate  # noqa: E402
 from hexdrake.experiment.grid import EvaluationConfig  # noqa: E402
-from hexdrake.report.transfer import transfer_markdown, transfer_table  # noqa: E402
+from hexdrake.report.transfer import transfer_figure, transfer_markdown, transfer_table  # noqa: E402
 
 
 @pytest.mark.slow
@@ -30,6 +30,11 @@ def test_the_shipped_lsa_keeps_its_flat_ground_walk_in_mujoco_and_the_table_pair
     assert lsa["falls"] == {"drake": 0, "mujoco": 0}
     text = transfer_markdown(grids)
     assert "| lsa | flat | training runs (2) |" in text and "In mujoco, the structured policies' cells keep" in text
+    figure = transfer_figure(grids, tmp_path / "transfer.png")
+    assert figure is not None and figure.read_bytes()[:4] == b"\x89PNG"
+    # Drake's grid alone has nothing retained to draw: no figure, no file.
+    assert transfer_figure({"drake": grids["drake"]}, tmp_path / "alone.png") is None
+    assert not (tmp_path / "alone.png").exists()
 
 
 def test_findings_refuses_a_transfer_that_names_no_other_engine(tmp_path):

@@ -47,7 +47,7 @@ from hexdrake.report.studies import (
 )
 from hexdrake.report.summary import summarize
 from hexdrake.report.tables import PLOT_NAMES, tables_markdown
-from hexdrake.report.transfer import TRAINED_IN, transfer_markdown
+from hexdrake.report.transfer import TRAINED_IN, TRANSFER_FIGURE, transfer_figure, transfer_markdown
 from hexdrake.world.relief import relief_markdown
 
 
@@ -309,6 +309,9 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
                   + " and ".join(transfer_rows) + " with the files trained in Drake (hexdrake.report.transfer): "
                   "D retained over the terrain seeds both walked, paired by training run, and the falls.", "",
                   transfer_markdown({TRAINED_IN: rows, **transfer_rows})]
+        if transfer_figure({TRAINED_IN: rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
+            parts += [f"![Each cell's D retained in the other engines, with its 95 % interval]"
+                      f"({(rel / TRANSFER_FIGURE).as_posix()})", ""]
     if course_rows:
         figure_exists = (figure_dir / COURSE_FIGURE).is_file()
         parts += ["## One robot on mixed courses: the trained policies switched on a terrain estimate", "",

@@ -13,14 +13,18 @@ policies, terrains, seeds and training runs), per policy and terrain:
 `transfer_markdown` gives the table and, per engine, the structured policies' retained D beside the
 end-to-end ones' (LUA and PPO's LUA: no movement generator between the network and the joints) -- the
 simulator's form of the thesis's "safe to use on a real platform": does a walk survive physics it never saw?
+`transfer_figure` draws the same matrix: one panel per engine, each cell's retained D on a log axis with its
+interval.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from hexdrake.report.inference import LogRatio, paired_ratio_of_means
 from hexdrake.report.summary import UNTRAINED, summarize
@@ -29,6 +33,8 @@ from hexdrake.report.summary import UNTRAINED, summarize
 TRAINED_IN = "drake"
 #: Policies whose network drives the joints directly, with no movement generator in between.
 END_TO_END: tuple[str, ...] = ("lua", "ppo_lua")
+#: The transfer matrix's plot, beside the report.
+TRANSFER_FIGURE = "transfer.png"
 
 
 def _paired(reference: dict, other: dict) -> tuple[list[float], list[float]]:
@@ -116,3 +122,55 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
         if described:
             lines.append(f"- In {engine}, " + "; ".join(described) + ".")
     return "\n".join(lines) + "\n"
+
+
+def _retained_point(entry: dict, engine: str) -> tuple[float, float, float]:
+    """(ratio, interval low, high) of a cell in `engine`; the plain ratio of the means and no interval where the
+    paired one is undefined (NaN where neither is)."""
+    value = entry["retained"][engine]
+    low, high = value.interval()
+    ratio = value.ratio if math.isfinite(value.ratio) else entry["of_means"][engine]
+    return ratio, low, high
+
+
+def transfer_figure(engines: Mapping[str, Sequence[dict]], path: Path) -> Path | None:
+    """The transfer matrix at `path`: per other engine a panel, each (policy, terrain) cell's D retained there
+    (engine / Drake, log axis) with its 95 % interval, the structured policies and the end-to-end ones in two
+    colours, 1 (the walk kept) marked. None (and no file) when no cell has a positive ratio to draw."""
+    table = transfer_table(engines)
+    others = [e for e in engines if e != TRAINED_IN]
+    cells = [entry for entry in table if any(e in entry["retained"] for e in others)]
+    drawn = [(entry, e, *_retained_point(entry, e)) for entry in cells for e in others if e in entry["retained"]]
+    positive = [ratio for *_, ratio, _, _ in drawn if math.isfinite(ratio) and ratio > 0]
+    if not positive:
+        return None
+    figure = Figure(figsize=(4.0 * len(others) + 1.5, 0.28 * len(cells) + 1.4))
+    axes = figure.subplots(1, len(others), sharey=True, squeeze=False)[0]
+    labels = [f"{entry['policy']} / {entry['terrain']}" for entry in cells]
+    # The points set the axis, at least 0.1x to 10x; an interval wider than that runs off the panel's edge.
+    floor, ceiling = min(0.1, min(positive) / 2), max(10.0, max(positive) * 2)
+    for panel, engine in zip(axes, others):
+        for y, entry in enumerate(cells):
+            if engine not in entry["retained"]:
+                continue
+            ratio, low, high = _retained_point(entry, engine)
+            colour = "C3" if entry["policy"] in END_TO_END else "C0"
+            if not (math.isfinite(ratio) and ratio > 0):
+                panel.plot([floor], [y], marker="<", color=colour)  # walked backwards or not at all
+                continue
+            if math.isfinite(low) and math.isfinite(high):
+                panel.plot([max(low, floor), high], [y, y], color=colour, lw=1.5, alpha=0.6)
+            panel.plot([ratio], [y], marker="o", color=colour, ms=4)
+        panel.axvline(1.0, color="0.4", lw=0.8, ls="--")
+        panel.set_xscale("log")
+        panel.set_xlim(floor / 1.2, ceiling)
+        panel.set_title(f"D retained in {engine}", fontsize=9)
+        panel.set_xlabel(f"{engine} / {TRAINED_IN}")
+    axes[0].set_yticks(range(len(cells)), labels, fontsize=7)
+    axes[0].set_ylim(len(cells) - 0.5, -0.5)
+    axes[-1].plot([], [], "o", color="C0", label="structured")
+    axes[-1].plot([], [], "o", color="C3", label="end-to-end")
+    axes[-1].legend(loc="lower right", fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    return path
