@@ -55,8 +55,6 @@ def test_walk_cli_on_bullet_and_refusals():
     assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
     assert run.returncode == 2 and "['drake', 'bullet', 'mujoco']" in run.stderr, run.stderr
-    with pytest.raises(ValueError, match="Meshcat views and replays need 'drake'"):
-        build_walking_diagram(WalkConfig(physics=BULLET), meshcat=object())
 
 
 @pytest.mark.slow

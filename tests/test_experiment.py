@@ -423,3 +423,24 @@ def test_provenance_keeps_one_row_per_run_and_refuses_another_file(tmp_path):
     (tmp_path / "other.csv").write_text("part,wall_seconds\nx,1\n")
     with pytest.raises(ValueError, match="not a provenance.csv"):
         read_provenance(tmp_path / "other.csv")
+
+
+def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
+    from hexdrake.report.replays import pick_one_engine_walks
+
+    def row(policy, seed, distance, physics, search_seed=0, group="grid"):
+        return {"policy": policy, "terrain": "bumps", "search_seed": search_seed, "terrain_seed": seed,
+                "distance": distance, "physics": physics, "group": group, "error": ""}
+
+    drake = [row("lsa", 1000, 0.40, "drake"), row("lsa", 1001, 0.30, "drake"), row("lua", 1000, 0.02, "drake"),
+             row("sa", 1000, 0.35, "drake", -1), row("lsa", 1002, 0.5, "drake", group="best")]
+    bullet = [row("lsa", 1000, 0.05, "bullet"), row("lsa", 1001, 0.01, "bullet"),  # lost in Bullet: 12 % and 3 %
+              row("lua", 1000, 0.30, "bullet"),  # a walk in Bullet only
+              row("sa", 1000, 0.20, "bullet", -1),  # kept 57 %: both engines walk
+              row("lsa", 1002, 0.0, "bullet", group="best")]  # not a grid episode
+    pairs = pick_one_engine_walks(drake, {"bullet": bullet})
+    assert [(a["policy"], a["terrain_seed"], b["physics"]) for a, b in pairs] == [("lsa", 1000, "bullet"),
+                                                                               ("lua", 1000, "bullet")]
+    assert all(a["physics"] == "drake" for a, _ in pairs)
+    assert pick_one_engine_walks(drake, {"bullet": bullet}, per_engine=1) == pairs[:1]
+    assert pick_one_engine_walks(drake, {"bullet": [row("sa", 1000, 0.2, "bullet", -1)]}) == []

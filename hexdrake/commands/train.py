@@ -111,9 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if result.comparison is not None:
         print(format_comparison(config, result.comparison))
-        if result.replay is None:
-            print("no Meshcat replay: it needs physics.engine drake (replay with python -m hexdrake.walk --params)")
-        else:
+        if result.replay is not None:
             print(f"Meshcat replay of the best held-out episode ({config.policy}, best.npz): {result.replay}")
     return 0
 

@@ -180,8 +180,6 @@ def _compare_and_replay(config: TrainConfig, best_theta: np.ndarray, out: Path
                         ) -> tuple[dict[str, Any], Path | None]:
     candidates = {"best.npz": best_theta}
     comparison = compare_on_heldout(config, candidates, config.make_runner)
-    if config.walk.physics.engine != "drake":
-        return comparison, None
     # The best episode: the trained parameter set's longest held-out walk, on its best seed.
     distances = [d if d is not None else -np.inf for d in comparison["best.npz"]["per_seed_distance"]]
     seed = config.heldout_seeds[int(np.argmax(distances))]

@@ -199,7 +199,12 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain | Course, config: DrakeP
                                                 f"{name}_tile_{k}", props)
         else:
             plant.RegisterCollisionGeometry(world, RigidTransform(), terrain_mesh_shape(part), name, props)
-    plant.RegisterVisualGeometry(world, RigidTransform(), terrain_mesh_shape(terrain), "terrain_visual",
+    add_terrain_visual(plant, terrain)
+
+
+def add_terrain_visual(plant: MultibodyPlant, terrain: Terrain | Course) -> None:
+    """The terrain's visual mesh welded to the world (what Meshcat draws)."""
+    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform(), terrain_mesh_shape(terrain), "terrain_visual",
                                  np.array([0.55, 0.5, 0.42, 1.0]))
 
 
@@ -217,7 +222,7 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhy
 
     # Plant model state [q; v] -> engine-neutral torso and joint states, by constant selection matrices.
     nq, nv = plant.num_positions(model), plant.num_velocities(model)
-    index = _model_local_indices(plant, model)
+    index = model_local_indices(plant, model)
     S_torso = np.zeros((TORSO_STATE.size, nq + nv))
     torso_columns = (index["torso_pos"] + index["torso_quat"] + [nq + k for k in index["torso_v"]]
                      + [nq + k for k in index["torso_w"]])
@@ -248,7 +253,7 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhy
     return DrakePhysics(diagram, plant, scene_graph, model, params)
 
 
-def _model_local_indices(plant: MultibodyPlant, model) -> dict[str, list[int]]:
+def model_local_indices(plant: MultibodyPlant, model) -> dict[str, list[int]]:
     """Where the torso pose/twist and each joint sit in the model's own [q; v] vectors."""
     scratch = plant.CreateDefaultContext()
     nq, nv = plant.num_positions(model), plant.num_velocities(model)

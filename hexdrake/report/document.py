@@ -33,7 +33,7 @@ from hexdrake.report.courses import COURSE_FIGURE, courses_command, courses_mark
 from hexdrake.report.curves import learning_curves, write_curves_csv, write_curves_plot
 from hexdrake.report.ppo import ppo_markdown
 from hexdrake.report.primary import Claim, primary_claims
-from hexdrake.report.replays import record_replays, replays_markdown
+from hexdrake.report.replays import record_one_engine_walks, record_replays, replays_markdown
 from hexdrake.report.secondary import comparisons_markdown, judge_claims, secondary_claims, secondary_markdown
 from hexdrake.report.studies import (
     attribution_markdown,
@@ -325,7 +325,10 @@ def write_findings(speed1: Path, slow_dir: Path | None, report: Path, timings: d
     parts += [discussion_markdown(primary, primary_paragraphs(primary, claims), summary, config.terrains,
                                   attribution_rows, len(config.search_seeds))]
     if replays is not None:
-        parts += [replays_markdown(record_replays(rows, replays), report)]
+        recorded = [(label, row, path) for label, (row, path) in record_replays(rows, replays).items()]
+        if transfer_rows:
+            recorded += record_one_engine_walks(rows, transfer_rows, replays)
+        parts += [replays_markdown(recorded, report)]
     parts += [regenerate_markdown(rows, slow_rows, best_rows, report, timings_file, figures, replays,
                                   attribution is not None, sensitivity_rows, ppo_rows, pilot, transfer_rows,
                                   course_rows)]

@@ -84,8 +84,6 @@ class HexapodEnv(gym.Env):
             raise ValueError(f"physics: {physics!r} is not one of {list(ENGINES)}")
         if render_mode not in (None, "human"):
             raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'human']")
-        if render_mode == "human" and physics != "drake":
-            raise ValueError("render_mode 'human': Meshcat needs physics 'drake'")
         if isinstance(reward_scale, bool) or not isinstance(reward_scale, numbers.Real) or \
                 not (math.isfinite(reward_scale) and reward_scale > 0):
             raise ValueError(f"reward_scale: must be a finite number > 0, got {reward_scale!r}")

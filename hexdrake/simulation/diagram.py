@@ -16,9 +16,10 @@ Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics.config)
 "evaluator", "point_cloud", "heightmap", "generator", "controller",
 "gp_network", "th_network", "lh_network", "lua_network", optionally
 "contact_stats", with a switch "terrain_estimator" (or "terrain_oracle") and "policy_switcher", and with Meshcat
-"meshcat_visualizer" and "camera_follower" (and for a switched walk "active_policy_marker"). Every port is named
-after a signal of the contract (hexdrake.contract.signals) and `connect_by_name` wires each input to
-the system providing the output of the same name; where two systems provide
+"meshcat_visualizer" and "camera_follower" (and for a switched walk "active_policy_marker"; for an engine
+without a SceneGraph, Bullet or MuJoCo, the mirror of hexdrake.physics.scene_mirror that the visualizer
+draws). Every port is named after a signal of the contract (hexdrake.contract.signals) and
+`connect_by_name` wires each input to the system providing the output of the same name; where two systems provide
 one signal, the later one feeds it (a network replaces the tripod
 controller's default for the signal it provides). The diagram is named
 "hexdrake_walk" and exports the input `command` (3) and the outputs
@@ -51,6 +52,7 @@ from hexdrake.control.switcher import PolicySwitcher, SwitchConfig
 from hexdrake.control.tripod import TripodController
 from hexdrake.physics.backend import make_physics
 from hexdrake.physics.config import DrakePhysicsConfig, PhysicsBlock, PhysicsConfig
+from hexdrake.physics.scene_mirror import add_scene_mirror
 from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.scoring.contact_stats import ContactStatistics
 from hexdrake.scoring.evaluator import Evaluator
@@ -306,9 +308,6 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
     spec = policy_spec(config.policy)
     period = config.generator.period
     physics = make_physics(config.physics, config.robot, terrain)
-    if meshcat is not None and not physics.has_scene_graph:
-        raise ValueError(f"physics.engine: Meshcat views and replays need 'drake' ({config.physics.engine!r} "
-                         "has no SceneGraph)")
     builder = DiagramBuilder()
     systems: list[System] = []
 
@@ -344,9 +343,12 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
 
     visualizer = None
     if meshcat is not None:
-
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, physics_system.GetOutputPort("query_object"),
-                                                    meshcat, MeshcatVisualizerParams(publish_period=1 / 30))
+        # An engine without a SceneGraph (Bullet, MuJoCo) is drawn through a mirror posed from its states.
+        query = (physics_system.GetOutputPort("query_object") if physics.has_scene_graph else
+                 add_scene_mirror(builder, config.robot, terrain, physics_system.GetOutputPort("torso_state"),
+                                  physics_system.GetOutputPort("joint_state")).query_port)
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, query, meshcat,
+                                                    MeshcatVisualizerParams(publish_period=1 / 30))
         visualizer.set_name("meshcat_visualizer")
         camera = builder.AddNamedSystem("camera_follower", CameraFollower(meshcat))
         builder.Connect(physics_system.GetOutputPort("torso_state"), camera.GetInputPort("torso_state"))

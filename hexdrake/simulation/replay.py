@@ -19,8 +19,6 @@ def run_episode(walk: WalkConfig, theta: np.ndarray | None = None, noise_seed: i
     """One episode of `walk` with parameters `theta`, shown in `meshcat` if given; with `record`, also written
     as a self-contained HTML replay there (through `recording_meshcat` if no Meshcat is given: no URL printed)."""
     if record is not None:
-        if walk.physics.engine != "drake":
-            raise ValueError("a Meshcat replay needs physics.engine 'drake'")
         if meshcat is None:
             with recording_meshcat() as own:
                 return _run(walk, theta, noise_seed, own, record)
