@@ -13,14 +13,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+from bench_foundation import best_of  # bench/ is the script's directory
 
-from hexdrake.contract.signals import eval_vector
 from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.world.perception import eval_heightmap
 from hexdrake.world.terrain import PRESET_NAMES
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the oracle and the tick stepper live in tests/
@@ -39,21 +37,10 @@ def recorded_ticks(walk: WalkConfig, ticks: int):
         generator = walking.generator
         c = generator.GetMyContextFromRoot(root)
         x = c.get_discrete_state(generator._state_index).value().copy()
-        inputs = (eval_vector(generator.command_port, c).copy(), eval_vector(generator.gait_phase_port, c).copy(),
-                  float(eval_vector(generator.torso_height_offset_port, c)[0]),
-                  eval_vector(generator.leg_lift_offset_port, c).copy(), eval_heightmap(generator.heightmap_port, c),
-                  eval_vector(generator.torso_state_port, c).copy())
-        calls.append((x, inputs, eval_vector(generator.joint_state_port, c).copy()))
+        inputs, joint_state = generator.step_inputs(c)
+        inputs = tuple(v.copy() if isinstance(v, np.ndarray) else v for v in inputs)
+        calls.append((x, inputs, None if joint_state is None else joint_state.copy()))
     return generator, calls
-
-
-def least_time(fn, repeats: int) -> float:
-    best = np.inf
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -70,17 +57,16 @@ def main(argv: list[str] | None = None) -> None:
         walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, feedback=feedback, ik=ik))
         generator, calls = recorded_ticks(walk, args.ticks)
         step = generator._step
-        needs = step.needs_joint_state
-        step.step(*calls[0][:1], *calls[0][1], calls[0][2] if needs else None)  # compiled and loaded outside
+        step.step(calls[0][0], *calls[0][1], calls[0][2])  # compiled and loaded outside the timing
 
-        def library(step=step, needs=needs, calls=calls):
-            return [step.step(x, *inputs, joints if needs else None) for x, inputs, joints in calls]
+        def library(step=step, calls=calls):
+            return [step.step(x, *inputs, joints) for x, inputs, joints in calls]
 
         def oracle(generator=generator, calls=calls):
             return [generator_step(generator.params, generator.config, x, *inputs, joint_state=joints)
                     for x, inputs, joints in calls]
 
-        t_oracle, t_library = least_time(oracle, args.repeats), least_time(library, args.repeats)
+        t_oracle, t_library = best_of(oracle, args.repeats), best_of(library, args.repeats)
         same = all(np.array_equal(a, b) for a, b in zip(library(), oracle()))
         n = len(calls)
         print(f"{feedback:16s} {ik:9s} {t_oracle / n * 1e6:13.1f} {t_library / n * 1e6:9.1f} "

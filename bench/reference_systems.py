@@ -23,7 +23,6 @@ from hexdrake.control.movement import SWING_PLACE
 from hexdrake.control.networks import GaitPhaseNetwork, LegLiftNetwork, PolicyNetwork, TorsoHeightNetwork
 from hexdrake.control.tripod import TripodController
 from hexdrake.scoring.evaluator import Evaluator
-from hexdrake.world.perception import eval_heightmap
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the oracles live in the checkout's tests/
 from tests.reference.movement import generator_step  # noqa: E402
@@ -32,11 +31,7 @@ from tests.reference.systems import OBSERVATIONS, evaluator_accumulate, tripod_d
 
 def _generator_update(self: MovementGenerator, context, discrete_state) -> None:
     x = context.get_discrete_state(self._state_index).value()
-    inputs = (eval_vector(self.command_port, context), eval_vector(self.gait_phase_port, context),
-              float(eval_vector(self.torso_height_offset_port, context)[0]),
-              eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
-              eval_vector(self.torso_state_port, context))
-    joint_state = eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
+    inputs, joint_state = self.step_inputs(context)
     new = generator_step(self.params, self.config, x, *inputs, joint_state=joint_state)
     discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
 

@@ -12,9 +12,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hexdrake.contract.signals import GENERATOR_STATE, eval_vector
+from hexdrake.contract.signals import GENERATOR_STATE
 from hexdrake.simulation.diagram import WalkConfig
-from hexdrake.world.perception import eval_heightmap
 from hexdrake.world.terrain import PRESET_NAMES
 from tests.reference.movement import generator_step
 from tests.ticks import between_ticks
@@ -30,13 +29,9 @@ def _worst_difference(walk: WalkConfig, seconds: float) -> tuple[float, int, flo
         generator = walking.generator
         context = generator.GetMyContextFromRoot(root)
         x = context.get_discrete_state(generator._state_index).value().copy()
-        inputs = (eval_vector(generator.command_port, context), eval_vector(generator.gait_phase_port, context),
-                  float(eval_vector(generator.torso_height_offset_port, context)[0]),
-                  eval_vector(generator.leg_lift_offset_port, context),
-                  eval_heightmap(generator.heightmap_port, context), eval_vector(generator.torso_state_port, context))
-        joint_state = eval_vector(generator.joint_state_port, context)
+        inputs, joint_state = generator.step_inputs(context)
         reference = generator_step(generator.params, generator.config, x, *inputs, joint_state=joint_state)
-        library = generator._step.step(x, *inputs, joint_state if generator._step.needs_joint_state else None)
+        library = generator._step.step(x, *inputs, joint_state)
         worst = max(worst, float(np.max(np.abs(reference - library))))
         swings += int(np.sum(reference[GENERATOR_STATE.phase]))
         q = GENERATOR_STATE.q_target

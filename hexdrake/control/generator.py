@@ -78,12 +78,16 @@ class MovementGenerator(LeafSystem):
                           feet_B: np.ndarray | None = None) -> None:
         context.SetDiscreteState(self._state_index, initial_state(self.params, ground, xy_yaw, feet_B))
 
-    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
-        x = context.get_discrete_state(self._state_index).value()
+    def step_inputs(self, context: Context) -> tuple[tuple, np.ndarray | None]:
+        """What a step reads: (command, gait phase, torso height offset, leg lift offsets, heightmap, torso state)
+        and the joint state (None where the feedback does not read it)."""
         inputs = (eval_vector(self.command_port, context), eval_vector(self.gait_phase_port, context),
                   float(eval_vector(self.torso_height_offset_port, context)[0]),
                   eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
                   eval_vector(self.torso_state_port, context))
-        joint_state = eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
-        new = self._step.step(x, *inputs, joint_state)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
+        return inputs, eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
+
+    def _update(self, context: Context, discrete_state: DiscreteValues) -> None:
+        x = context.get_discrete_state(self._state_index).value()
+        inputs, joint_state = self.step_inputs(context)
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self._step.step(x, *inputs, joint_state))
