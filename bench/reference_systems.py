@@ -44,15 +44,6 @@ def _tripod_calc_phase(self: TripodController, context, output) -> None:
     output.SetFromVector(tripod_decide(self, state, force))
 
 
-def _evaluator_accumulate(self: Evaluator, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray) -> np.ndarray:
-    return evaluator_accumulate(self, x, torso_state, torque)
-
-
-def _observation_of(cls: type):
-    oracle = OBSERVATIONS[cls]
-    return lambda self, context: oracle(self, context)
-
-
 def _fresh_noise(self: PolicyNetwork, seed: int, step: int, shape: tuple[int, ...]) -> np.ndarray:
     return np.random.default_rng([seed, step, self.num_parameters]).normal(0.0, self.noise, shape)
 
@@ -62,9 +53,9 @@ def numpy_reference_systems(active: bool = True) -> Iterator[None]:
     """Within the block, the systems compute through their numpy oracles (nothing changes if not `active`)."""
     patches = [(MovementGenerator, "_update", _generator_update),
                (TripodController, "_calc_phase", _tripod_calc_phase),
-               (Evaluator, "accumulate", _evaluator_accumulate),
-               *((cls, "observation", _observation_of(cls)) for cls in (GaitPhaseNetwork, TorsoHeightNetwork,
-                                                                        LegLiftNetwork)),
+               (Evaluator, "accumulate", evaluator_accumulate),  # the oracles take the system as `self`
+               *((cls, "observation", OBSERVATIONS[cls]) for cls in (GaitPhaseNetwork, TorsoHeightNetwork,
+                                                                     LegLiftNetwork)),
                (PolicyNetwork, "_noise_draw", _fresh_noise)] if active else []
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in patches]
     try:
