@@ -37,7 +37,9 @@ def _walk_json(*args: str) -> dict:
 
 @pytest.mark.slow
 def test_an_episode_that_falls_scores_below_a_full_walk_that_went_further(tmp_path):
-    (tmp_path / "tilt.yaml").write_text("max_tilt_deg: 3.0\n")  # a 3 deg threshold makes SA 'fall' on big bumps
+    # An 8 deg threshold makes SA 'fall' on big bumps: its torso tilts toward the plane of the feet, which start on
+    # the relief, within the first half second.
+    (tmp_path / "tilt.yaml").write_text("max_tilt_deg: 8.0\n")
     fell = _walk_json("--terrain", "big_bumps", "--seed", "3", "--config", str(tmp_path / "tilt.yaml"))
     full = _walk_json("--terrain", "flat", "--seed", "3", "--speed", "0.5", "--config", str(tmp_path / "tilt.yaml"))
     assert fell["termination"] == "tilt" and fell["fell"] and full["termination"] == "time_limit"
@@ -49,7 +51,7 @@ def test_an_episode_that_falls_scores_below_a_full_walk_that_went_further(tmp_pa
     assert fell["D"] == pytest.approx(fell["distance"] / 400) and fell["D"] < full["D"]
     # Through training: the same fall gets its distance over the full S as reward, and is recorded.
     config = TrainConfig(terrain_seeds=[3], generations=1, population=2, workers=1,
-                         walk=WalkConfig(policy="sa_lh", terrain="big_bumps", seconds=8.0, max_tilt_deg=3.0))
+                         walk=WalkConfig(policy="sa_lh", terrain="big_bumps", seconds=8.0, max_tilt_deg=8.0))
     trainer = Trainer(config, tmp_path / "run", SerialRunner(config.walk), progress=False)
     rewards, episodes = trainer.evaluate([trainer.theta0, trainer.theta0], generation=0)
     assert TERMINATIONS[int(episodes[0, 0, 0])] is Termination.TILT

@@ -71,7 +71,7 @@ def test_resets_are_repeatable(flat_episode):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("terrain, seeds, at_least", [("bumps", (0, 1), 0.3), ("big_bumps", (0, 1), 0.2),
+@pytest.mark.parametrize("terrain, seeds, at_least", [("bumps", (0, 1), 0.3), ("big_bumps", (0, 1), 0.15),
                                                        ("rocks", (0, 1), 0.15)])
 def test_rough_terrain_forward_progress(terrain, seeds, at_least):
     # The presets are calibrated to cost SA what the thesis's cost its SA (61 / 45 / 35 % of its 0.6 m on flat in

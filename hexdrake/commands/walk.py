@@ -33,7 +33,7 @@ if TYPE_CHECKING:
 
 #: WalkConfig()'s values of the walk flags.
 WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
-                             seconds=20.0, physics="drake", policy="sa", start="level")
+                             seconds=20.0, physics="drake", policy="sa", start="on_terrain")
 
 
 def make_parser() -> argparse.ArgumentParser:

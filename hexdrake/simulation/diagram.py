@@ -72,12 +72,12 @@ class WalkConfig:
     command: a Table 2.1 name, or `direction` [dx, dy, turn] for an arbitrary one.
     seconds: episode length (s).
     max_tilt_deg: the episode ends when torso pitch or roll exceeds it (deg).
-    start: how the robot stands at t = 0, at rest, torso at the origin facing +x: "level" (the nominal stance
-      over flat ground at the terrain's height at the origin; on the rough presets some feet then start
-      inside the relief, which each engine resolves its own way: Drake and MuJoCo push them out, Bullet
-      keeps them buried; docs/physics.md) or "on_terrain" (each foot at its nominal x, y resting on the
-      terrain under it, the torso default_torso_height above their mean). The two are the same state on
-      flat ground and on the stairs, whose feet all stand on the flat start.
+    start: how the robot stands at t = 0, at rest, torso at the origin facing +x: "on_terrain" (each foot at
+      its nominal x, y resting on the terrain under it, the torso default_torso_height above their mean) or
+      "level" (the nominal stance over flat ground at the terrain's height at the origin; on the rough
+      presets some feet then start inside the relief, which each engine resolves its own way: Drake and
+      MuJoCo push them out, Bullet keeps them buried; docs/physics.md). The two are the same state on flat
+      ground and on the stairs, whose feet all stand on the flat start.
     policy: one of hexdrake.control.policies.POLICY_NAMES.
     robot, generator, network: the parts' own configs.
     physics: the engine's config, DrakePhysicsConfig, BulletPhysicsConfig or MujocoPhysicsConfig (tagged by
@@ -91,7 +91,7 @@ class WalkConfig:
     direction: list[float] | None = None
     seconds: float = 20.0
     max_tilt_deg: float = 45.0
-    start: str = "level"
+    start: str = "on_terrain"
     policy: str = "sa"
     robot: HexapodParams = field(default_factory=HexapodParams)
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)

@@ -13,20 +13,21 @@ meet, which contact does not mind). The robot starts at the world origin
 facing +x; a flat pad around the origin lets it stand before the terrain
 begins (`start_pad_radius`).
 
-The five presets of Table 2.12, sized for the default robot (torso about
-0.12 m above ground, legs reach about 0.23 m horizontally):
+The five presets of Table 2.12. The thesis gives no dimensions, only how much of its flat-ground
+distance SA keeps on each (61 / 45 / 35 / 15 %, Tables 3.2-3.6), so the presets are calibrated to that
+for the default robot (torso about 0.12 m above ground) and checked with bench/calibrate_terrains.py
+on terrain seeds 500-539, which no training or evaluation uses: SA keeps 61 / 45 / 39 / 14 % there
+(peak to valley is under the walked corridor, hexdrake.world.relief, mean over those seeds):
   flat       plane at z = 0, 6 m x 6 m around the start (room to walk any way).
-  bumps      simplex, amplitude 0.035 m (peak to valley ~0.05 m), features ~0.6 m.
-  big_bumps  simplex, amplitude 0.11 m (peak to valley ~0.13-0.15 m, as tall as
-             the torso stands), features ~0.8 m.
-  rocks      simplex quantised in 0.03 m steps (vertical edges), amplitude
-             0.10 m (levels -0.06 to +0.06 m), features ~0.35 m -- the roughest.
-  stairs     6 steps of 0.05 m rise and 0.30 m run starting 0.5 m ahead, in a
-             0.9 m wide U-shaped corridor whose side walls stand 0.2 m above the
-             top step. A 0.05 m riser is higher than the default 0.035 m leg
-             lift: the stairs are climbable only with a raised lift. Seeds other
-             than 0 draw rise 0.04-0.06 m, run 0.25-0.35 m, first step
-             0.4-0.6 m and corridor 0.8-1.0 m (`seeded_stairs`).
+  bumps      simplex, amplitude 0.205 m, features 0.45 m (peak to valley ~0.23 m).
+  big_bumps  simplex, amplitude 0.29 m, features 0.55 m (peak to valley ~0.31 m).
+  rocks      simplex of amplitude 0.13 m quantised in 0.05 m steps (vertical edges, every one above
+             the 0.035 m default lift), features 0.35 m.
+  stairs     6 steps of 0.05 m rise and 0.30 m run, the first 0.33 m ahead, in a 0.9 m wide
+             U-shaped corridor whose side walls stand 0.2 m above the top step. A 0.05 m riser is
+             higher than the default 0.035 m leg lift: the stairs are climbable only with a raised
+             lift. Seeds other than 0 draw rise 0.04-0.06 m, run 0.25-0.35 m, first step
+             0.28-0.38 m and corridor 0.8-1.0 m (`seeded_stairs`).
 """
 
 from __future__ import annotations
@@ -151,8 +152,8 @@ def preset(name: str) -> TerrainParams:
     """The Table 2.12 terrain `name` (see the module docstring for dimensions)."""
     presets = {
         "flat": TerrainParams(kind="flat", size=[6.0, 6.0], position=[0.5, 0.0], cell_size=0.05),
-        "bumps": TerrainParams(kind="simplex", height=0.18, scale=0.45),
-        "big_bumps": TerrainParams(kind="simplex", height=0.24, scale=0.55),
+        "bumps": TerrainParams(kind="simplex", height=0.205, scale=0.45),
+        "big_bumps": TerrainParams(kind="simplex", height=0.29, scale=0.55),
         "rocks": TerrainParams(kind="rocks", height=0.13, scale=0.35, rock_step=0.05),
         "stairs": TerrainParams(kind="stairs", size=[4.0, 1.4], step_start=0.33),
     }
@@ -182,7 +183,7 @@ STAIRS_RANGES: dict[str, tuple[float, float]] = {"step_height": (0.04, 0.06), "s
 def seeded_stairs(seed: int) -> dict[str, float]:
     """Riser height, tread depth, first-step distance and corridor width of the stairs of `seed` (m).
 
-    Seed 0 keeps the preset (0.05 m risers, 0.30 m treads, first step 0.5 m ahead, 0.9 m corridor);
+    Seed 0 keeps the preset (0.05 m risers, 0.30 m treads, first step 0.33 m ahead, 0.9 m corridor);
     any other seed draws each uniformly from STAIRS_RANGES, so held-out stairs differ in their geometry.
     """
     if seed == 0:
