@@ -36,7 +36,7 @@ if TYPE_CHECKING:
 
 #: WalkConfig()'s values of the walk flags.
 WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
-                             seconds=20.0, physics="drake", policy="sa", start="level", switchable=True)
+                             seconds=20.0, physics="drake", policy="sa", start="on_terrain", switchable=True)
 
 
 def make_parser() -> argparse.ArgumentParser:
