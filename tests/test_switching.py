@@ -39,8 +39,8 @@ def test_the_shipped_classifier_tells_the_presets_apart_on_held_out_courses():
 
 def test_a_fit_learns_from_its_windows_and_a_stale_file_is_refused(tmp_path):
     features, labels = course_windows([200, 201, 202], TILE, windows_per_metre=30)
-    fitted = fit_classifier(features, labels, steps=300)
-    untrained = fit_classifier(features, labels, steps=0)
+    fitted = fit_classifier(features, labels, TILE, steps=300)
+    untrained = fit_classifier(features, labels, TILE, steps=0)
     def accuracy(c):
         return np.mean([np.argmax(c.probabilities(f)) == k for f, k in zip(features, labels)])
     assert accuracy(fitted) > 0.7 > accuracy(untrained) + 0.3
@@ -51,6 +51,9 @@ def test_a_fit_learns_from_its_windows_and_a_stale_file_is_refused(tmp_path):
     np.savez(tmp_path / "stale.npz", **stale)
     with pytest.raises(ValueError, match="fit it again"):
         load_classifier(tmp_path / "stale.npz")
+    fitted.check_tile_size(TILE, "a heightmap")
+    with pytest.raises(ValueError, match=f"fitted on a heightmap of {TILE:g} m tiles, a heightmap is 0.05 m"):
+        fitted.check_tile_size(0.05, "a heightmap")
 
 
 def _switcher_run(estimates: list[np.ndarray], phases: list[np.ndarray], config: SwitchConfig,
@@ -110,6 +113,11 @@ def test_switched_walks_refuse_what_they_cannot_do():
         WalkConfig(policy="lsa", terrain="rocks", switch=SwitchConfig(estimator="oracle"))
     with pytest.raises(ValueError, match="switch.presets"):
         SwitchConfig(presets=["flat", "flat"])
+    coarse = WalkConfig(terrain="course", policy="lsa", switch=SwitchConfig(presets=["flat", "rocks"]),
+                        terrain_overrides={"order": ["flat", "rocks"], "segment_length": [1.0, 1.0]})
+    coarse.generator.tile_size = 2 * TILE
+    with pytest.raises(ValueError, match="generator.tile_size is 0.06 m"):
+        build_walking_diagram(coarse)
 
 
 def _walk_over_one_boundary(estimator: str) -> dict:

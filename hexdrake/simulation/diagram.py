@@ -327,7 +327,8 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
     networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
                 for kind in spec.networks}
     if config.switch is not None:
-        switcher = add("policy_switcher", _switched(config.switch, networks, terrain, period, add))
+        switcher = add("policy_switcher", _switched(config.switch, networks, terrain, period, add,
+                                                             config.generator.tile_size))
     for name, system in (extra_systems or {}).items():
         add(name, system)
     if contact_stats:
@@ -363,7 +364,7 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
 
 
 def _switched(switch: SwitchConfig, networks: dict[str, PolicyNetwork], terrain: Terrain | Course, period: float,
-              add: Callable[[str, System], Any]) -> PolicySwitcher:
+              add: Callable[[str, System], Any], tile_size: float) -> PolicySwitcher:
     """The switcher of a switched walk, its estimate's source added, and the networks set to read its output."""
     offset = 0
     for net in networks.values():
@@ -373,5 +374,7 @@ def _switched(switch: SwitchConfig, networks: dict[str, PolicyNetwork], terrain:
         assert isinstance(terrain, Course)  # WalkConfig refuses an oracle off a course
         add("terrain_oracle", TrueTerrain(terrain))
     else:
-        add("terrain_estimator", TerrainEstimator(load_classifier(switch.classifier)))
+        classifier = load_classifier(switch.classifier)
+        classifier.check_tile_size(tile_size, "this walk's generator.tile_size")
+        add("terrain_estimator", TerrainEstimator(classifier))
     return PolicySwitcher(switch, offset, period)

@@ -63,7 +63,9 @@ def _probabilities(weights, bias, mean, scale, features):
 @dataclass(frozen=True)
 class TerrainClassifier:
     """classes: the preset names (PRESET_NAMES order); features: FEATURE_NAMES; mean, scale (F,): the
-    standardisation; weights (C, F), bias (C,): the model (module docstring); fit: a line on how it was fitted."""
+    standardisation; weights (C, F), bias (C,): the model (module docstring); tile_size: m, the heightmap tile
+    its windows were read from (the features of a coarser or finer heightmap differ: `check_tile_size`);
+    fit: a line on how it was fitted; window: the window geometry it was fitted with (window_geometry())."""
 
     classes: tuple[str, ...]
     features: tuple[str, ...]
@@ -71,6 +73,7 @@ class TerrainClassifier:
     scale: np.ndarray
     weights: np.ndarray
     bias: np.ndarray
+    tile_size: float
     fit: str = ""
     window: np.ndarray = dataclasses.field(default_factory=window_geometry)
 
@@ -88,9 +91,19 @@ class TerrainClassifier:
                 raise ValueError(f"terrain classifier: {name} must be {shape} finite numbers, got {value.shape}")
         if np.any(self.scale <= 0):
             raise ValueError("terrain classifier: scale must be > 0")
+        if not (np.isfinite(self.tile_size) and self.tile_size > 0):
+            raise ValueError(f"terrain classifier: tile_size {self.tile_size} must be > 0 m")
         if self.window.shape != window_geometry().shape or not np.array_equal(self.window, window_geometry()):
             raise ValueError(f"terrain classifier: fitted on windows {np.asarray(self.window).tolist()}, this code "
                              f"computes {window_geometry().tolist()} (hexdrake.world.terrain_features); fit it again")
+
+    def check_tile_size(self, tile_size: float, where: str) -> None:
+        """ValueError unless `tile_size` (m, the heightmap's tile at `where`) is the one this classifier was fitted
+        on."""
+        if not np.isclose(tile_size, self.tile_size, rtol=0.0, atol=1e-9):
+            raise ValueError(f"terrain classifier: fitted on a heightmap of {self.tile_size:g} m tiles, {where} is "
+                             f"{tile_size:g} m; set it to {self.tile_size:g} or fit the classifier again on "
+                             f"{tile_size:g} m tiles (python -m hexdrake.estimator)")
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
         """p(preset | features) (C,) for one window's features (F,)."""
@@ -98,13 +111,13 @@ class TerrainClassifier:
 
     def save(self, path: str | Path) -> Path:
         return atomic_savez(path, classes=np.array(self.classes), features=np.array(self.features), mean=self.mean,
-                            scale=self.scale, weights=self.weights, bias=self.bias, fit=np.array(self.fit),
-                            window=self.window)
+                            scale=self.scale, weights=self.weights, bias=self.bias,
+                            tile_size=np.array(self.tile_size), fit=np.array(self.fit), window=self.window)
 
 
 _CLASSIFIER_FILE = {"classes": ArraySpec("U", 1), "features": ArraySpec("U", 1), "mean": ArraySpec("f", 1),
                     "scale": ArraySpec("f", 1), "weights": ArraySpec("f", 2), "bias": ArraySpec("f", 1),
-                    "fit": ArraySpec("U", 0, False), "window": ArraySpec("f", 1)}
+                    "tile_size": ArraySpec("f", 0), "fit": ArraySpec("U", 0, False), "window": ArraySpec("f", 1)}
 
 
 def load_classifier(path: str | Path) -> TerrainClassifier:
@@ -114,7 +127,8 @@ def load_classifier(path: str | Path) -> TerrainClassifier:
         return TerrainClassifier(tuple(str(c) for c in data["classes"]), tuple(str(f) for f in data["features"]),
                                  data["mean"].astype(float), data["scale"].astype(float),
                                  data["weights"].astype(float), data["bias"].astype(float),
-                                 str(data["fit"]) if "fit" in data else "", data["window"].astype(float))
+                                 float(data["tile_size"]), str(data["fit"]) if "fit" in data else "",
+                                 data["window"].astype(float))
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from exc
 
@@ -140,9 +154,10 @@ def course_windows(seeds: Sequence[int], tile_size: float, overrides: dict | Non
     return np.array(features), np.concatenate(labels)
 
 
-def fit_classifier(features: np.ndarray, labels: np.ndarray, l2: float = 1e-3, steps: int = 3000,
+def fit_classifier(features: np.ndarray, labels: np.ndarray, tile_size: float, l2: float = 1e-3, steps: int = 3000,
                    step_size: float = 0.5, note: str = "") -> TerrainClassifier:
-    """The L2-regularised multinomial logistic regression of `labels` (n,) on `features` (n, F) (module docstring)."""
+    """The L2-regularised multinomial logistic regression of `labels` (n,) on `features` (n, F), windows read from a
+    heightmap of `tile_size` m tiles (module docstring)."""
     features = np.asarray(features, dtype=float)
     labels = np.asarray(labels, dtype=np.int64)
     classes = len(PRESET_NAMES)
@@ -166,13 +181,13 @@ def fit_classifier(features: np.ndarray, labels: np.ndarray, l2: float = 1e-3, s
         error = (p - onehot) / n
         weights -= step_size * (error.T @ z + l2 * weights)
         bias -= step_size * error.sum(axis=0)
-    return TerrainClassifier(PRESET_NAMES, FEATURE_NAMES, mean, scale, weights, bias, note)
+    return TerrainClassifier(PRESET_NAMES, FEATURE_NAMES, mean, scale, weights, bias, tile_size, note)
 
 
 def fit_on_courses(seeds: Sequence[int], tile_size: float) -> TerrainClassifier:
     """The classifier fitted on the windows of the courses of `seeds` (`course_windows`, `fit_classifier`)."""
     features, labels = course_windows(seeds, tile_size)
-    return fit_classifier(features, labels, note=f"courses {seeds[0]}-{seeds[-1]} ({len(seeds)}), "
+    return fit_classifier(features, labels, tile_size, note=f"courses {seeds[0]}-{seeds[-1]} ({len(seeds)}), "
                                                  f"{len(labels)} windows, tiles {tile_size:g} m")
 
 

@@ -1,13 +1,20 @@
 """What the heightmap says about the ground under the robot: a few numbers per window, as one compiled kernel.
 
 The window is a grid in the torso's yaw frame, x from -WINDOW_BACK to +WINDOW_AHEAD and y within
-+-WINDOW_HALF_WIDTH (m), every WINDOW_SPACING: the ground the six feet stand on (the legs reach about 0.25 m from
-the torso's centre), so that the window turns from one segment of a course to the next as the torso crosses the
-boundary. Each sample is the heightmap's tile (hexdrake.world.heightmap, clamped at its border) under the point.
++-WINDOW_HALF_WIDTH (m), every WINDOW_SPACING: short along x, the ground the feet stand on and step to (the legs
+reach about 0.25 m from the torso's centre), so that the window turns from one segment of a course to the next as
+the torso crosses the boundary; wide across, since a segment's relief runs across the whole course and more of it
+tells a bump field's amplitude better without delaying the turn. Each sample is the heightmap's tile
+(hexdrake.world.heightmap, clamped at its border) under the point.
 Neighbour differences dh are taken along the window's x and y between adjacent samples.
 
 A second, wide window of +-WIDE_HALF_LENGTH by +-WIDE_HALF_WIDTH adds the first five features again over more
-ground (the smooth presets' amplitude varies from one bump to the next; a wider look averages more of them).
+ground (the smooth presets' amplitude varies from one bump to the next; a wider look averages more of them). The
+sizes were chosen on the fitting courses by the switcher's accuracy after its filter and hysteresis (torso walked
+along each course): widening the windows across (near +-0.2 -> +-0.4 m, wide +-0.3 -> +-0.8 m) raised the worst
+preset's share from 74 % to 76 % and big bumps' from 74 % to 87 % (bumps 0.205 m, big bumps 0.29 m; 20 courses);
+a longer wide window (+-0.7 m) lowered it.
+Where a walk strays off a course's centre line, the samples beyond its border repeat the border's tiles.
 
 Features (FEATURE_NAMES, in this order; the first five are log10(value + FEATURE_FLOOR) of a length in m,
 since the presets' roughness differs by orders of magnitude):
@@ -32,7 +39,7 @@ from numba import njit
 
 WINDOW_BACK = 0.25
 WINDOW_AHEAD = 0.25
-WINDOW_HALF_WIDTH = 0.2
+WINDOW_HALF_WIDTH = 0.4
 WINDOW_SPACING = 0.03
 #: m, a neighbour difference above this is an edge (rocks' 0.05 m steps, stairs' risers; bumps' slopes stay below)
 EDGE_JUMP = 0.02
@@ -42,7 +49,7 @@ LEVEL_JUMP = 0.002
 FEATURE_FLOOR = 1e-3
 
 WIDE_HALF_LENGTH = 0.5
-WIDE_HALF_WIDTH = 0.3
+WIDE_HALF_WIDTH = 0.8
 FEATURE_NAMES: tuple[str, ...] = ("log_std", "log_range", "log_step_x", "log_step_y", "log_curvature", "edges",
                                   "edges_along_x", "climb", "level_share", "wide_log_std", "wide_log_range",
                                   "wide_log_step_x", "wide_log_step_y", "wide_log_curvature")
