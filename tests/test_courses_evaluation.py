@@ -16,7 +16,7 @@ from hexdrake.experiment.courses import (
     read_course_csv,
     segment_crossings,
 )
-from hexdrake.report.courses import best_single, courses_markdown, crossing_seconds, verdict
+from hexdrake.report.courses import accuracy_sentence, best_single, courses_markdown, crossing_seconds, verdict
 from hexdrake.report.inference import LogRatio
 from hexdrake.report.verdicts import CONTRADICTED, REPRODUCED, UNDECIDED
 from hexdrake.world.course import make_course
@@ -59,6 +59,17 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     claims = [line for line in text.splitlines() if line.startswith("| switch's D above")]
     assert claims[0].endswith(f"| {REPRODUCED} |") and claims[1].endswith(f"| {REPRODUCED} |")
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
+    assert "met on flat (100 %), bumps (100 %), big_bumps (100 %), rocks (100 %), stairs (100 %) and on every" in text
+
+
+def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much():
+    active = np.eye(5, dtype=np.int64) * 100
+    active[1, 1], active[1, 2] = 80, 20  # bumps: 80 % on its own policy, the rest on big bumps'
+    active[2, 2], active[2, 1], active[2, 0] = 89, 7, 4
+    text = accuracy_sentence(active)
+    assert "met on flat (100 %), rocks (100 %), stairs (100 %)" in text
+    assert "bumps 80 %, 10 points short (20 % of its samples run the big_bumps policy)" in text
+    assert "big_bumps 89 %, 1 point short (7 % of its samples run the bumps policy)" in text
 
 
 def test_a_course_results_file_is_read_checked(tmp_path):

@@ -30,6 +30,8 @@ from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, 
 from hexdrake.world.terrain_classifier import confusion_markdown
 
 ORACLE_SHARE = 0.9
+#: The share of samples on each preset in which the active policy is that preset's that the switcher aims at.
+ACCURACY_TARGET = 0.9
 #: The plot of one switched walk the courses command draws (and the report links).
 COURSE_FIGURE = "course.png"
 
@@ -151,8 +153,33 @@ def courses_markdown(rows: Sequence[dict]) -> str:
                  np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64))
     lines += ["", "The estimate against the true segment under the torso, over the switched walks' samples (every "
               "0.1 s, off the start pad), in % of each row; then the active policy after the hysteresis:", "",
-              confusion_markdown(estimate, "samples"), confusion_markdown(active, "samples")]
+              confusion_markdown(estimate, "samples"), confusion_markdown(active, "samples"),
+              accuracy_sentence(active)]
     return "\n".join(lines)
+
+
+def accuracy_sentence(active: np.ndarray) -> str:
+    """Which presets the active policy matches in at least ACCURACY_TARGET of their samples, and by how many points
+    each other preset falls short and which preset it is taken for most."""
+    met, short = [], []
+    for k, name in enumerate(PRESET_NAMES):
+        total = int(active[k].sum())
+        if not total:
+            continue
+        share = active[k, k] / total
+        if share >= ACCURACY_TARGET:
+            met.append(f"{name} ({100 * share:.0f} %)")
+            continue
+        others = [(active[k, j], PRESET_NAMES[j]) for j in range(len(PRESET_NAMES)) if j != k]
+        count, taken_for = max(others)
+        points = round(100 * (ACCURACY_TARGET - share))
+        short.append(f"{name} {100 * share:.0f} %, {points} point{'s' if points != 1 else ''} short "
+                     f"({100 * count / total:.0f} % of its samples run the {taken_for} policy)")
+    target = f"{100 * ACCURACY_TARGET:.0f} %"
+    parts = [f"Against the target of {target} of each preset's samples on its own policy:"]
+    parts.append(f"met on {', '.join(met)}" if met else "met on none")
+    parts.append(f"short on {'; '.join(short)}." if short else "and on every preset.")
+    return parts[0] + " " + parts[1] + ("; " if short else " ") + parts[2]
 
 
 def course_figure(trace: np.ndarray, segments: Sequence[tuple[str, float, float]], path: Path) -> Path:
