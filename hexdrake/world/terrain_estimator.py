@@ -12,7 +12,8 @@ window's evidence by how far the torso moved since the last one: neighbouring wi
 not independent. The first update takes q as it is. It is exteroceptive only: on the calibrated presets the
 heightmap's windows separate flat ground, rocks and stairs from each other and from the smooth presets, and confuse
 bumps with big bumps (the same noise at two amplitudes; docs/fidelity.md). Joint torques, foot forces and torso
-motion are not used; whether they would tell those two apart is not measured.
+motion are not used: over the last second of SA's walk they add 3 points on bumps and none on big bumps to the
+heightmap's features, and alone tell the two apart far worse (bench/study_proprioception.py, docs/fidelity.md).
 """
 
 from __future__ import annotations
