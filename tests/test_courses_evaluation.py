@@ -16,7 +16,14 @@ from hexdrake.experiment.courses import (
     read_course_csv,
     segment_crossings,
 )
-from hexdrake.report.courses import accuracy_sentence, best_single, courses_markdown, crossing_seconds, verdict
+from hexdrake.report.courses import (
+    accuracy_sentence,
+    best_single,
+    courses_markdown,
+    crossing_seconds,
+    slower_sentence,
+    verdict,
+)
 from hexdrake.report.inference import LogRatio
 from hexdrake.report.verdicts import CONTRADICTED, REPRODUCED, UNDECIDED
 from hexdrake.world.course import make_course
@@ -60,6 +67,18 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     assert claims[0].endswith(f"| {REPRODUCED} |") and claims[1].endswith(f"| {REPRODUCED} |")
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
     assert "met on flat (100 %), bumps (100 %), big_bumps (100 %), rocks (100 %), stairs (100 %) and on every" in text
+    assert "crosses the segments of every preset at least as fast as the best single (flat)" in text
+
+
+def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
+    active = np.eye(5, dtype=np.int64) * 10
+    active[3, 3], active[3, 1] = 6, 4
+    switch = {p: [] for p in PRESET_NAMES} | {"rocks": [12.0, float("nan")], "flat": [5.0, 6.0], "bumps": [9.0]}
+    single = {p: [] for p in PRESET_NAMES} | {"rocks": [10.0, 11.0], "flat": [6.0, 6.0], "bumps": [8.0]}
+    text = slower_sentence(switch, single, "flat", active)
+    assert text == ("The switcher loses time to the best single (flat) on bumps (9.0 s against 8.0 s a segment, on "
+                    "the bumps policy in 100 % of its samples there); rocks (it crosses 50 % of the segments it "
+                    "reaches against 100 %, on the rocks policy in 60 % of its samples there).")
 
 
 def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much():

@@ -154,8 +154,34 @@ def courses_markdown(rows: Sequence[dict]) -> str:
     lines += ["", "The estimate against the true segment under the torso, over the switched walks' samples (every "
               "0.1 s, off the start pad), in % of each row; then the active policy after the hysteresis:", "",
               confusion_markdown(estimate, "samples"), confusion_markdown(active, "samples"),
-              accuracy_sentence(active)]
+              accuracy_sentence(active), "", slower_sentence(times["switch"], times["single"], best, active)]
     return "\n".join(lines)
+
+
+def slower_sentence(switch: dict[str, list[float]], single: dict[str, list[float]], best: str,
+                    active: np.ndarray) -> str:
+    """Where the switcher loses time to the best single policy: each preset whose segments it crosses slower on
+    average (or crosses fewer of), with the share of its samples there on that preset's own policy."""
+    def crossed(values: list[float]) -> list[float]:
+        return [v for v in values if math.isfinite(v)]
+    slower = []
+    for k, preset in enumerate(PRESET_NAMES):
+        mine, theirs = switch[preset], single[preset]
+        if not mine or not theirs:
+            continue
+        share_mine, share_theirs = len(crossed(mine)) / len(mine), len(crossed(theirs)) / len(theirs)
+        if share_mine < share_theirs:
+            why = f"it crosses {100 * share_mine:.0f} % of the segments it reaches against {100 * share_theirs:.0f} %"
+        elif crossed(mine) and crossed(theirs) and np.mean(crossed(mine)) > np.mean(crossed(theirs)):
+            why = f"{np.mean(crossed(mine)):.1f} s against {np.mean(crossed(theirs)):.1f} s a segment"
+        else:
+            continue
+        total = int(active[k].sum())
+        own = f", on the {preset} policy in {100 * active[k, k] / total:.0f} % of its samples there" if total else ""
+        slower.append(f"{preset} ({why}{own})")
+    if not slower:
+        return f"The switcher crosses the segments of every preset at least as fast as the best single ({best})."
+    return f"The switcher loses time to the best single ({best}) on {'; '.join(slower)}."
 
 
 def accuracy_sentence(active: np.ndarray) -> str:
