@@ -130,5 +130,6 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
         [(r["course"], r["variant"], r["preset"]) for r in rows]
     assert [r["D"] for r in read] == pytest.approx([r["D"] for r in rows], rel=1e-8)  # the CSV's 9 digits
     (tmp_path / "rows" / f"{course_tasks(config)[0].key}.json").unlink()
-    again = evaluate_courses(config, tmp_path, progress=False)  # only the missing walk runs, the same numbers
+    # Seven walks are more than a worker's share: they ran in a pool of one; the missing one runs in this process.
+    again = evaluate_courses(config, tmp_path, progress=False)  # the same numbers
     assert again == rows

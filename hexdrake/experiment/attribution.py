@@ -126,12 +126,13 @@ def attribute(row: dict) -> dict:
 
 def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
     """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
-    if workers <= 1:
+    if workers <= 1 and len(rows) <= DIAGRAMS_PER_WORKER:
         return [attribute(row) for row in rows]
-    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
+    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share,
+    # one worker's rows too once they are more than that.
     # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
     # interrupted map cancels what has not started and waits only for the episodes in flight.
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+    pool = ProcessPoolExecutor(max(workers, 1), mp_context=multiprocessing.get_context("spawn"),
                                initializer=_ignore_interrupts, max_tasks_per_child=DIAGRAMS_PER_WORKER)
     try:
         return list(pool.map(attribute, rows))
