@@ -85,10 +85,12 @@ def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much
     active = np.eye(5, dtype=np.int64) * 100
     active[1, 1], active[1, 2] = 80, 20  # bumps: 80 % on its own policy, the rest on big bumps'
     active[2, 2], active[2, 1], active[2, 0] = 89, 7, 4
+    active[0, 0], active[0, 3] = 896, 104  # flat: 89.6 %, short of the target though it rounds to 90
     text = accuracy_sentence(active)
-    assert "met on flat (100 %), rocks (100 %), stairs (100 %)" in text
-    assert "bumps 80 %, 10 points short (20 % of its samples run the big_bumps policy)" in text
-    assert "big_bumps 89 %, 1 point short (7 % of its samples run the bumps policy)" in text
+    assert "met on rocks (100 %), stairs (100 %)" in text
+    assert "flat 89.6 %, 0.4 points short (10 % of its samples run the rocks policy)" in text
+    assert "bumps 80.0 %, 10.0 points short (20 % of its samples run the big_bumps policy)" in text
+    assert "big_bumps 89.0 %, 1.0 points short (7 % of its samples run the bumps policy)" in text
 
 
 def test_a_course_results_file_is_read_checked(tmp_path):

@@ -198,8 +198,8 @@ def accuracy_sentence(active: np.ndarray) -> str:
             continue
         others = [(active[k, j], PRESET_NAMES[j]) for j in range(len(PRESET_NAMES)) if j != k]
         count, taken_for = max(others)
-        points = round(100 * (ACCURACY_TARGET - share))
-        short.append(f"{name} {100 * share:.0f} %, {points} point{'s' if points != 1 else ''} short "
+        # One decimal: 89.6 % must not read as "90 %, 0 points short".
+        short.append(f"{name} {100 * share:.1f} %, {100 * (ACCURACY_TARGET - share):.1f} points short "
                      f"({100 * count / total:.0f} % of its samples run the {taken_for} policy)")
     target = f"{100 * ACCURACY_TARGET:.0f} %"
     parts = [f"Against the target of {target} of each preset's samples on its own policy:"]
