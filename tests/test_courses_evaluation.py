@@ -16,7 +16,14 @@ from hexdrake.experiment.courses import (
     read_course_csv,
     segment_crossings,
 )
-from hexdrake.report.courses import accuracy_sentence, best_single, courses_markdown, crossing_seconds, verdict
+from hexdrake.report.courses import (
+    accuracy_sentence,
+    best_single,
+    courses_markdown,
+    crossing_seconds,
+    slower_sentence,
+    verdict,
+)
 from hexdrake.report.inference import LogRatio
 from hexdrake.report.verdicts import CONTRADICTED, REPRODUCED, UNDECIDED
 from hexdrake.world.course import make_course
@@ -60,16 +67,30 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     assert claims[0].endswith(f"| {REPRODUCED} |") and claims[1].endswith(f"| {REPRODUCED} |")
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
     assert "met on flat (100 %), bumps (100 %), big_bumps (100 %), rocks (100 %), stairs (100 %) and on every" in text
+    assert "crosses the segments of every preset at least as fast as the best single (flat)" in text
+
+
+def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
+    active = np.eye(5, dtype=np.int64) * 10
+    active[3, 3], active[3, 1] = 6, 4
+    switch = {p: [] for p in PRESET_NAMES} | {"rocks": [12.0, float("nan")], "flat": [5.0, 6.0], "bumps": [9.0]}
+    single = {p: [] for p in PRESET_NAMES} | {"rocks": [10.0, 11.0], "flat": [6.0, 6.0], "bumps": [8.0]}
+    text = slower_sentence(switch, single, "flat", active)
+    assert text == ("The switcher loses time to the best single (flat) on bumps (9.0 s against 8.0 s a segment, on "
+                    "the bumps policy in 100 % of its samples there); rocks (it crosses 50 % of the segments it "
+                    "reaches against 100 %, on the rocks policy in 60 % of its samples there).")
 
 
 def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much():
     active = np.eye(5, dtype=np.int64) * 100
     active[1, 1], active[1, 2] = 80, 20  # bumps: 80 % on its own policy, the rest on big bumps'
     active[2, 2], active[2, 1], active[2, 0] = 89, 7, 4
+    active[0, 0], active[0, 3] = 896, 104  # flat: 89.6 %, short of the target though it rounds to 90
     text = accuracy_sentence(active)
-    assert "met on flat (100 %), rocks (100 %), stairs (100 %)" in text
-    assert "bumps 80 %, 10 points short (20 % of its samples run the big_bumps policy)" in text
-    assert "big_bumps 89 %, 1 point short (7 % of its samples run the bumps policy)" in text
+    assert "met on rocks (100 %), stairs (100 %)" in text
+    assert "flat 89.6 %, 0.4 points short (10 % of its samples run the rocks policy)" in text
+    assert "bumps 80.0 %, 10.0 points short (20 % of its samples run the big_bumps policy)" in text
+    assert "big_bumps 89.0 %, 1.0 points short (7 % of its samples run the bumps policy)" in text
 
 
 def test_a_course_results_file_is_read_checked(tmp_path):
@@ -111,5 +132,6 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
         [(r["course"], r["variant"], r["preset"]) for r in rows]
     assert [r["D"] for r in read] == pytest.approx([r["D"] for r in rows], rel=1e-8)  # the CSV's 9 digits
     (tmp_path / "rows" / f"{course_tasks(config)[0].key}.json").unlink()
-    again = evaluate_courses(config, tmp_path, progress=False)  # only the missing walk runs, the same numbers
+    # Seven walks are more than a worker's share: they ran in a pool of one; the missing one runs in this process.
+    again = evaluate_courses(config, tmp_path, progress=False)  # the same numbers
     assert again == rows
