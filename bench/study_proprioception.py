@@ -62,15 +62,17 @@ def walk_samples(preset: str, seed: int, seconds: float) -> np.ndarray:
         simulator.AdvanceTo(k * period)
         torso = ports["torso_state"].Eval(context)
         roll, pitch, yaw = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])
-        history.append(np.concatenate([[roll, pitch, yaw, torso[TORSO_STATE.v_WB][2]],
-                                       torso[TORSO_STATE.w_WB][:2], ports["joint_torque"].Eval(context),
-                                       [np.sum(ports["foot_contact_force"].Eval(context))], torso[:2]]))
+        # One row per tick: roll, pitch (rad), vertical speed (m/s), roll and pitch rates (rad/s), 18 joint torques
+        # (N*m), the feet's summed contact force (N).
+        history.append(np.concatenate([[roll, pitch, torso[TORSO_STATE.v_WB][2]], torso[TORSO_STATE.w_WB][:2],
+                                       ports["joint_torque"].Eval(context),
+                                       [np.sum(ports["foot_contact_force"].Eval(context))]]))
         if k % per_sample or len(history) < window or torso[0] < START_PAD_CLEAR:
             continue
         recent = np.array(history[-window:])
-        feel = [np.std(recent[:, 0]), np.std(recent[:, 1]), np.std(recent[:, 3]),
-                np.mean(np.abs(recent[:, 4:6])), np.mean(np.abs(recent[:, 6:24])),
-                np.mean(np.std(recent[:, 6:24], axis=0)), np.std(recent[:, 24])]
+        feel = [np.std(recent[:, 0]), np.std(recent[:, 1]), np.std(recent[:, 2]),
+                np.mean(np.abs(recent[:, 3:5])), np.mean(np.abs(recent[:, 5:23])),
+                np.mean(np.std(recent[:, 5:23], axis=0)), np.std(recent[:, 23])]
         rows.append(np.concatenate([window_features(grid, torso[0], torso[1], yaw), np.log10(np.array(feel) + 1e-6)]))
     return np.array(rows).reshape(-1, NUM_FEATURES + len(FEEL_NAMES))
 

@@ -38,7 +38,7 @@ from hexdrake.contract.signals import CONTACT_STATS, GENERATOR_STATE, TORSO_STAT
 from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
 from hexdrake.simulation.diagram import build_walking_diagram
 from hexdrake.simulation.episode import Episode
-from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER
+from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER, runs_in_process
 
 ATTRIBUTION_COLUMNS: tuple[str, ...] = (
     "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
@@ -126,10 +126,9 @@ def attribute(row: dict) -> dict:
 
 def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
     """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
-    if workers <= 1 and len(rows) <= DIAGRAMS_PER_WORKER:
+    if runs_in_process(workers, len(rows)):
         return [attribute(row) for row in rows]
-    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share,
-    # one worker's rows too once they are more than that.
+    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
     # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
     # interrupted map cancels what has not started and waits only for the episodes in flight.
     pool = ProcessPoolExecutor(max(workers, 1), mp_context=multiprocessing.get_context("spawn"),

@@ -36,6 +36,7 @@ from hexdrake.control.switcher import SwitchConfig
 from hexdrake.learning.parameters import read_policy_bank
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode, EpisodeResult
+from hexdrake.simulation.runners import runs_in_process
 from hexdrake.world.course import Course
 from hexdrake.world.terrain_classifier import START_PAD_CLEAR
 
@@ -170,14 +171,13 @@ def evaluate_courses(config: CourseEvaluationConfig, out: Path, progress: bool =
         if progress:
             print(f"{len(tasks)} course walks of {config.seconds:g} s ({len(tasks) - len(todo)} done), "
                   f"{config.workers} worker(s), into {out}", flush=True)
-        if config.workers == 1 and len(todo) <= EPISODES_PER_WORKER:
+        if runs_in_process(config.workers, len(todo), EPISODES_PER_WORKER):
             for k, task in enumerate(todo, 1):
                 _run_in_worker(config, task, rows_dir)
                 if progress:
                     print(f"[{k}/{len(todo)}] {task.key}", flush=True)
         else:
-            # One worker's walks too go to a pool of one once they are more than a worker's share: pydrake frees no
-            # diagram (about 56 MB a course walk), and only a process that retires gives their memory back.
+            # A pool of one too, past a worker's share of walks (each course walk's diagram keeps about 56 MB).
             # multiprocessing's Pool retires its workers reliably; concurrent.futures' max_tasks_per_child can hang
             # replacing them on Python 3.11.
             context = multiprocessing.get_context("spawn")

@@ -47,6 +47,13 @@ _WORKER_CACHE: EpisodeCache | None = None
 DIAGRAMS_PER_WORKER = 12
 
 
+def runs_in_process(workers: int, diagrams: int, diagrams_per_worker: int = DIAGRAMS_PER_WORKER) -> bool:
+    """Whether tasks that build `diagrams` diagrams run in the calling process: one worker, and no more diagrams
+    than a pool worker builds before it retires. Past that one worker's tasks go to a pool of one too: pydrake
+    frees no diagram, and only a process that retires gives their memory back."""
+    return workers <= 1 and diagrams <= diagrams_per_worker
+
+
 def _exit_with_parent(parent: int) -> None:
     while True:
         time.sleep(1.0)
@@ -191,14 +198,13 @@ def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
     """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address).
 
     `diagrams`, the number of diagrams the tasks will build (0: a few), sends one worker's tasks to a pool of one
-    process too when they exceed `diagrams_per_worker`: pydrake frees no diagram, and only a process that retires
-    gives their memory back."""
+    process too when they exceed `diagrams_per_worker` (`runs_in_process`)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: {backend!r} is not one of {list(BACKENDS)}")
     if backend == "ray":
         return RayRunner(walk, workers, ray_address)
     if ray_address is not None:
         raise ValueError("ray_address: only used with backend 'ray'")
-    if workers <= 1 and diagrams <= diagrams_per_worker:
+    if runs_in_process(workers, diagrams, diagrams_per_worker):
         return SerialRunner(walk)
     return PoolRunner(walk, max(workers, 1), diagrams_per_worker=diagrams_per_worker)

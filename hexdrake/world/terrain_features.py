@@ -10,10 +10,10 @@ Neighbour differences dh are taken along the window's x and y between adjacent s
 
 A second, wide window of +-WIDE_HALF_LENGTH by +-WIDE_HALF_WIDTH adds the first five features again over more
 ground (the smooth presets' amplitude varies from one bump to the next; a wider look averages more of them). The
-sizes were chosen on the fitting courses by the switcher's accuracy after its filter and hysteresis (torso walked
-along each course): widening the windows across (near +-0.2 -> +-0.4 m, wide +-0.3 -> +-0.8 m) raised the worst
-preset's share from 74 % to 76 % and big bumps' from 74 % to 87 % (bumps 0.205 m, big bumps 0.29 m; 20 courses);
-a longer wide window (+-0.7 m) lowered it.
+sizes were chosen on the fitting courses by the switcher's accuracy after its filter and hysteresis (the torso
+carried along each course, no physics): widening the windows across (near +-0.2 -> +-0.4 m, wide +-0.3 ->
++-0.8 m) raised the worst preset's share from 74 % to 76 % and big bumps' from 74 % to 87 % (bumps 0.205 m, big
+bumps 0.29 m; 20 courses); a longer wide window (+-0.7 m) lowered it.
 Where a walk strays off a course's centre line, the samples beyond its border repeat the border's tiles.
 
 Features (FEATURE_NAMES, in this order; the first five are log10(value + FEATURE_FLOOR) of a length in m,
