@@ -4,6 +4,7 @@
         [--seconds T] [--physics drake|bullet|mujoco] [--policy NAME] [--params FILE.npz]
         [--noise-seed N] [--meshcat [--teleop]] [--record PATH.html] [--json] [--config FILE.yaml]
     python -m hexdrake.walk --terrain course --policy switch [--switch-policy lsa] [--switch-estimator oracle]
+        [--steer on|off]
 
 `--config` loads a WalkConfig from YAML; flags given on the command line
 override it. `--json` prints one JSON object (see EpisodeResult). Bad input
@@ -29,7 +30,7 @@ from hexdrake.commands.cli import (
 )
 from hexdrake.common.files import check_output_file
 from hexdrake.common.limits import check_seed
-from hexdrake.contract.names import PRESET_NAMES, SWITCH
+from hexdrake.contract.names import COURSE, PRESET_NAMES, SWITCH
 
 if TYPE_CHECKING:
     from hexdrake.simulation.diagram import WalkConfig
@@ -54,6 +55,10 @@ def make_parser() -> argparse.ArgumentParser:
                              "(default models/policies)")
     parser.add_argument("--search-seed", type=int, default=0,
                         help="with --policy switch: the training run K of the files (default 0)")
+    parser.add_argument("--steer", choices=("on", "off"),
+                        help="hold the course's centre line y = 0 by adding a turn to the command "
+                             "(hexdrake.control.steering; default on for --terrain course without --teleop, else "
+                             "the config's, off)")
     parser.add_argument("--noise-seed", type=int, default=0,
                         help="observation-noise seed of the episode (default 0)")
     parser.add_argument("--meshcat", action="store_true",
@@ -76,6 +81,7 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
     import dataclasses
 
     from hexdrake.common.config import load_yaml
+    from hexdrake.control.steering import SteeringConfig
     from hexdrake.control.switcher import SwitchConfig
     from hexdrake.simulation.diagram import WalkConfig
 
@@ -86,6 +92,11 @@ def resolve_config(args: argparse.Namespace) -> WalkConfig:
     config = apply_walk_arguments(config, args)
     if switched:
         config = dataclasses.replace(config, switch=SwitchConfig(estimator=args.switch_estimator))
+    steer = args.steer
+    if steer is None and config.terrain == COURSE and not args.teleop:
+        steer = "on"
+    if steer is not None:
+        config = dataclasses.replace(config, steer=(config.steer or SteeringConfig()) if steer == "on" else None)
     return config
 
 
@@ -104,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         return fail("--meshcat-host: only used with --meshcat")
     if args.teleop and (not args.meshcat or args.json):
         return fail("--teleop: needs --meshcat (the buttons live there) and no --json")
+    if args.teleop and config.steer is not None:
+        return fail("--steer: not with --teleop (the operator steers; give --steer off or leave it out)")
     if args.teleop and args.record is not None:
         return fail("--record: not with --teleop (a live session is not recorded; record a scripted walk instead)")
     if args.record is not None:

@@ -9,6 +9,7 @@ whichever system provides the output `torso_state`.
 | signal | size | unit | frame | meaning |
 |---|---|---|---|---|
 | command | 3 | - | torso yaw frame | [dx, dy, turn] of Table 2.1, abs(d) <= 1, turn in [-1, 1] (+1 left) |
+| operator_command | 3 | - | torso yaw frame | the walk's own command before course following (control.steering) |
 | gait_phase | 6 | - | - | per leg, > 0.5 swing, else stance |
 | torso_height_offset | 1 | m | W (vertical) | h_i of Eq. 2.1 |
 | leg_lift_offset | 6 | m | W (vertical) | h_i of Eq. 2.2 per leg |
@@ -102,6 +103,7 @@ class Signal:
 
 SIGNALS: dict[str, Signal] = {s.name: s for s in (
     Signal("command", 3, "-", "torso yaw frame", "[dx, dy, turn], Table 2.1"),
+    Signal("operator_command", 3, "-", "torso yaw frame", "the walk's command before course following"),
     Signal("gait_phase", 6, "-", "-", "per leg, > 0.5 swing"),
     Signal("torso_height_offset", 1, "m", "W", "h_i of Eq. 2.1"),
     Signal("leg_lift_offset", 6, "m", "W", "h_i of Eq. 2.2"),

@@ -1,7 +1,8 @@
 """The mixed-course evaluation: switched policies against each single policy and the oracle, on held-out courses.
 
-Each held-out course (hexdrake.common.seeds.course_evaluation_seeds) is walked forward for `seconds` by, per
-training run k of `search_seeds`:
+Each held-out course (hexdrake.common.seeds.course_evaluation_seeds) is walked forward for `seconds`, held on
+its centre line by the course following of hexdrake.control.steering (without it a minute's walk turns off the
+course by its side), by, per training run k of `search_seeds`:
 
   single  each shipped file POLICY_PRESET_sK.npz, one parameter vector over the whole course;
   switch  the bank of those files, switched by the terrain estimate (hexdrake.world.terrain_estimator);
@@ -32,6 +33,7 @@ from hexdrake.common.locks import writing_into
 from hexdrake.common.seeds import course_evaluation_seeds, course_noise_seed
 from hexdrake.contract.names import COURSE, PRESET_NAMES
 from hexdrake.control.policies import policy_spec
+from hexdrake.control.steering import SteeringConfig
 from hexdrake.control.switcher import SwitchConfig
 from hexdrake.learning.parameters import read_policy_bank
 from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
@@ -55,7 +57,7 @@ COURSE_COLUMNS: tuple[str, ...] = (
 class CourseEvaluationConfig:
     """courses: how many held-out courses; seconds: each walk's length (s); policy: the policy whose files are walked
     and switched; search_seeds: the training runs; params_dir: where the files are; workers: processes;
-    walk: everything else of the walks (the start, the generator, the physics)."""
+    walk: everything else of the walks (the start, the course following, the generator, the physics)."""
 
     courses: int = 20
     seconds: float = 60.0
@@ -63,7 +65,8 @@ class CourseEvaluationConfig:
     search_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     params_dir: str = "models/policies"
     workers: int = 2
-    walk: WalkConfig = field(default_factory=lambda: WalkConfig(terrain=COURSE, start="on_terrain"))
+    walk: WalkConfig = field(default_factory=lambda: WalkConfig(terrain=COURSE, start="on_terrain",
+                                                                steer=SteeringConfig()))
 
     def __post_init__(self) -> None:
         check_int("courses", self.courses, 1, 1000)

@@ -15,7 +15,8 @@ LUA: lua_network (observation of Table 2.11) -> physics directly.
 Systems are added with `AddNamedSystem`: "physics" (see hexdrake.physics.config),
 "evaluator", "point_cloud", "heightmap", "generator", "controller",
 "gp_network", "th_network", "lh_network", "lua_network", optionally
-"contact_stats", with a switch "terrain_estimator" (or "terrain_oracle") and "policy_switcher", and with Meshcat
+"course_steering" (between the exported command and the generator's, fed torso_state), "contact_stats",
+with a switch "terrain_estimator" (or "terrain_oracle") and "policy_switcher", and with Meshcat
 "meshcat_visualizer" and "camera_follower" (and for a switched walk "active_policy_marker"; for an engine
 without a SceneGraph, Bullet or MuJoCo, the mirror of hexdrake.physics.scene_mirror that the visualizer
 draws). Every port is named after a signal of the contract (hexdrake.contract.signals) and
@@ -31,7 +32,7 @@ candidate.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -48,6 +49,7 @@ from hexdrake.control.generator import MovementGenerator
 from hexdrake.control.movement import GeneratorConfig, stance_on_terrain
 from hexdrake.control.networks import NETWORK_SYSTEM_NAMES, NetworkConfig, PolicyNetwork, make_network
 from hexdrake.control.policies import POLICY_NAMES, policy_spec
+from hexdrake.control.steering import CourseSteering, SteeringConfig
 from hexdrake.control.switcher import PolicySwitcher, SwitchConfig
 from hexdrake.control.tripod import TripodController
 from hexdrake.physics.backend import make_physics
@@ -64,8 +66,9 @@ from hexdrake.world.terrain import Terrain, terrain_params
 from hexdrake.world.terrain_classifier import load_classifier
 from hexdrake.world.terrain_estimator import TerrainEstimator, TrueTerrain
 
-#: Inputs the diagram exports rather than feeds (by contract name).
-EXPORTED_INPUTS: tuple[str, ...] = ("command",)
+#: Inputs the diagram exports rather than feeds: contract name -> the diagram's input. The walk's command is the
+#: generator's `command`, or with course following (WalkConfig.steer) the steering's `operator_command`.
+EXPORTED_INPUTS: dict[str, str] = {"command": "command", "operator_command": "command"}
 #: Outputs the diagram exports, in this order, when some system provides them.
 EXPORTED_OUTPUTS: tuple[str, ...] = ("generator_state", "joint_position_target", *PHYSICS_OUTPUTS, "episode_sums",
                                      "contact_stats", "terrain_estimate", "active_policy")
@@ -91,6 +94,9 @@ class WalkConfig:
     robot, generator, network: the parts' own configs.
     switch: a switched walk (hexdrake.control.switcher.SwitchConfig): the policy's parameter vector is then a bank
       of one vector per preset, fed to the networks by a switcher on a terrain estimate; None walks one vector.
+    steer: course following (hexdrake.control.steering.SteeringConfig): a turn added to the command that holds
+      the line y = 0 along W's x, for walks long enough that the torso's slip turns them off a course; None walks
+      the command as given (the thesis's episodes).
     physics: the engine's config, DrakePhysicsConfig, BulletPhysicsConfig or MujocoPhysicsConfig (tagged by
       `engine`).
     """
@@ -108,6 +114,7 @@ class WalkConfig:
     generator: GeneratorConfig = field(default_factory=GeneratorConfig)
     network: NetworkConfig = field(default_factory=NetworkConfig)
     switch: SwitchConfig | None = None
+    steer: SteeringConfig | None = None
     physics: PhysicsConfig = field(default_factory=DrakePhysicsConfig)
 
     def __post_init__(self) -> None:
@@ -118,6 +125,10 @@ class WalkConfig:
         if self.switch is not None and self.switch.estimator == "oracle" and self.terrain != COURSE:
             raise ValueError(f"switch.estimator: 'oracle' reads a course's segments; terrain {self.terrain!r} is not "
                              f"{COURSE!r}")
+        if self.steer is not None and not spec.structured:
+            structured = [name for name in POLICY_NAMES if policy_spec(name).structured]
+            raise ValueError(f"steer: policy {self.policy!r} has no movement generator to steer (its network walks "
+                             f"forward by its reward); use one of {structured}")
         if self.terrain not in TERRAIN_NAMES:
             raise ValueError(f"terrain: unknown terrain {self.terrain!r}; accepted values are {list(TERRAIN_NAMES)}")
         check_seed("seed", self.seed)
@@ -263,12 +274,12 @@ class WalkingDiagram:
 
 
 def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
-                    exported_inputs: Sequence[str] = EXPORTED_INPUTS) -> dict[str, OutputPort]:
+                    exported_inputs: Mapping[str, str] = EXPORTED_INPUTS) -> dict[str, OutputPort]:
     """Connects every input port of `systems` to the output port of the same name; returns the providers.
 
     Providers are taken in `systems` order and a later one replaces an earlier
     one. Inputs named in `exported_inputs` that nothing provides are exported
-    under their name (once: the first such port). Any other unfed input is an error.
+    under the name it maps them to (once: the first such port). Any other unfed input is an error.
     """
     providers: dict[str, OutputPort] = {}
     for system in systems:
@@ -285,9 +296,9 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
                                  "(hexdrake.contract.signals)")
             if name in providers:
                 builder.Connect(providers[name], port)
-            elif name in exported_inputs and name not in exported:
-                builder.ExportInput(port, name)
-                exported.add(name)
+            elif name in exported_inputs and exported_inputs[name] not in exported:
+                builder.ExportInput(port, exported_inputs[name])
+                exported.add(exported_inputs[name])
             else:
                 raise ValueError(f"{system.get_name()}.{name}: no system provides this signal")
     return providers
@@ -324,6 +335,8 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
     if spec.structured:
         generator = add("generator", MovementGenerator(config.robot, config.generator))
         controller = add("controller", TripodController())
+        if config.steer is not None:
+            add("course_steering", CourseSteering(config.steer))
     networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
                 for kind in spec.networks}
     if config.switch is not None:
