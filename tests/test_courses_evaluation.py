@@ -15,6 +15,7 @@ from hexdrake.experiment.courses import (
     read_confusion,
     read_course_csv,
     segment_crossings,
+    went_off_course,
 )
 from hexdrake.report.courses import (
     accuracy_sentence,
@@ -26,6 +27,7 @@ from hexdrake.report.courses import (
 )
 from hexdrake.report.inference import LogRatio
 from hexdrake.report.verdicts import CONTRADICTED, REPRODUCED, UNDECIDED
+from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.world.course import make_course
 
 
@@ -36,10 +38,20 @@ def test_segment_crossings_read_the_trajectory():
     assert math.isnan(segment_crossings(course, trajectory)[1])
 
 
+def test_a_walk_is_off_the_course_once_its_middle_legs_reach_past_the_side():
+    course = make_course(0, order=["flat", "rocks"], segment_length=[1.0, 1.0])
+    centers = HexapodParams().range_centers_B()
+    half_width, reach = course.bounds_xy[1, 1], abs(centers[:, 1]).max()
+    along = np.array([[0.0, 0.0, 0.0, 0.0], [9.0, 1.0, half_width - reach - 0.01, 0.3]])
+    assert not went_off_course(course, along, centers)
+    along[1, 2] = -(half_width - reach + 0.01)
+    assert went_off_course(course, along, centers)
+
+
 def _row(course, variant, preset, seed, d, crossings=(10.0, 30.0)):
     row = {"course": course, "variant": variant, "preset": preset, "search_seed": seed, "D": d, "S_d": -1.0,
-           "P_d": 40.0, "distance": d * 500, "fell": 0, "switches": 1, "seconds": 60.0, "policy": "lsa",
-           "noise_seed": 7, "termination": "time_limit",
+           "P_d": 40.0, "distance": d * 500, "fell": 0, "steered": 1, "off_course": 0, "switches": 1,
+           "seconds": 60.0, "policy": "lsa", "noise_seed": 7, "termination": "time_limit",
            "segments": 2, "segment_0": "flat", "segment_1": "rocks", "crossing_0": crossings[0],
            "crossing_1": crossings[1]}
     for k in range(2, 8):
@@ -68,6 +80,11 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
     assert "met on flat (100 %), bumps (100 %), big_bumps (100 %), rocks (100 %), stairs (100 %) and on every" in text
     assert "crosses the segments of every preset at least as fast as the best single (flat)" in text
+    assert "held on the centre line by the course following" in text
+    rows[0]["steered"], rows[1]["off_course"] = 0, 1
+    text = courses_markdown(rows)
+    assert "some steered and some not" in text
+    assert "| single (bumps) | " in text and text.split("| single (bumps) | ")[1].split(" | ")[5] == "0.03"  # 1 of 30
 
 
 def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
@@ -123,7 +140,7 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
     assert len(rows) == len(course_tasks(config)) == 7
     with open(tmp_path / "results.csv") as f:
         assert list(csv.DictReader(f).fieldnames or []) == list(COURSE_COLUMNS)
-    assert all(r["distance"] > 0.05 and not r["fell"] for r in rows)
+    assert all(r["distance"] > 0.05 and not r["fell"] and r["steered"] and not r["off_course"] for r in rows)
     for row in rows:  # the samples past the start pad (every 0.1 s), counted for the switched walks only
         counted = read_confusion(row["estimate_confusion"]).sum()
         assert (counted > 0) == (row["variant"] != "single"), row["variant"]

@@ -2,12 +2,14 @@
 
 The movement generator walks in the measured torso's yaw frame (Table 2.1: "all control inputs are relative to
 the hexapod frame"; its registration pulls the plan's yaw to the measured one), so a yaw that slip gives the torso
-is never taken back: it turns the walk. Over a 6 s training episode that is a few degrees. Over a 60 s walk of a
-course it is not: the LSA bank's forward walks on the fitting courses turned by up to 1.3 rad (median of the
-walks' largest yaw 0.6 rad) and a third of them left the 1.8 m wide course by its side -- every fall among them
-was there, not on the relief. The thesis's interface has the remedy: its inputs include the turns, "in reality the
-direction can be R^2 if more precise control is needed". This system adds the turn that holds the line y = 0
-along W's x (courses run along +x from the origin, hexdrake.world.course):
+is never taken back: it turns the walk. Over a 6 s training episode that is a few degrees; over a minute's walk of
+a course it is not. In 30 forward walks of 60 s by the LSA bank, switched on the true segment (fitting courses
+200-214, training runs 0 and 1), the largest yaw of a walk had a median of 0.42 rad, 9 walks came so near a side of
+the 1.8 m wide course that a middle leg's range centre (0.28 m out) was past it, and all 6 falls were among those
+9 -- at the side, not on the relief. The thesis's interface has the remedy: its inputs include the turns, "in
+reality the direction can be R^2 if more precise control is needed". This system adds the turn that holds the line
+y = 0 along W's x (courses run along +x from the origin, hexdrake.world.course). Steered, the same 30 walks stayed
+within 0.13 m of the line and 0.31 rad of +x, none fell, and they walked 4.14 m on average against 3.63 m:
 
     psi_goal = atan2(-y, lookahead)              the heading toward the line `lookahead` m ahead (pure pursuit)
     turn     = clamp(turn_op + dx_op * gain * wrap(psi_goal - yaw), -1, 1)

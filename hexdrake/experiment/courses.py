@@ -8,12 +8,13 @@ course by its side), by, per training run k of `search_seeds`:
   switch  the bank of those files, switched by the terrain estimate (hexdrake.world.terrain_estimator);
   oracle  the same bank switched on the course's true segment under the torso.
 
-One row per episode (COURSE_COLUMNS): the Section 2.6 scores, the fall, for each segment in order its preset and
-the time the torso's centre took to cross it (NaN where it never reached the segment's end), and for switched
-walks the schedule's length and the time-sampled confusion of the estimate and of the active policy against the
-truth (25 counts each, row the true preset; samples with the torso on the start pad are not counted). Each finished
-episode is written at once to rows/<key>.json, so an interrupted evaluation resumes where it stopped; results.csv
-is written at the end from every row.
+One row per episode (COURSE_COLUMNS): the Section 2.6 scores, the fall, whether the walk was steered and whether
+the torso came so near the course's side that a leg's range centre was past it (off_course; the ground ends
+there), for each segment in order its preset and the time the torso's centre took to cross it (NaN where it never
+reached the segment's end), and for switched walks the schedule's length and the time-sampled confusion of the
+estimate and of the active policy against the truth (25 counts each, row the true preset; samples with the torso
+on the start pad are not counted). Each finished episode is written at once to rows/<key>.json, so an interrupted
+evaluation resumes where it stopped; results.csv is written at the end from every row.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ VARIANTS: tuple[str, ...] = ("single", "switch", "oracle")
 
 COURSE_COLUMNS: tuple[str, ...] = (
     "course", "variant", "preset", "policy", "search_seed", "noise_seed", "seconds", "D", "S_d", "P_d", "distance",
-    "fell", "termination", "switches", "segments", *(f"segment_{k}" for k in range(MAX_SEGMENTS_RECORDED)),
+    "fell", "termination", "steered", "off_course", "switches", "segments",
+    *(f"segment_{k}" for k in range(MAX_SEGMENTS_RECORDED)),
     *(f"crossing_{k}" for k in range(MAX_SEGMENTS_RECORDED)), "estimate_confusion", "active_confusion")
 
 
@@ -127,7 +129,9 @@ def course_row(task: CourseTask, walk: WalkConfig, course: Course, result: Episo
     row: dict = {"course": task.course, "variant": task.variant, "preset": task.preset, "policy": walk.policy,
                  "search_seed": task.search_seed, "noise_seed": noise, "seconds": walk.seconds, "D": result.D,
                  "S_d": result.S_d, "P_d": result.P_d, "distance": result.distance, "fell": int(result.fell),
-                 "termination": result.termination.value, "switches": len(result.switches),
+                 "termination": result.termination.value, "steered": int(walk.steer is not None),
+                 "off_course": int(went_off_course(course, result.trajectory, walk.robot.range_centers_B())),
+                 "switches": len(result.switches),
                  "segments": len(course.segments)}
     crossings = segment_crossings(course, result.trajectory)
     for k in range(MAX_SEGMENTS_RECORDED):
@@ -140,6 +144,13 @@ def course_row(task: CourseTask, walk: WalkConfig, course: Course, result: Episo
         np.add.at(matrix, (truth, trace[:, column].astype(int)), 1)
         row[name] = " ".join(str(v) for v in matrix.ravel())
     return row
+
+
+def went_off_course(course: Course, trajectory: np.ndarray, range_centers_B: np.ndarray) -> bool:
+    """Whether the torso came so near a side of the course that the widest leg's range centre (the middle legs',
+    0.28 m out) was past it: the feet step off the ground there."""
+    reach = float(np.abs(range_centers_B[:, 1]).max())
+    return bool(np.any(np.abs(trajectory[:, 2]) > course.bounds_xy[1, 1] - reach))
 
 
 def segment_crossings(course: Course, trajectory: np.ndarray) -> list[float]:
@@ -197,7 +208,7 @@ def evaluate_courses(config: CourseEvaluationConfig, out: Path, progress: bool =
 #: The largest results.csv of a course evaluation read (420 walks are about 0.2 MB).
 MAX_COURSE_RESULTS_BYTES = 50_000_000
 _NUMERIC = ("seconds", "D", "S_d", "P_d", "distance", *(f"crossing_{k}" for k in range(MAX_SEGMENTS_RECORDED)))
-_INTEGER = ("course", "search_seed", "noise_seed", "fell", "switches", "segments")
+_INTEGER = ("course", "search_seed", "noise_seed", "fell", "steered", "off_course", "switches", "segments")
 
 
 def read_course_csv(path: Path) -> list[dict]:

@@ -110,15 +110,18 @@ def courses_markdown(rows: Sequence[dict]) -> str:
     best = best_single(rows)
     switch_best = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("single", best)))
     switch_oracle = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("oracle", "")))
+    steered = {int(r["steered"]) for r in rows}
+    how = (", held on the centre line by the course following (hexdrake.control.steering)" if steered == {1} else
+           ", not steered (the command as given)" if steered == {0} else ", some steered and some not")
     lines = [f"Held-out courses {courses[0]}-{courses[-1]} ({len(courses)}), one {seconds[0]:g} s walk each per "
-             f"training run ({', '.join(str(r) for r in runs)}): {rows[0]['policy']}'s file of each preset walked "
-             "over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
+             f"training run ({', '.join(str(r) for r in runs)}){how}: {rows[0]['policy']}'s file of each preset "
+             "walked over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
              "the true segment (oracle). Comparisons pair the same course and training run; before the numbers, "
              f"the design detects (one-sided, alpha {ALPHA:g}, 80 %) a ratio of "
              f"{switch_best.minimum_detectable(ALPHA):.2f} against the best single and "
              f"{switch_oracle.minimum_detectable(ALPHA):.2f} against the oracle.", "",
-             "| walk | D x 1000 | S_d | P_d | distance m | falls | switches |",
-             "| --- | --- | --- | --- | --- | --- | --- |"]
+             "| walk | D x 1000 | S_d | P_d | distance m | falls | off the side | switches |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     variants = [("switch", ""), ("oracle", "")] + [("single", p) for p in PRESET_NAMES]
     for variant, preset in variants:
         walks = list(_by_pair(rows, variant, preset).values())
@@ -133,8 +136,11 @@ def courses_markdown(rows: Sequence[dict]) -> str:
                      f"{np.nanmean([float(w['P_d']) for w in walks]):.4g} | "
                      f"{np.mean([float(w['distance']) for w in walks]):.2f} | "
                      f"{np.mean([int(w['fell']) for w in walks]):.2f} | "
+                     f"{np.mean([int(w['off_course']) for w in walks]):.2f} | "
                      f"{np.mean([int(w['switches']) for w in walks]):.1f} |")
-    lines += ["", "D's ± is the standard deviation over the training runs' means over the courses.", "",
+    lines += ["", "D's ± is the standard deviation over the training runs' means over the courses; falls and off "
+              "the side are shares of the walks (off the side: the torso so near the course's edge that a middle "
+              "leg's range centre was past it, over the end of the ground).", "",
               "| claim | ratio [95 %] | p | verdict |", "| --- | --- | --- | --- |"]
     for name, ratio, threshold in (("switch's D above the best single's", switch_best, 1.0),
                                    (f"switch's D above {ORACLE_SHARE:g} x the oracle's", switch_oracle, ORACLE_SHARE)):
