@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from hexdrake.common.limits import check_number
+from hexdrake.contract.frames import quaternion_yaw, wrap_angle
 from hexdrake.contract.signals import TORSO_STATE, declare_input, declare_output, eval_vector
 
 
@@ -50,19 +51,10 @@ class SteeringConfig:
         check_number("steer.gain", self.gain, 0.0, 100.0, low_open=True)
 
 
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def _yaw_of(quat_wxyz) -> float:
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
 def steered_command(operator_command, y: float, yaw: float, config: SteeringConfig) -> list[float]:
     """The command (module docstring) for a torso `y` m off the centre line with heading `yaw` rad."""
     dx, dy, turn = (float(v) for v in operator_command)
-    heading_error = _wrap(math.atan2(-y, config.lookahead) - yaw)
+    heading_error = wrap_angle(math.atan2(-y, config.lookahead) - yaw)
     forward = min(max(dx, 0.0), 1.0)
     turn = min(max(turn + forward * config.gain * heading_error, -1.0), 1.0)
     return [dx, dy, turn]
@@ -81,6 +73,6 @@ class CourseSteering(LeafSystem):
     def _output(self, context: Context, output: BasicVector) -> None:
         torso = eval_vector(self.torso_state_port, context)
         p_WB = torso[TORSO_STATE.p_WB]
-        yaw = _yaw_of(torso[TORSO_STATE.quat_WB])
+        yaw = quaternion_yaw(torso[TORSO_STATE.quat_WB])
         command = steered_command(eval_vector(self.operator_command_port, context), p_WB[1], yaw, self.config)
         output.SetFromVector(command)
