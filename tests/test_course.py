@@ -133,3 +133,21 @@ def test_sa_walks_off_a_flat_first_segment_onto_the_next_in_each_engine(engine):
     assert result.trajectory[-1, 1] > walking.terrain.segments[1].x_start - 0.2, (engine, result.trajectory[-1])
     drake_walk = dataclasses.replace(config, physics=physics_config_for("drake"))
     assert drake_walk.presets() == ["flat", "bumps"]
+
+
+def test_the_terrain_command_writes_a_course_and_lists_its_segments(tmp_path, capsys):
+    import trimesh
+
+    from hexdrake.commands.terrain import main as terrain_main
+
+    out, points = tmp_path / "course.obj", tmp_path / "course.npy"
+    assert terrain_main(["course", "--seed", "3", "--out", str(out), "--points", str(points)]) == 0
+    listed = capsys.readouterr().out.splitlines()[1:]
+    course = make_course(3)
+    assert [line.split()[0] for line in listed] == [s.preset for s in course.segments]
+    assert len(np.load(points, allow_pickle=False)) == len(course.points)
+    assert len(trimesh.load(out, force="mesh").faces) == len(course.mesh.faces)
+    stairs = next(line for line in listed if line.split()[0] == "stairs")
+    assert "edges up to 0.05" in stairs  # the risers, 0.04-0.06 m
+    assert terrain_main(["courses", "--out", str(out)]) == 2
+    assert "'course'" in capsys.readouterr().err
