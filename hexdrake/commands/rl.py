@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from hexdrake.commands.cli import CliParser, command_main, fail, interrupted, path_argument
-from hexdrake.contract.names import ENGINES, PRESET_NAMES
+from hexdrake.contract.names import COURSE, ENGINES, PRESET_NAMES
 
 if TYPE_CHECKING:
     from hexdrake.rl.ppo_config import PPOConfig
@@ -31,7 +31,7 @@ if TYPE_CHECKING:
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.rl", description=(__doc__ or "").splitlines()[0])
     p.add_argument("--action", help="lua (18 joint targets) or lsa (gait phases, torso height, leg lifts; default)")
-    p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default flat)")
+    p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} or {COURSE} (default flat)")
     p.add_argument("--seed", type=int, help="PPO's seed (default 0)")
     p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0 1)")
     budget = p.add_mutually_exclusive_group()

@@ -36,7 +36,7 @@ from hexdrake.commands.cli import (
     interrupted,
     path_argument,
 )
-from hexdrake.contract.names import BACKENDS, ENGINES, PRESET_NAMES
+from hexdrake.contract.names import BACKENDS, COURSE, ENGINES, PRESET_NAMES
 from hexdrake.control.policies import POLICY_NAMES
 
 if TYPE_CHECKING:
@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.train", description=(__doc__ or "").splitlines()[0])
     p.add_argument("--policy", help=f"one of {', '.join(n for n in POLICY_NAMES if n != 'sa')} (default lsa)")
-    p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} (default big_bumps)")
+    p.add_argument("--terrain", help=f"one of {', '.join(PRESET_NAMES)} or {COURSE} (default big_bumps)")
     p.add_argument("--seconds", type=float, help="episode length in s (default 6)")
     p.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default drake)")
     p.add_argument("--search-seed", type=int, help="CMA-ES and observation-noise seed (default 0)")
