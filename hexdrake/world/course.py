@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import trimesh
@@ -172,8 +173,9 @@ class Course:
         self._labels = np.array([PRESET_NAMES.index(s.preset) for s in self.segments])
         self.bounds_xy = np.array([[self.segments[0].x_start, -params.width / 2],
                                    [self.segments[-1].x_end, params.width / 2]])
-        self.mesh = trimesh.util.concatenate([t.mesh for t in self.parts])
-        self.surface = trimesh.util.concatenate([t.surface for t in self.parts])
+        # concatenate is typed as returning any Geometry; of Trimesh parts it is one Trimesh.
+        self.mesh = cast(trimesh.Trimesh, trimesh.util.concatenate([t.mesh for t in self.parts]))
+        self.surface = cast(trimesh.Trimesh, trimesh.util.concatenate([t.surface for t in self.parts]))
         self.points = np.concatenate([t.points for t in self.parts])
         self.z_base = min(t.z_base for t in self.parts)
 
