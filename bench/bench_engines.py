@@ -64,11 +64,17 @@ def refined(config: WalkConfig, step_factor: float = 0.25) -> WalkConfig:
     """The reference: `step_factor` x the time step and half the resolution hints."""
     physics = config.physics
     assert isinstance(physics, DrakePhysicsConfig)
-    robot = dataclasses.replace(config.robot, resolution_hint=config.robot.resolution_hint / 2,
-                                foot_resolution_hint=config.robot.foot_resolution_hint / 2)
+    robot = dataclasses.replace(
+        config.robot,
+        resolution_hint=config.robot.resolution_hint / 2,
+        foot_resolution_hint=config.robot.foot_resolution_hint / 2,
+    )
     steps = {name: step * step_factor for name, step in physics.terrain_time_steps.items()}
-    return dataclasses.replace(config, robot=robot, physics=dataclasses.replace(
-        physics, time_step=physics.time_step * step_factor, terrain_time_steps=steps))
+    return dataclasses.replace(
+        config,
+        robot=robot,
+        physics=dataclasses.replace(physics, time_step=physics.time_step * step_factor, terrain_time_steps=steps),
+    )
 
 
 def _disable_contact(physics: DrakePhysics, root_context) -> None:
@@ -76,7 +82,8 @@ def _disable_contact(physics: DrakePhysics, root_context) -> None:
     robot = plant.CollectRegisteredGeometries([plant.get_body(b) for b in plant.GetBodyIndices(physics.model)])
     terrain = plant.CollectRegisteredGeometries([plant.world_body()])
     scene_graph.collision_filter_manager(scene_graph.GetMyMutableContextFromRoot(root_context)).Apply(
-        CollisionFilterDeclaration().ExcludeBetween(robot, terrain))
+        CollisionFilterDeclaration().ExcludeBetween(robot, terrain)
+    )
 
 
 def time_budget(config: WalkConfig, seconds: float, repeats: int = 3) -> dict[str, float]:
@@ -126,8 +133,13 @@ def time_budget(config: WalkConfig, seconds: float, repeats: int = 3) -> dict[st
         runs["floor"].append(floor(build_walking_diagram(config)))
         runs["callbacks"].append(callbacks())
     best = {name: min(values) for name, values in runs.items()}
-    return {"closed": best["closed"], "replay": best["replay"], "multibody": best["multibody"],
-            "floor_rtf": 1.0 / best["floor"], "callbacks": best["callbacks"]}
+    return {
+        "closed": best["closed"],
+        "replay": best["replay"],
+        "multibody": best["multibody"],
+        "floor_rtf": 1.0 / best["floor"],
+        "callbacks": best["callbacks"],
+    }
 
 
 KERNEL_SETTINGS = ("numpy", "compiled")
@@ -135,8 +147,9 @@ KERNEL_SETTINGS = ("numpy", "compiled")
 
 #: Lagged contact at 5 ms on the stairs, measured beside the defaults' similar contact at 10 ms
 #: (bench/study_contact_step.py).
-STAIRS_LAGGED_5MS = DrakePhysicsConfig(terrain_time_steps=dict(DrakePhysicsConfig().terrain_time_steps, stairs=0.005),
-                                       terrain_contact_approximations={})
+STAIRS_LAGGED_5MS = DrakePhysicsConfig(
+    terrain_time_steps=dict(DrakePhysicsConfig().terrain_time_steps, stairs=0.005), terrain_contact_approximations={}
+)
 
 
 def drake_variants(name: str) -> list[tuple[str, DrakePhysicsConfig]]:
@@ -151,9 +164,11 @@ def speed_table(presets: list[str], policies: list[str], seconds: float, kernels
     physics = DrakePhysicsConfig()
     special = ", ".join(f"{k} {v * 1e3:g} ms" for k, v in physics.terrain_time_steps.items())
     approximations = ", ".join(f"{k} {v}" for k, v in physics.terrain_contact_approximations.items())
-    print(f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig(): {physics.time_step * 1e3:g} ms "
-          f"({special}), {physics.discrete_contact_approximation} ({approximations}), terrain pieces; "
-          f"stairs/5ms: lagged at 5 ms; Bullet 1/240 s, terrain mesh")
+    print(
+        f"speed: forward, seed 0, {seconds:g} s; Drake at DrakePhysicsConfig(): {physics.time_step * 1e3:g} ms "
+        f"({special}), {physics.discrete_contact_approximation} ({approximations}), terrain pieces; "
+        f"stairs/5ms: lagged at 5 ms; Bullet 1/240 s, terrain mesh"
+    )
     print(f"{'preset':10s} {'policy':6s} {'kernel':8s} {'Bullet RTF':>10s} {'Drake RTF':>10s} {'Drake/Bullet':>13s}")
     for name in presets:
         for policy in policies:
@@ -163,36 +178,48 @@ def speed_table(presets: list[str], policies: list[str], seconds: float, kernels
                     bullet = episode(dataclasses.replace(base, physics=BulletPhysicsConfig()), seconds)
                     for label, drake_physics in drake_variants(name):
                         drake = episode(dataclasses.replace(base, physics=drake_physics), seconds)
-                        print(f"{label:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
-                              f"{drake.real_time_factor:10.2f} "
-                              f"{drake.real_time_factor / bullet.real_time_factor:13.2f}", flush=True)
+                        print(
+                            f"{label:10s} {policy:6s} {kernel:8s} {bullet.real_time_factor:10.2f} "
+                            f"{drake.real_time_factor:10.2f} "
+                            f"{drake.real_time_factor / bullet.real_time_factor:13.2f}",
+                            flush=True,
+                        )
 
 
 def budget_table(presets: list[str], seconds: float, kernels: list[str]) -> None:
     print(f"\nDrake time budget, SA, ms of wall time per simulated second ({seconds:g} s episodes)")
-    print(f"{'preset':10s} {'kernel':8s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} "
-          f"{'callbacks':>10s} {'floor RTF':>10s}")
+    print(
+        f"{'preset':10s} {'kernel':8s} {'closed':>7s} {'multibody':>10s} {'contact':>8s} {'python':>7s} "
+        f"{'callbacks':>10s} {'floor RTF':>10s}"
+    )
     for name in presets:
         for label, drake_physics in drake_variants(name):
             for kernel in kernels:
                 config = WalkConfig(terrain=name, seconds=seconds, physics=drake_physics)
                 with numpy_reference_systems(kernel == "numpy"):
                     b = time_budget(config, seconds)
-                print(f"{label:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
-                      f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
-                      f"{b['callbacks'] * 1e3:10.1f} {b['floor_rtf']:10.1f}", flush=True)
+                print(
+                    f"{label:10s} {kernel:8s} {b['closed'] * 1e3:7.1f} {b['multibody'] * 1e3:10.1f} "
+                    f"{(b['replay'] - b['multibody']) * 1e3:8.1f} {(b['closed'] - b['replay']) * 1e3:7.1f} "
+                    f"{b['callbacks'] * 1e3:10.1f} {b['floor_rtf']:10.1f}",
+                    flush=True,
+                )
 
 
 def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> None:
     reference = refined(WalkConfig())
     assert isinstance(reference.physics, DrakePhysicsConfig)
-    print(f"\nconvergence, SA forward {seconds:g} s: defaults against the reference "
-          f"({reference.physics.time_step * 1e3:g} ms, "
-          f"{', '.join(f'{k} {v * 1e3:g} ms' for k, v in reference.physics.terrain_time_steps.items())}, "
-          f"hints {reference.robot.foot_resolution_hint * 100:g} cm feet / "
-          f"{reference.robot.resolution_hint * 100:g} cm legs); sensitivity = reference at a 4 % smaller step")
-    print(f"{'preset':10s} {'seed':>4s} {'dx default':>10s} {'dx ref':>7s} {'diff %':>7s} {'sens %':>7s} "
-          f"{'yaw default':>11s} {'yaw ref':>8s} {'diff deg':>8s} {'sens deg':>8s} {'verdict':>10s}")
+    print(
+        f"\nconvergence, SA forward {seconds:g} s: defaults against the reference "
+        f"({reference.physics.time_step * 1e3:g} ms, "
+        f"{', '.join(f'{k} {v * 1e3:g} ms' for k, v in reference.physics.terrain_time_steps.items())}, "
+        f"hints {reference.robot.foot_resolution_hint * 100:g} cm feet / "
+        f"{reference.robot.resolution_hint * 100:g} cm legs); sensitivity = reference at a 4 % smaller step"
+    )
+    print(
+        f"{'preset':10s} {'seed':>4s} {'dx default':>10s} {'dx ref':>7s} {'diff %':>7s} {'sens %':>7s} "
+        f"{'yaw default':>11s} {'yaw ref':>8s} {'diff deg':>8s} {'sens deg':>8s} {'verdict':>10s}"
+    )
     for name in presets:
         rows = []
         for seed in seeds[:1] if name == "flat" else seeds:  # flat ground is the same for every seed
@@ -203,15 +230,20 @@ def convergence_table(presets: list[str], seeds: list[int], seconds: float) -> N
             diff, sens_diff = abs(dx - ref) / abs(ref) * 100, abs(sens - ref) / abs(ref) * 100
             dyaw, sens_yaw = np.degrees(abs(a.yaw_change - b.yaw_change)), np.degrees(abs(c.yaw_change - b.yaw_change))
             ok = diff <= 2.0 and dyaw <= 1.0
-            verdict = "converged" if ok else ("chaotic" if sens_diff >= 0.5 * diff or sens_yaw >= 0.5 * dyaw
-                                              else "NOT")
+            verdict = "converged" if ok else ("chaotic" if sens_diff >= 0.5 * diff or sens_yaw >= 0.5 * dyaw else "NOT")
             rows.append((dx, ref))
-            print(f"{name:10s} {seed:4d} {dx:10.4f} {ref:7.4f} {diff:7.2f} {sens_diff:7.2f} "
-                  f"{np.degrees(a.yaw_change):11.2f} {np.degrees(b.yaw_change):8.2f} {dyaw:8.2f} {sens_yaw:8.2f} "
-                  f"{verdict:>10s}", flush=True)
+            print(
+                f"{name:10s} {seed:4d} {dx:10.4f} {ref:7.4f} {diff:7.2f} {sens_diff:7.2f} "
+                f"{np.degrees(a.yaw_change):11.2f} {np.degrees(b.yaw_change):8.2f} {dyaw:8.2f} {sens_yaw:8.2f} "
+                f"{verdict:>10s}",
+                flush=True,
+            )
         mean_default, mean_ref = np.mean([r[0] for r in rows]), np.mean([r[1] for r in rows])
-        print(f"{name:10s} mean {mean_default:10.4f} {mean_ref:7.4f} "
-              f"{abs(mean_default - mean_ref) / abs(mean_ref) * 100:7.2f}", flush=True)
+        print(
+            f"{name:10s} mean {mean_default:10.4f} {mean_ref:7.4f} "
+            f"{abs(mean_default - mean_ref) / abs(mean_ref) * 100:7.2f}",
+            flush=True,
+        )
 
 
 def main() -> None:
@@ -220,8 +252,13 @@ def main() -> None:
     parser.add_argument("--policies", nargs="+", default=["sa", "lsa"])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
-    parser.add_argument("--kernels", nargs="+", default=list(KERNEL_SETTINGS), choices=KERNEL_SETTINGS,
-                        help="numpy: the numpy references of the generator and the systems; compiled: the defaults")
+    parser.add_argument(
+        "--kernels",
+        nargs="+",
+        default=list(KERNEL_SETTINGS),
+        choices=KERNEL_SETTINGS,
+        help="numpy: the numpy references of the generator and the systems; compiled: the defaults",
+    )
     parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()
     speed_table(args.presets, args.policies, args.seconds, args.kernels)

@@ -21,13 +21,38 @@ import time
 
 def peak_of(settings: int, seeds: int, seconds: float) -> tuple[float, float]:
     """(wall s, peak RSS MB of the largest process) of one evaluation at `settings` diagrams per worker."""
-    code = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, "
-            "stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL); "
-            "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+    code = (
+        "import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, "
+        "stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL); "
+        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)"
+    )
     with tempfile.TemporaryDirectory(prefix="hexdrake_bench_") as out:
-        command = [sys.executable, "-m", "hexdrake.evaluate", "--policies", "sa", "lsa", "--terrains", "bumps", "rocks",
-                   "stairs", "--seeds", str(seeds), "--evals", "1", "--seconds", str(seconds), "--workers", "2",
-                   "--speed-sweep", "--no-plots", "--diagrams-per-worker", str(settings), "--out", out + "/e"]
+        command = [
+            sys.executable,
+            "-m",
+            "hexdrake.evaluate",
+            "--policies",
+            "sa",
+            "lsa",
+            "--terrains",
+            "bumps",
+            "rocks",
+            "stairs",
+            "--seeds",
+            str(seeds),
+            "--evals",
+            "1",
+            "--seconds",
+            str(seconds),
+            "--workers",
+            "2",
+            "--speed-sweep",
+            "--no-plots",
+            "--diagrams-per-worker",
+            str(settings),
+            "--out",
+            out + "/e",
+        ]
         start = time.perf_counter()
         # A fresh interpreter per setting: RUSAGE_CHILDREN keeps the largest child of this process for good.
         run = subprocess.run([sys.executable, "-c", code, *command], check=True, capture_output=True, text=True)

@@ -31,8 +31,10 @@ def summary(results) -> str:
     d = [r.distance for r in results]
     fell = sum(r.fell for r in results)
     p = [r.P_d for r in results if r.P_d == r.P_d]
-    return (f"distance {np.mean(d):.3f} m (min {np.min(d):.3f}, max {np.max(d):.3f}), fell {fell}/{len(results)}, "
-            f"P_d {np.mean(p) if p else float('nan'):.1f}")
+    return (
+        f"distance {np.mean(d):.3f} m (min {np.min(d):.3f}, max {np.max(d):.3f}), fell {fell}/{len(results)}, "
+        f"P_d {np.mean(p) if p else float('nan'):.1f}"
+    )
 
 
 def main() -> None:
@@ -61,9 +63,12 @@ def main() -> None:
         for speed in (0.3, 0.5, 1.0):
             r = episode("flat", 0, args.seconds, speed=speed)
             per_second = r.episode_sums[EPISODE_SUMS.index("power_sum")] / r.sim_seconds
-            print(f"  speed {speed:.1f}: D {r.D:.3g} m/step, distance {r.distance:.3f} m, S_d {r.S_d:.4g}, "
-                  f"P_d {r.P_d:.3g} N m s/m; sum |tau| dt per second {per_second:.3f} N m "
-                  f"({per_second / hold:.2f} x standing)", flush=True)
+            print(
+                f"  speed {speed:.1f}: D {r.D:.3g} m/step, distance {r.distance:.3f} m, S_d {r.S_d:.4g}, "
+                f"P_d {r.P_d:.3g} N m s/m; sum |tau| dt per second {per_second:.3f} N m "
+                f"({per_second / hold:.2f} x standing)",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -33,8 +33,9 @@ def main() -> None:
     hm = Heightmap.from_points(points, 0.02)
     queries = rng.uniform(-2.2, 2.2, (n, 2))
     t = best_of(lambda: hm.sample(queries), 5)
-    print(f"heightmap sample (vectorized): {n:.0e} queries in {t * 1e3:.1f} ms -> {n / t:.3g} queries/s "
-          f"(target >= 1e7)")
+    print(
+        f"heightmap sample (vectorized): {n:.0e} queries in {t * 1e3:.1f} ms -> {n / t:.3g} queries/s (target >= 1e7)"
+    )
     t = best_of(lambda: [hm.sample_one(x, y) for x, y in queries[:20000]], 3)
     print(f"heightmap sample_one (scalar): {t / 20000 * 1e9:.0f} ns per query")
 
@@ -45,8 +46,10 @@ def main() -> None:
         t = best_of(lambda solver=solver, count=count: [solver(params, feet[k]) for k in range(count)], 3) / count
         err = np.abs(forward_kinematics(params, solver(params, feet[:count])) - feet[:count])
         reach = np.linalg.norm(err, axis=-1).max()
-        print(f"six-leg IK, {name:8s}: {t * 1e6:7.1f} us per solve (target <= 200 us), "
-              f"max residual on these targets {reach:.2e} m")
+        print(
+            f"six-leg IK, {name:8s}: {t * 1e6:7.1f} us per solve (target <= 200 us), "
+            f"max residual on these targets {reach:.2e} m"
+        )
     t_batch = best_of(lambda: analytic_inverse_kinematics(params, feet), 5) / len(feet)
     print(f"six-leg IK, analytic batched over {len(feet)} solves: {t_batch * 1e6:.2f} us per solve")
 

@@ -25,8 +25,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the oracle and t
 from tests.reference.movement import generator_step  # noqa: E402
 from tests.ticks import between_ticks  # noqa: E402
 
-SETTINGS = (("registration", "analytic"), ("joint_fk", "analytic"), ("joint_fk_stance", "analytic"),
-            ("registration", "ccd"), ("joint_fk_stance", "ccd"))
+SETTINGS = (
+    ("registration", "analytic"),
+    ("joint_fk", "analytic"),
+    ("joint_fk_stance", "analytic"),
+    ("registration", "ccd"),
+    ("joint_fk_stance", "ccd"),
+)
 
 
 def recorded_ticks(walk: WalkConfig, ticks: int):
@@ -49,8 +54,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--ticks", type=int, default=100)
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args(argv)
-    print(f"generator step, SA on {args.terrain} (seed 0), the first {args.ticks} ticks; us per step, least of "
-          f"{args.repeats}")
+    print(
+        f"generator step, SA on {args.terrain} (seed 0), the first {args.ticks} ticks; us per step, least of "
+        f"{args.repeats}"
+    )
     print(f"{'feedback':16s} {'ik':9s} {'numpy oracle':>13s} {'compiled':>9s} {'ratio':>7s} {'same bits':>10s}")
     for feedback, ik in SETTINGS:
         walk = WalkConfig(terrain=args.terrain, policy="sa", seed=0)
@@ -63,14 +70,19 @@ def main(argv: list[str] | None = None) -> None:
             return [step.step(x, *inputs, joints) for x, inputs, joints in calls]
 
         def oracle(generator=generator, calls=calls):
-            return [generator_step(generator.params, generator.config, x, *inputs, joint_state=joints)
-                    for x, inputs, joints in calls]
+            return [
+                generator_step(generator.params, generator.config, x, *inputs, joint_state=joints)
+                for x, inputs, joints in calls
+            ]
 
         t_oracle, t_library = best_of(oracle, args.repeats), best_of(library, args.repeats)
         same = all(np.array_equal(a, b) for a, b in zip(library(), oracle()))
         n = len(calls)
-        print(f"{feedback:16s} {ik:9s} {t_oracle / n * 1e6:13.1f} {t_library / n * 1e6:9.1f} "
-              f"{t_oracle / t_library:7.1f} {str(same):>10s}", flush=True)
+        print(
+            f"{feedback:16s} {ik:9s} {t_oracle / n * 1e6:13.1f} {t_library / n * 1e6:9.1f} "
+            f"{t_oracle / t_library:7.1f} {str(same):>10s}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

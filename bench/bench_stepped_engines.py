@@ -73,8 +73,12 @@ def main() -> None:
         from hexdrake.physics.bullet import BulletPhysics
 
         bullet = BulletPhysics(params, terrain, BulletPhysicsConfig())
-        rows.append(("bullet 240 Hz", *measure(bullet, lambda: bullet._pb.stepSimulation(
-            physicsClientId=bullet._client), args.steps)))
+        rows.append(
+            (
+                "bullet 240 Hz",
+                *measure(bullet, lambda: bullet._pb.stepSimulation(physicsClientId=bullet._client), args.steps),
+            )
+        )
     except ImportError:
         print("pybullet is not installed: its row is left out")
     print(f"\nstanding on {args.terrain}, {args.steps} steps, us per step\n")

@@ -28,8 +28,9 @@ from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import PoolRunner, SerialRunner, Task
 
 #: The 4 ms single-mesh physics (4 ms step, one terrain mesh, 2 cm hints), for the side-by-side figure.
-SINGLE_MESH_PHYSICS = DrakePhysicsConfig(time_step=0.004, terrain_time_steps={}, terrain_contact_approximations={},
-                                         terrain_collision="mesh")
+SINGLE_MESH_PHYSICS = DrakePhysicsConfig(
+    time_step=0.004, terrain_time_steps={}, terrain_contact_approximations={}, terrain_collision="mesh"
+)
 
 
 def on_single_mesh_physics(config: WalkConfig) -> WalkConfig:
@@ -87,22 +88,29 @@ def main() -> None:
     for label, cfg in variants:
         one, two, t_start, same = throughput(cfg, args.candidates)
         rates[label] = (one, two)
-        print(f"  {label:22s} 1 worker {one:6.1f} episodes/min, 2 workers {two:6.1f} episodes/min "
-              f"({two / one:.2f}x, target >= 1.8x); pool start-up {t_start:.1f} s; identical results: {same}",
-              flush=True)
+        print(
+            f"  {label:22s} 1 worker {one:6.1f} episodes/min, 2 workers {two:6.1f} episodes/min "
+            f"({two / one:.2f}x, target >= 1.8x); pool start-up {t_start:.1f} s; identical results: {same}",
+            flush=True,
+        )
     (new_one, new_two), (old_one, old_two) = rates["defaults"], rates["4 ms single-mesh"]
     print(f"  defaults / 4 ms single-mesh: {new_one / old_one:.2f}x with 1 worker, {new_two / old_two:.2f}x with 2")
     if "mujoco" in rates:
         mujoco_one, mujoco_two = rates["mujoco"]
-        print(f"  mujoco / defaults (Drake): {mujoco_one / new_one:.2f}x with 1 worker, "
-              f"{mujoco_two / new_two:.2f}x with 2")
+        print(
+            f"  mujoco / defaults (Drake): {mujoco_one / new_one:.2f}x with 1 worker, "
+            f"{mujoco_two / new_two:.2f}x with 2"
+        )
     kernels, kernel_results = serial_throughput(config, args.candidates)
     with numpy_reference_systems():
         reference, reference_results = serial_throughput(config, args.candidates)
     # The kernels give the oracles' numbers bit for bit: the gap is 0 unless something broke.
     distance_gap = max(abs(float(a.sums[0]) - float(b.sums[0])) for a, b in zip(kernel_results, reference_results))
-    print(f"  kernels {kernels:6.1f} / numpy oracles {reference:6.1f} episodes/min with 1 worker: "
-          f"{kernels / reference:.2f}x; largest distance difference {distance_gap:.2g} m", flush=True)
+    print(
+        f"  kernels {kernels:6.1f} / numpy oracles {reference:6.1f} episodes/min with 1 worker: "
+        f"{kernels / reference:.2f}x; largest distance difference {distance_gap:.2g} m",
+        flush=True,
+    )
 
     walking = build_walking_diagram(config)
     theta0 = walking.initial_parameters()
@@ -117,8 +125,10 @@ def main() -> None:
     for _ in range(3):
         Episode(build_walking_diagram(config))
     t_build = (time.perf_counter() - t0) / 3
-    print(f"  reset for a new candidate: {t_reset * 1e3:.2f} ms; rebuild diagram + simulator: "
-          f"{t_build * 1e3:.0f} ms ({t_build / t_reset:.0f}x)")
+    print(
+        f"  reset for a new candidate: {t_reset * 1e3:.2f} ms; rebuild diagram + simulator: "
+        f"{t_build * 1e3:.0f} ms ({t_build / t_reset:.0f}x)"
+    )
 
 
 if __name__ == "__main__":

@@ -75,8 +75,16 @@ def convergence(terrain_name: str, seconds: float, time_step: float, seed: int =
         episode = Episode(walking, check_period=0.1)
         t0 = time.perf_counter()
         r = episode.run(seconds)
-        rows.append({"dt": dt, "dx": r.displacement_xy[0], "dy": r.displacement_xy[1], "yaw": r.yaw_change,
-                     "fell": r.fell, "wall": time.perf_counter() - t0})
+        rows.append(
+            {
+                "dt": dt,
+                "dx": r.displacement_xy[0],
+                "dy": r.displacement_xy[1],
+                "yaw": r.yaw_change,
+                "fell": r.fell,
+                "wall": time.perf_counter() - t0,
+            }
+        )
     return rows
 
 
@@ -87,14 +95,20 @@ def main() -> None:
     parser.add_argument("--terrains", nargs="+", default=list(PRESET_NAMES))
     parser.add_argument("--skip-convergence", action="store_true")
     args = parser.parse_args()
-    print(f"time step {args.time_step * 1e3:.2f} ms, generator period {WalkConfig().generator.period * 1e3:.0f} ms, "
-          f"{args.seconds:.0f} s episodes")
-    print(f"{'terrain':10s} {'closed':>7s} {'hold':>7s} {'replay':>7s} {'closed/hold':>12s} {'closed/replay':>14s}"
-          f" {'x closed':>9s} {'x replay':>9s}")
+    print(
+        f"time step {args.time_step * 1e3:.2f} ms, generator period {WalkConfig().generator.period * 1e3:.0f} ms, "
+        f"{args.seconds:.0f} s episodes"
+    )
+    print(
+        f"{'terrain':10s} {'closed':>7s} {'hold':>7s} {'replay':>7s} {'closed/hold':>12s} {'closed/replay':>14s}"
+        f" {'x closed':>9s} {'x replay':>9s}"
+    )
     for name in args.terrains:
         f = real_time_factors(name, args.seconds, args.time_step)
-        print(f"{name:10s} {f['closed']:6.2f}x {f['hold']:6.2f}x {f['replay']:6.2f}x {f['closed'] / f['hold']:12.3f}"
-              f" {f['closed'] / f['replay']:14.3f} {f['x_closed']:9.3f} {f['x_replay']:9.3f}")
+        print(
+            f"{name:10s} {f['closed']:6.2f}x {f['hold']:6.2f}x {f['replay']:6.2f}x {f['closed'] / f['hold']:12.3f}"
+            f" {f['closed'] / f['replay']:14.3f} {f['x_closed']:9.3f} {f['x_replay']:9.3f}"
+        )
     if args.skip_convergence:
         return
     print("\nconvergence: forward SA episode at dt and dt/4")
@@ -102,11 +116,15 @@ def main() -> None:
     for name in args.terrains:
         rows = convergence(name, args.seconds, args.time_step)
         for row in rows:
-            print(f"{name:10s} {row['dt'] * 1e3:6.2f} {row['dx']:7.3f} {row['dy']:7.3f} {row['yaw']:8.3f} "
-                  f"{str(row['fell']):>5s} {row['wall']:7.1f}")
+            print(
+                f"{name:10s} {row['dt'] * 1e3:6.2f} {row['dx']:7.3f} {row['dy']:7.3f} {row['yaw']:8.3f} "
+                f"{str(row['fell']):>5s} {row['wall']:7.1f}"
+            )
         a, b = rows
-        print(f"{'':10s} difference in forward distance: {abs(a['dx'] - b['dx']) * 100:.1f} cm "
-              f"({abs(a['dx'] - b['dx']) / max(abs(b['dx']), 1e-9) * 100:.1f} %)")
+        print(
+            f"{'':10s} difference in forward distance: {abs(a['dx'] - b['dx']) * 100:.1f} cm "
+            f"({abs(a['dx'] - b['dx']) / max(abs(b['dx']), 1e-9) * 100:.1f} %)"
+        )
 
 
 if __name__ == "__main__":

@@ -41,14 +41,22 @@ def sa_D(terrain: str, overrides: dict, seeds: list[int], evals: int, workers: i
 def main() -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--seeds", type=int, default=CALIBRATION_COUNT)
-    parser.add_argument("--seed-base", type=int, default=CALIBRATION_BASE,
-                        help=f"first terrain seed (default the calibration seeds'; {EVALUATION_BASE} for the "
-                             "evaluation grid's)")
+    parser.add_argument(
+        "--seed-base",
+        type=int,
+        default=CALIBRATION_BASE,
+        help=f"first terrain seed (default the calibration seeds'; {EVALUATION_BASE} for the evaluation grid's)",
+    )
     parser.add_argument("--evals", type=int, default=1)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--override", action="append", default=[], help='PRESET:{"field": value, ...} (repeatable)')
-    parser.add_argument("--presets", nargs="*", choices=PRESET_NAMES, default=list(PRESET_NAMES),
-                        help="presets measured as they are (default all; flat is always measured)")
+    parser.add_argument(
+        "--presets",
+        nargs="*",
+        choices=PRESET_NAMES,
+        default=list(PRESET_NAMES),
+        help="presets measured as they are (default all; flat is always measured)",
+    )
     args = parser.parse_args()
     cases: list[tuple[str, dict]] = [(name, {}) for name in args.presets]
     for text in args.override:
@@ -58,8 +66,10 @@ def main() -> None:
     flat_D = np.array(sa_D("flat", {}, seeds, args.evals, args.workers))
     flat = float(np.mean(flat_D))
     rng = np.random.default_rng(0)
-    print("| preset | overrides | SA D x 1000 | retention [95 % over seeds] | per-seed retention 10-90 % | thesis | "
-          "peak to valley m | edge max m | wall s |")
+    print(
+        "| preset | overrides | SA D x 1000 | retention [95 % over seeds] | per-seed retention 10-90 % | thesis | "
+        "peak to valley m | edge max m | wall s |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, overrides in cases:
         t0 = time.perf_counter()
@@ -69,16 +79,18 @@ def main() -> None:
         # ratio of means); the per-seed spread is each seed's D over flat's mean.
         per_seed = per_episode.reshape(len(seeds), args.evals).mean(axis=1)
         flat_seed = flat_D.reshape(len(seeds), args.evals).mean(axis=1)
-        boot = [rng.choice(per_seed, len(seeds)).mean() / rng.choice(flat_seed, len(seeds)).mean()
-                for _ in range(4000)]
+        boot = [rng.choice(per_seed, len(seeds)).mean() / rng.choice(flat_seed, len(seeds)).mean() for _ in range(4000)]
         low, high = np.percentile(boot, [2.5, 97.5])
         spread = np.percentile(per_seed / flat, [10, 90])
         reliefs = [corridor_relief(Terrain(terrain_params(name, s, overrides), name=name)) for s in seeds]
         thesis = f"{100 * thesis_retention(name):.0f} %" if name != "flat" else "100 %"
-        print(f"| {name} | {json.dumps(overrides) if overrides else '-'} | {1000 * D:.4g} | {100 * D / flat:.0f} % "
-              f"[{100 * low:.0f}, {100 * high:.0f}] | {100 * spread[0]:.0f}-{100 * spread[1]:.0f} % | {thesis} | "
-              f"{np.mean([r.peak_to_valley for r in reliefs]):.3f} | "
-              f"{max(r.edge_max for r in reliefs):.3f} | {time.perf_counter() - t0:.0f} |", flush=True)
+        print(
+            f"| {name} | {json.dumps(overrides) if overrides else '-'} | {1000 * D:.4g} | {100 * D / flat:.0f} % "
+            f"[{100 * low:.0f}, {100 * high:.0f}] | {100 * spread[0]:.0f}-{100 * spread[1]:.0f} % | {thesis} | "
+            f"{np.mean([r.peak_to_valley for r in reliefs]):.3f} | "
+            f"{max(r.edge_max for r in reliefs):.3f} | {time.perf_counter() - t0:.0f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

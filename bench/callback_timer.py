@@ -31,9 +31,20 @@ from hexdrake.scoring.contact_stats import ContactStatistics
 from hexdrake.scoring.evaluator import Evaluator
 from hexdrake.world.perception import HeightmapSystem, PointCloudSource
 
-SYSTEM_CLASSES = (MovementGenerator, TripodController, Evaluator, ContactForcesPerFoot, ContactStatistics,
-                  PolicyNetwork, GaitPhaseNetwork, TorsoHeightNetwork, LegLiftNetwork, EndToEndNetwork,
-                  HeightmapSystem, PointCloudSource)
+SYSTEM_CLASSES = (
+    MovementGenerator,
+    TripodController,
+    Evaluator,
+    ContactForcesPerFoot,
+    ContactStatistics,
+    PolicyNetwork,
+    GaitPhaseNetwork,
+    TorsoHeightNetwork,
+    LegLiftNetwork,
+    EndToEndNetwork,
+    HeightmapSystem,
+    PointCloudSource,
+)
 
 
 @dataclass
@@ -54,6 +65,7 @@ def timed_callbacks() -> Iterator[CallbackTimes]:
             if callable(method) and (name.startswith("_update") or name.startswith("_calc")):
                 saved.append((cls, name, method))
     for cls, name, method in saved:
+
         @functools.wraps(method)
         def timed(*args, _method=method, **kwargs):
             depth[0] += 1

@@ -51,12 +51,20 @@ def _fresh_noise(self: PolicyNetwork, seed: int, step: int, shape: tuple[int, ..
 @contextmanager
 def numpy_reference_systems(active: bool = True) -> Iterator[None]:
     """Within the block, the systems compute through their numpy oracles (nothing changes if not `active`)."""
-    patches = [(MovementGenerator, "_update", _generator_update),
-               (TripodController, "_calc_phase", _tripod_calc_phase),
-               (Evaluator, "accumulate", evaluator_accumulate),  # the oracles take the system as `self`
-               *((cls, "observation", OBSERVATIONS[cls]) for cls in (GaitPhaseNetwork, TorsoHeightNetwork,
-                                                                     LegLiftNetwork)),
-               (PolicyNetwork, "_noise_draw", _fresh_noise)] if active else []
+    patches = (
+        [
+            (MovementGenerator, "_update", _generator_update),
+            (TripodController, "_calc_phase", _tripod_calc_phase),
+            (Evaluator, "accumulate", evaluator_accumulate),  # the oracles take the system as `self`
+            *(
+                (cls, "observation", OBSERVATIONS[cls])
+                for cls in (GaitPhaseNetwork, TorsoHeightNetwork, LegLiftNetwork)
+            ),
+            (PolicyNetwork, "_noise_draw", _fresh_noise),
+        ]
+        if active
+        else []
+    )
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in patches]
     try:
         for cls, name, replacement in patches:

@@ -36,8 +36,11 @@ from hexdrake.world.terrain import make_terrain
 def configurations(terrain: str) -> dict[str, tuple[PhysicsConfig, str]]:
     """Label -> (physics, start)."""
     configs: dict[str, tuple[PhysicsConfig, str]] = {}
-    for engine, physics in (("drake", DrakePhysicsConfig()), ("mujoco", MujocoPhysicsConfig()),
-                            ("bullet", BulletPhysicsConfig())):
+    for engine, physics in (
+        ("drake", DrakePhysicsConfig()),
+        ("mujoco", MujocoPhysicsConfig()),
+        ("bullet", BulletPhysicsConfig()),
+    ):
         configs[f"{engine}, level start"] = (physics, "level")
         configs[f"{engine}, start on the terrain"] = (physics, "on_terrain")
     if terrain in ("flat", "bumps", "big_bumps"):
@@ -58,9 +61,11 @@ def buried_feet(terrain: str, seeds: list[int]) -> str:
         depths.append(world.height_at(feet[:, :2]) + params.foot_radius - feet[:, 2])
     depth = np.array(depths)
     deepest = depth.max(axis=1)
-    return (f"level start: {int((depth > 0).sum())} of {depth.size} feet start inside the relief, on "
-            f"{int((deepest > 0).sum())} of {len(seeds)} seeds; the deepest per seed "
-            f"{1000 * np.median(deepest):.0f} mm at the median, {1000 * deepest.max():.0f} mm at most")
+    return (
+        f"level start: {int((depth > 0).sum())} of {depth.size} feet start inside the relief, on "
+        f"{int((deepest > 0).sum())} of {len(seeds)} seeds; the deepest per seed "
+        f"{1000 * np.median(deepest):.0f} mm at the median, {1000 * deepest.max():.0f} mm at most"
+    )
 
 
 def _other_shape_touches(walking) -> bool:
@@ -70,8 +75,10 @@ def _other_shape_touches(walking) -> bool:
     if engine == "bullet":
         pb, c = physics._pb, physics._client
         feet = set(physics._feet)
-        return any(p[3] not in feet and p[9] > 0
-                   for p in pb.getContactPoints(bodyA=physics._robot, bodyB=physics._terrain, physicsClientId=c))
+        return any(
+            p[3] not in feet and p[9] > 0
+            for p in pb.getContactPoints(bodyA=physics._robot, bodyB=physics._terrain, physicsClientId=c)
+        )
     if engine == "mujoco":
         model, data = physics.model, physics.data
         for i in range(data.ncon):
@@ -122,20 +129,31 @@ def main() -> None:
         seeds = [EVALUATION_BASE + k for k in range(1 if terrain == "flat" else args.seeds)]
         print(f"\n{terrain}, SA {args.seconds:g} s forward, seeds {seeds[0]}-{seeds[-1]}\n")
         print(buried_feet(terrain, [EVALUATION_BASE + k for k in range(max(args.seeds, 20))]) + "\n")
-        print("| configuration | mean distance m | / drake | per seed m | samples with a shin, thigh or torso "
-              "on the ground | wall s |")
+        print(
+            "| configuration | mean distance m | / drake | per seed m | samples with a shin, thigh or torso "
+            "on the ground | wall s |"
+        )
         print("| --- | --- | --- | --- | --- | --- |")
         drake_mean = None
         for name, (physics, start) in configurations(terrain).items():
             t0 = time.perf_counter()
-            runs = [walk(WalkConfig(policy="sa", terrain=terrain, seed=seed, seconds=args.seconds, physics=physics,
-                                    start=start)) for seed in seeds]
+            runs = [
+                walk(
+                    WalkConfig(
+                        policy="sa", terrain=terrain, seed=seed, seconds=args.seconds, physics=physics, start=start
+                    )
+                )
+                for seed in seeds
+            ]
             distances = np.array([d for d, _ in runs])
             share = float(np.mean([s for _, s in runs]))
             drake_mean = distances.mean() if name == "drake, level start" else drake_mean
             ratio = distances.mean() / drake_mean if drake_mean else float("nan")
-            print(f"| {name} | {distances.mean():.3f} | {ratio:.2f} | {' '.join(f'{d:.2f}' for d in distances)} | "
-                  f"{100 * share:.0f} % | {time.perf_counter() - t0:.0f} |", flush=True)
+            print(
+                f"| {name} | {distances.mean():.3f} | {ratio:.2f} | {' '.join(f'{d:.2f}' for d in distances)} | "
+                f"{100 * share:.0f} % | {time.perf_counter() - t0:.0f} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -58,25 +58,39 @@ def walk_config(terrain: str, seed: int, seconds: float, setting: Setting) -> Wa
     steps = dict(physics.terrain_time_steps, **{terrain: setting.step})
     # The setting's approximation on this preset too: a preset's own entry (the stairs' "similar") would win.
     approximations = dict(physics.terrain_contact_approximations, **{terrain: setting.approximation})
-    return dataclasses.replace(base, robot=robot, physics=dataclasses.replace(
-        physics, terrain_time_steps=steps, discrete_contact_approximation=setting.approximation,
-        terrain_contact_approximations=approximations))
+    return dataclasses.replace(
+        base,
+        robot=robot,
+        physics=dataclasses.replace(
+            physics,
+            terrain_time_steps=steps,
+            discrete_contact_approximation=setting.approximation,
+            terrain_contact_approximations=approximations,
+        ),
+    )
 
 
-def settings(steps_ms: list[float], approximations: list[str], reference_ms: float,
-             finest_ms: float | None) -> list[Setting]:
+def settings(
+    steps_ms: list[float], approximations: list[str], reference_ms: float, finest_ms: float | None
+) -> list[Setting]:
     robot = WalkConfig().robot
     foot, leg = robot.foot_resolution_hint, robot.resolution_hint
     out = []
     for a in approximations:
         out += [Setting(f"{a} {s:g} ms", s * 1e-3, foot, leg, a) for s in steps_ms]
     for a in approximations:
-        out.append(Setting(f"{a} reference {reference_ms:g} ms, hints /2", reference_ms * 1e-3, foot / 2, leg / 2,
-                           a))
+        out.append(Setting(f"{a} reference {reference_ms:g} ms, hints /2", reference_ms * 1e-3, foot / 2, leg / 2, a))
         out.append(Setting(f"{a} reference at a 4 % smaller step", reference_ms * 0.96e-3, foot / 2, leg / 2, a))
     if finest_ms is not None:
-        out.append(Setting(f"{approximations[0]} finest {finest_ms:g} ms, foot hint /4", finest_ms * 1e-3, foot / 4,
-                           leg / 2, approximations[0]))
+        out.append(
+            Setting(
+                f"{approximations[0]} finest {finest_ms:g} ms, foot hint /4",
+                finest_ms * 1e-3,
+                foot / 4,
+                leg / 2,
+                approximations[0],
+            )
+        )
     return out
 
 
@@ -91,8 +105,13 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0, help="held-out seed index to start at (1000 + it)")
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--steps", type=float, nargs="+", default=[10.0, 5.0], help="plant steps to test, ms")
-    parser.add_argument("--approximations", nargs="+", default=["similar", "lagged"],
-                        choices=["lagged", "similar", "sap"], help="discrete contact approximations to run")
+    parser.add_argument(
+        "--approximations",
+        nargs="+",
+        default=["similar", "lagged"],
+        choices=["lagged", "similar", "sap"],
+        help="discrete contact approximations to run",
+    )
     parser.add_argument("--reference", type=float, default=2.5, help="the reference's step, ms")
     parser.add_argument("--finest", type=float, default=None, help="also a run at this step, foot hint /4, ms")
     args = parser.parse_args()
@@ -115,24 +134,32 @@ def main() -> None:
             cells.append(f"{dx[s.name][k]:8.3f} m {yaw[s.name][k]:7.1f} deg")
         print(f"{seed:5d} " + " ".join(f"{c:>31s}" for c in cells), flush=True)
     reference = chosen[len(args.steps) * len(args.approximations)].name
-    print("\n| configuration | mean distance m (s.e.) | minus the reference, m (95 %) | seeds in the reference's "
-          "outcome | wall s per episode |")
+    print(
+        "\n| configuration | mean distance m (s.e.) | minus the reference, m (95 %) | seeds in the reference's "
+        "outcome | wall s per episode |"
+    )
     print("| --- | --- | --- | --- | --- |")
     for s in chosen:
         d, difference = Summary.of(dx[s.name]), Summary.of(dx[s.name] - dx[reference])
         same = int(agrees(dx[s.name], yaw[s.name], dx[reference], yaw[reference]).sum())
-        print(f"| {s.name} | {d.mean:.3f} ({d.std / math.sqrt(d.n):.3f}) | {difference.mean:+.3f} +- "
-              f"{difference.high - difference.mean:.3f} | {same} of {len(seeds)} | "
-              f"{wall[s.name] / len(seeds):.1f} |")
+        print(
+            f"| {s.name} | {d.mean:.3f} ({d.std / math.sqrt(d.n):.3f}) | {difference.mean:+.3f} +- "
+            f"{difference.high - difference.mean:.3f} | {same} of {len(seeds)} | "
+            f"{wall[s.name] / len(seeds):.1f} |"
+        )
     # The same walks by the other measures: how much they turn, and Chapter 3's smoothness and power.
-    print("\n| configuration | mean abs yaw deg | minus the reference (95 %) | S_d | minus the reference (95 %) "
-          "| P_d | minus the reference (95 %) |")
+    print(
+        "\n| configuration | mean abs yaw deg | minus the reference (95 %) | S_d | minus the reference (95 %) "
+        "| P_d | minus the reference (95 %) |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for s in chosen:
         cells = []
-        for value, ref in ((np.abs(yaw[s.name]), np.abs(yaw[reference])),
-                           (scores[s.name][:, 0], scores[reference][:, 0]),
-                           (scores[s.name][:, 1], scores[reference][:, 1])):
+        for value, ref in (
+            (np.abs(yaw[s.name]), np.abs(yaw[reference])),
+            (scores[s.name][:, 0], scores[reference][:, 0]),
+            (scores[s.name][:, 1], scores[reference][:, 1]),
+        ):
             m, d = Summary.of(value), Summary.of(value - ref)  # Summary leaves out NaN (a walk that went backwards)
             cells.append(f"{m.mean:.4g} | {d.mean:+.3g} +- {d.high - d.mean:.3g}")
         print(f"| {s.name} | " + " | ".join(cells) + " |")

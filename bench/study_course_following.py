@@ -38,9 +38,13 @@ def walk(course_seed: int, search_seed: int, steer: SteeringConfig | None, confi
     result = episode.run(noise_seed=course_noise_seed(course_seed))
     assert isinstance(walking.terrain, Course)
     trajectory = result.trajectory
-    return {"fell": result.fell, "off": went_off_course(walking.terrain, trajectory, bank.walk.robot.range_centers_B()),
-            "yaw": float(np.abs(trajectory[:, 3]).max()), "y": float(np.abs(trajectory[:, 2]).max()),
-            "x": float(trajectory[-1, 1])}
+    return {
+        "fell": result.fell,
+        "off": went_off_course(walking.terrain, trajectory, bank.walk.robot.range_centers_B()),
+        "yaw": float(np.abs(trajectory[:, 3]).max()),
+        "y": float(np.abs(trajectory[:, 2]).max()),
+        "x": float(trajectory[-1, 1]),
+    }
 
 
 def main() -> None:
@@ -57,10 +61,13 @@ def main() -> None:
         fell = [w["fell"] for w in walks]
         off = [w["off"] for w in walks]
         yaw, y = np.array([w["yaw"] for w in walks]), np.array([w["y"] for w in walks])
-        print(f"{name}: {len(walks)} walks of {args.seconds:g} s, {sum(fell)} fell, {sum(off)} off the side "
-              f"({sum(f and o for f, o in zip(fell, off))} of the falls); largest |yaw| median {np.median(yaw):.2f} "
-              f"max {yaw.max():.2f} rad, largest |y| median {np.median(y):.2f} max {y.max():.2f} m; "
-              f"x walked {np.mean([w['x'] for w in walks]):.2f} m  [{time.perf_counter() - start:.0f} s]", flush=True)
+        print(
+            f"{name}: {len(walks)} walks of {args.seconds:g} s, {sum(fell)} fell, {sum(off)} off the side "
+            f"({sum(f and o for f, o in zip(fell, off))} of the falls); largest |yaw| median {np.median(yaw):.2f} "
+            f"max {yaw.max():.2f} rad, largest |y| median {np.median(y):.2f} max {y.max():.2f} m; "
+            f"x walked {np.mean([w['x'] for w in walks]):.2f} m  [{time.perf_counter() - start:.0f} s]",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -36,14 +36,21 @@ def configurations(terrain: str, engines: list[str]) -> dict[str, dict[str, Phys
     gain = 1.0 - (1.0 - bullet.position_gain) ** 0.25
     mujoco = MujocoPhysicsConfig()
     every = {
-        "drake": {f"drake {1000 * step:g} ms": drake,
-                  f"drake {1000 * step / 4:g} ms": DrakePhysicsConfig(terrain_time_steps=finer)},
-        "bullet": {"bullet 240 Hz": bullet,
-                   "bullet 960 Hz": BulletPhysicsConfig(time_step=1 / 960),
-                   "bullet 960 Hz, gains per second": BulletPhysicsConfig(time_step=1 / 960, position_gain=gain,
-                                                                          velocity_gain=gain)},
-        "mujoco": {f"mujoco {1000 * mujoco.time_step:g} ms": mujoco,
-                   f"mujoco {1000 * mujoco.time_step / 4:g} ms": MujocoPhysicsConfig(time_step=mujoco.time_step / 4)},
+        "drake": {
+            f"drake {1000 * step:g} ms": drake,
+            f"drake {1000 * step / 4:g} ms": DrakePhysicsConfig(terrain_time_steps=finer),
+        },
+        "bullet": {
+            "bullet 240 Hz": bullet,
+            "bullet 960 Hz": BulletPhysicsConfig(time_step=1 / 960),
+            "bullet 960 Hz, gains per second": BulletPhysicsConfig(
+                time_step=1 / 960, position_gain=gain, velocity_gain=gain
+            ),
+        },
+        "mujoco": {
+            f"mujoco {1000 * mujoco.time_step:g} ms": mujoco,
+            f"mujoco {1000 * mujoco.time_step / 4:g} ms": MujocoPhysicsConfig(time_step=mujoco.time_step / 4),
+        },
     }
     return {engine: every[engine] for engine in engines}
 
@@ -51,8 +58,12 @@ def configurations(terrain: str, engines: list[str]) -> dict[str, dict[str, Phys
 def ratio_line(name: str, a: np.ndarray, b: np.ndarray) -> str:
     walked = np.abs(b) >= 0.05
     per_seed = a[walked] / b[walked]
-    spread = (f"per seed median {np.median(per_seed):.2f}, range {per_seed.min():.2f}-{per_seed.max():.2f} over "
-              f"{walked.sum()} seeds" if walked.any() else "no seed to compare")
+    spread = (
+        f"per seed median {np.median(per_seed):.2f}, range {per_seed.min():.2f}-{per_seed.max():.2f} over "
+        f"{walked.sum()} seeds"
+        if walked.any()
+        else "no seed to compare"
+    )
     return f"| {name} | {a.mean() / b.mean():.2f} | {spread} |"
 
 
@@ -77,8 +88,11 @@ def main() -> None:
                 walk = WalkConfig(policy="sa", terrain=terrain, seed=seed, seconds=args.seconds, physics=physics)
                 values.append(Episode(build_walking_diagram(walk)).run(noise_seed=0).displacement_xy[0])
             distances[name] = np.asarray(values)
-            print(f"| {name} | {' '.join(f'{v:.3f}' for v in values)} | {np.mean(values):.3f} | "
-                  f"{time.perf_counter() - t0:.0f} |", flush=True)
+            print(
+                f"| {name} | {' '.join(f'{v:.3f}' for v in values)} | {np.mean(values):.3f} | "
+                f"{time.perf_counter() - t0:.0f} |",
+                flush=True,
+            )
         pairs = [(names[0], names[1]) for names in map(list, per_engine.values())]
         if "drake" in per_engine:
             drake = list(per_engine["drake"])

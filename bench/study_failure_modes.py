@@ -95,13 +95,22 @@ def anatomy(row: dict) -> dict:
     distance = Scores.from_sums(sums, planned_samples(walk.seconds, period)).distance
     progress = np.diff(xs)
     samples = max(k, 1)
-    return {"policy": row["policy"], "terrain": row["terrain"], "seed": row["terrain_seed"],
-            "distance": float(distance), "expected": float(row["distance"]),
-            "stalled": float(np.mean(progress < STALL_PROGRESS)) if progress.size else 1.0,
-            "stall_x": next((float(xs[i] - x0) for i, p in enumerate(progress) if p < STALL_PROGRESS), float("nan")),
-            "y": abs(float(state[1])), "yaw": abs(np.degrees(yaw_total)), "tilt": tilt, "fell": fell,
-            "belly": belly / samples, "halted": float(np.mean(halted)) if halted else float("nan"),
-            "longest_swing": longest_swing * period if halted else float("nan")}
+    return {
+        "policy": row["policy"],
+        "terrain": row["terrain"],
+        "seed": row["terrain_seed"],
+        "distance": float(distance),
+        "expected": float(row["distance"]),
+        "stalled": float(np.mean(progress < STALL_PROGRESS)) if progress.size else 1.0,
+        "stall_x": next((float(xs[i] - x0) for i, p in enumerate(progress) if p < STALL_PROGRESS), float("nan")),
+        "y": abs(float(state[1])),
+        "yaw": abs(np.degrees(yaw_total)),
+        "tilt": tilt,
+        "fell": fell,
+        "belly": belly / samples,
+        "halted": float(np.mean(halted)) if halted else float("nan"),
+        "longest_swing": longest_swing * period if halted else float("nan"),
+    }
 
 
 def _or_dash(value: float, spec: str) -> str:
@@ -123,30 +132,41 @@ def main(argv: list[str] | None = None) -> int:
     first_noise = {}
     for r in rows:
         first_noise.setdefault((r["policy"], r["terrain"], r["terrain_seed"]), r)
-    chosen = [r for (p, t, s), r in first_noise.items()
-              if (not args.policies or p in args.policies) and (not args.terrains or t in args.terrains)]
+    chosen = [
+        r
+        for (p, t, s), r in first_noise.items()
+        if (not args.policies or p in args.policies) and (not args.terrains or t in args.terrains)
+    ]
     seeds = sorted({r["terrain_seed"] for r in chosen})[: args.seeds]
     chosen = [r for r in chosen if r["terrain_seed"] in seeds]
     t0 = time.perf_counter()
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
         results = pool.map(anatomy, chosen, chunksize=1)
     mismatched = [r for r in results if abs(r["distance"] - r["expected"]) > 1e-6]
-    print(f"{len(results)} episodes rerun in {time.perf_counter() - t0:.0f} s; "
-          f"{len(mismatched)} differ from results.csv" + (f": {mismatched[:2]}" if mismatched else ""))
+    print(
+        f"{len(results)} episodes rerun in {time.perf_counter() - t0:.0f} s; "
+        f"{len(mismatched)} differ from results.csv" + (f": {mismatched[:2]}" if mismatched else "")
+    )
     groups: dict[tuple[str, str], list[dict]] = defaultdict(list)
     for r in results:
         groups[r["policy"], r["terrain"]].append(r)
-    print("\n| policy | terrain | distance m | stalled | abs y m | abs yaw deg | max tilt deg | fell | belly | "
-          "halted | longest swing s | first stall at m |")
+    print(
+        "\n| policy | terrain | distance m | stalled | abs y m | abs yaw deg | max tilt deg | fell | belly | "
+        "halted | longest swing s | first stall at m |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for (policy, terrain), rs in groups.items():
+
         def mean(key: str, rs: list[dict] = rs) -> float:
             return float(np.mean([r[key] for r in rs]))
+
         stall_x = [r["stall_x"] for r in rs if np.isfinite(r["stall_x"])]
-        print(f"| {policy} | {terrain} | {mean('distance'):.3f} | {mean('stalled'):.0%} | {mean('y'):.3f} | "
-              f"{mean('yaw'):.1f} | {mean('tilt'):.1f} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
-              f"{mean('belly'):.0%} | {_or_dash(mean('halted'), '.0%')} | {_or_dash(mean('longest_swing'), '.2f')} | "
-              f"{_or_dash(float(np.mean(stall_x)) if stall_x else float('nan'), '.2f')} |")
+        print(
+            f"| {policy} | {terrain} | {mean('distance'):.3f} | {mean('stalled'):.0%} | {mean('y'):.3f} | "
+            f"{mean('yaw'):.1f} | {mean('tilt'):.1f} | {sum(r['fell'] for r in rs)}/{len(rs)} | "
+            f"{mean('belly'):.0%} | {_or_dash(mean('halted'), '.0%')} | {_or_dash(mean('longest_swing'), '.2f')} | "
+            f"{_or_dash(float(np.mean(stall_x)) if stall_x else float('nan'), '.2f')} |"
+        )
     return 0
 
 

@@ -45,14 +45,21 @@ def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str
     plant_context = plant.GetMyContextFromRoot(context)
     feet = [plant.GetBodyByName(f"{leg}_foot", model) for leg in LEG_NAMES]
     foot_geometry = {g: i for i, foot in enumerate(feet) for g in plant.GetCollisionGeometriesForBody(foot)}
-    link_geometry = {g: i for i, leg in enumerate(LEG_NAMES) for link in ("coxa", "femur", "tibia")
-                     for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(f"{leg}_{link}", model))}
+    link_geometry = {
+        g: i
+        for i, leg in enumerate(LEG_NAMES)
+        for link in ("coxa", "femur", "tibia")
+        for g in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(f"{leg}_{link}", model))
+    }
     # The plant's velocity index of each leg joint, and its index in the model's own vectors (the contact torques').
-    plant_columns = [[plant.GetJointByName(f"{leg}_{j}_joint", model).velocity_start() for j in ("coxa", "femur",
-                                                                                              "tibia")]
-                     for leg in LEG_NAMES]
-    in_model = {int(v): i for i, v in
-                enumerate(plant.GetVelocitiesFromArray(model, np.arange(plant.num_velocities(), dtype=float)))}
+    plant_columns = [
+        [plant.GetJointByName(f"{leg}_{j}_joint", model).velocity_start() for j in ("coxa", "femur", "tibia")]
+        for leg in LEG_NAMES
+    ]
+    in_model = {
+        int(v): i
+        for i, v in enumerate(plant.GetVelocitiesFromArray(model, np.arange(plant.num_velocities(), dtype=float)))
+    }
     columns = [[in_model[c] for c in leg] for leg in plant_columns]
     contact_torque_port = plant.get_generalized_contact_forces_output_port(model)
     welds = [plant.GetJointByName(f"{leg}_foot_joint", model) for leg in LEG_NAMES]
@@ -85,8 +92,14 @@ def study(terrain: str, seed: int, seconds: float, magnitudes: bool) -> dict[str
             kind = CLASSES[2] if leg in links else CLASSES[1] if patches[leg] > 1 else CLASSES[0]
             R_WF = plant.EvalBodyPoseInWorld(plant_context, foot).rotation()
             for point, p_FQ in (("centre", np.zeros(3)), ("lowest point", R_WF.inverse() @ np.array([0, 0, -radius]))):
-                J = plant.CalcJacobianTranslationalVelocity(plant_context, JacobianWrtVariable.kV, foot.body_frame(),
-                                                            p_FQ, plant.world_frame(), plant.world_frame())
+                J = plant.CalcJacobianTranslationalVelocity(
+                    plant_context,
+                    JacobianWrtVariable.kV,
+                    foot.body_frame(),
+                    p_FQ,
+                    plant.world_frame(),
+                    plant.world_frame(),
+                )
                 J_leg = J[:, plant_columns[leg]]
                 f = np.linalg.solve(J_leg.T, tau[columns[leg]])
                 errors[point][kind].append(abs(float(np.linalg.norm(f)) - reference[leg]) / reference[leg])
@@ -104,8 +117,11 @@ def main() -> None:
     parser.add_argument("--terrains", nargs="+", default=["flat", "bumps", "big_bumps", "rocks", "stairs"])
     parser.add_argument("--seeds", nargs="+", type=int, default=[1007, 1008])
     parser.add_argument("--seconds", type=float, default=4.0)
-    parser.add_argument("--magnitudes", action="store_true",
-                        help="compare with the sum of patch magnitudes (ContactForcesPerFoot) instead")
+    parser.add_argument(
+        "--magnitudes",
+        action="store_true",
+        help="compare with the sum of patch magnitudes (ContactForcesPerFoot) instead",
+    )
     args = parser.parse_args()
     print("| terrain | force from | " + " | ".join(f"{c}: n, median, p90, max" for c in CLASSES) + " |")
     print("| --- | --- | " + " | ".join("---" for _ in CLASSES) + " |")
@@ -119,8 +135,11 @@ def main() -> None:
             cells = []
             for kind in CLASSES:
                 e = np.asarray(by_class[kind])
-                cells.append(f"{e.size}, {100 * np.median(e):.2f} %, {100 * np.percentile(e, 90):.2f} %, "
-                             f"{100 * e.max():.2f} %" if e.size else "none")
+                cells.append(
+                    f"{e.size}, {100 * np.median(e):.2f} %, {100 * np.percentile(e, 90):.2f} %, {100 * e.max():.2f} %"
+                    if e.size
+                    else "none"
+                )
             print(f"| {terrain} | {point} | " + " | ".join(cells) + " |")
 
 

@@ -39,8 +39,11 @@ SAMPLE_PERIOD = 0.1
 #: s, the motion a sample's feel features summarise: about one tripod cycle of SA at speed 1.
 FEEL_WINDOW = 1.0
 FEEL_NAMES = ("roll_std", "pitch_std", "vz_std", "tilt_rate", "torque_mean", "torque_std", "force_std")
-SETS = {"heightmap": slice(0, NUM_FEATURES), "feel": slice(NUM_FEATURES, NUM_FEATURES + len(FEEL_NAMES)),
-        "both": slice(0, NUM_FEATURES + len(FEEL_NAMES))}
+SETS = {
+    "heightmap": slice(0, NUM_FEATURES),
+    "feel": slice(NUM_FEATURES, NUM_FEATURES + len(FEEL_NAMES)),
+    "both": slice(0, NUM_FEATURES + len(FEEL_NAMES)),
+}
 
 
 def walk_samples(preset: str, seed: int, seconds: float) -> np.ndarray:
@@ -52,8 +55,9 @@ def walk_samples(preset: str, seed: int, seconds: float) -> np.ndarray:
     episode.reset()
     simulator, context = episode.simulator, episode.context
     walking.diagram.GetInputPort("command").FixValue(context, walk.command_vector())
-    ports = {name: walking.diagram.GetOutputPort(name) for name in ("torso_state", "joint_torque",
-                                                                     "foot_contact_force")}
+    ports = {
+        name: walking.diagram.GetOutputPort(name) for name in ("torso_state", "joint_torque", "foot_contact_force")
+    }
     period = walk.generator.period
     ticks, per_sample, history = int(round(seconds / period)), int(round(SAMPLE_PERIOD / period)), []
     window = int(round(FEEL_WINDOW / period))
@@ -64,21 +68,35 @@ def walk_samples(preset: str, seed: int, seconds: float) -> np.ndarray:
         roll, pitch, yaw = quaternion_to_rpy(torso[TORSO_STATE.quat_WB])
         # One row per tick: roll, pitch (rad), vertical speed (m/s), roll and pitch rates (rad/s), 18 joint torques
         # (N*m), the feet's summed contact force (N).
-        history.append(np.concatenate([[roll, pitch, torso[TORSO_STATE.v_WB][2]], torso[TORSO_STATE.w_WB][:2],
-                                       ports["joint_torque"].Eval(context),
-                                       [np.sum(ports["foot_contact_force"].Eval(context))]]))
+        history.append(
+            np.concatenate(
+                [
+                    [roll, pitch, torso[TORSO_STATE.v_WB][2]],
+                    torso[TORSO_STATE.w_WB][:2],
+                    ports["joint_torque"].Eval(context),
+                    [np.sum(ports["foot_contact_force"].Eval(context))],
+                ]
+            )
+        )
         if k % per_sample or len(history) < window or torso[0] < START_PAD_CLEAR:
             continue
         recent = np.array(history[-window:])
-        feel = [np.std(recent[:, 0]), np.std(recent[:, 1]), np.std(recent[:, 2]),
-                np.mean(np.abs(recent[:, 3:5])), np.mean(np.abs(recent[:, 5:23])),
-                np.mean(np.std(recent[:, 5:23], axis=0)), np.std(recent[:, 23])]
+        feel = [
+            np.std(recent[:, 0]),
+            np.std(recent[:, 1]),
+            np.std(recent[:, 2]),
+            np.mean(np.abs(recent[:, 3:5])),
+            np.mean(np.abs(recent[:, 5:23])),
+            np.mean(np.std(recent[:, 5:23], axis=0)),
+            np.std(recent[:, 23]),
+        ]
         rows.append(np.concatenate([window_features(grid, torso[0], torso[1], yaw), np.log10(np.array(feel) + 1e-6)]))
     return np.array(rows).reshape(-1, NUM_FEATURES + len(FEEL_NAMES))
 
 
-def fit_logistic(features: np.ndarray, labels: np.ndarray, l2: float = 1e-3, steps: int = 3000,
-                 step_size: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def fit_logistic(
+    features: np.ndarray, labels: np.ndarray, l2: float = 1e-3, steps: int = 3000, step_size: float = 0.5
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """(mean, scale, weights, bias) of p(big bumps | features)."""
     mean, scale = features.mean(axis=0), features.std(axis=0)
     scale = np.where(scale > 1e-9, scale, 1.0)
@@ -104,12 +122,17 @@ def main() -> None:
         for label, preset in enumerate(PRESETS):
             for seed in seeds:
                 data[part].append((walk_samples(preset, seed, args.seconds), label))
-        print(f"{part}: {sum(len(s) for s, _ in data[part])} samples of {len(data[part])} walks "
-              f"({time.perf_counter() - t0:.0f} s)", flush=True)
+        print(
+            f"{part}: {sum(len(s) for s, _ in data[part])} samples of {len(data[part])} walks "
+            f"({time.perf_counter() - t0:.0f} s)",
+            flush=True,
+        )
     fit_x = np.concatenate([s for s, _ in data["fit"]])
     fit_y = np.concatenate([np.full(len(s), label) for s, label in data["fit"]])
-    print(f"\nSA {args.seconds:g} s, fit seeds {args.fit_seeds[0]}-{args.fit_seeds[-1]}, held-out seeds "
-          f"{args.heldout_seeds[0]}-{args.heldout_seeds[-1]}; share of held-out samples (walks) recognised:\n")
+    print(
+        f"\nSA {args.seconds:g} s, fit seeds {args.fit_seeds[0]}-{args.fit_seeds[-1]}, held-out seeds "
+        f"{args.heldout_seeds[0]}-{args.heldout_seeds[-1]}; share of held-out samples (walks) recognised:\n"
+    )
     print("| features | bumps, samples | big bumps, samples | bumps, walks | big bumps, walks |")
     print("| --- | --- | --- | --- | --- |")
     for name, columns in SETS.items():
@@ -121,8 +144,9 @@ def main() -> None:
             log_odds = ((samples[:, columns] - mean) / scale) @ weights + bias
             sample_share[label].extend(((log_odds > 0) == bool(label)).tolist())
             walk_share[label].append((np.mean(log_odds) > 0) == bool(label))
-        cells = [f"{100 * np.mean(v):.0f} %" for v in sample_share] + \
-                [f"{100 * np.mean(v):.0f} % of {len(v)}" for v in walk_share]
+        cells = [f"{100 * np.mean(v):.0f} %" for v in sample_share] + [
+            f"{100 * np.mean(v):.0f} % of {len(v)}" for v in walk_share
+        ]
         print(f"| {name} | " + " | ".join(cells) + " |")
     print(f"\n({time.perf_counter() - t0:.0f} s)")
 

@@ -55,10 +55,31 @@ _API: dict[str, str] = {
 }
 
 __all__ = [
-    "COMMANDS", "POLICY_NAMES", "PRESET_NAMES", "SIGNALS", "BulletPhysicsConfig", "DrakePhysicsConfig", "Episode",
-    "EpisodeResult", "GeneratorConfig", "HexapodParams", "NetworkConfig", "Scores", "Termination", "TrainConfig",
-    "Trainer", "WalkConfig", "WalkingDiagram", "build_walking_diagram", "dump_yaml", "load_parameters", "load_yaml",
-    "make_terrain", "save_parameters", "train_run", "RunResult",
+    "COMMANDS",
+    "POLICY_NAMES",
+    "PRESET_NAMES",
+    "SIGNALS",
+    "BulletPhysicsConfig",
+    "DrakePhysicsConfig",
+    "Episode",
+    "EpisodeResult",
+    "GeneratorConfig",
+    "HexapodParams",
+    "NetworkConfig",
+    "Scores",
+    "Termination",
+    "TrainConfig",
+    "Trainer",
+    "WalkConfig",
+    "WalkingDiagram",
+    "build_walking_diagram",
+    "dump_yaml",
+    "load_parameters",
+    "load_yaml",
+    "make_terrain",
+    "save_parameters",
+    "train_run",
+    "RunResult",
 ]
 assert sorted(__all__) == sorted(_API)
 

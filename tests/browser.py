@@ -23,16 +23,29 @@ class DevTools:
         self._from_browser, from_browser_w = os.pipe()
         os.set_inheritable(to_browser_r, True)
         os.set_inheritable(from_browser_w, True)
-        command = [BROWSER, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-                   "--enable-unsafe-swiftshader", "--disable-dev-shm-usage", "--no-first-run", "--disable-extensions",
-                   f"--user-data-dir={profile}", "--window-size=960,540", "--remote-debugging-pipe", "about:blank"]
+        command = [
+            BROWSER,
+            "--headless=new",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-dev-shm-usage",
+            "--no-first-run",
+            "--disable-extensions",
+            f"--user-data-dir={profile}",
+            "--window-size=960,540",
+            "--remote-debugging-pipe",
+            "about:blank",
+        ]
 
         def pipes_as_3_and_4() -> None:
             os.dup2(to_browser_r, 3)
             os.dup2(from_browser_w, 4)
 
-        self.process = subprocess.Popen(command, preexec_fn=pipes_as_3_and_4, close_fds=False,
-                                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.process = subprocess.Popen(
+            command, preexec_fn=pipes_as_3_and_4, close_fds=False, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+        )
         os.close(to_browser_r)
         os.close(from_browser_w)
         self._buffer = b""

@@ -39,8 +39,14 @@ def params() -> HexapodParams:
 def other_params() -> HexapodParams:
     """A robot with other link lengths, mounting positions and DH offsets."""
     return HexapodParams(
-        coxa_positions=[[0.15, 0.08, 0.01], [0.02, 0.12, -0.01], [-0.14, 0.07, 0.0],
-                        [0.16, -0.07, 0.0], [-0.01, -0.11, 0.01], [-0.13, -0.08, -0.02]],
+        coxa_positions=[
+            [0.15, 0.08, 0.01],
+            [0.02, 0.12, -0.01],
+            [-0.14, 0.07, 0.0],
+            [0.16, -0.07, 0.0],
+            [-0.01, -0.11, 0.01],
+            [-0.13, -0.08, -0.02],
+        ],
         coxa_yaws=list(np.radians([30, 85, 150, -40, -95, -140])),
         dh_a=[0.05, 0.12, 0.19],
         dh_theta=[0.1, -0.2, np.pi / 2 + 0.15],

@@ -14,11 +14,27 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hexdrake"
 #: The runnable names `python -m hexdrake.<name>`: each only calls its command's main.
-RUNNABLE = {"walk", "train", "evaluate", "findings", "attribute", "compare", "terrain", "hexapod", "estimator",
-            "courses"}
+RUNNABLE = {
+    "walk",
+    "train",
+    "evaluate",
+    "findings",
+    "attribute",
+    "compare",
+    "terrain",
+    "hexapod",
+    "estimator",
+    "courses",
+}
 #: Heavy optional dependencies a function may import on demand (the `bullet` and `ray` extras).
-ON_DEMAND = ("pybullet", "mujoco", "ray", "hexdrake.physics.bullet", "hexdrake.physics.mujoco_block",
-             "hexdrake.rl.ppo")  # extras, imported where used
+ON_DEMAND = (
+    "pybullet",
+    "mujoco",
+    "ray",
+    "hexdrake.physics.bullet",
+    "hexdrake.physics.mujoco_block",
+    "hexdrake.rl.ppo",
+)  # extras, imported where used
 #: Commands whose runnable name is a package's __main__ (python -m hexdrake.<name>).
 PACKAGE_COMMANDS = {"experiment", "rl"}
 
@@ -35,10 +51,19 @@ def _modules() -> dict[str, Path]:
 def _imports(name: str, path: Path) -> list[tuple[str, bool, bool]]:
     """(imported module, inside a function, under TYPE_CHECKING) for every import of the module."""
     tree = ast.parse(path.read_text())
-    type_checking = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
-                     and "TYPE_CHECKING" in ast.unparse(node.test) for n in ast.walk(node)}
-    in_function = {id(n) for node in ast.walk(tree) if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
-                   for n in ast.walk(node) if n is not node}
+    type_checking = {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+        for n in ast.walk(node)
+    }
+    in_function = {
+        id(n)
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+        for n in ast.walk(node)
+        if n is not node
+    }
     out = []
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -47,7 +72,7 @@ def _imports(name: str, path: Path) -> list[tuple[str, bool, bool]]:
             base = node.module or ""
             if node.level:
                 package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
-                base = ".".join(package[:len(package) - node.level + 1] + ([base] if base else []))
+                base = ".".join(package[: len(package) - node.level + 1] + ([base] if base else []))
             targets = [base] + [f"{base}.{a.name}" for a in node.names]
         else:
             continue
@@ -57,8 +82,10 @@ def _imports(name: str, path: Path) -> list[tuple[str, bool, bool]]:
 
 def test_no_import_cycle_counting_imports_inside_functions():
     modules = _modules()
-    graph = {name: {t for t, _, tc in _imports(name, path) if t in modules and t != name and not tc}
-             for name, path in modules.items()}
+    graph = {
+        name: {t for t, _, tc in _imports(name, path) if t in modules and t != name and not tc}
+        for name, path in modules.items()
+    }
     state: dict[str, int] = {}
     stack: list[str] = []
 
@@ -67,7 +94,7 @@ def test_no_import_cycle_counting_imports_inside_functions():
         stack.append(node)
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
-                cycle = stack[stack.index(nxt):] + [nxt]
+                cycle = stack[stack.index(nxt) :] + [nxt]
                 raise AssertionError("import cycle: " + " -> ".join(cycle))
             if nxt not in state:
                 visit(nxt)
@@ -83,8 +110,13 @@ def test_no_import_cycle_counting_imports_inside_functions():
 def test_functions_import_only_optional_heavy_dependencies():
     # The command modules are the exception: each parses its flags before it loads the library, so that --help
     # answers without Drake (tests/test_commands.py checks what their top level loads).
-    found = [(name, target) for name, path in _modules().items() if not name.startswith("hexdrake.commands.")
-             for target, inside, tc in _imports(name, path) if inside and not tc and not target.startswith(ON_DEMAND)]
+    found = [
+        (name, target)
+        for name, path in _modules().items()
+        if not name.startswith("hexdrake.commands.")
+        for target, inside, tc in _imports(name, path)
+        if inside and not tc and not target.startswith(ON_DEMAND)
+    ]
     assert not found, f"imports inside functions (move them to the module's top): {found}"
 
 

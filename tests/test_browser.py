@@ -18,8 +18,8 @@ def torso_pixels(png: bytes) -> tuple[float, float]:
     image = matplotlib.image.imread(io.BytesIO(png), format="png")[..., :3]
     h, w = image.shape[:2]
     blue = (image[..., 2] > image[..., 0] + 0.15) & (image[..., 2] > image[..., 1] + 0.05)
-    middle = blue[int(0.3 * h):int(0.7 * h), int(0.3 * w):int(0.7 * w)]
-    border = np.concatenate([blue[: h // 10].ravel(), blue[-h // 10:].ravel(), blue[:, : w // 10].ravel()])
+    middle = blue[int(0.3 * h) : int(0.7 * h), int(0.3 * w) : int(0.7 * w)]
+    border = np.concatenate([blue[: h // 10].ravel(), blue[-h // 10 :].ravel(), blue[:, : w // 10].ravel()])
     return float(middle.mean()), float(border.mean())
 
 

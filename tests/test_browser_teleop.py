@@ -19,8 +19,12 @@ from tests.browser import BROWSER, DevTools
 @pytest.mark.slow
 @pytest.mark.skipif(BROWSER is None, reason="no Chromium on this machine (apt-get install chromium; .ci/run does)")
 def test_pressing_w_in_the_live_page_walks_the_robot_forward(tmp_path):
-    walk = subprocess.Popen([sys.executable, "-m", "hexdrake.walk", "--meshcat", "--teleop", "--terrain", "flat",
-                             "--seconds", "14"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    walk = subprocess.Popen(
+        [sys.executable, "-m", "hexdrake.walk", "--meshcat", "--teleop", "--terrain", "flat", "--seconds", "14"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     browser = None
     try:
         url = None
@@ -42,8 +46,16 @@ def test_pressing_w_in_the_live_page_walks_the_robot_forward(tmp_path):
         else:
             pytest.fail("the page never showed the teleoperation buttons")
         for kind in ("keyDown", "keyUp"):
-            browser.call("Input.dispatchKeyEvent", session=session, type=kind, key="w", code="KeyW",
-                         windowsVirtualKeyCode=87, nativeVirtualKeyCode=87, text="w" if kind == "keyDown" else "")
+            browser.call(
+                "Input.dispatchKeyEvent",
+                session=session,
+                type=kind,
+                key="w",
+                code="KeyW",
+                windowsVirtualKeyCode=87,
+                nativeVirtualKeyCode=87,
+                text="w" if kind == "keyDown" else "",
+            )
         out, err = walk.communicate(timeout=180)
     finally:
         if browser is not None:

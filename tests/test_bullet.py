@@ -29,8 +29,10 @@ def test_sa_walks_forward_on_flat_on_both_engines():
 
 
 def test_two_bullet_diagrams_in_one_process_do_not_interfere():
-    a, b = assert_two_diagrams_do_not_interfere(WalkConfig(terrain="bumps", seed=1, physics=BULLET),
-                                                WalkConfig(terrain="flat", command="turn_left", physics=BULLET))
+    a, b = assert_two_diagrams_do_not_interfere(
+        WalkConfig(terrain="bumps", seed=1, physics=BULLET),
+        WalkConfig(terrain="flat", command="turn_left", physics=BULLET),
+    )
     assert b.walking.physics._client != a.walking.physics._client
 
 
@@ -38,8 +40,11 @@ def test_bullet_block_has_the_engine_neutral_ports_and_resets_cleanly():
     walking = build_walking_diagram(WalkConfig(terrain="bumps", physics=BULLET))
     physics = walking.physics.system
     for name in PHYSICS_OUTPUTS:
-        assert physics.GetOutputPort(name).size() == SIGNALS[name].size == {
-            "torso_state": 13, "joint_state": 36, "foot_contact_force": 6, "joint_torque": 18}[name]
+        assert (
+            physics.GetOutputPort(name).size()
+            == SIGNALS[name].size
+            == {"torso_state": 13, "joint_state": 36, "foot_contact_force": 6, "joint_torque": 18}[name]
+        )
     episode = Episode(walking)
     first, second = episode.run(1.5), episode.run(1.5)
     np.testing.assert_array_equal(first.trajectory, second.trajectory)
@@ -49,8 +54,11 @@ def test_bullet_block_has_the_engine_neutral_ports_and_resets_cleanly():
 
 @pytest.mark.slow
 def test_walk_cli_on_bullet_and_refusals():
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "bullet",
-                          "--seconds", "2", "--json"], capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "bullet", "--seconds", "2", "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["displacement_xy"][0] > 0.05
     run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--physics", "ode"], capture_output=True, text=True)
@@ -61,10 +69,30 @@ def test_walk_cli_on_bullet_and_refusals():
 def test_compare_cli_writes_table_csv_and_plot(tmp_path):
     out = tmp_path / "cmp"
     engines = ["drake", "bullet"] + (["mujoco"] if importlib.util.find_spec("mujoco") else [])
-    run = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--policies", "sa", "--terrains", "flat",
-                          "--seeds", "1", "--seconds", "1.5", "--transfer-generations", "0", "--out", str(out),
-                          "--engines", *engines],
-                         capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hexdrake.compare",
+            "--policies",
+            "sa",
+            "--terrains",
+            "flat",
+            "--seeds",
+            "1",
+            "--seconds",
+            "1.5",
+            "--transfer-generations",
+            "0",
+            "--out",
+            str(out),
+            "--engines",
+            *engines,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr
     import csv
 
@@ -80,11 +108,11 @@ def test_compare_cli_writes_table_csv_and_plot(tmp_path):
     summary = (out / "summary.md").read_text()
     assert "Each engine against Drake" in summary and "| sa | - | flat | bullet |" in summary
     assert (out / "comparison.png").stat().st_size > 1000
-    bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--terrains", "moon"], capture_output=True,
-                         text=True)
+    bad = subprocess.run(
+        [sys.executable, "-m", "hexdrake.compare", "--terrains", "moon"], capture_output=True, text=True
+    )
     assert bad.returncode == 2 and "unknown terrain 'moon'" in bad.stderr
-    bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--engines", "ode"], capture_output=True,
-                         text=True)
+    bad = subprocess.run([sys.executable, "-m", "hexdrake.compare", "--engines", "ode"], capture_output=True, text=True)
     assert bad.returncode == 2 and "--engines: 'ode' is not one of ['drake', 'bullet', 'mujoco']" in bad.stderr
 
 
@@ -109,8 +137,9 @@ def test_a_foot_started_inside_the_relief_stays_buried_in_bullet_and_the_start_o
     assert _foot_depths(level.walking, level.context).max() > 0.02  # the level start buries a foot
     level.simulator.AdvanceTo(1.0)
     assert _foot_depths(level.walking, level.context).max() > 0.02  # ... and Bullet keeps it there
-    grounded = Episode(build_walking_diagram(WalkConfig(terrain="bumps", seed=1000, physics=BULLET,
-                                                        start="on_terrain")))
+    grounded = Episode(
+        build_walking_diagram(WalkConfig(terrain="bumps", seed=1000, physics=BULLET, start="on_terrain"))
+    )
     grounded.reset(0)
     depth = _foot_depths(grounded.walking, grounded.context)
     np.testing.assert_allclose(depth, -0.003, atol=1e-3)  # every foot just above the ground under it (the drop)

@@ -52,8 +52,9 @@ def rest_heights(terrain: Terrain, representation: str, xy: np.ndarray) -> np.nd
     start = expected_rest_height(terrain, xy, FOOT.foot_radius) + 0.004
     joints = []
     for k, (x, y) in enumerate(xy):
-        body = plant.AddRigidBody(f"probe_{k}", SpatialInertia(PROBE_MASS, np.zeros(3),
-                                                                 UnitInertia.SolidSphere(FOOT.foot_radius)))
+        body = plant.AddRigidBody(
+            f"probe_{k}", SpatialInertia(PROBE_MASS, np.zeros(3), UnitInertia.SolidSphere(FOOT.foot_radius))
+        )
         props = ProximityProperties()
         AddCompliantHydroelasticProperties(FOOT.foot_resolution_hint, FOOT.hydroelastic_modulus, props)
         AddContactMaterial(dissipation=20.0, friction=CoulombFriction(0.9, 0.9), properties=props)
@@ -95,8 +96,13 @@ def test_probe_feet_rest_on_the_generated_surface_in_both_representations(name):
 
 def test_each_preset_uses_the_cheap_exact_pieces():
     shapes = {name: terrain_collision(make_terrain(name, seed=3)).shape for name in PRESET_NAMES}
-    assert shapes == {"flat": "half_space", "bumps": "mesh_tiles", "big_bumps": "mesh_tiles", "rocks": "mesh_tiles",
-                      "stairs": "boxes"}
+    assert shapes == {
+        "flat": "half_space",
+        "bumps": "mesh_tiles",
+        "big_bumps": "mesh_tiles",
+        "rocks": "mesh_tiles",
+        "stairs": "boxes",
+    }
     assert terrain_collision(make_terrain("stairs"), "mesh").shape == "mesh"
 
 
@@ -114,8 +120,10 @@ def test_stair_boxes_cover_every_cell_once_at_its_height(seed):
     cell_area = (terrain.xs[1] - terrain.xs[0]) * (terrain.ys[1] - terrain.ys[0])
     areas = (boxes[:, 3] - boxes[:, 0]) * (boxes[:, 4] - boxes[:, 1])
     assert areas.sum() == pytest.approx(terrain.cell_heights.size * cell_area)
-    centres = np.stack(np.meshgrid(0.5 * (terrain.xs[1:] + terrain.xs[:-1]), 0.5 * (terrain.ys[1:] + terrain.ys[:-1]),
-                                   indexing="ij"), axis=-1)
+    centres = np.stack(
+        np.meshgrid(0.5 * (terrain.xs[1:] + terrain.xs[:-1]), 0.5 * (terrain.ys[1:] + terrain.ys[:-1]), indexing="ij"),
+        axis=-1,
+    )
     np.testing.assert_array_equal(terrain_collision(terrain).height_at(centres), terrain.cell_heights)
     assert np.all(boxes[:, 2] == terrain.z_base) and len(boxes) < 20
 

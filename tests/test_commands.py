@@ -22,8 +22,11 @@ def _parser(name: str) -> argparse.ArgumentParser:
 
 
 def _help_of(parser: argparse.ArgumentParser) -> dict[str, str]:
-    return {a.option_strings[-1] if a.option_strings else a.dest: a.help or "" for a in parser._actions
-            if not isinstance(a, argparse._HelpAction)}
+    return {
+        a.option_strings[-1] if a.option_strings else a.dest: a.help or ""
+        for a in parser._actions
+        if not isinstance(a, argparse._HelpAction)
+    }
 
 
 def _default_shown(help_text: str) -> str:
@@ -45,13 +48,33 @@ def test_the_walk_flags_show_walkconfigs_defaults():
     from hexdrake.simulation.diagram import WalkConfig
 
     config = WalkConfig()
-    shown = {flag: _default_shown(text) for flag, text in _help_of(_parser("walk")).items()
-             if flag in ("--terrain", "--seed", "--command", "--speed", "--feedback", "--seconds", "--physics",
-                         "--policy", "--start")}
-    assert shown == {"--terrain": config.terrain, "--seed": str(config.seed), "--command": config.command,
-                     "--speed": f"{config.generator.speed:g}", "--feedback": config.generator.feedback,
-                     "--seconds": f"{config.seconds:g}", "--physics": config.physics.engine,
-                     "--policy": config.policy, "--start": config.start}
+    shown = {
+        flag: _default_shown(text)
+        for flag, text in _help_of(_parser("walk")).items()
+        if flag
+        in (
+            "--terrain",
+            "--seed",
+            "--command",
+            "--speed",
+            "--feedback",
+            "--seconds",
+            "--physics",
+            "--policy",
+            "--start",
+        )
+    }
+    assert shown == {
+        "--terrain": config.terrain,
+        "--seed": str(config.seed),
+        "--command": config.command,
+        "--speed": f"{config.generator.speed:g}",
+        "--feedback": config.generator.feedback,
+        "--seconds": f"{config.seconds:g}",
+        "--physics": config.physics.engine,
+        "--policy": config.policy,
+        "--start": config.start,
+    }
 
 
 def test_the_train_flags_show_trainconfigs_defaults():
@@ -59,14 +82,34 @@ def test_the_train_flags_show_trainconfigs_defaults():
 
     config = TrainConfig()
     shown = {flag: _default_shown(text) for flag, text in _help_of(_parser("train")).items()}
-    assert {k: shown[k] for k in ("--policy", "--terrain", "--seconds", "--physics", "--search-seed",
-                                  "--terrain-seeds", "--generations", "--population", "--evals", "--workers",
-                                  "--backend")} == {
-        "--policy": config.walk.policy, "--terrain": config.walk.terrain, "--seconds": f"{config.walk.seconds:g}",
-        "--physics": config.walk.physics.engine, "--search-seed": str(config.search_seed),
-        "--terrain-seeds": " ".join(map(str, config.terrain_seeds)), "--generations": str(config.generations),
-        "--population": str(config.population), "--evals": str(config.evals), "--workers": str(config.workers),
-        "--backend": config.backend}
+    assert {
+        k: shown[k]
+        for k in (
+            "--policy",
+            "--terrain",
+            "--seconds",
+            "--physics",
+            "--search-seed",
+            "--terrain-seeds",
+            "--generations",
+            "--population",
+            "--evals",
+            "--workers",
+            "--backend",
+        )
+    } == {
+        "--policy": config.walk.policy,
+        "--terrain": config.walk.terrain,
+        "--seconds": f"{config.walk.seconds:g}",
+        "--physics": config.walk.physics.engine,
+        "--search-seed": str(config.search_seed),
+        "--terrain-seeds": " ".join(map(str, config.terrain_seeds)),
+        "--generations": str(config.generations),
+        "--population": str(config.population),
+        "--evals": str(config.evals),
+        "--workers": str(config.workers),
+        "--backend": config.backend,
+    }
 
 
 def test_the_evaluate_flags_show_the_grids_defaults():
@@ -75,19 +118,25 @@ def test_the_evaluate_flags_show_the_grids_defaults():
     config = EvaluationConfig()
     shown = {flag: _default_shown(text) for flag, text in _help_of(_parser("evaluate")).items()}
     assert shown["--params-dir"] == str(DEFAULT_PARAMS_DIR)
-    assert (shown["--seeds"], shown["--evals"], shown["--seconds"], shown["--workers"]) == \
-        (str(config.seeds), str(config.evals), f"{config.seconds:g}", str(config.workers))
+    assert (shown["--seeds"], shown["--evals"], shown["--seconds"], shown["--workers"]) == (
+        str(config.seeds),
+        str(config.evals),
+        f"{config.seconds:g}",
+        str(config.workers),
+    )
     assert shown["--speed-sweep"].split(";")[0] == " ".join(f"{v:g}" for v in config.speed_sweep)
 
 
 def test_the_commands_parse_without_loading_drake_numba_or_nevergrad():
-    probe = ("import sys, importlib\n"
-             f"for name in {ALL!r}:\n"
-             "    module = importlib.import_module(f'hexdrake.commands.{name}')\n"
-             "    getattr(module, 'make_parser', None) and module.make_parser()\n"
-             "heavy = sorted(m for m in ('pydrake', 'numba', 'nevergrad', 'trimesh', 'opensimplex', 'scipy', 'torch')"
-             " if m in sys.modules)\n"
-             "print(heavy)")
+    probe = (
+        "import sys, importlib\n"
+        f"for name in {ALL!r}:\n"
+        "    module = importlib.import_module(f'hexdrake.commands.{name}')\n"
+        "    getattr(module, 'make_parser', None) and module.make_parser()\n"
+        "heavy = sorted(m for m in ('pydrake', 'numba', 'nevergrad', 'trimesh', 'opensimplex', 'scipy', 'torch')"
+        " if m in sys.modules)\n"
+        "print(heavy)"
+    )
     run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == "[]"

@@ -40,9 +40,15 @@ def _worst_difference(walk: WalkConfig, seconds: float) -> tuple[float, int, flo
 
 
 @pytest.mark.parametrize("terrain", PRESET_NAMES)
-@pytest.mark.parametrize("policy, lift_terrain", [("sa", "lift_off"), pytest.param("lsa", "lift_off", marks=_SLOW),
-                                                  pytest.param("sa", "path_max", marks=_SLOW),
-                                                  pytest.param("sa", "under_foot", marks=_SLOW)])
+@pytest.mark.parametrize(
+    "policy, lift_terrain",
+    [
+        ("sa", "lift_off"),
+        pytest.param("lsa", "lift_off", marks=_SLOW),
+        pytest.param("sa", "path_max", marks=_SLOW),
+        pytest.param("sa", "under_foot", marks=_SLOW),
+    ],
+)
 def test_every_step_agrees_with_the_numpy_stages(terrain, policy, lift_terrain):
     walk = WalkConfig(terrain=terrain, policy=policy, seconds=3.0)
     walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, lift_terrain=lift_terrain))
@@ -52,9 +58,15 @@ def test_every_step_agrees_with_the_numpy_stages(terrain, policy, lift_terrain):
 
 
 @pytest.mark.parametrize("terrain", ["bumps", pytest.param("stairs", marks=_SLOW)])
-@pytest.mark.parametrize("feedback, ik", [("joint_fk", "analytic"), ("joint_fk_stance", "analytic"),
-                                          ("registration", "ccd"), pytest.param("joint_fk_stance", "ccd",
-                                                                                marks=_SLOW)])
+@pytest.mark.parametrize(
+    "feedback, ik",
+    [
+        ("joint_fk", "analytic"),
+        ("joint_fk_stance", "analytic"),
+        ("registration", "ccd"),
+        pytest.param("joint_fk_stance", "ccd", marks=_SLOW),
+    ],
+)
 def test_the_joint_feedbacks_and_the_ccd_agree_with_the_numpy_stages(terrain, feedback, ik):
     walk = WalkConfig(terrain=terrain, policy="sa", seconds=2.0)
     walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, feedback=feedback, ik=ik))

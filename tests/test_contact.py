@@ -28,8 +28,17 @@ def drop_foot_into_trench(terrain_collision: str = "pieces", expected_shape: str
     """A compliant foot dropped into a trench must rest on its floor, not on the convex hull's top."""
     params = HexapodParams()
     # A U-shaped trench: floor at z = 0 between walls 0.2 m high; its convex hull's top is at 0.2 m.
-    terrain = Terrain(TerrainParams(kind="stairs", step_count=0, corridor_width=0.2, wall_height=0.2,
-                                    size=[1.0, 1.0], position=[0.0, 0.0], start_pad_radius=0.0))
+    terrain = Terrain(
+        TerrainParams(
+            kind="stairs",
+            step_count=0,
+            corridor_width=0.2,
+            wall_height=0.2,
+            size=[1.0, 1.0],
+            position=[0.0, 0.0],
+            start_pad_radius=0.0,
+        )
+    )
     assert terrain.height_at(np.array([0.0, 0.0])) == 0.0 and terrain.mesh.bounds[1, 2] == 0.2
     if expected_shape is not None:
         assert terrain_collision_of(terrain, terrain_collision).shape == expected_shape
@@ -44,8 +53,9 @@ def drop_foot_into_trench(terrain_collision: str = "pieces", expected_shape: str
     foot = plant.AddRigidBody("foot", SpatialInertia(0.3, np.zeros(3), UnitInertia.SolidSphere(r)))
     props = ProximityProperties()
     AddCompliantHydroelasticProperties(params.foot_resolution_hint, params.hydroelastic_modulus, props)
-    AddContactMaterial(dissipation=params.hunt_crossley_dissipation, friction=CoulombFriction(0.9, 0.9),
-                       properties=props)
+    AddContactMaterial(
+        dissipation=params.hunt_crossley_dissipation, friction=CoulombFriction(0.9, 0.9), properties=props
+    )
     plant.RegisterCollisionGeometry(foot, RigidTransform(), Sphere(r), "foot", props)
     add_terrain(plant, terrain, DrakePhysicsConfig(terrain_collision=terrain_collision))
     plant.Finalize()
@@ -82,8 +92,9 @@ def test_standing_robot_touches_the_terrain_through_hydroelastic_contacts_only()
 
 @pytest.mark.parametrize("approximation", ["lagged", "similar", "sap"])
 def test_each_discrete_contact_approximation_stands_the_robot_on_its_feet(approximation):
-    config = WalkConfig(terrain="flat", command="nothing",
-                        physics=DrakePhysicsConfig(discrete_contact_approximation=approximation))
+    config = WalkConfig(
+        terrain="flat", command="nothing", physics=DrakePhysicsConfig(discrete_contact_approximation=approximation)
+    )
     walking = build_walking_diagram(config)
     episode = Episode(walking)
     episode.run(1.0)

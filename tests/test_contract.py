@@ -46,8 +46,15 @@ def test_a_layout_names_its_slices_and_refuses_what_it_does_not_have():
     assert gappy.noisy_columns().tolist() == [0, 1, 3]
 
 
-@pytest.mark.parametrize("cls, layout", [(GaitPhaseNetwork, GP_OBSERVATION), (TorsoHeightNetwork, TH_OBSERVATION),
-                                         (LegLiftNetwork, LH_OBSERVATION), (EndToEndNetwork, LUA_OBSERVATION)])
+@pytest.mark.parametrize(
+    "cls, layout",
+    [
+        (GaitPhaseNetwork, GP_OBSERVATION),
+        (TorsoHeightNetwork, TH_OBSERVATION),
+        (LegLiftNetwork, LH_OBSERVATION),
+        (EndToEndNetwork, LUA_OBSERVATION),
+    ],
+)
 def test_each_network_documents_its_observation_layout(cls, layout):
     assert layout.table() in inspect.cleandoc(cls.__doc__)
 
@@ -76,8 +83,14 @@ def test_every_port_of_the_built_diagram_follows_the_contract(policy):
         for k in range(system.num_input_ports()):
             port = system.get_input_port(k)
             exported = port.get_name() in ("command", "u0", "u") and system.get_name() in ("generator", "command_sink")
-            inner = system.get_name() in ("plant", "scene_graph", "torso_state", "joint_state", "desired_state",
-                                          "foot_contacts")  # inside the physics diagram
+            inner = system.get_name() in (
+                "plant",
+                "scene_graph",
+                "torso_state",
+                "joint_state",
+                "desired_state",
+                "foot_contacts",
+            )  # inside the physics diagram
             assert exported or inner or (system, port.get_index()) in connected, (system.get_name(), port.get_name())
 
 
@@ -117,8 +130,9 @@ def test_wiring_by_name_refuses_an_input_nothing_provides():
 
 def test_observation_noise_lands_exactly_on_the_layouts_noisy_entries():
     def observations(noise: float) -> dict:
-        walking = build_walking_diagram(WalkConfig(terrain="bumps", policy="lsa",
-                                                   network=NetworkConfig(observation_noise=noise)))
+        walking = build_walking_diagram(
+            WalkConfig(terrain="bumps", policy="lsa", network=NetworkConfig(observation_noise=noise))
+        )
         context = walking.diagram.CreateDefaultContext()
         walking.set_initial_conditions(context)
         walking.set_noise_seed(context, 7)
@@ -161,8 +175,9 @@ def test_physics_settings_are_a_union_tagged_by_engine():
 def test_a_train_config_round_trips_through_yaml_and_overrides_are_validated():
     import yaml
 
-    config = TrainConfig(search_seed=3, walk=WalkConfig(policy="sa_lh", terrain="stairs", seconds=2.0,
-                                                        physics=BulletPhysicsConfig()))
+    config = TrainConfig(
+        search_seed=3, walk=WalkConfig(policy="sa_lh", terrain="stairs", seconds=2.0, physics=BulletPhysicsConfig())
+    )
     again = load_dataclass(TrainConfig, yaml.safe_load(dump_yaml(config)))
     assert again == config
     with pytest.raises(ValueError, match="population: must be >= 2"):
@@ -187,9 +202,11 @@ def test_an_atomic_write_that_fails_leaves_the_old_file_and_no_temporary(tmp_pat
 
 
 def test_the_package_exposes_its_api_without_importing_drake_up_front():
-    code = ("import sys, hexdrake; assert 'pydrake' not in sys.modules; "
-            "assert callable(hexdrake.build_walking_diagram); assert 'pydrake' in sys.modules; "
-            "print(len(hexdrake.__all__))")
+    code = (
+        "import sys, hexdrake; assert 'pydrake' not in sys.modules; "
+        "assert callable(hexdrake.build_walking_diagram); assert 'pydrake' in sys.modules; "
+        "print(len(hexdrake.__all__))"
+    )
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
     assert int(run.stdout) > 10

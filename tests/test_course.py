@@ -109,8 +109,10 @@ def test_mujoco_and_bullet_build_one_body_per_segment():
     rng = np.random.default_rng(2)
     points = np.column_stack([rng.uniform(0.0, course.bounds_xy[1, 0] - 0.05, 300), rng.uniform(-0.35, 0.35, 300)])
     geom = np.zeros(1, dtype=np.int32)
-    heights = [2.0 - mujoco.mj_ray(model, data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
-               for x, y in points]
+    heights = [
+        2.0 - mujoco.mj_ray(model, data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+        for x, y in points
+    ]
     np.testing.assert_allclose(heights, course.height_at(points), atol=1e-6)
     assert len(terrain_parts(course)) == 5 and isinstance(course, Course)
 
@@ -123,9 +125,14 @@ def test_sa_walks_off_a_flat_first_segment_onto_the_next_in_each_engine(engine):
         pytest.importorskip({"bullet": "pybullet", "mujoco": "mujoco"}[engine])
     from hexdrake.physics.config import physics_config_for
 
-    config = WalkConfig(terrain="course", seconds=18.0, policy="sa", start="on_terrain",
-                        terrain_overrides={"order": ["flat", "bumps"], "segment_length": [1.0, 1.0]},
-                        physics=physics_config_for(engine))
+    config = WalkConfig(
+        terrain="course",
+        seconds=18.0,
+        policy="sa",
+        start="on_terrain",
+        terrain_overrides={"order": ["flat", "bumps"], "segment_length": [1.0, 1.0]},
+        physics=physics_config_for(engine),
+    )
     walking = build_walking_diagram(config)
     assert [s.preset for s in walking.terrain.segments] == ["flat", "bumps"]
     result = Episode(walking).run()

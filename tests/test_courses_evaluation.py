@@ -49,11 +49,29 @@ def test_a_walk_is_off_the_course_once_its_middle_legs_reach_past_the_side():
 
 
 def _row(course, variant, preset, seed, d, crossings=(10.0, 30.0)):
-    row = {"course": course, "variant": variant, "preset": preset, "search_seed": seed, "D": d, "S_d": -1.0,
-           "P_d": 40.0, "distance": d * 500, "fell": 0, "steered": 1, "off_course": 0, "switches": 1,
-           "seconds": 60.0, "policy": "lsa", "noise_seed": 7, "termination": "time_limit",
-           "segments": 2, "segment_0": "flat", "segment_1": "rocks", "crossing_0": crossings[0],
-           "crossing_1": crossings[1]}
+    row = {
+        "course": course,
+        "variant": variant,
+        "preset": preset,
+        "search_seed": seed,
+        "D": d,
+        "S_d": -1.0,
+        "P_d": 40.0,
+        "distance": d * 500,
+        "fell": 0,
+        "steered": 1,
+        "off_course": 0,
+        "switches": 1,
+        "seconds": 60.0,
+        "policy": "lsa",
+        "noise_seed": 7,
+        "termination": "time_limit",
+        "segments": 2,
+        "segment_0": "flat",
+        "segment_1": "rocks",
+        "crossing_0": crossings[0],
+        "crossing_1": crossings[1],
+    }
     for k in range(2, 8):
         row[f"segment_{k}"], row[f"crossing_{k}"] = "", float("nan")
     eye = " ".join(str(v) for v in (np.eye(5, dtype=int) * 10).ravel())
@@ -93,9 +111,11 @@ def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
     switch = {p: [] for p in PRESET_NAMES} | {"rocks": [12.0, float("nan")], "flat": [5.0, 6.0], "bumps": [9.0]}
     single = {p: [] for p in PRESET_NAMES} | {"rocks": [10.0, 11.0], "flat": [6.0, 6.0], "bumps": [8.0]}
     text = slower_sentence(switch, single, "flat", active)
-    assert text == ("The switcher loses time to the best single (flat) on bumps (9.0 s against 8.0 s a segment, on "
-                    "the bumps policy in 100 % of its samples there); rocks (it crosses 50 % of the segments it "
-                    "reaches against 100 %, on the rocks policy in 60 % of its samples there).")
+    assert text == (
+        "The switcher loses time to the best single (flat) on bumps (9.0 s against 8.0 s a segment, on "
+        "the bumps policy in 100 % of its samples there); rocks (it crosses 50 % of the segments it "
+        "reaches against 100 %, on the rocks policy in 60 % of its samples there)."
+    )
 
 
 def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much():
@@ -145,8 +165,9 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
         counted = read_confusion(row["estimate_confusion"]).sum()
         assert (counted > 0) == (row["variant"] != "single"), row["variant"]
     read = read_course_csv(tmp_path / "results.csv")
-    assert [(r["course"], r["variant"], r["preset"]) for r in read] == \
-        [(r["course"], r["variant"], r["preset"]) for r in rows]
+    assert [(r["course"], r["variant"], r["preset"]) for r in read] == [
+        (r["course"], r["variant"], r["preset"]) for r in rows
+    ]
     assert [r["D"] for r in read] == pytest.approx([r["D"] for r in rows], rel=1e-8)  # the CSV's 9 digits
     (tmp_path / "rows" / f"{course_tasks(config)[0].key}.json").unlink()
     # Seven walks are more than a worker's share: they ran in a pool of one; the missing one runs in this process.

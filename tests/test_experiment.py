@@ -30,11 +30,18 @@ from hexdrake.simulation.diagram import WalkConfig
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _parameter_file(path: Path, policy: str = "sa_lh", terrain: str = "flat", robot: HexapodParams | None = None,
-                    speed: float = 1.0, search_seed: int = 0) -> Path:
+def _parameter_file(
+    path: Path,
+    policy: str = "sa_lh",
+    terrain: str = "flat",
+    robot: HexapodParams | None = None,
+    speed: float = 1.0,
+    search_seed: int = 0,
+) -> Path:
     walk = WalkConfig(policy=policy, terrain=terrain)
-    walk = dataclasses.replace(walk, robot=robot or walk.robot,
-                               generator=dataclasses.replace(walk.generator, speed=speed))
+    walk = dataclasses.replace(
+        walk, robot=robot or walk.robot, generator=dataclasses.replace(walk.generator, speed=speed)
+    )
     theta = np.full(policy_parameter_count(policy, walk.network), 0.001 * (1 + search_seed))
     return save_parameters(path, theta, policy, dump_yaml(TrainConfig(walk=walk, search_seed=search_seed)))
 
@@ -74,8 +81,9 @@ def test_holm_adjusts_step_down_and_keeps_the_order():
 
 
 def test_the_plan_trains_every_learnable_policy_per_search_seed_and_flat_at_the_slow_speed_once_for_lua():
-    jobs = plan(["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"], ["flat", "bumps", "big_bumps", "rocks", "stairs"],
-                [0, 1, 2])
+    jobs = plan(
+        ["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"], ["flat", "bumps", "big_bumps", "rocks", "stairs"], [0, 1, 2]
+    )
     names = [j.name for j in jobs]
     assert len(names) == 3 * (5 * 5 + 4) and len(set(names)) == len(names)
     assert "lsa_flat_speed0.3_s2" in names and "lua_flat_speed0.3_s0" not in names and "sa_rocks_s0" not in names
@@ -118,8 +126,11 @@ def test_missing_or_mismatched_parameter_files_are_refused_by_name(tmp_path, cap
 
 def test_a_budget_file_with_unknown_keys_is_refused(tmp_path, capsys):
     budget = tmp_path / "budget.yaml"
-    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
-        "  search_seeds: [0]\n", "  search_seeds: [0]\n  generatoins: 3\n", 1))
+    budget.write_text(
+        (ROOT / "models" / "configs" / "experiment.yaml")
+        .read_text()
+        .replace("  search_seeds: [0]\n", "  search_seeds: [0]\n  generatoins: 3\n", 1)
+    )
     code = experiment_main(["--config", str(budget), "--out", str(tmp_path / "x")])
     err = capsys.readouterr().err
     assert code == 2 and "generatoins" in err and "generations" not in err.split("generatoins")[0][-5:]
@@ -136,9 +147,30 @@ def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twic
     for seed in (0, 1):
         _parameter_file(params / f"sa_lh_flat_s{seed}.npz", search_seed=seed)
         _parameter_file(params / f"sa_lh_bumps_s{seed}.npz", terrain="bumps", search_seed=seed)
-    argv = ["--policies", "sa", "sa_lh", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",
-            "--seconds", "2", "--params-dir", str(params), "--workers", "2", "--speed-sweep", "0.5", "1.0",
-            "--search-seeds", "0", "1"]
+    argv = [
+        "--policies",
+        "sa",
+        "sa_lh",
+        "--terrains",
+        "flat",
+        "bumps",
+        "--seeds",
+        "2",
+        "--evals",
+        "1",
+        "--seconds",
+        "2",
+        "--params-dir",
+        str(params),
+        "--workers",
+        "2",
+        "--speed-sweep",
+        "0.5",
+        "1.0",
+        "--search-seeds",
+        "0",
+        "1",
+    ]
     assert evaluate_main([*argv, "--out", str(tmp_path / "a")]) == 0
     assert evaluate_main([*argv, "--workers", "1", "--out", str(tmp_path / "b"), "--no-plots"]) == 0
     rows = read_results_csv(tmp_path / "a" / "results.csv")
@@ -171,17 +203,36 @@ def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twic
 @pytest.mark.slow
 def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
     budget = tmp_path / "budget.yaml"
-    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
-        "  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 6, population: 4}"))
-    argv = [sys.executable, "-m", "hexdrake.experiment", "--budget", "small", "--config", str(budget),
-            "--policies", "sa", "sa_lh", "--terrains", "flat", "--workers", "2", "--no-plots"]
+    budget.write_text(
+        (ROOT / "models" / "configs" / "experiment.yaml")
+        .read_text()
+        .replace("  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 6, population: 4}")
+    )
+    argv = [
+        sys.executable,
+        "-m",
+        "hexdrake.experiment",
+        "--budget",
+        "small",
+        "--config",
+        str(budget),
+        "--policies",
+        "sa",
+        "sa_lh",
+        "--terrains",
+        "flat",
+        "--workers",
+        "2",
+        "--no-plots",
+    ]
     whole = subprocess.run([*argv, "--out", str(tmp_path / "whole")], capture_output=True, text=True, timeout=900)
     assert whole.returncode == 0, whole.stderr[-2000:]
 
     out = tmp_path / "killed"
     log = out / "train" / "sa_lh_flat_s0" / "log.csv"
-    process = subprocess.Popen([*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               start_new_session=True)
+    process = subprocess.Popen(
+        [*argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and not (log.is_file() and len(log.read_text().splitlines()) >= 3):
         time.sleep(0.05)
@@ -195,27 +246,43 @@ def test_a_killed_campaign_resumes_to_the_uninterrupted_result(tmp_path):
         a = load_parameters(tmp_path / "whole" / "policies" / f"{name}.npz")
         b = load_parameters(out / "policies" / f"{name}.npz")
         np.testing.assert_array_equal(a["theta"], b["theta"])
-        assert (tmp_path / "whole" / "train" / name / "log.csv").read_text() == \
-            (out / "train" / name / "log.csv").read_text()
+        assert (tmp_path / "whole" / "train" / name / "log.csv").read_text() == (
+            out / "train" / name / "log.csv"
+        ).read_text()
     for speed in ("speed1", "speed0.3"):
         # The same episodes and numbers; only the parameter files' paths (in the rerun commands) differ.
         a, b = (read_results_csv(d / "evaluation" / speed / "results.csv") for d in (tmp_path / "whole", out))
         drop = ("params", "command")
-        assert [{k: v for k, v in r.items() if k not in drop} for r in a] == \
-            [{k: v for k, v in r.items() if k not in drop} for r in b]
+        assert [{k: v for k, v in r.items() if k not in drop} for r in a] == [
+            {k: v for k, v in r.items() if k not in drop} for r in b
+        ]
     report = (out / "results.md").read_text()
     assert "## The thesis's conclusions, declared before the data" in report and "## Verdicts" in report
 
 
 @pytest.mark.slow
 def test_a_campaign_rerun_with_another_budget_refuses_the_trainings_of_the_first(tmp_path, capsys):
-    argv = ["--budget", "small", "--policies", "sa_lh", "--terrains", "flat", "--workers", "1", "--no-plots",
-            "--out", str(tmp_path / "c")]
+    argv = [
+        "--budget",
+        "small",
+        "--policies",
+        "sa_lh",
+        "--terrains",
+        "flat",
+        "--workers",
+        "1",
+        "--no-plots",
+        "--out",
+        str(tmp_path / "c"),
+    ]
     assert experiment_main(argv) == 0
     capsys.readouterr()
     budget = tmp_path / "budget.yaml"
-    budget.write_text((ROOT / "models" / "configs" / "experiment.yaml").read_text().replace(
-        "  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 2, population: 5}"))
+    budget.write_text(
+        (ROOT / "models" / "configs" / "experiment.yaml")
+        .read_text()
+        .replace("  sa_lh: {generations: 2, population: 4}", "  sa_lh: {generations: 2, population: 5}")
+    )
     log = (tmp_path / "c" / "train" / "sa_lh_flat_s0" / "log.csv").read_text()
     assert experiment_main([*argv, "--config", str(budget)]) == 2
     err = capsys.readouterr().err
@@ -232,8 +299,23 @@ def test_evaluation_config_checks_its_ranges():
 
 @pytest.mark.slow
 def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_policies(tmp_path):
-    argv = [sys.executable, "-m", "hexdrake.experiment", "--budget", "small", "--policies", "sa", "sa_lh",
-            "--terrains", "flat", "--workers", "1", "--no-plots", "--ship", str(tmp_path / "ship")]
+    argv = [
+        sys.executable,
+        "-m",
+        "hexdrake.experiment",
+        "--budget",
+        "small",
+        "--policies",
+        "sa",
+        "sa_lh",
+        "--terrains",
+        "flat",
+        "--workers",
+        "1",
+        "--no-plots",
+        "--ship",
+        str(tmp_path / "ship"),
+    ]
     first = subprocess.run([*argv, "--out", str(tmp_path / "a")], capture_output=True, text=True, timeout=600)
     assert first.returncode == 0, first.stderr[-2000:]
     assert first.stdout.count("trained sa_lh") == 2
@@ -243,8 +325,9 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     assert again.returncode == 0, again.stderr[-2000:]
     assert "trained sa_lh" not in again.stdout  # nothing retrained
     measured = ("README.md", "timings.csv")  # wall times; the policies and logs themselves must be untouched
-    assert {p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured and p.is_file()} \
-        == {k: v for k, v in shipped.items() if k not in measured and k != "training_best"}
+    assert {
+        p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured and p.is_file()
+    } == {k: v for k, v in shipped.items() if k not in measured and k != "training_best"}
     assert "sa_lh_flat_s0" in (tmp_path / "ship" / "timings.csv").read_text()
     # Which code trained each run is recorded beside it, once, by the campaign that trained it.
     provenance = read_provenance(tmp_path / "ship" / "provenance.csv")
@@ -252,8 +335,9 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
     assert {row["code"] for row in provenance.values()} == {code_version()}
     assert {row["cma_es_blas"] for row in provenance.values()} == {"OpenBLAS Prescott"}
     assert {"sa_lh_flat_s0.selection.csv", "training_best"} <= set(shipped)
-    assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == \
-        (tmp_path / "b" / "evaluation" / "speed1" / "results.csv").read_text()
+    assert (tmp_path / "a" / "evaluation" / "speed1" / "results.csv").read_text() == (
+        tmp_path / "b" / "evaluation" / "speed1" / "results.csv"
+    ).read_text()
 
 
 @pytest.mark.slow
@@ -263,13 +347,34 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     from hexdrake.commands.findings import main as findings_main
 
     evaluation = tmp_path / "evaluation"
-    code, err = _run_evaluate(["--policies", "sa", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1",
-                               "--seconds", "1", "--workers", "1", "--speed-sweep", "--no-plots",
-                               "--out", str(evaluation)], capsys)
+    code, err = _run_evaluate(
+        [
+            "--policies",
+            "sa",
+            "--terrains",
+            "flat",
+            "bumps",
+            "--seeds",
+            "2",
+            "--evals",
+            "1",
+            "--seconds",
+            "1",
+            "--workers",
+            "1",
+            "--speed-sweep",
+            "--no-plots",
+            "--out",
+            str(evaluation),
+        ],
+        capsys,
+    )
     assert code == 0, err
     report = tmp_path / "report.md"
-    assert findings_main(["--evaluation", str(evaluation), "--replays", str(tmp_path / "replays"),
-                          "--out", str(report)]) == 0
+    assert (
+        findings_main(["--evaluation", str(evaluation), "--replays", str(tmp_path / "replays"), "--out", str(report)])
+        == 0
+    )
     text = report.read_text()
     # The discussion reads the computed numbers: SA's retention on bumps is in it, as the tables have it.
     rows = read_results_csv(evaluation / "results.csv")
@@ -281,7 +386,7 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     assert all("meshcat" in p.read_text()[:200_000].lower() for p in replays)
     # The command printed after a replay rebuilds it.
     line = next(x for x in text.splitlines() if x.startswith("- success:"))
-    command = shlex.split(line[line.index("(`") + 2: line.rindex("`)")])
+    command = shlex.split(line[line.index("(`") + 2 : line.rindex("`)")])
     assert command[:3] == ["python", "-m", "hexdrake.walk"] and "--record" in command
     rebuilt = tmp_path / "rebuilt.html"
     command[command.index("--record") + 1] = str(rebuilt)
@@ -297,8 +402,9 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     args[args.index("--out") + 1] = str(tmp_path / "again")
     code, err = _run_evaluate([*args, "--workers", "1", "--no-plots"], capsys)
     assert code == 0, err
-    assert [r["D"] for r in read_results_csv(tmp_path / "again" / "results.csv")] == \
-        [r["D"] for r in read_results_csv(evaluation / "results.csv")]
+    assert [r["D"] for r in read_results_csv(tmp_path / "again" / "results.csv")] == [
+        r["D"] for r in read_results_csv(evaluation / "results.csv")
+    ]
 
 
 @pytest.mark.slow
@@ -307,12 +413,43 @@ def test_the_attribution_re_simulates_the_evaluated_episode_and_splits_its_trave
     from hexdrake.experiment.attribution import read_attribution_csv
 
     evaluation = tmp_path / "evaluation"
-    code, err = _run_evaluate(["--policies", "sa", "--terrains", "rocks", "--seeds", "2", "--evals", "2",
-                               "--seconds", "3", "--workers", "1", "--speed-sweep", "--no-plots",
-                               "--out", str(evaluation)], capsys)
+    code, err = _run_evaluate(
+        [
+            "--policies",
+            "sa",
+            "--terrains",
+            "rocks",
+            "--seeds",
+            "2",
+            "--evals",
+            "2",
+            "--seconds",
+            "3",
+            "--workers",
+            "1",
+            "--speed-sweep",
+            "--no-plots",
+            "--out",
+            str(evaluation),
+        ],
+        capsys,
+    )
     assert code == 0, err
-    assert attribute_main(["--evaluation", str(evaluation), "--terrain-seeds", "2", "--workers", "2",
-                           "--out", str(tmp_path / "attribution.csv")]) == 0
+    assert (
+        attribute_main(
+            [
+                "--evaluation",
+                str(evaluation),
+                "--terrain-seeds",
+                "2",
+                "--workers",
+                "2",
+                "--out",
+                str(tmp_path / "attribution.csv"),
+            ]
+        )
+        == 0
+    )
     rows = read_results_csv(evaluation / "results.csv")
     split = read_attribution_csv(tmp_path / "attribution.csv")
     assert len(split) == 2  # the first noise seed of each of the two terrains
@@ -330,11 +467,26 @@ def test_the_attribution_re_simulates_the_evaluated_episode_and_splits_its_trave
 def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
     pytest.importorskip("stable_baselines3")
     out, ship = tmp_path / "campaign", tmp_path / "ship"
-    common = ["--budget", "small", "--terrains", "flat", "--workers", "2", "--no-plots", "--out", str(out),
-              "--ship", str(ship)]
+    common = [
+        "--budget",
+        "small",
+        "--terrains",
+        "flat",
+        "--workers",
+        "2",
+        "--no-plots",
+        "--out",
+        str(out),
+        "--ship",
+        str(ship),
+    ]
     assert experiment_main([*common, "--policies", "sa", "lsa", "lua"]) == 0
-    assert experiment_main(["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship),
-                            "--part", "ppo"]) == 0
+    assert (
+        experiment_main(
+            ["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship), "--part", "ppo"]
+        )
+        == 0
+    )
     for policy in ("ppo_lua", "ppo_lsa"):
         stored = load_parameters(ship / f"{policy}_flat_s0.npz", policy=policy)
         assert stored["theta"].size == policy_parameter_count(policy, WalkConfig().network)
@@ -343,7 +495,7 @@ def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
     rows = read_results_csv(out / "evaluation" / "ppo" / "results.csv")
     assert {r["policy"] for r in rows} == {"ppo_lua", "ppo_lsa"} and all(not r["error"] for r in rows)
     text = (out / "results.md").read_text()
-    section = text[text.index("## PPO against CMA-ES"):]
+    section = text[text.index("## PPO against CMA-ES") :]
     summary = summarize(rows)
     D = summary["ppo_lsa", "flat", 1.0]["summary"]["D"].mean
     # Each side's simulated training experience beside its held-out D: PPO's 5.12 s, CMA-ES's LSA 2 x 4 x 2 s
@@ -356,8 +508,12 @@ def test_the_ppo_part_trains_evaluates_and_reports_ppo_beside_cma_es(tmp_path):
     assert trainers == {"cma_es", "ppo"}
     # Finished PPO runs are not trained again.
     before = (ship / "ppo_lsa_flat_s0.npz").read_bytes()
-    assert experiment_main(["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship),
-                            "--part", "ppo"]) == 0
+    assert (
+        experiment_main(
+            ["--budget", "small", "--workers", "2", "--out", str(out), "--ship", str(ship), "--part", "ppo"]
+        )
+        == 0
+    )
     assert (ship / "ppo_lsa_flat_s0.npz").read_bytes() == before
 
 
@@ -386,8 +542,9 @@ def test_a_shipped_policy_counts_as_trained_when_only_another_terrains_physics_c
     assert shipped_result(job, config, ship_with({"terrain_contact_approximations": {}}))
     # The step flat ground walks (the default step) is the training's own: a file trained at another is not this one.
     assert not shipped_result(job, config, ship_with({"time_step": physics.time_step / 2}))
-    assert not shipped_result(job, config, ship_with({"terrain_time_steps": {**physics.terrain_time_steps,
-                                                                             "flat": physics.time_step / 2}}))
+    assert not shipped_result(
+        job, config, ship_with({"terrain_time_steps": {**physics.terrain_time_steps, "flat": physics.time_step / 2}})
+    )
 
 
 def test_a_shipped_policy_that_records_no_start_trained_from_the_level_start(tmp_path):
@@ -429,18 +586,36 @@ def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
     from hexdrake.report.replays import pick_one_engine_walks
 
     def row(policy, seed, distance, physics, search_seed=0, group="grid"):
-        return {"policy": policy, "terrain": "bumps", "search_seed": search_seed, "terrain_seed": seed,
-                "distance": distance, "physics": physics, "group": group, "error": ""}
+        return {
+            "policy": policy,
+            "terrain": "bumps",
+            "search_seed": search_seed,
+            "terrain_seed": seed,
+            "distance": distance,
+            "physics": physics,
+            "group": group,
+            "error": "",
+        }
 
-    drake = [row("lsa", 1000, 0.40, "drake"), row("lsa", 1001, 0.30, "drake"), row("lua", 1000, 0.02, "drake"),
-             row("sa", 1000, 0.35, "drake", -1), row("lsa", 1002, 0.5, "drake", group="best")]
-    bullet = [row("lsa", 1000, 0.05, "bullet"), row("lsa", 1001, 0.01, "bullet"),  # lost in Bullet: 12 % and 3 %
-              row("lua", 1000, 0.30, "bullet"),  # a walk in Bullet only
-              row("sa", 1000, 0.20, "bullet", -1),  # kept 57 %: both engines walk
-              row("lsa", 1002, 0.0, "bullet", group="best")]  # not a grid episode
+    drake = [
+        row("lsa", 1000, 0.40, "drake"),
+        row("lsa", 1001, 0.30, "drake"),
+        row("lua", 1000, 0.02, "drake"),
+        row("sa", 1000, 0.35, "drake", -1),
+        row("lsa", 1002, 0.5, "drake", group="best"),
+    ]
+    bullet = [
+        row("lsa", 1000, 0.05, "bullet"),
+        row("lsa", 1001, 0.01, "bullet"),  # lost in Bullet: 12 % and 3 %
+        row("lua", 1000, 0.30, "bullet"),  # a walk in Bullet only
+        row("sa", 1000, 0.20, "bullet", -1),  # kept 57 %: both engines walk
+        row("lsa", 1002, 0.0, "bullet", group="best"),
+    ]  # not a grid episode
     pairs = pick_one_engine_walks(drake, {"bullet": bullet})
-    assert [(a["policy"], a["terrain_seed"], b["physics"]) for a, b in pairs] == [("lsa", 1000, "bullet"),
-                                                                               ("lua", 1000, "bullet")]
+    assert [(a["policy"], a["terrain_seed"], b["physics"]) for a, b in pairs] == [
+        ("lsa", 1000, "bullet"),
+        ("lua", 1000, "bullet"),
+    ]
     assert all(a["physics"] == "drake" for a, _ in pairs)
     assert pick_one_engine_walks(drake, {"bullet": bullet}, per_engine=1) == pairs[:1]
     assert pick_one_engine_walks(drake, {"bullet": [row("sa", 1000, 0.2, "bullet", -1)]}) == []

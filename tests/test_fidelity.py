@@ -29,8 +29,12 @@ def test_scores_divide_the_distance_by_the_configured_samples_not_by_those_taken
 
 
 def _walk_json(*args: str) -> dict:
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--seconds", "8", "--json", *args],
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-m", "hexdrake.walk", "--seconds", "8", "--json", *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     return json.loads(run.stdout)
 
@@ -48,8 +52,13 @@ def test_an_episode_that_falls_scores_below_a_full_walk_that_went_further(tmp_pa
     assert fell["distance"] / samples_taken > full["D"]
     assert fell["D"] == pytest.approx(fell["distance"] / 400) and fell["D"] < full["D"]
     # Through training: the same fall gets its distance over the full S as reward, and is recorded.
-    config = TrainConfig(terrain_seeds=[3], generations=1, population=2, workers=1,
-                         walk=WalkConfig(policy="sa_lh", terrain="big_bumps", seconds=8.0, max_tilt_deg=3.0))
+    config = TrainConfig(
+        terrain_seeds=[3],
+        generations=1,
+        population=2,
+        workers=1,
+        walk=WalkConfig(policy="sa_lh", terrain="big_bumps", seconds=8.0, max_tilt_deg=3.0),
+    )
     trainer = Trainer(config, tmp_path / "run", SerialRunner(config.walk), progress=False)
     rewards, episodes = trainer.evaluate([trainer.theta0, trainer.theta0], generation=0)
     assert TERMINATIONS[int(episodes[0, 0, 0])] is Termination.TILT
@@ -102,17 +111,25 @@ def test_a_short_gp_training_leaves_algorithm_4s_gait(tmp_path):
     from hexdrake.learning.heldout import compare_on_heldout, format_comparison
     from hexdrake.simulation.replay import run_episode
 
-    config = TrainConfig(terrain_seeds=[0], heldout_seeds=[101, 102], generations=3, population=6, workers=2,
-                         walk=WalkConfig(policy="sa_gp", terrain="bumps", seconds=3.0))
+    config = TrainConfig(
+        terrain_seeds=[0],
+        heldout_seeds=[101, 102],
+        generations=3,
+        population=6,
+        workers=2,
+        walk=WalkConfig(policy="sa_gp", terrain="bumps", seconds=3.0),
+    )
     with config.make_runner() as runner:
         trainer = Trainer(config, tmp_path, runner, progress=False)
         trainer.run()
     walking = build_walking_diagram(dataclasses.replace(config.walk, seed=101))
     start = compare_gait(walking, trainer.theta0)
     best = compare_gait(walking, trainer.best_theta)
-    print(f"GP decisions differing from Algorithm 4: initial {start.differing_leg_steps:.1%} of leg-steps, "
-          f"best {best.differing_leg_steps:.1%} ({best.differing_steps:.1%} of steps); swing share "
-          f"{best.swing_share[0]:.2f} vs {best.swing_share[1]:.2f}")
+    print(
+        f"GP decisions differing from Algorithm 4: initial {start.differing_leg_steps:.1%} of leg-steps, "
+        f"best {best.differing_leg_steps:.1%} ({best.differing_steps:.1%} of steps); swing share "
+        f"{best.swing_share[0]:.2f} vs {best.swing_share[1]:.2f}"
+    )
     comparison = compare_on_heldout(config, {"best.npz": trainer.best_theta}, config.make_runner)
     # The held-out comparison walks the trained parameters and SA on every held-out seed, with the seed's own noise:
     # SA's distances are what one episode of SA on that seed walks.

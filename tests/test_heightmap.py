@@ -51,12 +51,15 @@ def test_vectorized_and_scalar_sampling_agree():
     assert hm.sample(q.reshape(10, 50, 2)).shape == (10, 50)
 
 
-@pytest.mark.parametrize("points, tile, message", [
-    (np.zeros((10, 2)), 0.1, r"points: expected shape \(N, 3\)"),
-    (np.zeros((0, 3)), 0.1, "empty"),
-    (np.zeros((4, 3)), 0.0, "tile_size: must be > 0"),
-    (np.full((4, 3), np.nan), 0.1, "NaN"),
-])
+@pytest.mark.parametrize(
+    "points, tile, message",
+    [
+        (np.zeros((10, 2)), 0.1, r"points: expected shape \(N, 3\)"),
+        (np.zeros((0, 3)), 0.1, "empty"),
+        (np.zeros((4, 3)), 0.0, "tile_size: must be > 0"),
+        (np.full((4, 3), np.nan), 0.1, "NaN"),
+    ],
+)
 def test_bad_input_is_refused(points, tile, message):
     with pytest.raises(ValueError, match=message):
         Heightmap.from_points(points, tile)

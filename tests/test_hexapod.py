@@ -66,21 +66,26 @@ def test_pybullet_loads_the_same_urdf(params, tmp_path):
     client = pybullet.connect(pybullet.DIRECT)
     try:
         body = pybullet.loadURDF(str(path), physicsClientId=client)
-        names = [pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode()
-                 for j in range(pybullet.getNumJoints(body, physicsClientId=client))]
+        names = [
+            pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode()
+            for j in range(pybullet.getNumJoints(body, physicsClientId=client))
+        ]
         assert [n for n in names if not n.endswith("foot_joint")] == joint_names()
     finally:
         pybullet.disconnect(client)
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("dh_a", [0.063, -0.1, 0.16], "dh_a"),
-    ("dh_a", [0.02, 0.03, 0.03], "cannot reach"),
-    ("coxa_positions", [[0, 0, 0]] * 5, "coxa_positions: expected shape (6, 3)"),
-    ("foot_radius", 0.0, "foot_radius: must be > 0"),
-    ("joint_lower", [0.0, 2.0, 0.0], "joint_lower must be < joint_upper"),
-    ("effort_limit", -1.0, "effort_limit"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("dh_a", [0.063, -0.1, 0.16], "dh_a"),
+        ("dh_a", [0.02, 0.03, 0.03], "cannot reach"),
+        ("coxa_positions", [[0, 0, 0]] * 5, "coxa_positions: expected shape (6, 3)"),
+        ("foot_radius", 0.0, "foot_radius: must be > 0"),
+        ("joint_lower", [0.0, 2.0, 0.0], "joint_lower must be < joint_upper"),
+        ("effort_limit", -1.0, "effort_limit"),
+    ],
+)
 def test_bad_parameters_are_refused_with_the_field_named(field, value, message):
     with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
         HexapodParams(**{field: value})

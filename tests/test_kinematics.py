@@ -31,8 +31,12 @@ def test_analytic_ik_recovers_the_joint_angles_exactly(params):
 def test_unreachable_targets_give_the_closest_reachable_point(solver, params):
     rng = np.random.default_rng(11)
     # Reachable set, densely sampled: the feet of a joint-space grid.
-    grid = np.stack(np.meshgrid(*[np.linspace(lo, hi, 41) for lo, hi in
-                                  zip(params.joint_lower, params.joint_upper)], indexing="ij"), -1).reshape(-1, 3)
+    grid = np.stack(
+        np.meshgrid(
+            *[np.linspace(lo, hi, 41) for lo, hi in zip(params.joint_lower, params.joint_upper)], indexing="ij"
+        ),
+        -1,
+    ).reshape(-1, 3)
     reachable = forward_kinematics(params, np.broadcast_to(grid[:, None, :], (len(grid), 6, 3)))[:, 0]
     # Targets beyond the leg's reach, in front of leg 0, within the coxa's limits.
     mount = np.array(params.coxa_positions[0])
@@ -40,7 +44,8 @@ def test_unreachable_targets_give_the_closest_reachable_point(solver, params):
     elevation = rng.uniform(-0.6, 0.3, 200)
     distance = rng.uniform(0.4, 1.0, 200)
     targets0 = mount + distance[:, None] * np.column_stack(
-        [np.cos(yaw) * np.cos(elevation), np.sin(yaw) * np.cos(elevation), np.sin(elevation)])
+        [np.cos(yaw) * np.cos(elevation), np.sin(yaw) * np.cos(elevation), np.sin(elevation)]
+    )
     feet = np.broadcast_to(forward_kinematics(params, np.zeros((6, 3))), (200, 6, 3)).copy()
     feet[:, 0] = targets0
     q = solver(params, feet)

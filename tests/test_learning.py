@@ -63,8 +63,9 @@ def test_leg_lift_network_raises_the_swing_feet():
     assert highest_foot(raised) == pytest.approx(default + 0.04, abs=0.004)
 
 
-@pytest.mark.parametrize("policy, count", [("sa", 0), ("sa_gp", 26), ("sa_th", 26), ("sa_lh", 9), ("lsa", 61),
-                                           ("lua", 936)])
+@pytest.mark.parametrize(
+    "policy, count", [("sa", 0), ("sa_gp", 26), ("sa_th", 26), ("sa_lh", 9), ("lsa", 61), ("lua", 936)]
+)
 def test_the_six_policies_build_and_simulate(policy, count):
     walking = build_walking_diagram(WalkConfig(terrain="bumps", policy=policy))
     assert walking.num_parameters == count  # Tables 2.4, 2.6, 2.8, 2.10
@@ -115,8 +116,7 @@ def test_evaluator_matches_a_hand_computation_on_a_scripted_trajectory():
 
 
 def _small_train_config(**overrides) -> TrainConfig:
-    base = dict(generations=2, population=4, workers=1,
-                walk=WalkConfig(policy="sa_lh", terrain="bumps", seconds=1.5))
+    base = dict(generations=2, population=4, workers=1, walk=WalkConfig(policy="sa_lh", terrain="bumps", seconds=1.5))
     base.update(overrides)
     return TrainConfig(**base)
 
@@ -149,8 +149,27 @@ def test_same_seed_same_result_on_ray(tmp_path):
 
 
 def _train_cli(out, *extra, wait=True):
-    cmd = [sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "bumps", "--generations", "3",
-           "--population", "4", "--seconds", "1.5", "--workers", "1", "--out", str(out), "--no-compare", *extra]
+    cmd = [
+        sys.executable,
+        "-m",
+        "hexdrake.train",
+        "--policy",
+        "sa_lh",
+        "--terrain",
+        "bumps",
+        "--generations",
+        "3",
+        "--population",
+        "4",
+        "--seconds",
+        "1.5",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+        "--no-compare",
+        *extra,
+    ]
     if wait:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -183,13 +202,38 @@ def test_resume_after_a_kill_mid_generation_gives_the_same_log(tmp_path):
 @pytest.mark.slow
 def test_the_train_command_says_what_it_trains_first_and_records_its_replay_without_a_live_server(tmp_path):
     out = tmp_path / "run"
-    run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "flat",
-                          "--generations", "1", "--population", "2", "--seconds", "0.5", "--terrain-seeds", "0",
-                          "--workers", "1", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hexdrake.train",
+            "--policy",
+            "sa_lh",
+            "--terrain",
+            "flat",
+            "--generations",
+            "1",
+            "--population",
+            "2",
+            "--seconds",
+            "0.5",
+            "--terrain-seeds",
+            "0",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     first = run.stdout.splitlines()[0]
-    assert first.startswith("training sa_lh on flat by CMA-ES (search seed 0): 1 generations x 2 candidates x "
-                            "terrain seeds 0 x 1 noise seed(s) = 2 episodes of 0.5 s"), first
+    assert first.startswith(
+        "training sa_lh on flat by CMA-ES (search seed 0): 1 generations x 2 candidates x "
+        "terrain seeds 0 x 1 noise seed(s) = 2 episodes of 0.5 s"
+    ), first
     assert "held-out terrain seeds 101 102 103 104" in first and first.endswith(f"writing {out}/")
     assert (out / "best_episode.html").stat().st_size > 100_000
     assert "Meshcat" not in run.stderr and "localhost:" not in run.stdout + run.stderr
@@ -220,6 +264,7 @@ def test_a_crashed_worker_is_replaced(tmp_path):
     pool = PoolRunner(walk, 2)
     killed = []
     try:
+
         def kill_one_worker():
             time.sleep(4.0)
             killed.append(pool.processes[0].pid)
@@ -284,18 +329,24 @@ def test_parameter_files_are_checked(tmp_path):
     np.savez(pickled, theta=np.array([object()], dtype=object), policy=np.array("sa_lh"))
     with pytest.raises(ValueError, match="pickle"):
         load_parameters(pickled)
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--policy", "lsa", "--params", str(good),
-                          "--seconds", "1"], capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "hexdrake.walk", "--policy", "lsa", "--params", str(good), "--seconds", "1"],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 2 and "sa_lh" in run.stderr
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--policy", "sa"], "no parameters to train"),
-    (["--policy", "xyz"], "accepted values are"),
-    (["--population", "1"], "population: must be >= 2"),
-    (["--generations", "0"], "generations: must be an integer in [1, "),
-    (["--terrain", "moon"], "unknown terrain 'moon'"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--policy", "sa"], "no parameters to train"),
+        (["--policy", "xyz"], "accepted values are"),
+        (["--population", "1"], "population: must be >= 2"),
+        (["--generations", "0"], "generations: must be an integer in [1, "),
+        (["--terrain", "moon"], "unknown terrain 'moon'"),
+    ],
+)
 def test_train_cli_bad_input_exits_2(args, message, tmp_path, capsys):
     from hexdrake.commands.train import main
 
@@ -309,19 +360,47 @@ def test_a_short_training_run_writes_a_complete_run_directory(tmp_path):
     from hexdrake.common.config import load_yaml
 
     out = tmp_path / "run"
-    code = main(["--policy", "sa_lh", "--terrain", "flat", "--terrain-seeds", "0", "--generations", "1",
-                 "--population", "2", "--seconds", "0.6", "--workers", "1", "--out", str(out), "--no-compare"])
+    code = main(
+        [
+            "--policy",
+            "sa_lh",
+            "--terrain",
+            "flat",
+            "--terrain-seeds",
+            "0",
+            "--generations",
+            "1",
+            "--population",
+            "2",
+            "--seconds",
+            "0.6",
+            "--workers",
+            "1",
+            "--out",
+            str(out),
+            "--no-compare",
+        ]
+    )
     assert code == 0
     config = load_yaml(TrainConfig, out / "config.yaml")
-    assert (config.walk.policy, config.walk.terrain, config.walk.seconds, config.generations) == ("sa_lh", "flat",
-                                                                                                  0.6, 1)
+    assert (config.walk.policy, config.walk.terrain, config.walk.seconds, config.generations) == (
+        "sa_lh",
+        "flat",
+        0.6,
+        1,
+    )
     rows = (out / "log.csv").read_text().splitlines()
     assert rows[0].startswith("generation,evaluations,best_reward") and len(rows) == 2
     best = load_parameters(out / "best.npz", policy="sa_lh", expected_size=9)
     assert best["reward"] == pytest.approx(float(rows[1].split(",")[2]))
     assert best["reward"] > 0  # the lifted legs still walk forward on flat ground
-    assert sorted(p.name for p in out.iterdir()) == ["best.npz", "checkpoint.npz", "config.yaml", "episodes.csv",
-                                                     "log.csv"]
+    assert sorted(p.name for p in out.iterdir()) == [
+        "best.npz",
+        "checkpoint.npz",
+        "config.yaml",
+        "episodes.csv",
+        "log.csv",
+    ]
     episodes = (out / "episodes.csv").read_text().splitlines()
     assert episodes[0] == "generation,candidate,terrain_seed,eval,termination,distance"
     assert len(episodes) == 1 + 2 and all(",time_limit," in row for row in episodes[1:])
@@ -355,8 +434,9 @@ def test_selection_re_scores_the_best_candidates_and_ships_the_best_re_score(tmp
     tasks = [Task(shipped["theta"], seed, (77_000 + 64 * seed) % 2**31) for seed in (7, 8)]
     sums = [r.sums for r in runner.map(tasks)]
     runner.close()
-    assert Scores.from_sums(sums, planned_samples(1.5, config.walk.generator.period)).D == \
-        pytest.approx(shipped["reward"], rel=1e-12)
+    assert Scores.from_sums(sums, planned_samples(1.5, config.walk.generator.period)).D == pytest.approx(
+        shipped["reward"], rel=1e-12
+    )
     # A resume of the finished run redoes the selection to the same files.
     before = {n: (tmp_path / "run" / n).read_bytes() for n in ("best.npz", "selection.csv", "training_best.npz")}
     train_run(config, tmp_path / "run", resume=True, compare=False)
@@ -378,5 +458,6 @@ def test_the_starting_parameters_are_the_diagrams_without_building_it(policy):
 
     for network in (NetworkConfig(), NetworkConfig(gp_hidden=[4])):
         walk = WalkConfig(policy=policy, terrain="flat", network=network)
-        np.testing.assert_array_equal(initial_policy_parameters(policy, network),
-                                      build_walking_diagram(walk).initial_parameters())
+        np.testing.assert_array_equal(
+            initial_policy_parameters(policy, network), build_walking_diagram(walk).initial_parameters()
+        )

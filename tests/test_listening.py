@@ -31,7 +31,7 @@ def _addresses(path: str, ipv6: bool) -> dict[int, tuple[str, int]]:
             hex_ip, hex_port = fields[1].split(":")
             raw = bytes.fromhex(hex_ip)
             if ipv6:
-                raw = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+                raw = b"".join(raw[i : i + 4][::-1] for i in range(0, 16, 4))
                 ip = socket.inet_ntop(socket.AF_INET6, raw)
             else:
                 ip = socket.inet_ntop(socket.AF_INET, raw[::-1])
@@ -90,8 +90,11 @@ def test_meshcat_listens_on_loopback_only():
 def test_walk_meshcat_listens_on_loopback_only(tmp_path):
     log = tmp_path / "err.txt"
     with open(log, "w") as err:
-        walk = subprocess.Popen([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--seconds", "30",
-                                 "--meshcat"], stdout=subprocess.DEVNULL, stderr=err)
+        walk = subprocess.Popen(
+            [sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--seconds", "30", "--meshcat"],
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )
     try:
         deadline = time.time() + 60
         while time.time() < deadline and "Meshcat:" not in log.read_text():
@@ -105,8 +108,25 @@ def test_walk_meshcat_listens_on_loopback_only(tmp_path):
 
 
 def _train_args(out: Path, *extra: str) -> list[str]:
-    return [sys.executable, "-m", "hexdrake.train", "--policy", "sa_lh", "--terrain", "flat", "--terrain-seeds", "0",
-            "--population", "2", "--seconds", "0.5", "--out", str(out), "--no-compare", *extra]
+    return [
+        sys.executable,
+        "-m",
+        "hexdrake.train",
+        "--policy",
+        "sa_lh",
+        "--terrain",
+        "flat",
+        "--terrain-seeds",
+        "0",
+        "--population",
+        "2",
+        "--seconds",
+        "0.5",
+        "--out",
+        str(out),
+        "--no-compare",
+        *extra,
+    ]
 
 
 @pytest.mark.slow
@@ -114,8 +134,11 @@ def test_local_ray_listens_as_documented_and_dies_with_the_trainer(tmp_path):
     pytest.importorskip("ray")
     log = tmp_path / "err.txt"
     with open(log, "w") as err:
-        trainer = subprocess.Popen(_train_args(tmp_path / "run", "--generations", "500", "--workers", "2",
-                                               "--backend", "ray"), stdout=subprocess.DEVNULL, stderr=err)
+        trainer = subprocess.Popen(
+            _train_args(tmp_path / "run", "--generations", "500", "--workers", "2", "--backend", "ray"),
+            stdout=subprocess.DEVNULL,
+            stderr=err,
+        )
     try:
         deadline = time.time() + 180
         while time.time() < deadline and not (tmp_path / "run" / "log.csv").exists() and trainer.poll() is None:
@@ -151,8 +174,13 @@ def test_training_on_a_two_node_ray_cluster_gives_the_serial_numbers(tmp_path):
     port = _free_port()
     address = f"127.0.0.1:{port}"
     common = ["--node-ip-address", "127.0.0.1", "--num-cpus", "1", "--disable-usage-stats", "--block"]
-    nodes = [subprocess.Popen([str(ray_cli), "start", "--head", "--port", str(port), "--include-dashboard", "false",
-                               *common], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    nodes = [
+        subprocess.Popen(
+            [str(ray_cli), "start", "--head", "--port", str(port), "--include-dashboard", "false", *common],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         deadline = time.time() + 90
         while True:
@@ -162,16 +190,28 @@ def test_training_on_a_two_node_ray_cluster_gives_the_serial_numbers(tmp_path):
             except ValueError:
                 assert time.time() < deadline, "the Ray head did not come up"
                 time.sleep(0.5)
-        nodes.append(subprocess.Popen([str(ray_cli), "start", "--address", address, *common],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        count = (f"import ray, time\nray.init(address={address!r}, log_to_driver=False)\nfor _ in range(60):\n"
-                 "    alive = sum(n['Alive'] for n in ray.nodes())\n    if alive >= 2: break\n    time.sleep(0.5)\n"
-                 "print(alive)")
+        nodes.append(
+            subprocess.Popen(
+                [str(ray_cli), "start", "--address", address, *common],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
+        count = (
+            f"import ray, time\nray.init(address={address!r}, log_to_driver=False)\nfor _ in range(60):\n"
+            "    alive = sum(n['Alive'] for n in ray.nodes())\n    if alive >= 2: break\n    time.sleep(0.5)\n"
+            "print(alive)"
+        )
         nodes_alive = subprocess.run([sys.executable, "-c", count], capture_output=True, text=True, timeout=120)
         assert nodes_alive.stdout.strip() == "2", nodes_alive.stderr[-2000:]
-        on_ray = subprocess.run(_train_args(tmp_path / "ray", "--generations", "2", "--workers", "2", "--backend",
-                                            "ray", "--ray-address", address), capture_output=True, text=True,
-                                timeout=600)
+        on_ray = subprocess.run(
+            _train_args(
+                tmp_path / "ray", "--generations", "2", "--workers", "2", "--backend", "ray", "--ray-address", address
+            ),
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert on_ray.returncode == 0, on_ray.stderr
         assert "listens on all network interfaces" not in on_ray.stderr  # that warning is for a local Ray
     finally:
@@ -182,8 +222,12 @@ def test_training_on_a_two_node_ray_cluster_gives_the_serial_numbers(tmp_path):
         with contextlib.suppress(OSError):
             if str(port) in marker.read_text():
                 marker.unlink()
-    serial = subprocess.run(_train_args(tmp_path / "serial", "--generations", "2", "--workers", "1"),
-                            capture_output=True, text=True, timeout=600)
+    serial = subprocess.run(
+        _train_args(tmp_path / "serial", "--generations", "2", "--workers", "1"),
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert serial.returncode == 0, serial.stderr
     assert (tmp_path / "ray" / "log.csv").read_text() == (tmp_path / "serial" / "log.csv").read_text()
     a = np.load(tmp_path / "ray" / "best.npz")["theta"]

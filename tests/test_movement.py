@@ -46,8 +46,9 @@ def torso_state(x: float, y: float, yaw: float) -> np.ndarray:
     return state
 
 
-def plan(x: float = 0.0, y: float = 0.0, z: float = 0.12, roll: float = 0.0, pitch: float = 0.0,
-         yaw: float = 0.0) -> np.ndarray:
+def plan(
+    x: float = 0.0, y: float = 0.0, z: float = 0.12, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0
+) -> np.ndarray:
     """The plan's torso pose as the stages hold it: [x, y, z, roll, pitch, yaw]."""
     return np.array([x, y, z, roll, pitch, yaw])
 
@@ -88,8 +89,9 @@ def test_targets_sit_on_the_range_edge_in_the_moving_direction_at_terrain_height
     centers_B, turn_dirs = bound["centers_B"], bound["turn_dirs_B"]
     r, foot_r = params.range_radius, params.foot_radius
     pose = plan(1.0, 0.5)
-    centers, _, moving, targets, ground = foot_targets(pose, centers_B, turn_dirs, 1.0, 0.0, 0.0, r, foot_r,
-                                                       *grid(flat_map(0.1)))
+    centers, _, moving, targets, ground = foot_targets(
+        pose, centers_B, turn_dirs, 1.0, 0.0, 0.0, r, foot_r, *grid(flat_map(0.1))
+    )
     np.testing.assert_allclose(centers, centers_B[:, :2] + [1.0, 0.5])
     assert moving.all()
     np.testing.assert_allclose(targets[:, :2] - centers, [[r, 0.0]] * 6)  # Eq. 2.3
@@ -101,8 +103,7 @@ def test_targets_sit_on_the_range_edge_in_the_moving_direction_at_terrain_height
     np.testing.assert_allclose(still[:, :2], centers)
     # Turning left (Eq. 2.4): each target moves along w = (J_coxa - c) x z, perpendicular to the leg's
     # coxa-to-centre line and counter-clockwise about the body.
-    _, motion, _, turning, _ = foot_targets(pose, centers_B, turn_dirs, 0.0, 0.0, 1.0, r, foot_r,
-                                            *grid(flat_map(0.0)))
+    _, motion, _, turning, _ = foot_targets(pose, centers_B, turn_dirs, 0.0, 0.0, 1.0, r, foot_r, *grid(flat_map(0.0)))
     unit = (turning[:, :2] - centers) / r
     np.testing.assert_allclose(motion, unit, atol=1e-12)  # a pure turn's motion is the unit w
     coxa_to_centre = centers_B[:, :2] - np.asarray(params.coxa_positions)[:, :2]
@@ -163,8 +164,19 @@ def _swing(params, settings, heightmap, feet, targets, lift, steps, watch=None):
     phase, subphase, lift_ground = np.zeros(6), np.zeros(6), np.zeros(6)
     command = np.array([1.0, 0, 0, 0, 0, 0])
     for _ in range(steps):
-        phase = move_legs(feet, phase, subphase, lift_ground, command, lift, targets, params.default_leg_lift,
-                          params.foot_radius, settings, *grid(heightmap))
+        phase = move_legs(
+            feet,
+            phase,
+            subphase,
+            lift_ground,
+            command,
+            lift,
+            targets,
+            params.default_leg_lift,
+            params.foot_radius,
+            settings,
+            *grid(heightmap),
+        )
         if watch is not None:
             watch(feet, subphase)
     return phase, subphase, lift_ground
@@ -179,8 +191,16 @@ def test_a_swing_lifts_to_the_eq_2_2_height_translates_and_places(params, bound)
     lift = np.array([0.01, 0, 0, 0, 0, 0])  # h_i of the swinging leg
     lift_height = ground + params.default_leg_lift + 0.01 + params.foot_radius
     heights, subphases = [], []
-    phase, _, lift_ground = _swing(params, bound["settings"], flat_map(ground), feet, targets, lift, 60,
-                                   lambda f, sub: (heights.append(f[0, 2]), subphases.append(sub[0])))
+    phase, _, lift_ground = _swing(
+        params,
+        bound["settings"],
+        flat_map(ground),
+        feet,
+        targets,
+        lift,
+        60,
+        lambda f, sub: (heights.append(f[0, 2]), subphases.append(sub[0])),
+    )
     assert lift_ground[0] == pytest.approx(ground)  # h_t sampled under the foot at lift-off
     assert subphases[0] == SWING_LIFT
     assert max(heights) == pytest.approx(lift_height)  # rises to Eq. 2.2's height, no higher
@@ -218,8 +238,9 @@ def test_the_thesis_ccd_ik_gives_the_analytic_solution(params, bound):
     analytic = analytic_ik(pose, feet_W, bound["robot"], bound["ik"])
     ccd = ccd_ik(pose, feet_W, analytic + 0.05, bound["robot"], bound["ik"])
     assert np.max(np.abs(ccd - analytic)) > 0  # its own iterations, not the closed form
-    np.testing.assert_allclose(forward_kinematics(params, ccd.reshape(6, 3)),
-                               forward_kinematics(params, analytic.reshape(6, 3)), atol=1e-4)
+    np.testing.assert_allclose(
+        forward_kinematics(params, ccd.reshape(6, 3)), forward_kinematics(params, analytic.reshape(6, 3)), atol=1e-4
+    )
     # Seeded knee-down (convex), it flips to the concave branch of Eq. 2.16-2.19: the same solution.
     knee_down = analytic.copy()
     knee_down[1::3] -= 1.2
@@ -230,8 +251,17 @@ def test_the_thesis_ccd_ik_gives_the_analytic_solution(params, bound):
 def test_a_generator_step_from_the_initial_stance_starts_walking(params):
     config = GeneratorConfig()
     x0 = initial_state(params, ground=0.0)
-    x1 = generator_step(params, config, x0, np.array([1.0, 0.0, 0.0]), np.zeros(6), 0.0, np.zeros(6),
-                        flat_map(0.0), torso_state(0.0, 0.0, 0.0))
+    x1 = generator_step(
+        params,
+        config,
+        x0,
+        np.array([1.0, 0.0, 0.0]),
+        np.zeros(6),
+        0.0,
+        np.zeros(6),
+        flat_map(0.0),
+        torso_state(0.0, 0.0, 0.0),
+    )
     L = GENERATOR_STATE
     assert x1.shape == (L.size,)
     assert x1[L.torso_plan][0] == pytest.approx(config.torso_speed * config.period)  # nobody stuck yet
@@ -240,8 +270,17 @@ def test_a_generator_step_from_the_initial_stance_starts_walking(params):
     np.testing.assert_allclose(targets[:, 0] - params.range_centers_B()[:, 0], params.range_radius)
     np.testing.assert_array_equal(x1[L.phase], 0.0)
     with pytest.raises(ValueError, match="generator.feedback 'joint_fk' needs the measured joint_state"):
-        generator_step(params, GeneratorConfig(feedback="joint_fk"), x0, np.zeros(3), np.zeros(6), 0.0,
-                       np.zeros(6), flat_map(0.0), torso_state(0.0, 0.0, 0.0))
+        generator_step(
+            params,
+            GeneratorConfig(feedback="joint_fk"),
+            x0,
+            np.zeros(3),
+            np.zeros(6),
+            0.0,
+            np.zeros(6),
+            flat_map(0.0),
+            torso_state(0.0, 0.0, 0.0),
+        )
 
 
 def step_map(height: float, x_step: float) -> Heightmap:
@@ -252,10 +291,10 @@ def step_map(height: float, x_step: float) -> Heightmap:
     return Heightmap(np.array([-2.0, -2.0]), 0.05, tiles)
 
 
-@pytest.mark.parametrize("lift_terrain, clears_the_step", [("lift_off", False), ("under_foot", True),
-                                                           ("path_max", True)])
-def test_the_lift_height_follows_the_terrain_under_or_ahead_of_the_swinging_foot(params, lift_terrain,
-                                                                                  clears_the_step):
+@pytest.mark.parametrize(
+    "lift_terrain, clears_the_step", [("lift_off", False), ("under_foot", True), ("path_max", True)]
+)
+def test_the_lift_height_follows_the_terrain_under_or_ahead_of_the_swinging_foot(params, lift_terrain, clears_the_step):
     settings = MovementStep(params, GeneratorConfig(lift_terrain=lift_terrain)).arrays["settings"]
     foot0 = params.range_centers_B()[0].copy()
     foot0[2] = params.foot_radius
@@ -292,8 +331,9 @@ def test_joint_feedback_takes_the_feet_from_forward_kinematics_of_the_measured_j
 
     yaw = 0.3
     torso = torso_state(0.2, -0.1, yaw)
-    np.testing.assert_allclose(quaternion_to_rotation(torso[TORSO_STATE.quat_WB]), rpy_to_rotation(0, 0, yaw),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        quaternion_to_rotation(torso[TORSO_STATE.quat_WB]), rpy_to_rotation(0, 0, yaw), atol=1e-12
+    )
     feet_B = params.range_centers_B() + [0.01, -0.02, 0.0]
     joints = np.zeros(JOINT_STATE.size)
     joints[JOINT_STATE.q] = analytic_inverse_kinematics(params, feet_B).ravel()

@@ -43,8 +43,10 @@ def test_mujoco_terrain_has_the_terrain_heights(preset):
     low, high = terrain.bounds_xy
     points = rng.uniform(low + 0.05, high - 0.05, size=(200, 2))
     geom = np.zeros(1, dtype=np.int32)
-    heights = [2.0 - mujoco.mj_ray(model, data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
-               for x, y in points]
+    heights = [
+        2.0 - mujoco.mj_ray(model, data, np.array([x, y, 2.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geom)
+        for x, y in points
+    ]
     np.testing.assert_allclose(heights, terrain.height_at(points), atol=1e-6)
 
 
@@ -63,8 +65,10 @@ def test_mujoco_block_has_the_engine_neutral_ports_and_resets_cleanly():
 
 
 def test_two_mujoco_diagrams_in_one_process_do_not_interfere():
-    a, b = assert_two_diagrams_do_not_interfere(WalkConfig(terrain="rocks", seed=1, physics=MUJOCO),
-                                                WalkConfig(terrain="flat", command="turn_left", physics=MUJOCO))
+    a, b = assert_two_diagrams_do_not_interfere(
+        WalkConfig(terrain="rocks", seed=1, physics=MUJOCO),
+        WalkConfig(terrain="flat", command="turn_left", physics=MUJOCO),
+    )
     assert a.walking.physics.data is not b.walking.physics.data
 
 
@@ -86,8 +90,9 @@ def test_servos_follow_drakes_pd_law_with_the_effort_clamp():
     q = joints[JOINT_STATE.q]
     targets = q + rng.uniform(-0.3, 0.3, 18)
     out = _stepped_once(block, torso, joints, targets)
-    expected = np.clip(params.kp * (targets - q) - params.kd * joints[JOINT_STATE.v], -params.effort_limit,
-                       params.effort_limit)
+    expected = np.clip(
+        params.kp * (targets - q) - params.kd * joints[JOINT_STATE.v], -params.effort_limit, params.effort_limit
+    )
     np.testing.assert_allclose(out[STEPPED_STATE.joint_torque], expected, atol=1e-9)
     assert np.any(np.abs(expected) == params.effort_limit)  # the clamp was exercised
 
@@ -127,7 +132,10 @@ def test_mujoco_config_refuses_bad_settings():
 
 @pytest.mark.slow
 def test_walk_cli_on_mujoco():
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "mujoco",
-                          "--seconds", "2", "--json"], capture_output=True, text=True)
+    run = subprocess.run(
+        [sys.executable, "-m", "hexdrake.walk", "--terrain", "flat", "--physics", "mujoco", "--seconds", "2", "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert run.returncode == 0, run.stderr
     assert json.loads(run.stdout)["displacement_xy"][0] > 0.05  # the engine refusal: tests/test_hardening.py

@@ -33,8 +33,18 @@ def test_notebook_runs_with_the_small_budget(path, monkeypatch, tmp_path):
         pytest.importorskip(module, reason=f"{path.name} needs {module} (an optional extra)")
     # The kernel inherits this process's environment, the budget switch included. Every cell runs (errors are
     # kept in the outputs instead of stopping the run), so the assertion names each cell that failed.
-    NotebookClient(notebook, timeout=600, kernel_name="python3", allow_errors=True,
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
-    errors = [f"cell {k}: {o.ename}: {o.evalue}" for k, c in enumerate(notebook.cells) if c.cell_type == "code"
-              for o in c.outputs if o.output_type == "error"]
+    NotebookClient(
+        notebook,
+        timeout=600,
+        kernel_name="python3",
+        allow_errors=True,
+        resources={"metadata": {"path": str(path.parent)}},
+    ).execute()
+    errors = [
+        f"cell {k}: {o.ename}: {o.evalue}"
+        for k, c in enumerate(notebook.cells)
+        if c.cell_type == "code"
+        for o in c.outputs
+        if o.output_type == "error"
+    ]
     assert not errors, errors

@@ -24,8 +24,11 @@ def test_a_file_walks_in_the_networks_it_was_trained_in(tmp_path):
     path = _file(tmp_path, trained)
     read = read_policy_file(path, WalkConfig(policy="sa_th", terrain="rocks"))
     assert read.walk.network == trained.network and read.walk.terrain == "rocks"
-    assert read.theta.size == policy_parameter_count("sa_th", trained.network) != \
-        policy_parameter_count("sa_th", NetworkConfig())
+    assert (
+        read.theta.size
+        == policy_parameter_count("sa_th", trained.network)
+        != policy_parameter_count("sa_th", NetworkConfig())
+    )
     assert read.trained is not None and len(read.sha256) == 16
 
 

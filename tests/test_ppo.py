@@ -45,9 +45,9 @@ def network_actions(config: PPOConfig, theta: np.ndarray, obs: np.ndarray) -> np
     gp_theta, th_theta, lh_theta = np.split(theta, np.cumsum(counts)[:-1])
     n_gp, n_th = 6 * GP_OBSERVATION.size, TH_OBSERVATION.size
     gait = forward(gp_theta, sizes["gp"], obs[:n_gp].reshape(6, -1))[:, 0]
-    torso = np.clip(forward(th_theta, sizes["th"], obs[n_gp:n_gp + n_th]), -net.th_range, net.th_range) / net.th_range
+    torso = np.clip(forward(th_theta, sizes["th"], obs[n_gp : n_gp + n_th]), -net.th_range, net.th_range) / net.th_range
     lo, hi = net.lh_range
-    lift = forward(lh_theta, sizes["lh"], obs[n_gp + n_th:].reshape(6, LH_OBSERVATION.size))[:, 0]
+    lift = forward(lh_theta, sizes["lh"], obs[n_gp + n_th :].reshape(6, LH_OBSERVATION.size))[:, 0]
     lift = 2.0 * (np.clip(lift, lo, hi) - lo) / (hi - lo) - 1.0
     a = np.concatenate([np.clip(gait, -1.0, 1.0), torso, lift])
     assert a.size == LSA_ACTION.size
@@ -94,8 +94,10 @@ def test_the_export_walks_in_the_diagram_as_the_run_evaluated_it(tmp_path, capsy
     config = small("lsa", "flat", timesteps=128)
     run = train_ppo(config, tmp_path / "run")
     evaluated = load_parameters(run.policy_path)["reward"]
-    assert walk(["--policy", "ppo_lsa", "--terrain", "flat", "--seconds", "1", "--params", str(run.policy_path),
-                 "--json"]) == 0
+    assert (
+        walk(["--policy", "ppo_lsa", "--terrain", "flat", "--seconds", "1", "--params", str(run.policy_path), "--json"])
+        == 0
+    )
     walked = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     # The file's network (simultaneous GP decisions) is the walk's: the same D as the run's own evaluation.
     assert walked["D"] == pytest.approx(evaluated, rel=1e-9, abs=1e-12)
@@ -112,14 +114,39 @@ def test_an_export_is_a_grid_policy_evaluated_in_the_networks_it_was_trained_in(
     shipped = tmp_path / "policies"
     shipped.mkdir()
     shutil.copy(run.policy_path, shipped / policy_file_name("ppo_lsa", "bumps"))
-    grid = EvaluationConfig(policies=["ppo_lsa"], terrains=["bumps"], seeds=1, evals=1, seconds=1.0,
-                            params_dir=str(shipped), workers=1, speed_sweep=[])
+    grid = EvaluationConfig(
+        policies=["ppo_lsa"],
+        terrains=["bumps"],
+        seeds=1,
+        evals=1,
+        seconds=1.0,
+        params_dir=str(shipped),
+        workers=1,
+        speed_sweep=[],
+    )
     parameters = load_grid_parameters(grid)
     assert parameters["ppo_lsa", "bumps", 0].network.gp_decisions == "simultaneous"
     (row,) = run_grid(grid, parameters, progress=False)
-    assert walk(["--policy", "ppo_lsa", "--terrain", "bumps", "--seed", "1000", "--seconds", "1", "--noise-seed",
-                 str(evaluation_noise_seed(1000, 0)), "--params", str(shipped / policy_file_name("ppo_lsa", "bumps")),
-                 "--json"]) == 0
+    assert (
+        walk(
+            [
+                "--policy",
+                "ppo_lsa",
+                "--terrain",
+                "bumps",
+                "--seed",
+                "1000",
+                "--seconds",
+                "1",
+                "--noise-seed",
+                str(evaluation_noise_seed(1000, 0)),
+                "--params",
+                str(shipped / policy_file_name("ppo_lsa", "bumps")),
+                "--json",
+            ]
+        )
+        == 0
+    )
     walked = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert row["D"] == pytest.approx(walked["D"], rel=1e-12) and row["policy"] == "ppo_lsa"
     with pytest.raises(ValueError, match="'ppo_lsa' is trained by PPO"):
@@ -158,12 +185,14 @@ def test_a_resume_refuses_a_checkpoint_that_is_not_this_runs(tmp_path):
         run.checkpoint_path.unlink()
         torch.save(value, run.checkpoint_path)
 
-    cases = [(lambda: run.checkpoint_path.write_bytes(os.urandom(300)), "not a checkpoint of this run"),
-             (lambda: run.checkpoint_path.write_bytes(b""), "not a checkpoint of this run"),
-             (lambda: write_state(negative), "num_timesteps is -5; expected a whole number >= 0"),
-             (lambda: write_state(dict(state, rows="none")), "rows is not a table"),
-             (lambda: write_state([1, 2]), "it lacks the fields"),
-             (lambda: (run.checkpoint_path.unlink(), os.mkfifo(run.checkpoint_path)), "not a regular file")]
+    cases = [
+        (lambda: run.checkpoint_path.write_bytes(os.urandom(300)), "not a checkpoint of this run"),
+        (lambda: run.checkpoint_path.write_bytes(b""), "not a checkpoint of this run"),
+        (lambda: write_state(negative), "num_timesteps is -5; expected a whole number >= 0"),
+        (lambda: write_state(dict(state, rows="none")), "rows is not a table"),
+        (lambda: write_state([1, 2]), "it lacks the fields"),
+        (lambda: (run.checkpoint_path.unlink(), os.mkfifo(run.checkpoint_path)), "not a regular file"),
+    ]
     for make, message in cases:
         make()
         with pytest.raises(ConfigError, match=re.escape(message)):

@@ -12,10 +12,22 @@ from hexdrake.report.summary import summarize
 
 
 def _episode(policy: str, run: int, seed: int, distance: float, fell: bool, samples: int = 500) -> dict:
-    return {"group": "grid", "policy": policy, "terrain": "flat", "speed": 1.0, "search_seed": run,
-            "terrain_seed": seed, "noise_seed": 0, "seconds": 10.0, "error": "", "d": distance,
-            "acc_sum": 1.0e3 * distance + 10.0 * run, "power_sum": 40.0 * distance + run, "samples": samples,
-            "fell": int(fell)}
+    return {
+        "group": "grid",
+        "policy": policy,
+        "terrain": "flat",
+        "speed": 1.0,
+        "search_seed": run,
+        "terrain_seed": seed,
+        "noise_seed": 0,
+        "seconds": 10.0,
+        "error": "",
+        "d": distance,
+        "acc_sum": 1.0e3 * distance + 10.0 * run,
+        "power_sum": 40.0 * distance + run,
+        "samples": samples,
+        "fell": int(fell),
+    }
 
 
 def _cells(lua_falls: list[bool]) -> dict:
@@ -30,8 +42,19 @@ def _cells(lua_falls: list[bool]) -> dict:
 
 
 def _curve(policy: str, points: list[tuple[float, float]], seeds=(0, 1)) -> list[dict]:
-    return [{"policy": policy, "terrain": "flat", "search_seed": s, "trainer": "ppo", "simulated_seconds": x,
-             "exploring": y, "shipped": y} for s in seeds for x, y in points]
+    return [
+        {
+            "policy": policy,
+            "terrain": "flat",
+            "search_seed": s,
+            "trainer": "ppo",
+            "simulated_seconds": x,
+            "exploring": y,
+            "shipped": y,
+        }
+        for s in seeds
+        for x, y in points
+    ]
 
 
 def test_the_crossover_is_the_first_point_where_end_to_end_passes_structured():
@@ -43,8 +66,11 @@ def test_the_crossover_is_the_first_point_where_end_to_end_passes_structured():
 
 
 def test_a_fall_ends_at_its_share_of_the_planned_samples():
-    rows = [_episode("ppo_lua", 0, 1000, 3.0, True, samples=300), _episode("ppo_lua", 0, 1001, 3.0, False),
-            _episode("ppo_lsa", 0, 1000, 1.0, True, samples=100)]
+    rows = [
+        _episode("ppo_lua", 0, 1000, 3.0, True, samples=300),
+        _episode("ppo_lua", 0, 1001, 3.0, False),
+        _episode("ppo_lsa", 0, 1000, 1.0, True, samples=100),
+    ]
     assert fall_times(rows, "ppo_lua", "flat") == [pytest.approx(6.0)]  # 300 of 500 samples of 10 s
 
 
@@ -69,8 +95,9 @@ def test_the_same_network_under_both_optimizers_is_compared_per_metric():
 
 
 def test_structured_overtaken_at_cma_es_budget_is_said_so():
-    curves = _curve("ppo_lsa", [(10.0, 1.0), (20.0, 1.0)], seeds=(0, 1, 2)) + \
-        _curve("ppo_lua", [(10.0, 0.5), (20.0, 2.0)], seeds=(0, 1, 2))
+    curves = _curve("ppo_lsa", [(10.0, 1.0), (20.0, 1.0)], seeds=(0, 1, 2)) + _curve(
+        "ppo_lua", [(10.0, 0.5), (20.0, 2.0)], seeds=(0, 1, 2)
+    )
     curves += [dict(row, policy="lsa", trainer="cma_es") for row in _curve("lsa", [(20.0, 1.0)])]
     (faster,) = [c for c in ppo_claims(_cells([True, True, True]), curves, ["flat"]) if c.get("by_construction")]
     assert faster["verdict"] == "overtaken (not counted)"

@@ -18,9 +18,13 @@ from hexdrake.report.document import evaluation_config_of, write_findings
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
 FILES = ROOT / "docs" / "results"
-GRIDS = sorted(FILES.glob("results_speed*.csv")) + sorted(FILES.glob("results_training_best.csv")) + \
-    sorted(FILES.glob("results_sensitivity.csv")) + sorted(FILES.glob("results_ppo.csv")) + \
-    sorted(FILES.glob("results_transfer_*.csv"))
+GRIDS = (
+    sorted(FILES.glob("results_speed*.csv"))
+    + sorted(FILES.glob("results_training_best.csv"))
+    + sorted(FILES.glob("results_sensitivity.csv"))
+    + sorted(FILES.glob("results_ppo.csv"))
+    + sorted(FILES.glob("results_transfer_*.csv"))
+)
 FINDINGS_COMMAND = "python -m hexdrake.findings "
 #: An earlier, smaller campaign's evaluations, whose verdicts the report shows beside these (and whose run spread
 #: its power table uses).
@@ -45,14 +49,22 @@ def _regenerate(tmp_path: Path, pilot: Path | None = None) -> str:
     attribution = FILES / "attribution.csv"
     sensitivity = evaluations.get("sensitivity")
     timings = ROOT / "models" / "policies" / "timings.csv"
-    report = write_findings(evaluations["speed1"], slow, tmp_path / "docs" / "results.md",
-                            read_timings(timings) if timings.is_file() else None, figures=figures,
-                            policies_dir=ROOT / "models" / "policies",
-                            training_best=evaluations.get("training_best"),
-                            attribution=attribution if attribution.is_file() else None, sensitivity=sensitivity,
-                            ppo=evaluations.get("ppo"), pilot=pilot or (PILOT if PILOT.is_dir() else None),
-                            transfer={name.removeprefix("transfer_"): d for name, d in evaluations.items()
-                                      if name.startswith("transfer_")} or None, courses=_courses_dir(tmp_path))
+    report = write_findings(
+        evaluations["speed1"],
+        slow,
+        tmp_path / "docs" / "results.md",
+        read_timings(timings) if timings.is_file() else None,
+        figures=figures,
+        policies_dir=ROOT / "models" / "policies",
+        training_best=evaluations.get("training_best"),
+        attribution=attribution if attribution.is_file() else None,
+        sensitivity=sensitivity,
+        ppo=evaluations.get("ppo"),
+        pilot=pilot or (PILOT if PILOT.is_dir() else None),
+        transfer={name.removeprefix("transfer_"): d for name, d in evaluations.items() if name.startswith("transfer_")}
+        or None,
+        courses=_courses_dir(tmp_path),
+    )
     return report.read_text()
 
 
@@ -74,7 +86,7 @@ def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):
     for path in FILES.glob("results_speed*.csv"):
         shutil.copyfile(path, pilot / path.name)
     text = _regenerate(tmp_path / "report", pilot)
-    verdicts = text[text.index("## Verdicts"):text.index("## Power")]
+    verdicts = text[text.index("## Verdicts") : text.index("## Power")]
     header = next(line for line in verdicts.splitlines() if line.startswith("| # | claim |"))
     assert header.endswith(" pilot |") and "The pilot (3 runs per cell, 5 held-out seeds):" in verdicts
     # The same episodes as pilot and as the campaign: every claim's two verdicts agree.
@@ -86,8 +98,9 @@ def test_the_committed_report_is_regenerated_word_for_word_from_its_files(tmp_pa
     assert GRIDS, "docs/results/results_*.csv (the report's episodes) are shipped with docs/results.md"
     got, want = _regenerate(tmp_path).splitlines(), REPORT.read_text().splitlines()
     # Only the findings command names the scratch paths this test wrote to.
-    assert [x for x in got if not x.startswith(FINDINGS_COMMAND)] == \
-        [x for x in want if not x.startswith(FINDINGS_COMMAND)]
+    assert [x for x in got if not x.startswith(FINDINGS_COMMAND)] == [
+        x for x in want if not x.startswith(FINDINGS_COMMAND)
+    ]
     assert sum(x.startswith(FINDINGS_COMMAND) for x in want) == 1
 
 
@@ -98,12 +111,25 @@ def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
     for path in GRIDS:
         rows = read_results_csv(path)
         expected = evaluation_config_of(rows)
-        matching = [got for got in parsed if (got.params_dir, got.speed, got.policies) ==
-                    (expected.params_dir, expected.speed, expected.policies)]
+        matching = [
+            got
+            for got in parsed
+            if (got.params_dir, got.speed, got.policies) == (expected.params_dir, expected.speed, expected.policies)
+        ]
         assert len(matching) == 1, path.name
         assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {matching[0].params_dir}
-        for name in ("policies", "terrains", "seeds", "evals", "speed", "seconds", "physics", "speed_sweep",
-                     "search_seeds", "feedback"):
+        for name in (
+            "policies",
+            "terrains",
+            "seeds",
+            "evals",
+            "speed",
+            "seconds",
+            "physics",
+            "speed_sweep",
+            "search_seeds",
+            "feedback",
+        ):
             assert getattr(matching[0], name) == getattr(expected, name), (path.name, name)
 
 
@@ -117,9 +143,16 @@ def test_every_policy_in_the_report_is_the_committed_file():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("grid, policy", [("results_speed1.csv", "sa"), ("results_speed1.csv", "lsa"),
-                                          ("results_speed1.csv", "lua"), ("results_ppo.csv", "ppo_lsa"),
-                                          ("results_ppo.csv", "ppo_lua")])
+@pytest.mark.parametrize(
+    "grid, policy",
+    [
+        ("results_speed1.csv", "sa"),
+        ("results_speed1.csv", "lsa"),
+        ("results_speed1.csv", "lua"),
+        ("results_ppo.csv", "ppo_lsa"),
+        ("results_ppo.csv", "ppo_lua"),
+    ],
+)
 def test_an_episode_of_the_report_reruns_to_the_same_numbers(grid, policy):
     rows = [r for r in read_results_csv(FILES / grid) if r["policy"] == policy and r["group"] == "grid"]
     if not rows:
@@ -127,13 +160,13 @@ def test_an_episode_of_the_report_reruns_to_the_same_numbers(grid, policy):
     row = min(rows, key=lambda r: (r["terrain"] != "bumps", r["search_seed"], r["terrain_seed"]))  # a fixed pick
     command = shlex.split(row["command"])
     assert command[:3] == ["python", "-m", "hexdrake.walk"]
-    run = subprocess.run([sys.executable, *command[1:], "--json"], capture_output=True, text=True, timeout=600,
-                         cwd=ROOT)
+    run = subprocess.run(
+        [sys.executable, *command[1:], "--json"], capture_output=True, text=True, timeout=600, cwd=ROOT
+    )
     assert run.returncode == 0, run.stderr
     got = json.loads(run.stdout)
     for name in ("D", "S_d", "P_d", "distance"):
         assert f"{got[name]:.9g}" == f"{row[name]:.9g}", name
-
 
 
 SHIPPED_PPO = sorted((ROOT / "models" / "policies").glob("ppo_*.npz"))
@@ -157,10 +190,23 @@ def test_a_shipped_ppo_policy_walks_its_recorded_evaluation_without_torch(path):
     with np.load(path, allow_pickle=False) as stored:
         policy, reward, config = str(stored["policy"]), float(stored["reward"]), yaml.safe_load(str(stored["config"]))
     walk = config["walk"]
-    arguments = ["--policy", policy, "--terrain", walk["terrain"], "--seconds", str(walk["seconds"]), "--params",
-                 str(path)]
-    run = subprocess.run([sys.executable, "-c", _WALK_WITHOUT_TORCH, json.dumps(arguments),
-                          json.dumps(config["terrain_seeds"])], capture_output=True, text=True, timeout=600, cwd=ROOT)
+    arguments = [
+        "--policy",
+        policy,
+        "--terrain",
+        walk["terrain"],
+        "--seconds",
+        str(walk["seconds"]),
+        "--params",
+        str(path),
+    ]
+    run = subprocess.run(
+        [sys.executable, "-c", _WALK_WITHOUT_TORCH, json.dumps(arguments), json.dumps(config["terrain_seeds"])],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=ROOT,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     walked = [json.loads(line)["D"] for line in run.stdout.strip().splitlines()]
     assert len(walked) == len(config["terrain_seeds"])

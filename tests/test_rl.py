@@ -39,12 +39,15 @@ def test_the_registered_ids_make_the_environment_with_its_keywords():
         HexapodEnv(action="ppo")
 
 
-@pytest.mark.parametrize("keywords, message", [
-    ({"reward": [1, 2]}, "reward: expected a RewardConfig, a mapping of its fields or None, got [1, 2]"),
-    ({"reward": {"lateral": 1.0, "sideways": 2.0}}, "sideways"),
-    ({"walk": {"terrain": "rocks"}}, "walk: expected a WalkConfig or None, got dict"),
-    ({"reward_scale": "2"}, "reward_scale: must be a finite number > 0, got '2'"),
-])
+@pytest.mark.parametrize(
+    "keywords, message",
+    [
+        ({"reward": [1, 2]}, "reward: expected a RewardConfig, a mapping of its fields or None, got [1, 2]"),
+        ({"reward": {"lateral": 1.0, "sideways": 2.0}}, "sideways"),
+        ({"walk": {"terrain": "rocks"}}, "walk: expected a WalkConfig or None, got dict"),
+        ({"reward_scale": "2"}, "reward_scale: must be a finite number > 0, got '2'"),
+    ],
+)
 def test_a_bad_constructor_argument_is_refused_naming_it(keywords, message):
     with pytest.raises(ValueError) as error:
         HexapodEnv(seconds=0.2, **keywords)
@@ -58,8 +61,11 @@ def test_actions_that_are_not_finite_real_numbers_are_refused_before_they_reach_
         env.step(np.zeros(13))
     env.reset(seed=np.int64(5))
     good = env.step(np.zeros(13, dtype=np.float32))
-    for bad, message in ((np.full(13, np.nan), "entries [0, 1, 2"), (np.zeros(13, complex), "dtype complex128"),
-                         (np.zeros(12), "expected 13 values")):
+    for bad, message in (
+        (np.full(13, np.nan), "entries [0, 1, 2"),
+        (np.zeros(13, complex), "dtype complex128"),
+        (np.zeros(12), "expected 13 values"),
+    ):
         with pytest.raises(ValueError, match=re.escape(message)):
             env.step(bad)
     after = env.step(np.zeros(13, dtype=np.float32))  # the refused actions changed nothing: the walk goes on
@@ -108,8 +114,7 @@ def test_driving_the_lua_space_with_the_networks_own_actions_gives_the_episode_c
     while not done:
         _, reward, terminated, truncated, info = env.step(action)
         obs = network.observation(network.GetMyContextFromRoot(env.context))
-        action = np.clip(forward(theta, network.sizes, obs), -network.lua_range, network.lua_range) / \
-            network.lua_range
+        action = np.clip(forward(theta, network.sizes, obs), -network.lua_range, network.lua_range) / network.lua_range
         total += reward
         done = terminated or truncated
     assert not result.fell

@@ -25,8 +25,16 @@ EPISODES = [
     ["--policy", "lua", "--terrain", "rocks", "--params", str(POLICIES / "lua_rocks_s0.npz")],
     ["--policy", "ppo_lua", "--terrain", "rocks", "--params", str(POLICIES / "ppo_lua_rocks_s0.npz")],
     ["--policy", "lsa", "--terrain", "stairs", "--params", str(POLICIES / "lsa_stairs_s0.npz")],
-    ["--policy", "lsa", "--terrain", "rocks", "--feedback", "joint_fk_stance", "--params",
-     str(POLICIES / "joint_fk_stance" / "lsa_rocks_s0.npz")],
+    [
+        "--policy",
+        "lsa",
+        "--terrain",
+        "rocks",
+        "--feedback",
+        "joint_fk_stance",
+        "--params",
+        str(POLICIES / "joint_fk_stance" / "lsa_rocks_s0.npz"),
+    ],
     ["--policy", "sa", "--terrain", "big_bumps"],
 ]
 #: Walks every episode of argv[1] (a JSON list of argument lists) through the walk command, one JSON line each.
@@ -39,8 +47,13 @@ for arguments in json.loads(sys.argv[1]):
 #: The fields of a walk's JSON that are wall-clock measurements, not the episode's numbers.
 TIMING = ("wall_seconds", "real_time_factor")
 #: OpenBLAS's x86-64 kernels with the CPU flags each needs (its DYNAMIC_ARCH names).
-OPENBLAS_CORES = {"Prescott": {"sse3"}, "Nehalem": {"sse4_2"}, "Sandybridge": {"avx"}, "Haswell": {"avx2", "fma"},
-                  "SkylakeX": {"avx512f"}}
+OPENBLAS_CORES = {
+    "Prescott": {"sse3"},
+    "Nehalem": {"sse4_2"},
+    "Sandybridge": {"avx"},
+    "Haswell": {"avx2", "fma"},
+    "SkylakeX": {"avx512f"},
+}
 
 
 def _cpu_flags() -> set[str]:
@@ -52,8 +65,14 @@ def _cpu_flags() -> set[str]:
 
 def _walk(environment: dict[str, str]) -> list[dict]:
     seeded = [[*e, "--seed", "1000", "--noise-seed", "94000", "--seconds", SECONDS] for e in EPISODES]
-    run = subprocess.run([sys.executable, "-c", _WALK_ALL, json.dumps(seeded)], capture_output=True, text=True,
-                         timeout=900, cwd=ROOT, env={**_base_environment(), **environment})
+    run = subprocess.run(
+        [sys.executable, "-c", _WALK_ALL, json.dumps(seeded)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        cwd=ROOT,
+        env={**_base_environment(), **environment},
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     walks = [json.loads(line) for line in run.stdout.strip().splitlines()]
     assert len(walks) == len(EPISODES)
@@ -63,15 +82,21 @@ def _walk(environment: dict[str, str]) -> list[dict]:
 def _base_environment() -> dict[str, str]:
     import os
 
-    keep = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES",
-                                                             "NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")}
+    keep = {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", "NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES")
+    }
     return keep
 
 
 def _variants() -> dict[str, dict[str, str]]:
     flags = _cpu_flags()
-    variants = {f"OPENBLAS_CORETYPE={core}": {"OPENBLAS_CORETYPE": core} for core, needs in OPENBLAS_CORES.items()
-                if needs <= flags}
+    variants = {
+        f"OPENBLAS_CORETYPE={core}": {"OPENBLAS_CORETYPE": core}
+        for core, needs in OPENBLAS_CORES.items()
+        if needs <= flags
+    }
     variants["NPY_DISABLE_CPU_FEATURES=X86_V3 X86_V4"] = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4"}
     variants["NUMBA_CPU_NAME=generic"] = {"NUMBA_CPU_NAME": "generic"}
     return variants
@@ -101,11 +126,37 @@ def test_a_training_asks_the_same_candidates_whichever_kernel_the_machine_would_
     zs = []
     for core in ("Haswell", "Sandybridge") if {"avx2", "fma"} <= _cpu_flags() else ("Sandybridge", "Nehalem"):
         out = tmp_path / core
-        run = subprocess.run([sys.executable, "-m", "hexdrake.train", "--policy", "lsa", "--terrain", "flat",
-                              "--search-seed", "1", "--terrain-seeds", "0", "--generations", "5", "--population", "6",
-                              "--seconds", "0.3", "--workers", "1", "--no-compare", "--out", str(out)],
-                             capture_output=True, text=True, timeout=600, cwd=ROOT,
-                             env={**_base_environment(), "OPENBLAS_CORETYPE": core})
+        run = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "hexdrake.train",
+                "--policy",
+                "lsa",
+                "--terrain",
+                "flat",
+                "--search-seed",
+                "1",
+                "--terrain-seeds",
+                "0",
+                "--generations",
+                "5",
+                "--population",
+                "6",
+                "--seconds",
+                "0.3",
+                "--workers",
+                "1",
+                "--no-compare",
+                "--out",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            cwd=ROOT,
+            env={**_base_environment(), "OPENBLAS_CORETYPE": core},
+        )
         assert run.returncode == 0, run.stderr[-2000:]
         import numpy as np
 

@@ -44,13 +44,13 @@ def test_the_mirror_draws_the_torso_and_every_foot_where_the_engine_put_them(eng
     assert result.distance > 0.02  # the robot walked: the poses drawn are not the start's
     X_WB = query.GetPoseInWorld(frames["hexapod::torso"])
     np.testing.assert_allclose(X_WB.translation(), torso[TORSO_STATE.p_WB], atol=1e-12)
-    np.testing.assert_allclose(X_WB.rotation().matrix(), quaternion_to_rotation(torso[TORSO_STATE.quat_WB]),
-                               atol=1e-9)
+    np.testing.assert_allclose(X_WB.rotation().matrix(), quaternion_to_rotation(torso[TORSO_STATE.quat_WB]), atol=1e-9)
     feet_B = forward_kinematics(walk.robot, joints[JOINT_STATE.q].reshape(6, 3))
     feet_W = feet_B @ X_WB.rotation().matrix().T + X_WB.translation()
     for leg, expected in zip(LEG_NAMES, feet_W):
-        np.testing.assert_allclose(query.GetPoseInWorld(frames[f"hexapod::{leg}_foot"]).translation(), expected,
-                                   atol=1e-9, err_msg=leg)
+        np.testing.assert_allclose(
+            query.GetPoseInWorld(frames[f"hexapod::{leg}_foot"]).translation(), expected, atol=1e-9, err_msg=leg
+        )
     # And the walk records as a replay, as Drake's does.
     replay = record_episode(dataclasses.replace(walk, seconds=0.5), np.zeros(0), tmp_path / "walk.html")
     assert replay.stat().st_size > 100_000 and b"<html" in replay.read_bytes()[:2000].lower()

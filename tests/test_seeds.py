@@ -4,12 +4,16 @@ from hexdrake.common import seeds
 
 
 def test_the_terrain_seed_ranges_are_disjoint_and_the_evaluation_seeds_above_them():
-    ranges = {"training": set(seeds.TRAINING), "selection": set(seeds.SELECTION),
-              "train held-out": set(seeds.TRAIN_HELDOUT), "calibration": set(seeds.calibration_seeds()),
-              "course fit": set(seeds.COURSE_FIT)}
+    ranges = {
+        "training": set(seeds.TRAINING),
+        "selection": set(seeds.SELECTION),
+        "train held-out": set(seeds.TRAIN_HELDOUT),
+        "calibration": set(seeds.calibration_seeds()),
+        "course fit": set(seeds.COURSE_FIT),
+    }
     names = list(ranges)
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             assert not ranges[a] & ranges[b], (a, b)
     assert max(max(r) for r in ranges.values()) < seeds.EVALUATION_BASE
     assert seeds.course_evaluation_seeds(1000)[0] > seeds.EVALUATION_BASE + 1000  # the grid uses far fewer

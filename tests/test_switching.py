@@ -41,8 +41,10 @@ def test_a_fit_learns_from_its_windows_and_a_stale_file_is_refused(tmp_path):
     features, labels = course_windows([200, 201, 202], TILE, windows_per_metre=30)
     fitted = fit_classifier(features, labels, TILE, steps=300)
     untrained = fit_classifier(features, labels, TILE, steps=0)
+
     def accuracy(c):
         return np.mean([np.argmax(c.probabilities(f)) == k for f, k in zip(features, labels)])
+
     assert accuracy(fitted) > 0.7 > accuracy(untrained) + 0.3
     path = fitted.save(tmp_path / "c.npz")
     np.testing.assert_array_equal(load_classifier(path).weights, fitted.weights)
@@ -56,8 +58,9 @@ def test_a_fit_learns_from_its_windows_and_a_stale_file_is_refused(tmp_path):
         fitted.check_tile_size(0.05, "a heightmap")
 
 
-def _switcher_run(estimates: list[np.ndarray], phases: list[np.ndarray], config: SwitchConfig,
-                  period: float = 0.02) -> list[float]:
+def _switcher_run(
+    estimates: list[np.ndarray], phases: list[np.ndarray], config: SwitchConfig, period: float = 0.02
+) -> list[float]:
     """The active preset index after each tick of a lone switcher fed `estimates` and `phases` tick by tick."""
     switcher = PolicySwitcher(config, entry_size=2, period=period)
     simulator = Simulator(switcher)
@@ -113,8 +116,12 @@ def test_switched_walks_refuse_what_they_cannot_do():
         WalkConfig(policy="lsa", terrain="rocks", switch=SwitchConfig(estimator="oracle"))
     with pytest.raises(ValueError, match="switch.presets"):
         SwitchConfig(presets=["flat", "flat"])
-    coarse = WalkConfig(terrain="course", policy="lsa", switch=SwitchConfig(presets=["flat", "rocks"]),
-                        terrain_overrides={"order": ["flat", "rocks"], "segment_length": [1.0, 1.0]})
+    coarse = WalkConfig(
+        terrain="course",
+        policy="lsa",
+        switch=SwitchConfig(presets=["flat", "rocks"]),
+        terrain_overrides={"order": ["flat", "rocks"], "segment_length": [1.0, 1.0]},
+    )
     coarse.generator.tile_size = 2 * TILE
     with pytest.raises(ValueError, match="generator.tile_size is 0.06 m"):
         build_walking_diagram(coarse)
@@ -123,9 +130,14 @@ def test_switched_walks_refuse_what_they_cannot_do():
 def _walk_over_one_boundary(estimator: str) -> dict:
     """LSA switched between its flat and rocks files on a course of 1 m of flat ground then rocks, stepped by
     hand: per tick the commanded feet's x, the legs' phases and the active preset."""
-    walk = WalkConfig(terrain="course", policy="lsa", start="on_terrain", seconds=17.0,
-                      terrain_overrides={"order": ["flat", "rocks"], "segment_length": [1.0, 1.0]},
-                      switch=SwitchConfig(presets=["flat", "rocks"], estimator=estimator))
+    walk = WalkConfig(
+        terrain="course",
+        policy="lsa",
+        start="on_terrain",
+        seconds=17.0,
+        terrain_overrides={"order": ["flat", "rocks"], "segment_length": [1.0, 1.0]},
+        switch=SwitchConfig(presets=["flat", "rocks"], estimator=estimator),
+    )
     bank = read_policy_bank("models/policies", walk, search_seed=0)
     walking = build_walking_diagram(bank.walk)
     episode = Episode(walking)
@@ -165,8 +177,7 @@ def test_the_active_policy_changes_once_within_a_gait_cycle_of_the_feet_crossing
 def test_walk_cli_walks_the_shipped_files_switched(capsys):
     from hexdrake.commands.walk import main
 
-    assert main(["--terrain", "course", "--policy", "switch", "--seconds", "3", "--start", "on_terrain",
-                 "--json"]) == 0
+    assert main(["--terrain", "course", "--policy", "switch", "--seconds", "3", "--start", "on_terrain", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["switched"] == list(PRESET_NAMES) and out["estimator"] == "classifier" and out["policy"] == "lsa"
     assert out["distance"] > 0.1
@@ -184,8 +195,15 @@ def test_meshcat_shows_the_active_policy_over_the_robot():
     from hexdrake.viewing.policy_marker import MARKER_PATH
 
     meshcat = start_meshcat()
-    walk = WalkConfig(terrain="course", seed=3, policy="lsa", start="on_terrain", seconds=8.0,
-                      terrain_overrides={"order": ["bumps", "flat"]}, switch=SwitchConfig())
+    walk = WalkConfig(
+        terrain="course",
+        seed=3,
+        policy="lsa",
+        start="on_terrain",
+        seconds=8.0,
+        terrain_overrides={"order": ["bumps", "flat"]},
+        switch=SwitchConfig(),
+    )
     bank = read_policy_bank("models/policies", walk)
     walking = build_walking_diagram(bank.walk, meshcat=meshcat)
     episode = Episode(walking)

@@ -66,8 +66,9 @@ def test_evaluator_kernel_matches_on_arbitrary_samples():
 def test_observation_kernels_match_the_references_at_every_tick(terrain, noise):
     contacts = 0
     kinds = set()
-    walk = WalkConfig(terrain=terrain, policy="lsa", seconds=2.0, seed=12,
-                      network=NetworkConfig(observation_noise=noise))
+    walk = WalkConfig(
+        terrain=terrain, policy="lsa", seconds=2.0, seed=12, network=NetworkConfig(observation_noise=noise)
+    )
     for walking, root in between_ticks(walk, 2.0):
         for network in walking.networks.values():
             c = network.GetMyContextFromRoot(root)

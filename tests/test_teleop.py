@@ -38,8 +38,9 @@ def test_clicks_drive_the_robot_forward_then_turn_it(meshcat):
     click(meshcat, "forward")
     simulator.AdvanceTo(4.0)
     assert teleop.current_command(context) == "forward"
-    np.testing.assert_array_equal(teleop.GetOutputPort("command").Eval(teleop.GetMyContextFromRoot(context)),
-                                  [1.0, 0.0, 0.0])
+    np.testing.assert_array_equal(
+        teleop.GetOutputPort("command").Eval(teleop.GetMyContextFromRoot(context)), [1.0, 0.0, 0.0]
+    )
     x_forward = torso.Eval(walk_context)[0]
     assert x_forward - x_still > 0.15
 

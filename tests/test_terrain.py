@@ -39,8 +39,13 @@ def test_preset_builds_with_outward_normals(name, seed):
     normal = mesh.face_normals[faces]
     # Skip faces on the rectangle's outer boundary, where "inside" is ambiguous by a hair.
     (x0, y0), (x1, y1) = terrain.bounds_xy
-    interior = ((centre[:, 0] > x0 + 1e-6) & (centre[:, 0] < x1 - 1e-6) & (centre[:, 1] > y0 + 1e-6)
-                & (centre[:, 1] < y1 - 1e-6) & (centre[:, 2] > terrain.z_base + 1e-6))
+    interior = (
+        (centre[:, 0] > x0 + 1e-6)
+        & (centre[:, 0] < x1 - 1e-6)
+        & (centre[:, 1] > y0 + 1e-6)
+        & (centre[:, 1] < y1 - 1e-6)
+        & (centre[:, 2] > terrain.z_base + 1e-6)
+    )
     eps = 1e-4
     assert not np.any(_inside_solid(terrain, centre[interior] + eps * normal[interior]))
     assert np.all(_inside_solid(terrain, centre[interior] - eps * normal[interior]))
@@ -51,8 +56,10 @@ def test_preset_builds_with_outward_normals(name, seed):
 
 
 def test_presets_have_their_documented_character():
-    relief = {name: [corridor_relief(make_terrain(name, seed=s, point_density=200)) for s in (2, 3, 4)]
-              for name in PRESET_NAMES}
+    relief = {
+        name: [corridor_relief(make_terrain(name, seed=s, point_density=200)) for s in (2, 3, 4)]
+        for name in PRESET_NAMES
+    }
     assert all(r.peak_to_valley == 0 for r in relief["flat"])
     # Where the robot walks: bumps taller than the torso stands, big bumps taller still.
     bumps, big = (np.mean([r.peak_to_valley for r in relief[n]]) for n in ("bumps", "big_bumps"))
@@ -70,8 +77,9 @@ def test_presets_have_their_documented_character():
     stairs = make_terrain("stairs", point_density=200)
     p = stairs.params
     x = p.step_start + p.step_length * (np.arange(p.step_count) + 0.5)
-    np.testing.assert_allclose(stairs.height_at(np.column_stack([x, np.zeros_like(x)])),
-                               p.step_height * (np.arange(p.step_count) + 1))
+    np.testing.assert_allclose(
+        stairs.height_at(np.column_stack([x, np.zeros_like(x)])), p.step_height * (np.arange(p.step_count) + 1)
+    )
     wall = stairs.height_at(np.array([[1.0, p.corridor_width / 2 + 0.05], [1.0, -p.corridor_width / 2 - 0.05]]))
     assert np.all(wall >= p.step_count * p.step_height + p.wall_height - 1e-12)
 
@@ -120,14 +128,16 @@ def test_heightmap_rounds_up_at_vertical_edges_of_rocks():
     sampled = hm.sample(xy)
     # Highest surface point anywhere in the query's closed tile (walls on its border count).
     i, j, _ = hm.tile_index(xy)
-    corners = hm.origin_xy + tile * np.stack([np.column_stack([i + a, j + b]) for a in (-1e-6, 1 + 1e-6)
-                                               for b in (-1e-6, 1 + 1e-6)], 1)
+    corners = hm.origin_xy + tile * np.stack(
+        [np.column_stack([i + a, j + b]) for a in (-1e-6, 1 + 1e-6) for b in (-1e-6, 1 + 1e-6)], 1
+    )
     tile_max = terrain.height_at(corners).max(axis=1)
     at_edge = tile_max > truth + 1e-9
     assert at_edge.sum() > 100  # the test does cross edges
     # More than a tile away from any edge the heightmap is exact (flat cells).
-    around = hm.origin_xy + tile * np.stack([np.column_stack([i + a, j + b]) for a in (-1, 0, 1, 2)
-                                              for b in (-1, 0, 1, 2)], 1)
+    around = hm.origin_xy + tile * np.stack(
+        [np.column_stack([i + a, j + b]) for a in (-1, 0, 1, 2) for b in (-1, 0, 1, 2)], 1
+    )
     heights_around = terrain.height_at(around)
     away = (heights_around.max(axis=1) == truth) & (heights_around.min(axis=1) == truth)
     assert away.sum() > 2000
@@ -164,14 +174,17 @@ def test_terrain_obj_text_reads_back_as_the_mesh(name):
     assert len(lines) == 1 + len(terrain.mesh.vertices) + 2 * len(terrain.mesh.faces)
 
 
-@pytest.mark.parametrize("overrides, message", [
-    ({"size": [-1.0, 2.0]}, "TerrainParams.size"),
-    ({"point_density": 0.0}, r"TerrainParams.point_density: must be a finite number in \(0, 1e\+06\]"),
-    ({"cell_size": 0.0}, "TerrainParams.cell_size"),
-    ({"slope": 60.0}, r"TerrainParams.slope: must be a finite number in \(-45, 45\)"),
-    ({"step_count": -2}, "TerrainParams.step_count"),
-    ({"bogus": 1}, r"unknown field\(s\) \['bogus'\]"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"size": [-1.0, 2.0]}, "TerrainParams.size"),
+        ({"point_density": 0.0}, r"TerrainParams.point_density: must be a finite number in \(0, 1e\+06\]"),
+        ({"cell_size": 0.0}, "TerrainParams.cell_size"),
+        ({"slope": 60.0}, r"TerrainParams.slope: must be a finite number in \(-45, 45\)"),
+        ({"step_count": -2}, "TerrainParams.step_count"),
+        ({"bogus": 1}, r"unknown field\(s\) \['bogus'\]"),
+    ],
+)
 def test_bad_terrain_input_is_refused(overrides, message):
     with pytest.raises(ValueError, match=message):
         make_terrain("stairs", **overrides)
@@ -185,8 +198,11 @@ def test_unknown_preset_names_the_accepted_values():
 def test_cli_writes_obj_and_points_and_exits_2_on_bad_input(tmp_path, capsys):
     out = tmp_path / "t.obj"
     pts = tmp_path / "t.npy"
-    ok = subprocess.run([sys.executable, "-m", "hexdrake.terrain", "bumps", "--seed", "3", "--out", str(out),
-                         "--points", str(pts)], capture_output=True, text=True)
+    ok = subprocess.run(
+        [sys.executable, "-m", "hexdrake.terrain", "bumps", "--seed", "3", "--out", str(out), "--points", str(pts)],
+        capture_output=True,
+        text=True,
+    )
     assert ok.returncode == 0, ok.stderr
     points = np.load(pts, allow_pickle=False)
     assert points.shape[1] == 3 and len(points) > 1000

@@ -51,8 +51,9 @@ def test_a_clear_gain_is_reproduced_and_a_clear_loss_contradicted():
 
 
 def test_a_conjunction_is_as_strong_as_its_weakest_comparison():
-    strong = Judged(Check("t", "", "x", "y", "flat", "D"),
-                    ratio_of_runs(_runs(2.0, 0.05, 5, 3), _runs(1.0, 0.05, 5, 4)))
+    strong = Judged(
+        Check("t", "", "x", "y", "flat", "D"), ratio_of_runs(_runs(2.0, 0.05, 5, 3), _runs(1.0, 0.05, 5, 4))
+    )
     weak = Judged(Check("t", "", "x", "y", "rocks", "D"), ratio_of_runs(_runs(1.05, 0.3, 5, 5), _runs(1.0, 0.3, 5, 6)))
     both, alone = judge_family(["both", "strong"], [[strong, weak], [strong]], ["", ""])
     assert both.p == pytest.approx(max(strong.p_for, weak.p_for))
@@ -71,8 +72,9 @@ def test_identical_runs_are_a_constant_not_evidence():
 
 
 def test_a_claim_by_construction_is_never_counted():
-    judged = Judged(Check("t", "", "x", "y", "flat", "D"),
-                    ratio_of_runs(_runs(2.0, 0.05, 5, 1), _runs(1.0, 0.05, 5, 2)))
+    judged = Judged(
+        Check("t", "", "x", "y", "flat", "D"), ratio_of_runs(_runs(2.0, 0.05, 5, 1), _runs(1.0, 0.05, 5, 2))
+    )
     by, counted = judge_family(["by", "counted"], [[judged], [judged]], ["follows from the method", ""])
     assert by.verdict == BY_CONSTRUCTION and math.isnan(by.p_holm)
     # Holm over one tested claim: the adjusted p equals the raw one.

@@ -71,8 +71,9 @@ def test_resets_are_repeatable(flat_episode):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("terrain, seeds, at_least", [("bumps", (0, 1), 0.3), ("big_bumps", (0, 1), 0.2),
-                                                       ("rocks", (0, 1), 0.15)])
+@pytest.mark.parametrize(
+    "terrain, seeds, at_least", [("bumps", (0, 1), 0.3), ("big_bumps", (0, 1), 0.2), ("rocks", (0, 1), 0.15)]
+)
 def test_rough_terrain_forward_progress(terrain, seeds, at_least):
     # The presets are calibrated to cost SA what the thesis's cost its SA (61 / 45 / 35 % of its 0.6 m on flat in
     # 8 s): the floors are about half of that, far above standing still.
@@ -103,8 +104,13 @@ def test_diagram_is_named_and_inspectable():
     d = walking.diagram
     assert d.get_name() == "hexdrake_walk"
     assert d.GetInputPort("command").size() == 3
-    for name, size in (("torso_state", 13), ("joint_state", 36), ("foot_contact_force", 6), ("joint_torque", 18),
-                       ("joint_position_target", 18)):
+    for name, size in (
+        ("torso_state", 13),
+        ("joint_state", 36),
+        ("foot_contact_force", 6),
+        ("joint_torque", 18),
+        ("joint_position_target", 18),
+    ):
         assert d.GetOutputPort(name).size() == size
 
 
@@ -116,12 +122,23 @@ def _recorded_paths(html: str) -> bytes:
 @pytest.mark.slow
 def test_cli_json_and_record(tmp_path):
     out = tmp_path / "replay.html"
-    run = subprocess.run([sys.executable, "-m", "hexdrake.walk", "--terrain", "bumps", "--seconds", "2", "--json",
-                          "--record", str(out)], capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-m", "hexdrake.walk", "--terrain", "bumps", "--seconds", "2", "--json", "--record", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     result = json.loads(run.stdout)
-    for key in ("displacement_xy", "yaw_change", "fell", "termination", "sim_seconds", "wall_seconds",
-                "real_time_factor"):
+    for key in (
+        "displacement_xy",
+        "yaw_change",
+        "fell",
+        "termination",
+        "sim_seconds",
+        "wall_seconds",
+        "real_time_factor",
+    ):
         assert key in result
     assert result["sim_seconds"] == pytest.approx(2.0)
     assert result["displacement_xy"][0] > 0.05
@@ -137,13 +154,16 @@ def test_meshcat_binds_to_localhost():
     assert re.match(r"http://(localhost|127\.0\.0\.1):\d+", meshcat.web_url())
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--terrain", "hills"], "accepted values are ['flat', 'bumps', 'big_bumps', 'rocks', 'stairs', 'course']"),
-    (["--command", "jump"], "is not one of ['nothing', 'forward'"),
-    (["--seconds", "-1"], "seconds: must be a finite number in (0, 600]"),
-    (["--speed", "-2"], "generator.speed: must be in (0, 5]"),
-    (["--seconds", "abc"], "invalid float value"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--terrain", "hills"], "accepted values are ['flat', 'bumps', 'big_bumps', 'rocks', 'stairs', 'course']"),
+        (["--command", "jump"], "is not one of ['nothing', 'forward'"),
+        (["--seconds", "-1"], "seconds: must be a finite number in (0, 600]"),
+        (["--speed", "-2"], "generator.speed: must be in (0, 5]"),
+        (["--seconds", "abc"], "invalid float value"),
+    ],
+)
 def test_cli_bad_input_exits_2(args, message, capsys):
     # In process: the same `main` the command runs (test_cli_json_and_record runs the command itself).
     try:
@@ -154,12 +174,15 @@ def test_cli_bad_input_exits_2(args, message, capsys):
     assert message in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("yaml_text, message", [
-    ("terrain: [flat\n", "malformed YAML"),
-    ("terrian: flat\n", "unknown field(s) ['terrian']"),
-    ("generator:\n  speed: fast\n", "generator.speed: expected a number"),
-    ("physics:\n  engine: ode\n", "physics.engine: 'ode' is not one of ['drake', 'bullet', 'mujoco']"),
-])
+@pytest.mark.parametrize(
+    "yaml_text, message",
+    [
+        ("terrain: [flat\n", "malformed YAML"),
+        ("terrian: flat\n", "unknown field(s) ['terrian']"),
+        ("generator:\n  speed: fast\n", "generator.speed: expected a number"),
+        ("physics:\n  engine: ode\n", "physics.engine: 'ode' is not one of ['drake', 'bullet', 'mujoco']"),
+    ],
+)
 def test_cli_bad_config_exits_2(tmp_path, yaml_text, message, capsys):
     path = tmp_path / "walk.yaml"
     path.write_text(yaml_text)

@@ -20,8 +20,9 @@ from hexdrake.common.limits import MAX_WORKERS, check_int
 
 def make_parser() -> argparse.ArgumentParser:
     p = CliParser(prog="python -m hexdrake.attribute", description=(__doc__ or "").splitlines()[0])
-    p.add_argument("--evaluation", type=path_argument, required=True,
-                   help="evaluation directory holding results.csv (required)")
+    p.add_argument(
+        "--evaluation", type=path_argument, required=True, help="evaluation directory holding results.csv (required)"
+    )
     p.add_argument("--terrain-seeds", type=int, default=2, help="held-out terrains per run (default 2)")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default 2)")
     p.add_argument("--out", type=path_argument, required=True, help="attribution file, .csv (required)")

@@ -47,8 +47,9 @@ def path_argument(text: str) -> Path:
     try:
         text.encode("utf-8")
     except UnicodeEncodeError:  # bytes the file system encoding could not decode (surrogate escapes)
-        raise argparse.ArgumentTypeError(f"{text.encode('utf-8', 'backslashreplace').decode()!r} is not a UTF-8 "
-                                         "path; give a name of UTF-8 text") from None
+        raise argparse.ArgumentTypeError(
+            f"{text.encode('utf-8', 'backslashreplace').decode()!r} is not a UTF-8 path; give a name of UTF-8 text"
+        ) from None
     return Path(text)
 
 
@@ -122,14 +123,19 @@ def add_walk_arguments(parser: argparse.ArgumentParser, defaults: WalkDefaults) 
     parser.add_argument("--seed", type=int, help=f"terrain seed (default {defaults.seed})")
     parser.add_argument("--command", help=f"one of {', '.join(COMMANDS)} (default {defaults.command})")
     parser.add_argument("--speed", type=float, help=f"movement generator speed (default {defaults.speed:g})")
-    parser.add_argument("--feedback", help=f"movement generator feedback: one of {', '.join(FEEDBACK)} "
-                        f"(default {defaults.feedback})")
+    parser.add_argument(
+        "--feedback", help=f"movement generator feedback: one of {', '.join(FEEDBACK)} (default {defaults.feedback})"
+    )
     parser.add_argument("--seconds", type=float, help=f"episode length in s (default {defaults.seconds:g})")
     parser.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default {defaults.physics})")
-    parser.add_argument("--policy", help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})"
-                        + (f", or {SWITCH}" if defaults.switchable else ""))
-    parser.add_argument("--start", help=f"how the robot stands at t = 0: one of {', '.join(STARTS)} "
-                        f"(default {defaults.start})")
+    parser.add_argument(
+        "--policy",
+        help=f"one of {', '.join(ALL_POLICY_NAMES)} (default {defaults.policy})"
+        + (f", or {SWITCH}" if defaults.switchable else ""),
+    )
+    parser.add_argument(
+        "--start", help=f"how the robot stands at t = 0: one of {', '.join(STARTS)} (default {defaults.start})"
+    )
     parser.add_argument("--config", type=path_argument, help="YAML config file (flags override it; default none)")
 
 
@@ -137,8 +143,11 @@ def apply_walk_arguments(walk: WalkConfig, args: argparse.Namespace) -> WalkConf
     """`walk` with the flags of `add_walk_arguments` applied (validated again by `dataclasses.replace`)."""
     from hexdrake.physics.config import physics_config_for
 
-    changes: dict = {k: getattr(args, k) for k in ("terrain", "seed", "command", "seconds", "policy", "start")
-                     if getattr(args, k, None) is not None}
+    changes: dict = {
+        k: getattr(args, k)
+        for k in ("terrain", "seed", "command", "seconds", "policy", "start")
+        if getattr(args, k, None) is not None
+    }
     if getattr(args, "command", None) is not None:
         changes["direction"] = None
     generator = {k: getattr(args, k) for k in ("speed", "feedback") if getattr(args, k, None) is not None}

@@ -18,13 +18,26 @@ def make_parser() -> CliParser:
     p.add_argument("--courses", type=int, default=20, help="held-out courses (default 20)")
     p.add_argument("--seconds", type=float, default=60.0, help="each walk's length in s (default 60)")
     p.add_argument("--policy", default="lsa", help="the policy whose trained files are switched (default lsa)")
-    p.add_argument("--search-seeds", type=int, nargs="+", default=[0, 1, 2],
-                   help="the training runs: POLICY_PRESET_sK.npz (default 0 1 2)")
-    p.add_argument("--params-dir", type=path_argument, default=Path("models/policies"),
-                   help="the trained files (default models/policies)")
+    p.add_argument(
+        "--search-seeds",
+        type=int,
+        nargs="+",
+        default=[0, 1, 2],
+        help="the training runs: POLICY_PRESET_sK.npz (default 0 1 2)",
+    )
+    p.add_argument(
+        "--params-dir",
+        type=path_argument,
+        default=Path("models/policies"),
+        help="the trained files (default models/policies)",
+    )
     p.add_argument("--workers", type=int, default=2, help="parallel walk processes (default 2)")
-    p.add_argument("--out", type=path_argument, default=Path("runs/courses"),
-                   help="output directory; a stopped evaluation resumes there (default runs/courses)")
+    p.add_argument(
+        "--out",
+        type=path_argument,
+        default=Path("runs/courses"),
+        help="output directory; a stopped evaluation resumes there (default runs/courses)",
+    )
     return p
 
 
@@ -42,9 +55,14 @@ def main(argv: list[str] | None = None) -> int:
     from hexdrake.world.course import Course
 
     try:
-        config = CourseEvaluationConfig(courses=args.courses, seconds=args.seconds, policy=args.policy,
-                                        search_seeds=args.search_seeds, params_dir=str(args.params_dir),
-                                        workers=args.workers)
+        config = CourseEvaluationConfig(
+            courses=args.courses,
+            seconds=args.seconds,
+            policy=args.policy,
+            search_seeds=args.search_seeds,
+            params_dir=str(args.params_dir),
+            workers=args.workers,
+        )
         check_output_dir(args.out, "--out")
         rows = evaluate_courses(config, args.out)
     except ValueError as exc:

@@ -11,16 +11,24 @@ DEFAULT_OUT = "models/estimator/terrain_classifier.npz"
 
 
 def make_parser() -> CliParser:
-    parser = CliParser(prog="python -m hexdrake.estimator",
-                       description="Fit the terrain classifier of the policy switcher on the fitting courses "
-                                   "(hexdrake.world.terrain_classifier) and print its confusion matrix on held-out "
-                                   "courses, window by window.")
-    parser.add_argument("--out", type=path_argument, default=DEFAULT_OUT,
-                        help=f"classifier file (default {DEFAULT_OUT})")
-    parser.add_argument("--fit-courses", type=int, default=len(COURSE_FIT),
-                        help=f"how many of the fitting courses {COURSE_FIT[0]}-{COURSE_FIT[-1]} (default all)")
-    parser.add_argument("--heldout-courses", type=int, default=20,
-                        help="held-out courses the confusion matrix is taken on (default 20)")
+    parser = CliParser(
+        prog="python -m hexdrake.estimator",
+        description="Fit the terrain classifier of the policy switcher on the fitting courses "
+        "(hexdrake.world.terrain_classifier) and print its confusion matrix on held-out "
+        "courses, window by window.",
+    )
+    parser.add_argument(
+        "--out", type=path_argument, default=DEFAULT_OUT, help=f"classifier file (default {DEFAULT_OUT})"
+    )
+    parser.add_argument(
+        "--fit-courses",
+        type=int,
+        default=len(COURSE_FIT),
+        help=f"how many of the fitting courses {COURSE_FIT[0]}-{COURSE_FIT[-1]} (default all)",
+    )
+    parser.add_argument(
+        "--heldout-courses", type=int, default=20, help="held-out courses the confusion matrix is taken on (default 20)"
+    )
     return parser
 
 
@@ -40,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         return fail(str(exc))
     tile = GeneratorConfig().tile_size
-    classifier = fit_on_courses(COURSE_FIT[:args.fit_courses], tile)
+    classifier = fit_on_courses(COURSE_FIT[: args.fit_courses], tile)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     classifier.save(args.out)
     print(f"fitted on courses {COURSE_FIT[0]}-{COURSE_FIT[args.fit_courses - 1]} -> {args.out}")

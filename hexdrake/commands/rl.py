@@ -36,8 +36,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--terrain-seeds", type=int, nargs="+", help="training terrain seeds (default 0 1)")
     budget = p.add_mutually_exclusive_group()
     budget.add_argument("--timesteps", type=int, help="environment steps of 20 ms (default 20480)")
-    budget.add_argument("--simulated-seconds", type=float,
-                        help="experience budget in simulated seconds (default: --timesteps)")
+    budget.add_argument(
+        "--simulated-seconds", type=float, help="experience budget in simulated seconds (default: --timesteps)"
+    )
     p.add_argument("--seconds", type=float, help="episode length in s (default 6)")
     p.add_argument("--workers", type=int, help="processes the two environments step in (default 2)")
     p.add_argument("--physics", help=f"physics engine: one of {', '.join(ENGINES)} (default drake)")
@@ -98,22 +99,29 @@ def main(argv: list[str] | None = None) -> int:
         changed = differences(stored, config, ignore=("workers", "timesteps"))
         if changed:
             name, was, asked = changed[0]
-            return fail(f"--resume: {name} is {was!r} in {out / 'config.yaml'} but {asked!r} was asked; a resumed "
-                        "run keeps its settings (only --workers and --timesteps may change)")
+            return fail(
+                f"--resume: {name} is {was!r} in {out / 'config.yaml'} but {asked!r} was asked; a resumed "
+                "run keeps its settings (only --workers and --timesteps may change)"
+            )
     else:
         config = resolve_config(args, load_yaml(PPOConfig, args.config) if args.config else PPOConfig())
         out = args.out or Path("runs") / f"ppo_{config.policy}_{config.walk.terrain}_s{config.seed}"
     steps = config.updates * config.n_steps * config.n_envs
-    print(f"PPO {config.policy} on {config.walk.terrain}: {steps} steps ({steps * config.walk.generator.period:g} "
-          f"simulated s) in {config.updates} updates -> {out}", file=sys.stderr)
+    print(
+        f"PPO {config.policy} on {config.walk.terrain}: {steps} steps ({steps * config.walk.generator.period:g} "
+        f"simulated s) in {config.updates} updates -> {out}",
+        file=sys.stderr,
+    )
     try:
         with tqdm(total=steps, unit="step", file=sys.stderr, mininterval=2.0) as bar:
             run = train_ppo(config, out, resume=args.resume, progress=bar)
     except KeyboardInterrupt:
         return interrupted(f"python -m hexdrake.rl --resume --out {shlex.quote(str(out))}")
-    print(f"trained ppo {config.policy} on {config.walk.terrain}: {run.policy_path} (log {run.log_path}); walk it "
-          f"with python -m hexdrake.walk --policy ppo_{config.policy} --terrain {config.walk.terrain} --params "
-          f"{run.policy_path}")
+    print(
+        f"trained ppo {config.policy} on {config.walk.terrain}: {run.policy_path} (log {run.log_path}); walk it "
+        f"with python -m hexdrake.walk --policy ppo_{config.policy} --terrain {config.walk.terrain} --params "
+        f"{run.policy_path}"
+    )
     return 0
 
 

@@ -60,8 +60,11 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=path_argument, help="run directory (default runs/<policy>_<terrain>_s<search seed>)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint (default off)")
     p.add_argument("--config", type=path_argument, help="TrainConfig YAML (flags override it; default none)")
-    p.add_argument("--no-compare", action="store_true",
-                   help="skip the held-out comparison and replay (default: compare and record)")
+    p.add_argument(
+        "--no-compare",
+        action="store_true",
+        help="skip the held-out comparison and replay (default: compare and record)",
+    )
     return p
 
 
@@ -72,10 +75,20 @@ def resolve_config(args: argparse.Namespace, base: TrainConfig | None = None) ->
 
     if base is None:
         base = load_yaml(TrainConfig, args.config) if args.config else TrainConfig()
-    changes: dict = {name: getattr(args, name) for name in ("search_seed", "terrain_seeds", "generations",
-                                                            "population", "evals", "workers", "backend",
-                                                            "ray_address")
-                     if getattr(args, name) is not None}
+    changes: dict = {
+        name: getattr(args, name)
+        for name in (
+            "search_seed",
+            "terrain_seeds",
+            "generations",
+            "population",
+            "evals",
+            "workers",
+            "backend",
+            "ray_address",
+        )
+        if getattr(args, name) is not None
+    }
     changes["walk"] = apply_walk_arguments(base.walk, args)
     return dataclasses.replace(base, **changes)
 
@@ -102,8 +115,9 @@ def main(argv: list[str] | None = None) -> int:
         config = resolve_config(args)
         out = args.out or default_run_directory(config)
     try:
-        result = train_run(config, out, resume=args.resume, compare=not args.no_compare,
-                           progress=lambda line: print(line, flush=True))
+        result = train_run(
+            config, out, resume=args.resume, compare=not args.no_compare, progress=lambda line: print(line, flush=True)
+        )
     except KeyboardInterrupt:
         return interrupted(f"python -m hexdrake.train --resume --out {shlex.quote(str(out))}")
     except TrainingError as exc:

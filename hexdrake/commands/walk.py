@@ -36,42 +36,72 @@ if TYPE_CHECKING:
     from hexdrake.simulation.diagram import WalkConfig
 
 #: WalkConfig()'s values of the walk flags.
-WALK_DEFAULTS = WalkDefaults(terrain="bumps", seed=0, command="forward", speed=1.0, feedback="registration",
-                             seconds=20.0, physics="drake", policy="sa", start="level", switchable=True)
+WALK_DEFAULTS = WalkDefaults(
+    terrain="bumps",
+    seed=0,
+    command="forward",
+    speed=1.0,
+    feedback="registration",
+    seconds=20.0,
+    physics="drake",
+    policy="sa",
+    start="level",
+    switchable=True,
+)
 
 
 def make_parser() -> argparse.ArgumentParser:
     parser = CliParser(prog="python -m hexdrake.walk", description=(__doc__ or "").splitlines()[0])
     add_walk_arguments(parser, WALK_DEFAULTS)
-    parser.add_argument("--params", type=path_argument,
-                        help="trained parameters (.npz of python -m hexdrake.train; default: the policy's initial)")
-    parser.add_argument("--switch-policy", default="lsa",
-                        help="with --policy switch: the policy whose trained files are switched (default lsa)")
-    parser.add_argument("--switch-estimator", default="classifier",
-                        help="with --policy switch: what picks the file, 'classifier' (the terrain estimate from "
-                             "the heightmap) or 'oracle' (a course's true segment) (default classifier)")
-    parser.add_argument("--bank", type=path_argument, default=Path("models/policies"),
-                        help="with --policy switch: the directory of the trained files, POLICY_PRESET_sK.npz "
-                             "(default models/policies)")
-    parser.add_argument("--search-seed", type=int, default=0,
-                        help="with --policy switch: the training run K of the files (default 0)")
-    parser.add_argument("--steer", choices=("on", "off"),
-                        help="hold the course's centre line y = 0 by adding a turn to the command "
-                             "(hexdrake.control.steering; default on for --terrain course without --teleop, else "
-                             "the config's, off)")
-    parser.add_argument("--noise-seed", type=int, default=0,
-                        help="observation-noise seed of the episode (default 0)")
-    parser.add_argument("--meshcat", action="store_true",
-                        help="serve Meshcat on localhost while running (default off)")
-    parser.add_argument("--meshcat-host", default="localhost",
-                        help="interface Meshcat binds to (default localhost; '*' for all)")
-    parser.add_argument("--teleop", action="store_true",
-                        help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
-                             "space) for --seconds of simulated time, in real time (default off)")
-    parser.add_argument("--record", type=path_argument,
-                        help="write a self-contained Meshcat HTML replay here (default none)")
-    parser.add_argument("--json", action="store_true",
-                        help="print the result as one JSON object (default: one line of text)")
+    parser.add_argument(
+        "--params",
+        type=path_argument,
+        help="trained parameters (.npz of python -m hexdrake.train; default: the policy's initial)",
+    )
+    parser.add_argument(
+        "--switch-policy",
+        default="lsa",
+        help="with --policy switch: the policy whose trained files are switched (default lsa)",
+    )
+    parser.add_argument(
+        "--switch-estimator",
+        default="classifier",
+        help="with --policy switch: what picks the file, 'classifier' (the terrain estimate from "
+        "the heightmap) or 'oracle' (a course's true segment) (default classifier)",
+    )
+    parser.add_argument(
+        "--bank",
+        type=path_argument,
+        default=Path("models/policies"),
+        help="with --policy switch: the directory of the trained files, POLICY_PRESET_sK.npz (default models/policies)",
+    )
+    parser.add_argument(
+        "--search-seed", type=int, default=0, help="with --policy switch: the training run K of the files (default 0)"
+    )
+    parser.add_argument(
+        "--steer",
+        choices=("on", "off"),
+        help="hold the course's centre line y = 0 by adding a turn to the command "
+        "(hexdrake.control.steering; default on for --terrain course without --teleop, else "
+        "the config's, off)",
+    )
+    parser.add_argument("--noise-seed", type=int, default=0, help="observation-noise seed of the episode (default 0)")
+    parser.add_argument("--meshcat", action="store_true", help="serve Meshcat on localhost while running (default off)")
+    parser.add_argument(
+        "--meshcat-host", default="localhost", help="interface Meshcat binds to (default localhost; '*' for all)"
+    )
+    parser.add_argument(
+        "--teleop",
+        action="store_true",
+        help="with --meshcat: drive the robot live from Meshcat's buttons and keys (W A S D Q E, "
+        "space) for --seconds of simulated time, in real time (default off)",
+    )
+    parser.add_argument(
+        "--record", type=path_argument, help="write a self-contained Meshcat HTML replay here (default none)"
+    )
+    parser.add_argument(
+        "--json", action="store_true", help="print the result as one JSON object (default: one line of text)"
+    )
     return parser
 
 
@@ -143,39 +173,54 @@ def main(argv: list[str] | None = None) -> int:
         try:
             meshcat = start_meshcat(args.meshcat_host)
         except RuntimeError as exc:
-            return fail(f"--meshcat-host: Meshcat could not listen on {args.meshcat_host!r} "
-                        f"({str(exc).splitlines()[0]}); give a local interface's name or address")
+            return fail(
+                f"--meshcat-host: Meshcat could not listen on {args.meshcat_host!r} "
+                f"({str(exc).splitlines()[0]}); give a local interface's name or address"
+            )
         if not args.json:
             print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
         if args.meshcat_host not in ("localhost", "127.0.0.1", "::1"):
-            print(f"warning: Meshcat listens on {args.meshcat_host!r}, not only on this machine "
-                  f"(port {meshcat.port()})", file=sys.stderr)
+            print(
+                f"warning: Meshcat listens on {args.meshcat_host!r}, not only on this machine (port {meshcat.port()})",
+                file=sys.stderr,
+            )
     if args.teleop:
         assert meshcat is not None
         keys = ", ".join(f"{key.removeprefix('Key')} {command}" for command, key in TELEOP_KEYS.items())
         print(f"teleoperation for {config.seconds:g} s of simulated time; keys: {keys}", file=sys.stderr)
         session = run_teleop(config, meshcat, config.seconds, theta)
         dx, dy = session.displacement_xy
-        print(f"teleoperation ended after {session.wall_seconds:.1f} s: moved ({dx:+.3f}, {dy:+.3f}) m, yaw "
-              f"{session.yaw_change:+.3f} rad; commands {' -> '.join(session.commands)}", flush=True)
+        print(
+            f"teleoperation ended after {session.wall_seconds:.1f} s: moved ({dx:+.3f}, {dy:+.3f}) m, yaw "
+            f"{session.yaw_change:+.3f} rad; commands {' -> '.join(session.commands)}",
+            flush=True,
+        )
         return 0
     result = run_episode(config, theta, args.noise_seed, meshcat, args.record)
     out = result.to_json()
-    out.update(terrain=config.terrain, seed=config.seed, command=config.command, speed=config.generator.speed,
-               policy=config.policy)
+    out.update(
+        terrain=config.terrain,
+        seed=config.seed,
+        command=config.command,
+        speed=config.generator.speed,
+        policy=config.policy,
+    )
     if config.switch is not None:
         out.update(switched=config.switch.presets, estimator=config.switch.estimator, search_seed=args.search_seed)
     if args.json:
         print(json.dumps(out))
     else:
         dx, dy = result.displacement_xy
-        print(f"{config.terrain} seed {config.seed} {config.command}: moved ({dx:+.3f}, {dy:+.3f}) m, "
-              f"yaw {result.yaw_change:+.3f} rad, {result.termination.value} after {result.sim_seconds:.1f} s "
-              f"(real-time factor {result.real_time_factor:.2f}); D {result.D:.4g}, S_d {result.S_d:.4g}, "
-              f"P_d {result.P_d:.4g}")
+        print(
+            f"{config.terrain} seed {config.seed} {config.command}: moved ({dx:+.3f}, {dy:+.3f}) m, "
+            f"yaw {result.yaw_change:+.3f} rad, {result.termination.value} after {result.sim_seconds:.1f} s "
+            f"(real-time factor {result.real_time_factor:.2f}); D {result.D:.4g}, S_d {result.S_d:.4g}, "
+            f"P_d {result.P_d:.4g}"
+        )
         for when, x, before, after in result.switches:
-            print(f"  switched at {when:.2f} s (x {x:.2f} m): {PRESET_NAMES[int(before)]} -> "
-                  f"{PRESET_NAMES[int(after)]}")
+            print(
+                f"  switched at {when:.2f} s (x {x:.2f} m): {PRESET_NAMES[int(before)]} -> {PRESET_NAMES[int(after)]}"
+            )
     return 0
 
 

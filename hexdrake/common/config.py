@@ -87,8 +87,10 @@ def _convert(value: Any, tp: Any, where: str) -> Any:
         return dict(value)
     if tp is float:
         if isinstance(value, str) and _looks_like_exponent_number(value):
-            raise ConfigError(f"{where}: {value!r} is read by YAML as text, not a number; write it with a decimal "
-                              f"point ({_with_decimal_point(value)})")
+            raise ConfigError(
+                f"{where}: {value!r} is read by YAML as text, not a number; write it with a decimal "
+                f"point ({_with_decimal_point(value)})"
+            )
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
         return float(value)
@@ -130,8 +132,9 @@ def _tagged_union(args: tuple) -> str | None:
     common = None
     for arm in arms:
         hints = typing.get_type_hints(arm)
-        literal = {n for n, t in hints.items()
-                   if typing.get_origin(t) is typing.Literal and len(typing.get_args(t)) == 1}
+        literal = {
+            n for n, t in hints.items() if typing.get_origin(t) is typing.Literal and len(typing.get_args(t)) == 1
+        }
         common = literal if common is None else common & literal
     return sorted(common)[0] if common else None
 
@@ -156,9 +159,7 @@ def load_dataclass(cls: type[T], data: dict[str, Any], where: str = "") -> T:
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise ConfigError(
-            f"{where or cls.__name__}: unknown field(s) {unknown}; accepted fields are {sorted(fields)}"
-        )
+        raise ConfigError(f"{where or cls.__name__}: unknown field(s) {unknown}; accepted fields are {sorted(fields)}")
     kwargs = {}
     for name, value in data.items():
         kwargs[name] = _convert(value, hints[name], f"{where + '.' if where else ''}{name}")
@@ -203,8 +204,10 @@ class _CheckingLoader(yaml.SafeLoader):
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=True)  # type: ignore[arg-type]
             if key in seen:
-                raise ConfigError(f"line {key_node.start_mark.line + 1}: the key {key!r} is given twice (first on "
-                                  f"line {seen[key]}); give each setting once")
+                raise ConfigError(
+                    f"line {key_node.start_mark.line + 1}: the key {key!r} is given twice (first on "
+                    f"line {seen[key]}); give each setting once"
+                )
             seen[key] = key_node.start_mark.line + 1
         return super().construct_mapping(node, deep=deep)
 
@@ -258,8 +261,10 @@ def _parse_checked(text: str) -> Any:
             raise ConfigError(f"the document nests collections {depth} levels deep; at most {MAX_YAML_DEPTH}")
         size = _expanded_size(node, {})
         if size > MAX_YAML_NODES:
-            raise ConfigError(f"the document expands to {size:.3g} values through its aliases (*name); "
-                              f"at most {MAX_YAML_NODES} are read")
+            raise ConfigError(
+                f"the document expands to {size:.3g} values through its aliases (*name); "
+                f"at most {MAX_YAML_NODES} are read"
+            )
         return loader.construct_document(node)
     finally:
         loader.dispose()
@@ -305,8 +310,10 @@ def stored_run_config(cls: type[T], out: Path, workers: int | None = None) -> T:
     if workers is not None:
         data["workers"] = workers
     elif isinstance(data.get("workers"), int) and data["workers"] > MAX_WORKERS:
-        raise ConfigError(f"--resume: {path} asks for {data['workers']} workers; this machine allows at most "
-                          f"{MAX_WORKERS}: pass --workers")
+        raise ConfigError(
+            f"--resume: {path} asks for {data['workers']} workers; this machine allows at most "
+            f"{MAX_WORKERS}: pass --workers"
+        )
     return load_dataclass(cls, data, path.name)
 
 

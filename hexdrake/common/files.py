@@ -54,7 +54,7 @@ def _sweep_stale_temporaries(path: Path) -> None:
         name = entry.name
         if not (name.startswith(prefix) and name.endswith(".part")):
             continue
-        pid_text = name[len(prefix):-len(".part")].split(".")[0]
+        pid_text = name[len(prefix) : -len(".part")].split(".")[0]
         if not pid_text.isdigit() or int(pid_text) == os.getpid():
             continue
         try:
@@ -76,9 +76,11 @@ def check_temporary_name(path: str | Path, what: str) -> None:
     name = Path(path).name
     longest = len(_temporary_name(name).encode()) + 2  # the pid may grow by a digit or two
     if longest > NAME_MAX:
-        raise ValueError(f"{what}: the file name {name[:40]}... is {len(name.encode())} bytes; at most "
-                         f"{len(name.encode()) - (longest - NAME_MAX)} fit (files are written through a temporary "
-                         "name beside them)")
+        raise ValueError(
+            f"{what}: the file name {name[:40]}... is {len(name.encode())} bytes; at most "
+            f"{len(name.encode()) - (longest - NAME_MAX)} fit (files are written through a temporary "
+            "name beside them)"
+        )
 
 
 @contextlib.contextmanager
@@ -133,11 +135,17 @@ def atomic_savez(path: str | Path, **arrays: Any) -> Path:
     return Path(path)
 
 
-def save_parameters(path: str | Path, theta: np.ndarray, policy: str, config_yaml: str = "",
-                    reward: float = float("nan")) -> Path:
+def save_parameters(
+    path: str | Path, theta: np.ndarray, policy: str, config_yaml: str = "", reward: float = float("nan")
+) -> Path:
     """Writes a parameter file atomically (a killed write leaves the old file intact)."""
-    return atomic_savez(path, theta=np.asarray(theta, dtype=np.float64), policy=np.array(policy),
-                        config=np.array(config_yaml), reward=np.array(reward))
+    return atomic_savez(
+        path,
+        theta=np.asarray(theta, dtype=np.float64),
+        policy=np.array(policy),
+        config=np.array(config_yaml),
+        reward=np.array(reward),
+    )
 
 
 @dataclass(frozen=True)
@@ -150,7 +158,7 @@ class ArraySpec:
 
 
 def _file_kind(path: Path) -> str:
-    """"missing", "directory", "special" (a device such as /dev/zero, a FIFO, a socket: reading those could block
+    """ "missing", "directory", "special" (a device such as /dev/zero, a FIFO, a socket: reading those could block
     or never end) or "regular"; OSError for a path that cannot be looked at."""
     try:
         mode = os.stat(path).st_mode
@@ -191,9 +199,16 @@ def read_bounded(path: str | Path, what: str, limit: int) -> bytes:
     return data
 
 
-def read_number_csv(path: str | Path, label: str, kind: str, columns: Sequence[str], floats: Iterable[str],
-                    integers: Iterable[str] = (), limit: int = MAX_YAML_BYTES * 50, empty: str | None = None
-                    ) -> list[dict]:
+def read_number_csv(
+    path: str | Path,
+    label: str,
+    kind: str,
+    columns: Sequence[str],
+    floats: Iterable[str],
+    integers: Iterable[str] = (),
+    limit: int = MAX_YAML_BYTES * 50,
+    empty: str | None = None,
+) -> list[dict]:
     """The rows of a CSV file of at most `limit` bytes (`label` names it in read errors), the `floats` and `integers`
     columns converted; ValueError naming the file and, as the case may be, the missing columns (the file is then not
     `kind`, e.g. "an attribution.csv"), a file with no rows (`empty` given: what to do about it), or the line and
@@ -263,27 +278,34 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
                         raise ValueError(f"{path}: '{key}' holds Python objects (pickle), which are refused")
                     count = math.prod(shape)
                     if count > MAX_FILE_ELEMENTS:
-                        raise ValueError(f"{path}: '{key}' declares {count:.3g} elements; at most "
-                                         f"{MAX_FILE_ELEMENTS:g} are read")
+                        raise ValueError(
+                            f"{path}: '{key}' declares {count:.3g} elements; at most {MAX_FILE_ELEMENTS:g} are read"
+                        )
                     if count * dtype.itemsize > MAX_FILE_ARRAY_BYTES:
-                        raise ValueError(f"{path}: '{key}' declares {count * dtype.itemsize:.3g} bytes; at most "
-                                         f"{MAX_FILE_ARRAY_BYTES:.3g} are read")
+                        raise ValueError(
+                            f"{path}: '{key}' declares {count * dtype.itemsize:.3g} bytes; at most "
+                            f"{MAX_FILE_ARRAY_BYTES:.3g} are read"
+                        )
                     if dtype.kind == "U" and count * (dtype.itemsize // 4) > MAX_YAML_BYTES:
-                        raise ValueError(f"{path}: '{key}' declares {count * (dtype.itemsize // 4):.3g} characters "
-                                         f"of text; at most {MAX_YAML_BYTES:g} are read")
+                        raise ValueError(
+                            f"{path}: '{key}' declares {count * (dtype.itemsize // 4):.3g} characters "
+                            f"of text; at most {MAX_YAML_BYTES:g} are read"
+                        )
                     if dtype.kind not in member_spec.kinds:
-                        raise ValueError(f"{path}: '{key}' has dtype {dtype}; expected "
-                                         f"{' or '.join(_KIND_NAMES[k] for k in member_spec.kinds)}")
+                        raise ValueError(
+                            f"{path}: '{key}' has dtype {dtype}; expected "
+                            f"{' or '.join(_KIND_NAMES[k] for k in member_spec.kinds)}"
+                        )
                     if member_spec.ndim is not None and len(shape) != member_spec.ndim:
-                        raise ValueError(f"{path}: '{key}' has shape {shape}; expected {member_spec.ndim} "
-                                         "dimension(s)")
+                        raise ValueError(f"{path}: '{key}' has shape {shape}; expected {member_spec.ndim} dimension(s)")
                 with archive.open(members[key]) as f:
                     out[key] = np.lib.format.read_array(f, allow_pickle=False)
             except (zipfile.BadZipFile, EOFError, OSError) as exc:
                 raise ValueError(f"{path}: '{key}' is truncated or corrupt ({exc})") from exc
             except (RuntimeError, NotImplementedError) as exc:  # zipfile: an encrypted or unknown-compression member
-                raise ValueError(f"{path}: '{key}' cannot be read ({exc}); .npz members are stored or deflated, "
-                                 "unencrypted") from exc
+                raise ValueError(
+                    f"{path}: '{key}' cannot be read ({exc}); .npz members are stored or deflated, unencrypted"
+                ) from exc
             except (tokenize.TokenError, SyntaxError) as exc:  # numpy parses the .npy header as a Python literal
                 raise ValueError(f"{path}: '{key}' has a corrupt .npy header") from exc
             except ValueError as exc:
@@ -293,11 +315,21 @@ def read_npz(path: str | Path, spec: dict[str, ArraySpec], what: str) -> dict[st
     return out
 
 
-_KIND_NAMES = {"f": "floating point", "i": "integer", "u": "unsigned integer", "U": "text", "b": "boolean",
-               "c": "complex"}
+_KIND_NAMES = {
+    "f": "floating point",
+    "i": "integer",
+    "u": "unsigned integer",
+    "U": "text",
+    "b": "boolean",
+    "c": "complex",
+}
 
-_PARAMETER_FILE = {"theta": ArraySpec("f", 1), "policy": ArraySpec("U", 0), "config": ArraySpec("U", 0, False),
-                   "reward": ArraySpec("fi", 0, False)}
+_PARAMETER_FILE = {
+    "theta": ArraySpec("f", 1),
+    "policy": ArraySpec("U", 0),
+    "config": ArraySpec("U", 0, False),
+    "reward": ArraySpec("fi", 0, False),
+}
 
 
 def load_parameters(path: str | Path, policy: str | None = None, expected_size: int | None = None) -> dict:
@@ -311,13 +343,16 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
     if not np.all(np.isfinite(theta)):
         raise ValueError(f"{path}: theta contains NaN or inf")
     if theta.size and np.max(np.abs(theta)) > MAX_PARAMETER_MAGNITUDE:
-        raise ValueError(f"{path}: theta holds {np.max(np.abs(theta)):.3g}; network weights of a trained policy stay "
-                         f"within +-{MAX_PARAMETER_MAGNITUDE:g} (their products would overflow)")
+        raise ValueError(
+            f"{path}: theta holds {np.max(np.abs(theta)):.3g}; network weights of a trained policy stay "
+            f"within +-{MAX_PARAMETER_MAGNITUDE:g} (their products would overflow)"
+        )
     if policy is not None and stored_policy != policy:
         raise ValueError(f"{path}: parameters are for policy {stored_policy!r}, not {policy!r}")
     if expected_size is not None and theta.size != expected_size:
-        raise ValueError(f"{path}: policy {stored_policy!r} needs {expected_size} parameters, the file has "
-                         f"{theta.size}")
+        raise ValueError(
+            f"{path}: policy {stored_policy!r} needs {expected_size} parameters, the file has {theta.size}"
+        )
     return {"theta": theta, "policy": stored_policy, "config": config, "reward": reward}
 
 
@@ -363,8 +398,9 @@ def _refuse_broken_link(path: Path, what: str) -> None:
         try:
             candidate.stat()
         except FileNotFoundError:
-            raise ValueError(f"{what}: {candidate} is a symbolic link to {os.readlink(candidate)}, which does not "
-                             "exist") from None
+            raise ValueError(
+                f"{what}: {candidate} is a symbolic link to {os.readlink(candidate)}, which does not exist"
+            ) from None
         except OSError as exc:  # ELOOP
             raise ValueError(f"{what}: {candidate} is a symbolic link that leads nowhere ({exc.strerror})") from None
 
@@ -374,8 +410,10 @@ def check_path_length(path: Path, what: str) -> None:
     atomic-write temporaries add to the files written inside it)."""
     for part in path.parts:
         if len(part.encode()) > NAME_MAX:
-            raise ValueError(f"{what}: the name {part[:40]}... is {len(part.encode())} bytes; a file or directory "
-                             f"name takes at most {NAME_MAX}")
+            raise ValueError(
+                f"{what}: the name {part[:40]}... is {len(part.encode())} bytes; a file or directory "
+                f"name takes at most {NAME_MAX}"
+            )
 
 
 def _probe_writable(directory: Path, what: str) -> None:

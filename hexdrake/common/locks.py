@@ -33,9 +33,11 @@ class DirectoryLock:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError as exc:
             os.close(fd)
-            raise DirectoryBusy(f"{self.path}: another hexdrake process (a training, campaign or evaluation) is "
-                                "running in this directory (it holds the directory's lock); wait for it or "
-                                "choose another --out") from exc
+            raise DirectoryBusy(
+                f"{self.path}: another hexdrake process (a training, campaign or evaluation) is "
+                "running in this directory (it holds the directory's lock); wait for it or "
+                "choose another --out"
+            ) from exc
         self._fd = fd
 
     def unlock(self) -> None:

@@ -49,8 +49,7 @@ class Layout:
         slices = self.__dict__.get("_slices", {})
         if name in slices:
             return slices[name]
-        raise AttributeError(f"layout {self.__dict__.get('name')!r} has no field {name!r}; "
-                             f"fields are {list(slices)}")
+        raise AttributeError(f"layout {self.__dict__.get('name')!r} has no field {name!r}; fields are {list(slices)}")
 
     def slice(self, name: str) -> slice:
         return getattr(self, name)

@@ -101,27 +101,36 @@ class Signal:
     model: Callable[[], Any] | None = None  # a default value for abstract signals
 
 
-SIGNALS: dict[str, Signal] = {s.name: s for s in (
-    Signal("command", 3, "-", "torso yaw frame", "[dx, dy, turn], Table 2.1"),
-    Signal("operator_command", 3, "-", "torso yaw frame", "the walk's command before course following"),
-    Signal("gait_phase", 6, "-", "-", "per leg, > 0.5 swing"),
-    Signal("torso_height_offset", 1, "m", "W", "h_i of Eq. 2.1"),
-    Signal("leg_lift_offset", 6, "m", "W", "h_i of Eq. 2.2"),
-    Signal("joint_position_target", 18, "rad", "joint", "leg-major joint targets"),
-    Signal("torso_state", TORSO_STATE.size, "SI", "W", "TORSO_STATE"),
-    Signal("joint_state", JOINT_STATE.size, "rad, rad/s", "joint", "JOINT_STATE"),
-    Signal("foot_contact_force", 6, "N", "W", "per foot, the sum of its contacts' force magnitudes"),
-    Signal("joint_torque", 18, "N*m", "joint", "actuation torques"),
-    Signal("generator_state", GENERATOR_STATE.size, "SI", "W", "GENERATOR_STATE"),
-    Signal("episode_sums", EPISODE_SUMS.size, "SI", "-", "EPISODE_SUMS"),
-    Signal("contact_stats", CONTACT_STATS.size, "SI", "-", "CONTACT_STATS"),
-    Signal("terrain_estimate", 5, "-", "-", "p(preset) under the torso, PRESET_NAMES order"),
-    Signal("active_policy", 1, "-", "-", "index (PRESET_NAMES) of the policy a switcher feeds the networks"),
-    Signal("policy_parameters", None, "-", "-", "the parameter vector a switcher feeds the networks",
-           lambda: np.zeros(0)),
-    Signal("heightmap", None, "m", "W", "Heightmap (hexdrake.world.heightmap; its systems pass the model value)"),
-    Signal("point_cloud", None, "m", "W", "(N, 3) points", lambda: np.zeros((1, 3))),
-)}
+SIGNALS: dict[str, Signal] = {
+    s.name: s
+    for s in (
+        Signal("command", 3, "-", "torso yaw frame", "[dx, dy, turn], Table 2.1"),
+        Signal("operator_command", 3, "-", "torso yaw frame", "the walk's command before course following"),
+        Signal("gait_phase", 6, "-", "-", "per leg, > 0.5 swing"),
+        Signal("torso_height_offset", 1, "m", "W", "h_i of Eq. 2.1"),
+        Signal("leg_lift_offset", 6, "m", "W", "h_i of Eq. 2.2"),
+        Signal("joint_position_target", 18, "rad", "joint", "leg-major joint targets"),
+        Signal("torso_state", TORSO_STATE.size, "SI", "W", "TORSO_STATE"),
+        Signal("joint_state", JOINT_STATE.size, "rad, rad/s", "joint", "JOINT_STATE"),
+        Signal("foot_contact_force", 6, "N", "W", "per foot, the sum of its contacts' force magnitudes"),
+        Signal("joint_torque", 18, "N*m", "joint", "actuation torques"),
+        Signal("generator_state", GENERATOR_STATE.size, "SI", "W", "GENERATOR_STATE"),
+        Signal("episode_sums", EPISODE_SUMS.size, "SI", "-", "EPISODE_SUMS"),
+        Signal("contact_stats", CONTACT_STATS.size, "SI", "-", "CONTACT_STATS"),
+        Signal("terrain_estimate", 5, "-", "-", "p(preset) under the torso, PRESET_NAMES order"),
+        Signal("active_policy", 1, "-", "-", "index (PRESET_NAMES) of the policy a switcher feeds the networks"),
+        Signal(
+            "policy_parameters",
+            None,
+            "-",
+            "-",
+            "the parameter vector a switcher feeds the networks",
+            lambda: np.zeros(0),
+        ),
+        Signal("heightmap", None, "m", "W", "Heightmap (hexdrake.world.heightmap; its systems pass the model value)"),
+        Signal("point_cloud", None, "m", "W", "(N, 3) points", lambda: np.zeros((1, 3))),
+    )
+}
 
 #: The ports every physics backend provides (hexdrake.physics.config.PhysicsBlock).
 PHYSICS_INPUTS: tuple[str, ...] = ("joint_position_target",)

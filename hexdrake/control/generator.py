@@ -35,9 +35,15 @@ from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.world.perception import declare_heightmap_input, eval_heightmap
 
 #: Extra outputs: (port name, GENERATOR_STATE field).
-_STATE_SLICE_OUTPUTS = (("gait_phase_state", "phase"), ("stuck", "stuck"), ("distance_to_target", "distance"),
-                        ("surface_normal", "normal"), ("foot_target_W", "targets"), ("foot_W", "feet"),
-                        ("torso_plan", "torso_plan"))
+_STATE_SLICE_OUTPUTS = (
+    ("gait_phase_state", "phase"),
+    ("stuck", "stuck"),
+    ("distance_to_target", "distance"),
+    ("surface_normal", "normal"),
+    ("foot_target_W", "targets"),
+    ("foot_W", "feet"),
+    ("torso_plan", "torso_plan"),
+)
 
 
 class MovementGenerator(LeafSystem):
@@ -67,24 +73,33 @@ class MovementGenerator(LeafSystem):
         calc = functools.partial(self._calc_slice, where)
         if name == "joint_position_target":
             return declare_output(self, name, calc, {self.xd_ticket()})
-        return self.DeclareVectorOutputPort(name, where.stop - where.start, calc,
-                                            prerequisites_of_calc={self.xd_ticket()})
+        return self.DeclareVectorOutputPort(
+            name, where.stop - where.start, calc, prerequisites_of_calc={self.xd_ticket()}
+        )
 
     def _calc_slice(self, where: slice, context: Context, output: BasicVector) -> None:
         output.SetFromVector(context.get_discrete_state(self._state_index).value()[where])
 
-    def set_initial_state(self, context: Context, ground: float,
-                          xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                          feet_B: np.ndarray | None = None) -> None:
+    def set_initial_state(
+        self,
+        context: Context,
+        ground: float,
+        xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        feet_B: np.ndarray | None = None,
+    ) -> None:
         context.SetDiscreteState(self._state_index, initial_state(self.params, ground, xy_yaw, feet_B))
 
     def step_inputs(self, context: Context) -> tuple[tuple, np.ndarray | None]:
         """What a step reads: (command, gait phase, torso height offset, leg lift offsets, heightmap, torso state)
         and the joint state (None where the feedback does not read it)."""
-        inputs = (eval_vector(self.command_port, context), eval_vector(self.gait_phase_port, context),
-                  float(eval_vector(self.torso_height_offset_port, context)[0]),
-                  eval_vector(self.leg_lift_offset_port, context), eval_heightmap(self.heightmap_port, context),
-                  eval_vector(self.torso_state_port, context))
+        inputs = (
+            eval_vector(self.command_port, context),
+            eval_vector(self.gait_phase_port, context),
+            float(eval_vector(self.torso_height_offset_port, context)[0]),
+            eval_vector(self.leg_lift_offset_port, context),
+            eval_heightmap(self.heightmap_port, context),
+            eval_vector(self.torso_state_port, context),
+        )
         return inputs, eval_vector(self.joint_state_port, context) if self._step.needs_joint_state else None
 
     def _update(self, context: Context, discrete_state: DiscreteValues) -> None:

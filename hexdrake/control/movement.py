@@ -91,8 +91,16 @@ class GeneratorConfig:
             raise ValueError(f"generator.period: must be in (0, 0.1] s, got {self.period}")
         if not 0 < self.speed <= 5:
             raise ValueError(f"generator.speed: must be in (0, 5], got {self.speed}")
-        for name in ("torso_speed", "turn_rate", "swing_speed", "lift_speed", "height_rate", "tilt_rate",
-                     "place_threshold", "tile_size"):
+        for name in (
+            "torso_speed",
+            "turn_rate",
+            "swing_speed",
+            "lift_speed",
+            "height_rate",
+            "tilt_rate",
+            "place_threshold",
+            "tile_size",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"generator.{name}: must be a finite number > 0, got {value}")
@@ -108,7 +116,6 @@ class GeneratorConfig:
             raise ValueError(f"generator.lift_terrain: {self.lift_terrain!r} is not one of {list(LIFT_TERRAIN)}")
 
 
-
 def turn_directions_B(params: HexapodParams) -> np.ndarray:
     """(6, 2) unit xy of w = (J_coxa - c) x z_world (Eq. 2.4) in B: where a range centre moves when turning left."""
     J = np.asarray(params.coxa_positions, dtype=float)[:, :2]
@@ -117,9 +124,12 @@ def turn_directions_B(params: HexapodParams) -> np.ndarray:
     return w / np.maximum(np.hypot(w[:, 0], w[:, 1]), 1e-12)[:, None]
 
 
-def initial_state(params: HexapodParams, ground: float,
-                  xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
-                  feet_B: np.ndarray | None = None) -> np.ndarray:
+def initial_state(
+    params: HexapodParams,
+    ground: float,
+    xy_yaw: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    feet_B: np.ndarray | None = None,
+) -> np.ndarray:
     """The stance at torso (x, y, yaw), the torso `default_torso_height` above `ground` (GENERATOR_STATE): the
     nominal stance over flat ground, or the feet at `feet_B` (6, 3) m in B (a stance on the terrain,
     `stance_on_terrain`)."""
@@ -147,4 +157,3 @@ def stance_on_terrain(params: HexapodParams, heights_at_feet: np.ndarray) -> tup
     feet_B = params.range_centers_B().copy()
     feet_B[:, 2] = heights - mean_ground - params.default_torso_height + params.foot_radius
     return mean_ground, feet_B
-

@@ -169,8 +169,9 @@ class NetworkConfig:
         check_number("network.th_range", self.th_range, 0.0, 0.5, low_open=True)
         check_number("network.gp_initial_scale", self.gp_initial_scale, 0.0, 100.0)
         if self.gp_decisions not in ("sequential", "simultaneous"):
-            raise ValueError(f"network.gp_decisions: {self.gp_decisions!r} is not one of ['sequential', "
-                             "'simultaneous']")
+            raise ValueError(
+                f"network.gp_decisions: {self.gp_decisions!r} is not one of ['sequential', 'simultaneous']"
+            )
         low, high = check_vector("network.lh_range", self.lh_range, 2, -0.5, 0.5)
         if low >= high:
             raise ValueError(f"network.lh_range: expected [low, high] with low < high, got {self.lh_range}")
@@ -210,7 +211,7 @@ class PolicyNetwork(LeafSystem):
         (`read_weights_from_input`)."""
         if self._parameters_port is not None:
             fed = cast(np.ndarray, self._parameters_port.Eval(context))
-            return fed[self._parameters_offset:self._parameters_offset + self.num_parameters]
+            return fed[self._parameters_offset : self._parameters_offset + self.num_parameters]
         return cast(np.ndarray, context.get_numeric_parameter(self.weights_index).value())
 
     def context_weights(self, context: Context) -> np.ndarray:
@@ -296,8 +297,16 @@ class GaitPhaseNetwork(PolicyNetwork):
     observation_layout = GP_OBSERVATION
     provides = "gait_phase"
 
-    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
-                 contact_force: float = 1.0, initial: np.ndarray | None = None, sequential: bool = True):
+    def __init__(
+        self,
+        params: HexapodParams,
+        hidden: list[int],
+        period: float,
+        noise: float,
+        contact_force: float = 1.0,
+        initial: np.ndarray | None = None,
+        sequential: bool = True,
+    ):
         super().__init__([GP_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.sequential = sequential
@@ -311,10 +320,17 @@ class GaitPhaseNetwork(PolicyNetwork):
     def observation(self, context: Context) -> np.ndarray:
         """(6, 25) observations, assembled by hexdrake.control.observation_kernels (the numpy oracle's
         numbers, tests/reference/systems.py)."""
-        return gp_observation(eval_vector(self.generator_state_port, context),
-                              eval_vector(self.foot_contact_force_port, context),
-                              eval_vector(self.joint_state_port, context), self.radius, self.contact_force,
-                              LEG_RELATIVE_ORDER, self._noise_now(context, (6,)), self._noisy_indices, self.noise > 0)
+        return gp_observation(
+            eval_vector(self.generator_state_port, context),
+            eval_vector(self.foot_contact_force_port, context),
+            eval_vector(self.joint_state_port, context),
+            self.radius,
+            self.contact_force,
+            LEG_RELATIVE_ORDER,
+            self._noise_now(context, (6,)),
+            self._noisy_indices,
+            self.noise > 0,
+        )
 
     def decide(self, theta: np.ndarray, obs: np.ndarray) -> np.ndarray:
         """Legs decide in turn around the body, each seeing the phases decided before it (or all at once)."""
@@ -369,8 +385,16 @@ class TorsoHeightNetwork(PolicyNetwork):
     observation_layout = TH_OBSERVATION
     provides = "torso_height_offset"
 
-    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, th_range: float,
-                 contact_force: float = 1.0, initial: np.ndarray | None = None):
+    def __init__(
+        self,
+        params: HexapodParams,
+        hidden: list[int],
+        period: float,
+        noise: float,
+        th_range: float,
+        contact_force: float = 1.0,
+        initial: np.ndarray | None = None,
+    ):
         super().__init__([TH_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.height_scale = params.default_torso_height
@@ -387,11 +411,21 @@ class TorsoHeightNetwork(PolicyNetwork):
         """(25,) observation, assembled by hexdrake.control.observation_kernels (the numpy oracle's
         numbers, tests/reference/systems.py)."""
         ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
-        return th_observation(eval_vector(self.generator_state_port, context),
-                              eval_vector(self.foot_contact_force_port, context),
-                              eval_vector(self.torso_state_port, context), ox, oy, tile, shape, heights,
-                              self.height_scale, self.contact_force, self._noise_now(context, ()),
-                              self._noisy_indices, self.noise > 0)
+        return th_observation(
+            eval_vector(self.generator_state_port, context),
+            eval_vector(self.foot_contact_force_port, context),
+            eval_vector(self.torso_state_port, context),
+            ox,
+            oy,
+            tile,
+            shape,
+            heights,
+            self.height_scale,
+            self.contact_force,
+            self._noise_now(context, ()),
+            self._noisy_indices,
+            self.noise > 0,
+        )
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         a = self._forward(context)
@@ -416,8 +450,16 @@ class LegLiftNetwork(PolicyNetwork):
     observation_layout = LH_OBSERVATION
     provides = "leg_lift_offset"
 
-    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float,
-                 lh_range: list[float], contact_force: float = 1.0, initial: np.ndarray | None = None):
+    def __init__(
+        self,
+        params: HexapodParams,
+        hidden: list[int],
+        period: float,
+        noise: float,
+        lh_range: list[float],
+        contact_force: float = 1.0,
+        initial: np.ndarray | None = None,
+    ):
         super().__init__([LH_OBSERVATION.size, *hidden, 1], period, noise, initial)
         self.contact_force = contact_force
         self.lift_scale = max(params.default_leg_lift, 1e-3)
@@ -435,11 +477,22 @@ class LegLiftNetwork(PolicyNetwork):
         """(6, 8) observations, assembled by hexdrake.control.observation_kernels (the numpy oracle's
         numbers, tests/reference/systems.py)."""
         ox, oy, tile, shape, heights = self._grid.of(eval_heightmap(self.heightmap_port, context))
-        return lh_observation(eval_vector(self.generator_state_port, context),
-                              eval_vector(self.foot_contact_force_port, context),
-                              eval_vector(self.joint_state_port, context), ox, oy, tile, shape, heights,
-                              self.foot_radius, self.lift_scale, self.contact_force, self._noise_now(context, (6,)),
-                              self._noisy_indices, self.noise > 0)
+        return lh_observation(
+            eval_vector(self.generator_state_port, context),
+            eval_vector(self.foot_contact_force_port, context),
+            eval_vector(self.joint_state_port, context),
+            ox,
+            oy,
+            tile,
+            shape,
+            heights,
+            self.foot_radius,
+            self.lift_scale,
+            self.contact_force,
+            self._noise_now(context, (6,)),
+            self._noisy_indices,
+            self.noise > 0,
+        )
 
     def _calc(self, context: Context, output: BasicVector) -> None:
         a = self._forward(context)[:, 0]
@@ -468,8 +521,17 @@ class EndToEndNetwork(PolicyNetwork):
     observation_layout = LUA_OBSERVATION
     provides = "joint_position_target"
 
-    def __init__(self, params: HexapodParams, hidden: list[int], period: float, noise: float, lua_range: float,
-                 q_nominal: np.ndarray, contact_force: float = 1.0, initial: np.ndarray | None = None):
+    def __init__(
+        self,
+        params: HexapodParams,
+        hidden: list[int],
+        period: float,
+        noise: float,
+        lua_range: float,
+        q_nominal: np.ndarray,
+        contact_force: float = 1.0,
+        initial: np.ndarray | None = None,
+    ):
         super().__init__([LUA_OBSERVATION.size, *hidden, 18], period, noise, initial)
         self.contact_force = contact_force
         self.lua_range = lua_range
@@ -506,14 +568,22 @@ class EndToEndNetwork(PolicyNetwork):
 
 
 #: The networks by the key policies use (hexdrake.control.policies), with the system name the builder gives each.
-NETWORK_SYSTEM_NAMES: dict[str, str] = {"gp": "gp_network", "th": "th_network", "lh": "lh_network",
-                                        "lua": "lua_network"}
+NETWORK_SYSTEM_NAMES: dict[str, str] = {
+    "gp": "gp_network",
+    "th": "th_network",
+    "lh": "lh_network",
+    "lua": "lua_network",
+}
 
 
 def network_sizes(kind: str, config: NetworkConfig) -> list[int]:
     """Layer widths (input first) of network `kind`: what `make_network` builds, without building it."""
-    inputs_outputs = {"gp": (GP_OBSERVATION.size, 1), "th": (TH_OBSERVATION.size, 1), "lh": (LH_OBSERVATION.size, 1),
-                      "lua": (LUA_OBSERVATION.size, 18)}
+    inputs_outputs = {
+        "gp": (GP_OBSERVATION.size, 1),
+        "th": (TH_OBSERVATION.size, 1),
+        "lh": (LH_OBSERVATION.size, 1),
+        "lua": (LUA_OBSERVATION.size, 18),
+    }
     if kind not in inputs_outputs:
         raise ValueError(f"network: unknown kind {kind!r}; accepted values are {list(NETWORK_SYSTEM_NAMES)}")
     n_in, n_out = inputs_outputs[kind]
@@ -544,8 +614,14 @@ def make_network(kind: str, params: HexapodParams, config: NetworkConfig, period
     """The network `kind` ("gp", "th", "lh" or "lua") for a robot, with its configured architecture."""
     noise = config.observation_noise
     if kind == "gp":
-        return GaitPhaseNetwork(params, config.gp_hidden, period, noise, initial=initial_weights("gp", config),
-                                sequential=config.gp_decisions == "sequential")
+        return GaitPhaseNetwork(
+            params,
+            config.gp_hidden,
+            period,
+            noise,
+            initial=initial_weights("gp", config),
+            sequential=config.gp_decisions == "sequential",
+        )
     if kind == "th":
         return TorsoHeightNetwork(params, config.th_hidden, period, noise, config.th_range)
     if kind == "lh":

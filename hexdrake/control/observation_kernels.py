@@ -55,8 +55,22 @@ def gp_observation(x, foot_force, joint_state, radius, contact_force, relative_o
 
 
 @njit(cache=True)
-def lh_observation(x, foot_force, joint_state, origin_x, origin_y, tile, grid_shape, heights, foot_radius,
-                   lift_scale, contact_force, noise, noisy, with_noise):
+def lh_observation(
+    x,
+    foot_force,
+    joint_state,
+    origin_x,
+    origin_y,
+    tile,
+    grid_shape,
+    heights,
+    foot_radius,
+    lift_scale,
+    contact_force,
+    noise,
+    noisy,
+    with_noise,
+):
     """(6, 8) LH observations, `LH_OBSERVATION` per leg; the ground under each foot is read as
     `Heightmap.sample` reads it (the tile floor((p - origin) / tile), clamped to the map)."""
     nx, ny = grid_shape[0], grid_shape[1]
@@ -78,8 +92,21 @@ def lh_observation(x, foot_force, joint_state, origin_x, origin_y, tile, grid_sh
 
 
 @njit(cache=True)
-def th_observation(x, foot_force, torso_state, origin_x, origin_y, tile, grid_shape, heights, height_scale,
-                   contact_force, noise, noisy, with_noise):
+def th_observation(
+    x,
+    foot_force,
+    torso_state,
+    origin_x,
+    origin_y,
+    tile,
+    grid_shape,
+    heights,
+    height_scale,
+    contact_force,
+    noise,
+    noisy,
+    with_noise,
+):
     """(25,) TH observation, `TH_OBSERVATION`: roll, pitch, yaw as `quaternion_to_rpy` computes them, the ground
     under the torso as `Heightmap.sample_one` reads it (Python's floor division, clamped to the map)."""
     nx, ny = grid_shape[0], grid_shape[1]
@@ -90,8 +117,12 @@ def th_observation(x, foot_force, torso_state, origin_x, origin_y, tile, grid_sh
         obs[12 + k] = 1.0 if foot_force[k] > contact_force else 0.0
     for k in range(3):
         obs[18 + k] = x[NORMAL + k]
-    w, qx, qy, qz = (torso_state[TORSO_QUAT], torso_state[TORSO_QUAT + 1], torso_state[TORSO_QUAT + 2],
-                     torso_state[TORSO_QUAT + 3])
+    w, qx, qy, qz = (
+        torso_state[TORSO_QUAT],
+        torso_state[TORSO_QUAT + 1],
+        torso_state[TORSO_QUAT + 2],
+        torso_state[TORSO_QUAT + 3],
+    )
     obs[21] = math.atan2(2 * (w * qx + qy * qz), 1 - 2 * (qx * qx + qy * qy))
     obs[22] = math.asin(max(-1.0, min(1.0, 2 * (w * qy - qz * qx))))
     obs[23] = math.atan2(2 * (w * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz))

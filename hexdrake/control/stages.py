@@ -81,20 +81,53 @@ class MovementStep:
         dh = params.dh
         self.config = config
         self.needs_joint_state = config.feedback != "registration"
-        self._robot = np.array([params.range_radius, params.foot_radius, params.default_torso_height,
-                                params.default_leg_lift, k.a1, k.d1, k.s1, k.a2, k.a3, _REACH_MARGIN])
-        self._ik = np.vstack([k.mount_xyz.T, k.cos_yaw, k.sin_yaw, np.broadcast_to(k.theta, (6, 3)).T,
-                              np.broadcast_to(k.lower, (6, 3)).T, np.broadcast_to(k.upper, (6, 3)).T])
+        self._robot = np.array(
+            [
+                params.range_radius,
+                params.foot_radius,
+                params.default_torso_height,
+                params.default_leg_lift,
+                k.a1,
+                k.d1,
+                k.s1,
+                k.a2,
+                k.a3,
+                _REACH_MARGIN,
+            ]
+        )
+        self._ik = np.vstack(
+            [
+                k.mount_xyz.T,
+                k.cos_yaw,
+                k.sin_yaw,
+                np.broadcast_to(k.theta, (6, 3)).T,
+                np.broadcast_to(k.lower, (6, 3)).T,
+                np.broadcast_to(k.upper, (6, 3)).T,
+            ]
+        )
         # Forward kinematics: each leg's mounting yaw and point, then the DH rows [theta, d, a, alpha] (Eq. 2.9).
         yaws = np.asarray(params.coxa_yaws, dtype=float)
         self._mount = np.column_stack([np.cos(yaws), np.sin(yaws), np.asarray(params.coxa_positions, dtype=float)])
         self._dh = np.ascontiguousarray(dh, dtype=float)
         self._dh_trig = np.column_stack([np.cos(dh[:, 3]), np.sin(dh[:, 3])])
-        self._settings = np.array([config.period, config.speed, config.torso_speed, config.turn_rate,
-                                   config.swing_speed, config.lift_speed, config.height_rate, config.tilt_rate,
-                                   config.place_threshold, config.edge_margin, config.registration_gain,
-                                   float(LIFT_TERRAIN.index(config.lift_terrain)),
-                                   float(FEEDBACK.index(config.feedback)), float(IK.index(config.ik))])
+        self._settings = np.array(
+            [
+                config.period,
+                config.speed,
+                config.torso_speed,
+                config.turn_rate,
+                config.swing_speed,
+                config.lift_speed,
+                config.height_rate,
+                config.tilt_rate,
+                config.place_threshold,
+                config.edge_margin,
+                config.registration_gain,
+                float(LIFT_TERRAIN.index(config.lift_terrain)),
+                float(FEEDBACK.index(config.feedback)),
+                float(IK.index(config.ik)),
+            ]
+        )
         self._centers_B = np.ascontiguousarray(params.range_centers_B(), dtype=float)
         self._turn_dirs_B = np.ascontiguousarray(turn_directions_B(params), dtype=float)
         self._grid = GridArrays()
@@ -105,13 +138,28 @@ class MovementStep:
         lift, a1, d1, sign sin(alpha1), a2, a3, reach margin] (m), `ik` (14, 6) each leg's mounting point, yaw,
         DH offsets and joint limits, `mount` (6, 5), `dh` (3, 4), `dh_trig` (3, 2) (see `feet_from_joints`),
         `settings` GeneratorConfig's rates and choices, `centers_B` (6, 3) m and `turn_dirs_B` (6, 2)."""
-        return {"robot": self._robot, "ik": self._ik, "mount": self._mount, "dh": self._dh,
-                "dh_trig": self._dh_trig, "settings": self._settings, "centers_B": self._centers_B,
-                "turn_dirs_B": self._turn_dirs_B}
+        return {
+            "robot": self._robot,
+            "ik": self._ik,
+            "mount": self._mount,
+            "dh": self._dh,
+            "dh_trig": self._dh_trig,
+            "settings": self._settings,
+            "centers_B": self._centers_B,
+            "turn_dirs_B": self._turn_dirs_B,
+        }
 
-    def step(self, x: np.ndarray, command: np.ndarray, gait_phase: np.ndarray, torso_height_offset: float,
-             leg_lift_offset: np.ndarray, heightmap: Heightmap, torso_state: np.ndarray,
-             joint_state: np.ndarray | None = None) -> np.ndarray:
+    def step(
+        self,
+        x: np.ndarray,
+        command: np.ndarray,
+        gait_phase: np.ndarray,
+        torso_height_offset: float,
+        leg_lift_offset: np.ndarray,
+        heightmap: Heightmap,
+        torso_state: np.ndarray,
+        joint_state: np.ndarray | None = None,
+    ) -> np.ndarray:
         """The next state; `joint_state` (JOINT_STATE, measured) is read by the feedbacks "joint_fk" and
         "joint_fk_stance"."""
         if joint_state is None:
@@ -119,21 +167,48 @@ class MovementStep:
                 raise ValueError(f"generator.feedback {self.config.feedback!r} needs the measured joint_state")
             joint_state = _NO_JOINTS
         ox, oy, tile, shape, flat = self._grid.of(heightmap)
-        return _step(np.asarray(x, dtype=float), np.asarray(command, dtype=float),
-                     np.asarray(gait_phase, dtype=float), float(torso_height_offset),
-                     np.asarray(leg_lift_offset, dtype=float), ox, oy, tile, shape[0], shape[1], flat,
-                     np.asarray(torso_state, dtype=float), np.asarray(joint_state, dtype=float), self._centers_B,
-                     self._turn_dirs_B, self._robot, self._ik, self._mount, self._dh, self._dh_trig,
-                     self._settings, POLYGON)
+        return _step(
+            np.asarray(x, dtype=float),
+            np.asarray(command, dtype=float),
+            np.asarray(gait_phase, dtype=float),
+            float(torso_height_offset),
+            np.asarray(leg_lift_offset, dtype=float),
+            ox,
+            oy,
+            tile,
+            shape[0],
+            shape[1],
+            flat,
+            np.asarray(torso_state, dtype=float),
+            np.asarray(joint_state, dtype=float),
+            self._centers_B,
+            self._turn_dirs_B,
+            self._robot,
+            self._ik,
+            self._mount,
+            self._dh,
+            self._dh_trig,
+            self._settings,
+            POLYGON,
+        )
 
 
-def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray, command: np.ndarray,
-                   gait_phase: np.ndarray, torso_height_offset: float, leg_lift_offset: np.ndarray,
-                   heightmap: Heightmap, torso_state: np.ndarray,
-                   joint_state: np.ndarray | None = None) -> np.ndarray:
+def generator_step(
+    params: HexapodParams,
+    config: GeneratorConfig,
+    x: np.ndarray,
+    command: np.ndarray,
+    gait_phase: np.ndarray,
+    torso_height_offset: float,
+    leg_lift_offset: np.ndarray,
+    heightmap: Heightmap,
+    torso_state: np.ndarray,
+    joint_state: np.ndarray | None = None,
+) -> np.ndarray:
     """One generator step (Algorithm 1) from the state and the inputs, for a caller without a `MovementStep`."""
-    return MovementStep(params, config).step(x, command, gait_phase, torso_height_offset, leg_lift_offset,
-                                             heightmap, torso_state, joint_state)
+    return MovementStep(params, config).step(
+        x, command, gait_phase, torso_height_offset, leg_lift_offset, heightmap, torso_state, joint_state
+    )
 
 
 @njit(cache=True)
@@ -195,9 +270,13 @@ def feet_from_joints(joint_state, torso_state, mount, dh, dh_trig):
     pose. `mount` (6, 5) is each leg's [cos yaw, sin yaw, x, y, z] in B, `dh` (3, 4) the rows [theta, d, a, alpha],
     `dh_trig` (3, 2) [cos alpha, sin alpha]."""
     w, qx, qy, qz = torso_state[3], torso_state[4], torso_state[5], torso_state[6]
-    R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
-                  [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
-                  [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)]])
+    R = np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - w * qz), 2 * (qx * qz + w * qy)],
+            [2 * (qx * qy + w * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - w * qx)],
+            [2 * (qx * qz - w * qy), 2 * (qy * qz + w * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ]
+    )
     feet_W = np.empty((6, 3))
     link = np.zeros((4, 4))
     for i in range(6):
@@ -315,8 +394,7 @@ def stuck_legs(feet, centers, motion, moving, phase, radius, edge_margin):
 
 
 @njit(cache=True)
-def advance_torso(plan, any_stuck, d_x, d_y, turn, height_goal, period, speed, torso_speed, turn_rate,
-                  height_rate):
+def advance_torso(plan, any_stuck, d_x, d_y, turn, height_goal, period, speed, torso_speed, turn_rate, height_rate):
     """Stage 6, in place: translate and turn unless a leg is stuck; the height toward Eq. 2.1's, rate limited."""
     if not any_stuck:
         step = speed * period
@@ -335,15 +413,32 @@ def _highest_on_path(foot, target, count, ox, oy, tile, nx, ny, flat):
     spacing = 1.0 / (count - 1)  # as numpy's linspace: s_k = k * spacing, the last one exactly 1
     for k in range(count):
         s = 1.0 if k == count - 1 else k * spacing
-        h = _sample(foot[0] + s * (target[0] - foot[0]), foot[1] + s * (target[1] - foot[1]), ox, oy, tile, nx, ny,
-                    flat)
+        h = _sample(
+            foot[0] + s * (target[0] - foot[0]), foot[1] + s * (target[1] - foot[1]), ox, oy, tile, nx, ny, flat
+        )
         highest = max(highest, h)
     return highest
 
 
 @njit(cache=True)
-def move_legs(feet, phase_before, subphase, lift_ground, gait_phase, leg_lift_offset, targets, leg_lift, foot_r,
-              settings, ox, oy, tile, nx, ny, flat):
+def move_legs(
+    feet,
+    phase_before,
+    subphase,
+    lift_ground,
+    gait_phase,
+    leg_lift_offset,
+    targets,
+    leg_lift,
+    foot_r,
+    settings,
+    ox,
+    oy,
+    tile,
+    nx,
+    ny,
+    flat,
+):
     """Stage 7, Algorithm 2: `feet`, `subphase` and `lift_ground` moved in place; returns the new phase (6,).
 
     A leg commanded to swing starts with the lift sub-phase, rising to the Eq. 2.2 height h_t + h_d + h_i (h_t
@@ -429,11 +524,21 @@ def _femur_plane(plan, foot, leg, robot, ik):
     """Eq. 2.11-2.15: the foot point in the planned torso frame B (R_WB = Rz(yaw) Ry(pitch) Rx(roll)), then the
     coxa angle gamma1 and the target (u, v) in the leg's femur plane."""
     roll, pitch, yaw = plan[3], plan[4], plan[5]
-    cr, sr, cp, sp, cyaw, syaw = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), \
-        math.sin(yaw)
-    R = np.array([[cyaw * cp, cyaw * sp * sr - syaw * cr, cyaw * sp * cr + syaw * sr],
-                  [syaw * cp, syaw * sp * sr + cyaw * cr, syaw * sp * cr - cyaw * sr],
-                  [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cyaw, syaw = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
+    R = np.array(
+        [
+            [cyaw * cp, cyaw * sp * sr - syaw * cr, cyaw * sp * cr + syaw * sr],
+            [syaw * cp, syaw * sp * sr + cyaw * cr, syaw * sp * cr - cyaw * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
     wx, wy, wz = foot[0] - plan[0], foot[1] - plan[1], foot[2] - plan[2]
     bx = wx * R[0, 0] + wy * R[1, 0] + wz * R[2, 0]
     by = wx * R[0, 1] + wy * R[1, 1] + wz * R[2, 1]
@@ -469,7 +574,7 @@ def analytic_ik(plan, feet, robot, ik):
         cos3 = min(max((u * u + v * v - a2 * a2 - a3 * a3) / (2 * a2 * a3), -1.0), 1.0)
         gamma3 = math.acos(cos3)
         gamma2 = math.atan2(v, u) - math.atan2(a3 * math.sin(gamma3), a2 + a3 * math.cos(gamma3))
-        _joint_angles(gamma1, gamma2, gamma3, i, ik, q[3 * i:3 * i + 3])
+        _joint_angles(gamma1, gamma2, gamma3, i, ik, q[3 * i : 3 * i + 3])
     return q
 
 
@@ -506,22 +611,44 @@ def ccd_ik(plan, feet, q_previous, robot, ik):
             k0, k1 = k0 - 2 * (k0 - along * f0), k1 - 2 * (k1 - along * f1)
         gamma2 = math.atan2(k1, k0)
         gamma3 = math.atan2(f1 - k1, f0 - k0) - gamma2
-        _joint_angles(gamma1, gamma2, gamma3, i, ik, q[3 * i:3 * i + 3])
+        _joint_angles(gamma1, gamma2, gamma3, i, ik, q[3 * i : 3 * i + 3])
     return q
 
 
 # ------------------------------------------------------------------------------------------ one step
 @njit(cache=True)
-def _step(x, command, gait_phase, torso_height_offset, leg_lift_offset, ox, oy, tile, nx, ny, flat, torso_state,
-          joint_state, centers_B, turn_dirs_B, robot, ik, mount, dh, dh_trig, settings, polygon):
+def _step(
+    x,
+    command,
+    gait_phase,
+    torso_height_offset,
+    leg_lift_offset,
+    ox,
+    oy,
+    tile,
+    nx,
+    ny,
+    flat,
+    torso_state,
+    joint_state,
+    centers_B,
+    turn_dirs_B,
+    robot,
+    ik,
+    mount,
+    dh,
+    dh_trig,
+    settings,
+    polygon,
+):
     radius, foot_r, torso_height, leg_lift = robot[0], robot[1], robot[2], robot[3]
     period, speed, torso_speed, turn_rate = settings[0], settings[1], settings[2], settings[3]
     height_rate, tilt_rate, edge_margin, gain = settings[6], settings[7], settings[9], settings[10]
     feedback, ik_solver = int(settings[12]), int(settings[13])
     new = x.copy()
-    plan = x[PLAN:PLAN + 6].copy()
-    feet = x[FEET:FEET + 18].copy().reshape(6, 3)
-    phase_before = x[PHASE:PHASE + 6]
+    plan = x[PLAN : PLAN + 6].copy()
+    feet = x[FEET : FEET + 18].copy().reshape(6, 3)
+    phase_before = x[PHASE : PHASE + 6]
 
     if feedback == 1:
         follow_measured_joints(plan, feet, joint_state, torso_state, mount, dh, dh_trig)
@@ -533,25 +660,43 @@ def _step(x, command, gait_phase, torso_height_offset, leg_lift_offset, ox, oy, 
                 if phase_before[i] < 0.5:
                     feet[i, :] = measured[i, :]
     d_x, d_y, turn = command_in_world(command, plan[5])
-    centers, motion, moving, targets, target_ground = foot_targets(plan, centers_B, turn_dirs_B, d_x, d_y, turn,
-                                                                   radius, foot_r, ox, oy, tile, nx, ny, flat)
+    centers, motion, moving, targets, target_ground = foot_targets(
+        plan, centers_B, turn_dirs_B, d_x, d_y, turn, radius, foot_r, ox, oy, tile, nx, ny, flat
+    )
     normal = tilt_toward_normal(plan, targets, polygon, tilt_rate * period)
     stuck = stuck_legs(feet, centers, motion, moving, phase_before, radius, edge_margin)
     ground_mean = 0.0
     for i in range(6):
         ground_mean += target_ground[i]
     height_goal = ground_mean / 6.0 + torso_height + torso_height_offset  # Eq. 2.1
-    advance_torso(plan, stuck.sum() > 0, d_x, d_y, turn, height_goal, period, speed, torso_speed, turn_rate,
-                  height_rate)
-    subphase = x[SUBPHASE:SUBPHASE + 6].copy()
-    lift_ground = x[LIFT_GROUND:LIFT_GROUND + 6].copy()
-    phase = move_legs(feet, phase_before, subphase, lift_ground, gait_phase, leg_lift_offset, targets, leg_lift,
-                      foot_r, settings, ox, oy, tile, nx, ny, flat)
+    advance_torso(
+        plan, stuck.sum() > 0, d_x, d_y, turn, height_goal, period, speed, torso_speed, turn_rate, height_rate
+    )
+    subphase = x[SUBPHASE : SUBPHASE + 6].copy()
+    lift_ground = x[LIFT_GROUND : LIFT_GROUND + 6].copy()
+    phase = move_legs(
+        feet,
+        phase_before,
+        subphase,
+        lift_ground,
+        gait_phase,
+        leg_lift_offset,
+        targets,
+        leg_lift,
+        foot_r,
+        settings,
+        ox,
+        oy,
+        tile,
+        nx,
+        ny,
+        flat,
+    )
     clamp_to_range(feet, centers, radius)
     if ik_solver == 0:
         q = analytic_ik(plan, feet, robot, ik)
     else:
-        q = ccd_ik(plan, feet, x[Q_TARGET:Q_TARGET + 18], robot, ik)
+        q = ccd_ik(plan, feet, x[Q_TARGET : Q_TARGET + 18], robot, ik)
 
     for a in range(6):
         new[PLAN + a] = plan[a]

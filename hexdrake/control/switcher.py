@@ -100,8 +100,11 @@ class PolicySwitcher(LeafSystem):
         active_ticket = {self.discrete_state_ticket(self._active_index)}
         bank_ticket = self.numeric_parameter_ticket(NumericParameterIndex(self.bank_index))
         self.policy_parameters_port = self.DeclareAbstractOutputPort(
-            "policy_parameters", lambda: AbstractValue.Make(np.zeros(self.entry_size)), self._parameters,
-            prerequisites_of_calc=active_ticket | {bank_ticket})
+            "policy_parameters",
+            lambda: AbstractValue.Make(np.zeros(self.entry_size)),
+            self._parameters,
+            prerequisites_of_calc=active_ticket | {bank_ticket},
+        )
         self.active_policy_port = declare_output(self, "active_policy", self._active, active_ticket)
 
     def bank(self, context: Context) -> np.ndarray:
@@ -110,8 +113,9 @@ class PolicySwitcher(LeafSystem):
     def set_bank(self, context: Context, bank: np.ndarray) -> None:
         bank = np.asarray(bank, dtype=float)
         if bank.shape != (len(self.presets) * self.entry_size,):
-            raise ValueError(f"policy switcher: expected {len(self.presets)} x {self.entry_size} parameters, got "
-                             f"{bank.shape}")
+            raise ValueError(
+                f"policy switcher: expected {len(self.presets)} x {self.entry_size} parameters, got {bank.shape}"
+            )
         context.get_mutable_numeric_parameter(self.bank_index).SetFromVector(bank)
 
     def last_switch(self, context: Context) -> float:
@@ -146,7 +150,7 @@ class PolicySwitcher(LeafSystem):
 
     def _parameters(self, context: Context, output: AbstractValue) -> None:
         active, n = self._active_entry(context), self.entry_size
-        output.set_value(self.bank(context)[active * n:(active + 1) * n].copy())
+        output.set_value(self.bank(context)[active * n : (active + 1) * n].copy())
 
     def _active(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector([float(self._preset_index[self._active_entry(context)])])

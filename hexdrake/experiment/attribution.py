@@ -41,8 +41,22 @@ from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.runners import DIAGRAMS_PER_WORKER, runs_in_process
 
 ATTRIBUTION_COLUMNS: tuple[str, ...] = (
-    "policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed", "seconds", "torso_travel",
-    "plan_advance", "registration_pull", "lag", "plan_cap", "stances", "slip_per_stance", "fell")
+    "policy",
+    "terrain",
+    "speed",
+    "search_seed",
+    "terrain_seed",
+    "noise_seed",
+    "seconds",
+    "torso_travel",
+    "plan_advance",
+    "registration_pull",
+    "lag",
+    "plan_cap",
+    "stances",
+    "slip_per_stance",
+    "fell",
+)
 MAX_ATTRIBUTION_BYTES = 20_000_000
 
 
@@ -115,13 +129,23 @@ def attribute(row: dict) -> dict:
     # How far the torso leads the plan at the end, less how far it led it at the start: the rest of travel.
     lag = (measured_x - plan_x) - (x_start - plan_start) if has_plan else math.nan
     nan = math.nan
-    return {"policy": row["policy"], "terrain": row["terrain"], "speed": float(row["speed"]),
-            "search_seed": int(row["search_seed"]), "terrain_seed": int(row["terrain_seed"]),
-            "noise_seed": int(row["noise_seed"]), "seconds": walk.seconds, "torso_travel": travel,
-            "plan_advance": advance if has_plan else nan, "registration_pull": pull if has_plan else nan,
-            "lag": lag, "plan_cap": walk.generator.torso_speed * walk.generator.speed * walk.seconds if has_plan
-            else nan, "stances": float(stats[CONTACT_STATS.index("stances")]),
-            "slip_per_stance": float(stats[CONTACT_STATS.index("slip_per_stance")]), "fell": fell}
+    return {
+        "policy": row["policy"],
+        "terrain": row["terrain"],
+        "speed": float(row["speed"]),
+        "search_seed": int(row["search_seed"]),
+        "terrain_seed": int(row["terrain_seed"]),
+        "noise_seed": int(row["noise_seed"]),
+        "seconds": walk.seconds,
+        "torso_travel": travel,
+        "plan_advance": advance if has_plan else nan,
+        "registration_pull": pull if has_plan else nan,
+        "lag": lag,
+        "plan_cap": walk.generator.torso_speed * walk.generator.speed * walk.seconds if has_plan else nan,
+        "stances": float(stats[CONTACT_STATS.index("stances")]),
+        "slip_per_stance": float(stats[CONTACT_STATS.index("slip_per_stance")]),
+        "fell": fell,
+    }
 
 
 def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
@@ -131,8 +155,12 @@ def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
     # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
     # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
     # interrupted map cancels what has not started and waits only for the episodes in flight.
-    pool = ProcessPoolExecutor(max(workers, 1), mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_interrupts, max_tasks_per_child=DIAGRAMS_PER_WORKER)
+    pool = ProcessPoolExecutor(
+        max(workers, 1),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_ignore_interrupts,
+        max_tasks_per_child=DIAGRAMS_PER_WORKER,
+    )
     try:
         return list(pool.map(attribute, rows))
     finally:
@@ -151,9 +179,12 @@ def pick_rows(rows: list[dict], terrain_seeds: int) -> list[dict]:
     for r in grid:
         key = (r["policy"], r["terrain"], r["speed"], r["search_seed"], r["terrain_seed"])
         first_noise.setdefault(key, r["noise_seed"])
-    return [r for r in grid if r["terrain_seed"] in seeds and
-            r["noise_seed"] == first_noise[(r["policy"], r["terrain"], r["speed"], r["search_seed"],
-                                            r["terrain_seed"])]]
+    return [
+        r
+        for r in grid
+        if r["terrain_seed"] in seeds
+        and r["noise_seed"] == first_noise[(r["policy"], r["terrain"], r["speed"], r["search_seed"], r["terrain_seed"])]
+    ]
 
 
 def write_attribution_csv(rows: list[dict], path: Path) -> Path:
@@ -162,5 +193,11 @@ def write_attribution_csv(rows: list[dict], path: Path) -> Path:
 
 def read_attribution_csv(path: Path) -> list[dict]:
     """The rows of an attribution.csv, numbers as numbers (ValueError naming the file and what is wrong)."""
-    return read_number_csv(path, "attribution", "an attribution.csv", ATTRIBUTION_COLUMNS, ATTRIBUTION_COLUMNS[2:],
-                           limit=MAX_ATTRIBUTION_BYTES)
+    return read_number_csv(
+        path,
+        "attribution",
+        "an attribution.csv",
+        ATTRIBUTION_COLUMNS,
+        ATTRIBUTION_COLUMNS[2:],
+        limit=MAX_ATTRIBUTION_BYTES,
+    )

@@ -90,10 +90,20 @@ class Reporting:
 
     describer: Callable[[bool], Describer]
     write_report: Callable[[Path, EvaluationConfig | None, dict[str, float], Path, Path | None], Path]
+
+
 #: The budget file: models/configs/experiment.yaml of the checkout (an editable install), else of the working directory.
-DEFAULT_CONFIG = next((p for p in (Path(__file__).resolve().parents[2] / "models" / "configs" / "experiment.yaml",
-                                   Path("models") / "configs" / "experiment.yaml") if p.is_file()),
-                      Path("models") / "configs" / "experiment.yaml")
+DEFAULT_CONFIG = next(
+    (
+        p
+        for p in (
+            Path(__file__).resolve().parents[2] / "models" / "configs" / "experiment.yaml",
+            Path("models") / "configs" / "experiment.yaml",
+        )
+        if p.is_file()
+    ),
+    Path("models") / "configs" / "experiment.yaml",
+)
 SLOW_SPEED = 0.3  # Table 3.1
 #: Which code trained each shipped run (hexdrake.experiment.provenance), beside the policies.
 PROVENANCE_FILE = "provenance.csv"
@@ -141,15 +151,20 @@ class SensitivityBudget:
     def __post_init__(self) -> None:
         for policy in self.policies:
             if policy not in LEARNABLE or not uses_generator(policy):
-                raise ValueError(f"sensitivity.policies: {policy!r} is not a learnable policy with the movement "
-                                 f"generator; accepted values are {[p for p in LEARNABLE if uses_generator(p)]}")
+                raise ValueError(
+                    f"sensitivity.policies: {policy!r} is not a learnable policy with the movement "
+                    f"generator; accepted values are {[p for p in LEARNABLE if uses_generator(p)]}"
+                )
         for terrain in self.terrains:
             if terrain not in PRESET_NAMES:
-                raise ValueError(f"sensitivity.terrains: unknown terrain {terrain!r}; accepted values are "
-                                 f"{list(PRESET_NAMES)}")
+                raise ValueError(
+                    f"sensitivity.terrains: unknown terrain {terrain!r}; accepted values are {list(PRESET_NAMES)}"
+                )
         if self.feedback not in FEEDBACK or self.feedback == DEFAULT_FEEDBACK:
-            raise ValueError(f"sensitivity.feedback: {self.feedback!r} is not one of "
-                             f"{[f for f in FEEDBACK if f != DEFAULT_FEEDBACK]}")
+            raise ValueError(
+                f"sensitivity.feedback: {self.feedback!r} is not one of "
+                f"{[f for f in FEEDBACK if f != DEFAULT_FEEDBACK]}"
+            )
 
 
 @dataclass
@@ -183,8 +198,10 @@ class Budget:
         check_number("seconds", self.seconds, 0.0, 600.0, low_open=True)
         check_seeds("terrain_seeds", self.terrain_seeds)
         if any(s >= EVALUATION_BASE for s in self.terrain_seeds):
-            raise ValueError(f"terrain_seeds: must stay below the held-out seeds ({EVALUATION_BASE} and up), "
-                             f"got {self.terrain_seeds}")
+            raise ValueError(
+                f"terrain_seeds: must stay below the held-out seeds ({EVALUATION_BASE} and up), "
+                f"got {self.terrain_seeds}"
+            )
         check_int("evals", self.evals, 1, MAX_EVALS)
         check_seeds("search_seeds", self.search_seeds)
         if not self.search_seeds or len(set(self.search_seeds)) != len(self.search_seeds):
@@ -215,8 +232,12 @@ class Job:
         return stem if self.feedback == DEFAULT_FEEDBACK else f"{self.feedback}/{stem}"
 
 
-def plan(policies: list[str], terrains: list[str], search_seeds: list[int] | None = None,
-         sensitivity: SensitivityBudget | None = None) -> list[Job]:
+def plan(
+    policies: list[str],
+    terrains: list[str],
+    search_seeds: list[int] | None = None,
+    sensitivity: SensitivityBudget | None = None,
+) -> list[Job]:
     """The trainings, one per search seed (every cell at the first seed before any at the next, so a campaign
     cut short has whole replicates): every learnable policy on every terrain at speed 1, and on flat at
     SLOW_SPEED (LUA, which has no movement generator, once: the speed changes nothing for it); then the
@@ -230,27 +251,41 @@ def plan(policies: list[str], terrains: list[str], search_seeds: list[int] | Non
                 jobs += [Job(p, "flat", SLOW_SPEED, seed) for p in learnable if uses_generator(p)]
     if sensitivity is not None:
         for seed in search_seeds or [0]:
-            jobs += [Job(p, t, 1.0, seed, sensitivity.feedback) for t in sensitivity.terrains
-                     for p in sensitivity.policies if p in learnable and t in terrains]
+            jobs += [
+                Job(p, t, 1.0, seed, sensitivity.feedback)
+                for t in sensitivity.terrains
+                for p in sensitivity.policies
+                if p in learnable and t in terrains
+            ]
     return jobs
 
 
 def train_config(job: Job, budget: Budget, workers: int) -> TrainConfig:
     walk = WalkConfig(policy=job.policy, terrain=job.terrain, seconds=budget.seconds)
-    walk = dataclasses.replace(walk, generator=dataclasses.replace(walk.generator, speed=job.speed,
-                                                                   feedback=job.feedback))
+    walk = dataclasses.replace(
+        walk, generator=dataclasses.replace(walk.generator, speed=job.speed, feedback=job.feedback)
+    )
     loops = budget.for_policy(job.policy)
     seeds, evals = list(budget.terrain_seeds), budget.evals
     selection = budget.selection
     if job.terrain == "flat":
         # Every seed is the same flat ground: as many episodes, told apart by their observation noise instead.
         seeds, evals = seeds[:1], evals * len(seeds)
-        selection = dataclasses.replace(selection, terrain_seeds=selection.terrain_seeds[:1],
-                                        evals=selection.evals * len(selection.terrain_seeds))
-    return TrainConfig(search_seed=job.search_seed, terrain_seeds=seeds,
-                       heldout_seeds=[EVALUATION_BASE], generations=loops.generations, population=loops.population,
-                       evals=evals, workers=workers, selection=selection,
-                       reward=budget.lua_reward if job.policy == "lua" else RewardConfig(), walk=walk)
+        selection = dataclasses.replace(
+            selection, terrain_seeds=selection.terrain_seeds[:1], evals=selection.evals * len(selection.terrain_seeds)
+        )
+    return TrainConfig(
+        search_seed=job.search_seed,
+        terrain_seeds=seeds,
+        heldout_seeds=[EVALUATION_BASE],
+        generations=loops.generations,
+        population=loops.population,
+        evals=evals,
+        workers=workers,
+        selection=selection,
+        reward=budget.lua_reward if job.policy == "lua" else RewardConfig(),
+        walk=walk,
+    )
 
 
 def _logged_generations(log: Path) -> int:
@@ -289,8 +324,14 @@ def shipped_result(job: Job, config: TrainConfig, ship: Path | None) -> bool:
     return same and selected and _logged_generations(log) >= config.generations
 
 
-def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path | None = None,
-                 progress: Callable[[str], None] | None = None) -> float:
+def run_training(
+    job: Job,
+    budget: Budget,
+    out: Path,
+    workers: int,
+    ship: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> float:
     """Trains (or resumes, or skips) one job; returns the wall seconds spent. Raises on failure."""
     config = train_config(job, budget, workers)
     run_dir = out / "train" / job.name
@@ -303,8 +344,10 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
             conflicts.append(("generations", stored.generations, config.generations))
         if conflicts:
             name, was, asked = conflicts[0]
-            raise ConfigError(f"{run_dir}: holds a training with {name} {was!r}, but this budget asks for "
-                              f"{asked!r}; give the campaign another --out")
+            raise ConfigError(
+                f"{run_dir}: holds a training with {name} {was!r}, but this budget asks for "
+                f"{asked!r}; give the campaign another --out"
+            )
     if finished(run_dir, config):
         return 0.0
     if not (run_dir / "checkpoint.npz").is_file() and shipped_result(job, config, ship):
@@ -318,8 +361,7 @@ def run_training(job: Job, budget: Budget, out: Path, workers: int, ship: Path |
         return 0.0
     t0 = time.perf_counter()
     if (run_dir / "checkpoint.npz").is_file() or (run_dir / "config.yaml").is_file():  # resumed, maybe from 0
-        train_run(stored_config(run_dir, workers), run_dir, resume=True, compare=False,
-                  progress=progress)
+        train_run(stored_config(run_dir, workers), run_dir, resume=True, compare=False, progress=progress)
     else:
         train_run(config, run_dir, compare=False, progress=progress)
     return time.perf_counter() - t0
@@ -338,8 +380,9 @@ def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, tim
             atomic_write_bytes(destination / f"{job.name}.selection.csv", (run_dir / SELECTION_FILE).read_bytes())
         if (run_dir / TRAINING_BEST).is_file():
             (destination / "training_best" / job.name).parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(destination / "training_best" / f"{job.name}.npz",
-                               (run_dir / TRAINING_BEST).read_bytes())
+            atomic_write_bytes(
+                destination / "training_best" / f"{job.name}.npz", (run_dir / TRAINING_BEST).read_bytes()
+            )
         _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
 
 
@@ -374,8 +417,10 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
     command = f"python -m hexdrake.experiment --budget {budget_name}"
     wall = f"{seconds / 60:.1f} min" if seconds else "n/a"
     episodes = len(config.terrain_seeds) * config.evals
-    line = (f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
-            f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {shipped:.6g} | {wall} | {machine} |")
+    line = (
+        f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
+        f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {shipped:.6g} | {wall} | {machine} |"
+    )
     lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
     if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
         return  # skipped this time: the row written when it was trained stays
@@ -385,22 +430,35 @@ def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, se
     atomic_write_text(readme, "\n".join(lines) + "\n")
 
 
-
-
-def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str] | None = None,
-                 terrains: list[str] | None = None, workers: int = 2, ship: Path | None = None, plots: bool = True,
-                 progress: Callable[[str], None] | None = None, reporting: Reporting | None = None) -> Path | None:
+def run_campaign(
+    budget: Budget,
+    budget_name: str,
+    out: Path,
+    policies: list[str] | None = None,
+    terrains: list[str] | None = None,
+    workers: int = 2,
+    ship: Path | None = None,
+    plots: bool = True,
+    progress: Callable[[str], None] | None = None,
+    reporting: Reporting | None = None,
+) -> Path | None:
     """Trains every job of `plan` (skipping finished ones, resuming interrupted ones), evaluates every policy on
     held-out seeds and writes the report; returns its path (`out`/results.md). See the module docstring."""
     say = progress if progress is not None else (lambda line: None)
     check_int("--workers", workers, 1, MAX_WORKERS)
     policies = policies or ["lua", "lsa", "sa", "sa_gp", "sa_th", "sa_lh"]
     terrains = terrains or list(PRESET_NAMES)
-    evaluation = EvaluationConfig(policies=policies, terrains=terrains, seeds=budget.evaluation.seeds,
-                                  evals=budget.evaluation.evals, seconds=budget.evaluation.seconds,
-                                  params_dir=str(ship if ship is not None else out / "policies"),
-                                  workers=workers, search_seeds=list(budget.search_seeds),
-                                  speed_sweep=list(budget.evaluation.speed_sweep))  # checks the names
+    evaluation = EvaluationConfig(
+        policies=policies,
+        terrains=terrains,
+        seeds=budget.evaluation.seeds,
+        evals=budget.evaluation.evals,
+        seconds=budget.evaluation.seconds,
+        params_dir=str(ship if ship is not None else out / "policies"),
+        workers=workers,
+        search_seeds=list(budget.search_seeds),
+        speed_sweep=list(budget.evaluation.speed_sweep),
+    )  # checks the names
     check_output_dir(out, "--out")
     if ship is not None:
         check_output_dir(ship, "--ship")
@@ -411,13 +469,38 @@ def run_campaign(budget: Budget, budget_name: str, out: Path, policies: list[str
         timings.update(read_timings(path))
     jobs = plan(policies, terrains, budget.search_seeds, budget.sensitivity)
     with writing_into(out):
-        return _run_locked(budget, budget_name, out, jobs, terrains, evaluation, workers, ship, plots,
-                           timing_files, timings, say, reporting)
+        return _run_locked(
+            budget,
+            budget_name,
+            out,
+            jobs,
+            terrains,
+            evaluation,
+            workers,
+            ship,
+            plots,
+            timing_files,
+            timings,
+            say,
+            reporting,
+        )
 
 
-def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], terrains: list[str],
-                evaluation: EvaluationConfig, workers: int, ship: Path | None, plots: bool, timing_files: list[Path],
-                timings: dict[str, float], say: Callable[[str], None], reporting: Reporting | None) -> Path | None:
+def _run_locked(
+    budget: Budget,
+    budget_name: str,
+    out: Path,
+    jobs: list[Job],
+    terrains: list[str],
+    evaluation: EvaluationConfig,
+    workers: int,
+    ship: Path | None,
+    plots: bool,
+    timing_files: list[Path],
+    timings: dict[str, float],
+    say: Callable[[str], None],
+    reporting: Reporting | None,
+) -> Path | None:
     if ship is not None:
         ship.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "experiment.yaml", dump_yaml(to_plain(budget)))
@@ -446,15 +529,25 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
         evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", describer=describer(True))
     learned = [p for p in evaluation.policies if p in LEARNABLE]
     if budget.evaluation.training_best_evals and learned and (policies_dir / "training_best").is_dir():
-        best = dataclasses.replace(evaluation, policies=learned, evals=budget.evaluation.training_best_evals,
-                                   params_dir=str(policies_dir / "training_best"), speed_sweep=[])
+        best = dataclasses.replace(
+            evaluation,
+            policies=learned,
+            evals=budget.evaluation.training_best_evals,
+            params_dir=str(policies_dir / "training_best"),
+            speed_sweep=[],
+        )
         evaluate(best, out / "evaluation" / "training_best", describer=describer(False))
     sensitivity, sensitivity_dir = budget.sensitivity, None
     chosen = [p for p in sensitivity.policies if p in evaluation.policies]
     if chosen and [t for t in sensitivity.terrains if t in terrains]:
-        fk = dataclasses.replace(evaluation, policies=["sa"] + chosen, speed_sweep=[],
-                                 terrains=[t for t in sensitivity.terrains if t in terrains],
-                                 params_dir=str(policies_dir / sensitivity.feedback), feedback=sensitivity.feedback)
+        fk = dataclasses.replace(
+            evaluation,
+            policies=["sa"] + chosen,
+            speed_sweep=[],
+            terrains=[t for t in sensitivity.terrains if t in terrains],
+            params_dir=str(policies_dir / sensitivity.feedback),
+            feedback=sensitivity.feedback,
+        )
         sensitivity_dir = out / "evaluation" / sensitivity.feedback
         evaluate(fk, sensitivity_dir, describer=describer(False))
     if budget.evaluation.attribution_seeds:
@@ -465,14 +558,21 @@ def _run_locked(budget: Budget, budget_name: str, out: Path, jobs: list[Job], te
     for path in timing_files:
         write_timings(path, timings)
     report = reporting.write_report(out, slow, timings, policies_dir, sensitivity_dir) if reporting else None
-    say(f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s"
-        + (f" -> {report}" if report is not None else ""))
+    say(
+        f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s"
+        + (f" -> {report}" if report is not None else "")
+    )
     return report
 
 
-def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path | None = None,
-                       progress: Callable[[str], None] | None = None, reporting: Reporting | None = None
-                       ) -> Path | None:
+def run_ppo_comparison(
+    budget: Budget,
+    out: Path,
+    workers: int = 2,
+    ship: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+    reporting: Reporting | None = None,
+) -> Path | None:
     """The campaign's PPO part (`--part ppo`): trains every PPO job of the budget (skipping finished ones, resuming
     an interrupted one from its last update), evaluates them on the held-out grid into DIR/evaluation/ppo and,
     when the CMA-ES part's evaluation is there, writes the report again with the PPO section; returns its path
@@ -486,10 +586,17 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
     if ship is not None:
         check_output_dir(ship, "--ship")
     policies_dir = ship if ship is not None else out / "policies"
-    evaluation = EvaluationConfig(policies=list(budget.ppo.policies), terrains=list(budget.ppo.terrains),
-                                  seeds=budget.evaluation.seeds, evals=budget.evaluation.evals,
-                                  seconds=budget.evaluation.seconds, params_dir=str(policies_dir), workers=workers,
-                                  search_seeds=list(budget.search_seeds), speed_sweep=[])
+    evaluation = EvaluationConfig(
+        policies=list(budget.ppo.policies),
+        terrains=list(budget.ppo.terrains),
+        seeds=budget.evaluation.seeds,
+        evals=budget.evaluation.evals,
+        seconds=budget.evaluation.seconds,
+        params_dir=str(policies_dir),
+        workers=workers,
+        search_seeds=list(budget.search_seeds),
+        speed_sweep=[],
+    )
     timing_files = [out / "timings.csv"] + ([ship / "timings.csv"] if ship is not None else [])
     timings: dict[str, float] = {}
     for path in timing_files:
@@ -516,18 +623,25 @@ def run_ppo_comparison(budget: Budget, out: Path, workers: int = 2, ship: Path |
             if seconds_spent > 0:
                 for destination in destinations:
                     record_provenance(destination / PROVENANCE_FILE, job.name, this_code())
-        evaluate(evaluation, out / "evaluation" / "ppo",
-                 describer=reporting.describer(False) if reporting is not None else None)
+        evaluate(
+            evaluation,
+            out / "evaluation" / "ppo",
+            describer=reporting.describer(False) if reporting is not None else None,
+        )
         if not (out / "evaluation" / "speed1" / "results.csv").is_file():
             say("no CMA-ES evaluation in this campaign directory yet: the report waits for the CMA-ES part")
             return None
         slow_dir = out / "evaluation" / f"speed{SLOW_SPEED:g}"
-        slow = (dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED)
-                if (slow_dir / "results.csv").is_file() else None)
+        slow = (
+            dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED)
+            if (slow_dir / "results.csv").is_file()
+            else None
+        )
         sensitivity = out / "evaluation" / budget.sensitivity.feedback
         if reporting is None:
             return None
-        report = reporting.write_report(out, slow, timings, policies_dir,
-                                        sensitivity if (sensitivity / "results.csv").is_file() else None)
+        report = reporting.write_report(
+            out, slow, timings, policies_dir, sensitivity if (sensitivity / "results.csv").is_file() else None
+        )
     say(f"PPO part done: {len(jobs)} trainings -> {report}")
     return report

@@ -43,18 +43,50 @@ from hexdrake.simulation.diagram import WalkConfig, build_walking_diagram
 from hexdrake.simulation.episode import Episode
 from hexdrake.simulation.physics_alone import physics_alone_wall, run_recording_targets
 
-FIELDS = ("policy", "params_from", "terrain", "seed", "engine", "time_step", "distance", "D", "S_d", "P_d",
-          "real_time_factor", "wall_per_second", "physics_wall_per_second", "fell", "slip_per_stance", "stances",
-          "mean_penetration", "max_penetration", "feet_in_contact")
+FIELDS = (
+    "policy",
+    "params_from",
+    "terrain",
+    "seed",
+    "engine",
+    "time_step",
+    "distance",
+    "D",
+    "S_d",
+    "P_d",
+    "real_time_factor",
+    "wall_per_second",
+    "physics_wall_per_second",
+    "fell",
+    "slip_per_stance",
+    "stances",
+    "mean_penetration",
+    "max_penetration",
+    "feet_in_contact",
+)
 
 
-def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: float,
-                theta: np.ndarray | None, network: NetworkConfig | None = None, physics_alone: bool = False) -> dict:
+def run_episode(
+    policy: str,
+    terrain: str,
+    seed: int,
+    engine: str,
+    seconds: float,
+    theta: np.ndarray | None,
+    network: NetworkConfig | None = None,
+    physics_alone: bool = False,
+) -> dict:
     """One episode on `engine` (in `network`, the networks `theta` was trained in; default the defaults): its
     scores, real-time factor, step and contact statistics; with `physics_alone`, also the physics block's own wall
     time per simulated second replaying this walk's joint targets (NaN otherwise)."""
-    config = WalkConfig(terrain=terrain, seed=seed, policy=policy, seconds=seconds,
-                        physics=physics_config_for(engine), network=network or NetworkConfig())
+    config = WalkConfig(
+        terrain=terrain,
+        seed=seed,
+        policy=policy,
+        seconds=seconds,
+        physics=physics_config_for(engine),
+        network=network or NetworkConfig(),
+    )
     walking = build_walking_diagram(config, contact_stats=True)
     episode = Episode(walking)
     if theta is not None and theta.size:
@@ -62,11 +94,22 @@ def run_episode(policy: str, terrain: str, seed: int, engine: str, seconds: floa
     r = episode.run()
     stats = eval_vector(walking.diagram.GetOutputPort("contact_stats"), episode.context)
     C = CONTACT_STATS
-    step = (config.physics.time_step_for(walking.terrain) if isinstance(config.physics, DrakePhysicsConfig)
-            else config.physics.time_step)
-    row = {"time_step": step, "distance": r.distance, "D": r.D, "S_d": r.S_d, "P_d": r.P_d,
-           "real_time_factor": r.real_time_factor, "wall_per_second": 1.0 / r.real_time_factor,
-           "physics_wall_per_second": math.nan, "fell": r.fell}
+    step = (
+        config.physics.time_step_for(walking.terrain)
+        if isinstance(config.physics, DrakePhysicsConfig)
+        else config.physics.time_step
+    )
+    row = {
+        "time_step": step,
+        "distance": r.distance,
+        "D": r.D,
+        "S_d": r.S_d,
+        "P_d": r.P_d,
+        "real_time_factor": r.real_time_factor,
+        "wall_per_second": 1.0 / r.real_time_factor,
+        "physics_wall_per_second": math.nan,
+        "fell": r.fell,
+    }
     row.update({name: float(stats[C.index(name)]) for name in C.names()})
     row["stances"] = int(row["stances"])
     if physics_alone:
@@ -93,11 +136,18 @@ def train_on(policy: str, terrain: str, engine: str, generations: int, seconds: 
     return trainer.best_theta
 
 
-def compare_engines(policies: list[str], terrains: list[str], seeds: int, seconds: float,
-                    given: dict[str, np.ndarray], transfer_generations: int, out: Path,
-                    progress: Callable[[str], None] | None = None,
-                    networks: dict[str, NetworkConfig] | None = None,
-                    engines: tuple[str, ...] = ENGINES) -> list[dict]:
+def compare_engines(
+    policies: list[str],
+    terrains: list[str],
+    seeds: int,
+    seconds: float,
+    given: dict[str, np.ndarray],
+    transfer_generations: int,
+    out: Path,
+    progress: Callable[[str], None] | None = None,
+    networks: dict[str, NetworkConfig] | None = None,
+    engines: tuple[str, ...] = ENGINES,
+) -> list[dict]:
     """Every policy x parameter set x terrain x held-out seed on every engine of `engines`; writes results.csv into
     `out` and returns its rows. A learned policy without `given` parameters is trained on each engine for
     `transfer_generations` (0: its initial parameters). `networks` holds, per policy of `given`, the networks its
@@ -112,9 +162,10 @@ def compare_engines(policies: list[str], terrains: list[str], seeds: int, second
         elif policy in given:
             parameter_sets[policy] = [("file", given[policy])]
         elif transfer_generations > 0:
-            parameter_sets[policy] = [(f"trained_on_{e}", train_on(policy, terrains[0], e, transfer_generations,
-                                                                   seconds, out))
-                                      for e in engines]
+            parameter_sets[policy] = [
+                (f"trained_on_{e}", train_on(policy, terrains[0], e, transfer_generations, seconds, out))
+                for e in engines
+            ]
         else:
             parameter_sets[policy] = [("initial", None)]
     rows = []
@@ -124,14 +175,30 @@ def compare_engines(policies: list[str], terrains: list[str], seeds: int, second
                 for k in range(seeds):
                     seed = EVALUATION_BASE + k
                     for engine in engines:
-                        row = {"policy": policy, "params_from": source, "terrain": terrain, "seed": seed,
-                               "engine": engine}
-                        row.update(run_episode(policy, terrain, seed, engine, seconds, theta,
-                                               networks.get(policy) if source == "file" else None,
-                                               physics_alone=k == 0))
+                        row = {
+                            "policy": policy,
+                            "params_from": source,
+                            "terrain": terrain,
+                            "seed": seed,
+                            "engine": engine,
+                        }
+                        row.update(
+                            run_episode(
+                                policy,
+                                terrain,
+                                seed,
+                                engine,
+                                seconds,
+                                theta,
+                                networks.get(policy) if source == "file" else None,
+                                physics_alone=k == 0,
+                            )
+                        )
                         rows.append(row)
-                        say(f"{policy:6s} {source:17s} {terrain:9s} seed {seed} {engine:6s}: "
-                            f"{row['distance']:.3f} m, {row['wall_per_second']:.2f} s per simulated s")
+                        say(
+                            f"{policy:6s} {source:17s} {terrain:9s} seed {seed} {engine:6s}: "
+                            f"{row['distance']:.3f} m, {row['wall_per_second']:.2f} s per simulated s"
+                        )
     table = io.StringIO()
     writer = csv.DictWriter(table, fieldnames=FIELDS)
     writer.writeheader()

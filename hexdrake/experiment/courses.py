@@ -49,10 +49,28 @@ MAX_SEGMENTS_RECORDED = 8
 VARIANTS: tuple[str, ...] = ("single", "switch", "oracle")
 
 COURSE_COLUMNS: tuple[str, ...] = (
-    "course", "variant", "preset", "policy", "search_seed", "noise_seed", "seconds", "D", "S_d", "P_d", "distance",
-    "fell", "termination", "steered", "off_course", "switches", "segments",
+    "course",
+    "variant",
+    "preset",
+    "policy",
+    "search_seed",
+    "noise_seed",
+    "seconds",
+    "D",
+    "S_d",
+    "P_d",
+    "distance",
+    "fell",
+    "termination",
+    "steered",
+    "off_course",
+    "switches",
+    "segments",
     *(f"segment_{k}" for k in range(MAX_SEGMENTS_RECORDED)),
-    *(f"crossing_{k}" for k in range(MAX_SEGMENTS_RECORDED)), "estimate_confusion", "active_confusion")
+    *(f"crossing_{k}" for k in range(MAX_SEGMENTS_RECORDED)),
+    "estimate_confusion",
+    "active_confusion",
+)
 
 
 @dataclass
@@ -67,8 +85,9 @@ class CourseEvaluationConfig:
     search_seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     params_dir: str = "models/policies"
     workers: int = 2
-    walk: WalkConfig = field(default_factory=lambda: WalkConfig(terrain=COURSE, start="on_terrain",
-                                                                steer=SteeringConfig()))
+    walk: WalkConfig = field(
+        default_factory=lambda: WalkConfig(terrain=COURSE, start="on_terrain", steer=SteeringConfig())
+    )
 
     def __post_init__(self) -> None:
         check_int("courses", self.courses, 1, 1000)
@@ -81,8 +100,14 @@ class CourseEvaluationConfig:
         check_int("workers", self.workers, 1, 64)
 
     def switched_walk(self, course_seed: int, estimator: str) -> WalkConfig:
-        return dataclasses.replace(self.walk, terrain=COURSE, seed=course_seed, seconds=self.seconds,
-                                   policy=self.policy, switch=SwitchConfig(estimator=estimator))
+        return dataclasses.replace(
+            self.walk,
+            terrain=COURSE,
+            seed=course_seed,
+            seconds=self.seconds,
+            policy=self.policy,
+            switch=SwitchConfig(estimator=estimator),
+        )
 
 
 @dataclass(frozen=True)
@@ -126,13 +151,25 @@ def run_course_task(config: CourseEvaluationConfig, task: CourseTask) -> dict:
 
 def course_row(task: CourseTask, walk: WalkConfig, course: Course, result: EpisodeResult, noise: int) -> dict:
     """The row of one walked course (COURSE_COLUMNS)."""
-    row: dict = {"course": task.course, "variant": task.variant, "preset": task.preset, "policy": walk.policy,
-                 "search_seed": task.search_seed, "noise_seed": noise, "seconds": walk.seconds, "D": result.D,
-                 "S_d": result.S_d, "P_d": result.P_d, "distance": result.distance, "fell": int(result.fell),
-                 "termination": result.termination.value, "steered": int(walk.steer is not None),
-                 "off_course": int(went_off_course(course, result.trajectory, walk.robot.range_centers_B())),
-                 "switches": len(result.switches),
-                 "segments": len(course.segments)}
+    row: dict = {
+        "course": task.course,
+        "variant": task.variant,
+        "preset": task.preset,
+        "policy": walk.policy,
+        "search_seed": task.search_seed,
+        "noise_seed": noise,
+        "seconds": walk.seconds,
+        "D": result.D,
+        "S_d": result.S_d,
+        "P_d": result.P_d,
+        "distance": result.distance,
+        "fell": int(result.fell),
+        "termination": result.termination.value,
+        "steered": int(walk.steer is not None),
+        "off_course": int(went_off_course(course, result.trajectory, walk.robot.range_centers_B())),
+        "switches": len(result.switches),
+        "segments": len(course.segments),
+    }
     crossings = segment_crossings(course, result.trajectory)
     for k in range(MAX_SEGMENTS_RECORDED):
         row[f"segment_{k}"] = course.segments[k].preset if k < len(course.segments) else ""
@@ -183,8 +220,11 @@ def evaluate_courses(config: CourseEvaluationConfig, out: Path, progress: bool =
         rows_dir.mkdir(parents=True, exist_ok=True)
         todo = [t for t in tasks if not (rows_dir / f"{t.key}.json").is_file()]
         if progress:
-            print(f"{len(tasks)} course walks of {config.seconds:g} s ({len(tasks) - len(todo)} done), "
-                  f"{config.workers} worker(s), into {out}", flush=True)
+            print(
+                f"{len(tasks)} course walks of {config.seconds:g} s ({len(tasks) - len(todo)} done), "
+                f"{config.workers} worker(s), into {out}",
+                flush=True,
+            )
         if runs_in_process(config.workers, len(todo), EPISODES_PER_WORKER):
             for k, task in enumerate(todo, 1):
                 _run_in_worker(config, task, rows_dir)
@@ -214,8 +254,16 @@ _INTEGER = ("course", "search_seed", "noise_seed", "fell", "steered", "off_cours
 def read_course_csv(path: Path) -> list[dict]:
     """The rows of a course evaluation's results.csv, numbers as numbers (ValueError naming the file, the line and
     the column of anything that is not one)."""
-    rows = read_number_csv(path, "course results", "a results.csv of python -m hexdrake.courses", COURSE_COLUMNS,
-                           _NUMERIC, _INTEGER, MAX_COURSE_RESULTS_BYTES, "no walks (only a header)")
+    rows = read_number_csv(
+        path,
+        "course results",
+        "a results.csv of python -m hexdrake.courses",
+        COURSE_COLUMNS,
+        _NUMERIC,
+        _INTEGER,
+        MAX_COURSE_RESULTS_BYTES,
+        "no walks (only a header)",
+    )
     for line, row in enumerate(rows, 2):
         if row["variant"] not in VARIANTS:
             raise ValueError(f"{path}, line {line}: variant {row['variant']!r} is not one of {list(VARIANTS)}")

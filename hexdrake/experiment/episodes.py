@@ -26,8 +26,12 @@ def _feedback_of(command: str) -> str | None:
 def walk_of_row(row: dict, seconds: float | None = None) -> WalkConfig:
     """The WalkConfig of a results.csv row's episode (its length `seconds` if given): the row's terrain, seed,
     policy, speed and physics, the feedback its command names, and its parameter file's networks."""
-    walk = WalkConfig(terrain=row["terrain"], seed=int(row["terrain_seed"]), policy=row["policy"],
-                      seconds=float(row["seconds"]) if seconds is None else seconds)
+    walk = WalkConfig(
+        terrain=row["terrain"],
+        seed=int(row["terrain_seed"]),
+        policy=row["policy"],
+        seconds=float(row["seconds"]) if seconds is None else seconds,
+    )
     generator = dataclasses.replace(walk.generator, speed=float(row["speed"]))
     feedback = _feedback_of(row.get("command", ""))
     if feedback is not None:
@@ -49,6 +53,8 @@ def parameters_of_row(row: dict) -> np.ndarray:
     read = read_policy_file(row["params"], walk_of_row(row))
     recorded = row.get("params_sha256", "")
     if recorded and read.sha256 != recorded:
-        raise ValueError(f"{read.path}: not the file the evaluation walked (sha256 {read.sha256}, the row records "
-                         f"{recorded}); evaluate again, or restore the file")
+        raise ValueError(
+            f"{read.path}: not the file the evaluation walked (sha256 {read.sha256}, the row records "
+            f"{recorded}); evaluate again, or restore the file"
+        )
     return read.theta

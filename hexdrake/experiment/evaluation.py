@@ -24,12 +24,12 @@ class Describer(Protocol):
         """The names of every file it may write (a reused directory's stale ones are removed by it)."""
         ...
 
-    def write(self, rows: list[dict], config: EvaluationConfig, out: Path) -> None:
-        ...
+    def write(self, rows: list[dict], config: EvaluationConfig, out: Path) -> None: ...
 
 
-def evaluate(config: EvaluationConfig, out: Path, progress: bool = True, describer: Describer | None = None
-             ) -> list[dict]:
+def evaluate(
+    config: EvaluationConfig, out: Path, progress: bool = True, describer: Describer | None = None
+) -> list[dict]:
     """Runs the grid and writes its episodes (and `describer`'s files) into `out`, holding its lock (a second
     evaluation into the same directory is refused); returns the episode rows.
 
@@ -40,8 +40,10 @@ def evaluate(config: EvaluationConfig, out: Path, progress: bool = True, describ
     outputs = describer.outputs if describer is not None else ()
     foreign = [name for name in outputs if (out / name).exists()]
     if foreign and not (out / "results.csv").is_file():
-        raise ConfigError(f"--out: {out} holds {', '.join(foreign)} but no results.csv: files no evaluation wrote, "
-                          "which it would overwrite; give another --out")
+        raise ConfigError(
+            f"--out: {out} holds {', '.join(foreign)} but no results.csv: files no evaluation wrote, "
+            "which it would overwrite; give another --out"
+        )
     with writing_into(out):
         rows = run_grid(config, parameters, progress)
         write_results_csv(rows, out / "results.csv")

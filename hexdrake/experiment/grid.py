@@ -66,7 +66,7 @@ def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
     for policy in sorted(ALL_POLICY_NAMES, key=len, reverse=True):
         if not stem.startswith(policy + "_"):
             continue
-        rest, _, seed = stem[len(policy) + 1:].rpartition("_s")
+        rest, _, seed = stem[len(policy) + 1 :].rpartition("_s")
         terrain, _, speed = rest.partition("_speed")
         if terrain in PRESET_NAMES and seed.isdigit():
             try:
@@ -130,8 +130,9 @@ class EvaluationConfig:
         if self.feedback not in FEEDBACK:
             raise ValueError(f"--feedback: {self.feedback!r} is not one of {list(FEEDBACK)}")
         if not self.search_seeds or len(set(self.search_seeds)) != len(self.search_seeds):
-            raise ValueError(f"--search-seeds: give one or more distinct training search seeds, got "
-                             f"{self.search_seeds}")
+            raise ValueError(
+                f"--search-seeds: give one or more distinct training search seeds, got {self.search_seeds}"
+            )
 
     def runs(self, policy: str) -> list[int]:
         """The training runs of `policy` the grid evaluates: its search seeds, or NO_TRAINING for SA."""
@@ -142,9 +143,13 @@ class EvaluationConfig:
 
     def walk(self, policy: str, terrain: str, speed: float | None = None) -> WalkConfig:
         base = WalkConfig(terrain=terrain, policy=policy, seconds=self.seconds)
-        return dataclasses.replace(base, physics=physics_config_for(self.physics),
-                                   generator=dataclasses.replace(base.generator, feedback=self.feedback,
-                                                                 speed=self.speed if speed is None else speed))
+        return dataclasses.replace(
+            base,
+            physics=physics_config_for(self.physics),
+            generator=dataclasses.replace(
+                base.generator, feedback=self.feedback, speed=self.speed if speed is None else speed
+            ),
+        )
 
 
 @dataclass(frozen=True)
@@ -173,22 +178,36 @@ def load_grid_parameters(config: EvaluationConfig) -> dict[tuple[str, str, int],
 def _checked_parameters(config: EvaluationConfig, policy: str, terrain: str, seed: int) -> PolicyParameters:
     path = Path(config.params_dir) / policy_file_name(policy, terrain, config.speed, seed)
     if not path.is_file():
-        raise ValueError(f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
-                         f"{config.speed:g}, search seed {seed}, needs it (train it with python -m hexdrake.experiment "
-                         f"or python -m hexdrake.train, or leave {policy!r} out of --policies)")
+        raise ValueError(
+            f"--params-dir: {path} is missing: policy {policy!r} on {terrain!r} at speed "
+            f"{config.speed:g}, search seed {seed}, needs it (train it with python -m hexdrake.experiment "
+            f"or python -m hexdrake.train, or leave {policy!r} out of --policies)"
+        )
     read = read_policy_file(path, config.walk(policy, terrain), terrain=terrain)
     trained_seed = read.trained.search_seed if read.trained is not None else seed
     if trained_seed != seed:
         raise ValueError(f"{path}: trained with search seed {trained_seed}, not {seed} as its name says")
     network = read.network
-    return PolicyParameters(read.theta, str(path), read.sha256, seed,
-                            network if network is not None and network != NetworkConfig() else None)
+    return PolicyParameters(
+        read.theta,
+        str(path),
+        read.sha256,
+        seed,
+        network if network is not None and network != NetworkConfig() else None,
+    )
 
 
 def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int, noise: int) -> str:
-    parts = ["python -m hexdrake.walk", f"--policy {walk.policy}", f"--terrain {walk.terrain}",
-             f"--seed {terrain_seed}", f"--speed {walk.generator.speed:g}", f"--seconds {walk.seconds:g}",
-             f"--physics {walk.physics.engine}", f"--noise-seed {noise}"]
+    parts = [
+        "python -m hexdrake.walk",
+        f"--policy {walk.policy}",
+        f"--terrain {walk.terrain}",
+        f"--seed {terrain_seed}",
+        f"--speed {walk.generator.speed:g}",
+        f"--seconds {walk.seconds:g}",
+        f"--physics {walk.physics.engine}",
+        f"--noise-seed {noise}",
+    ]
     if walk.generator.feedback != WalkConfig().generator.feedback:
         parts.append(f"--feedback {walk.generator.feedback}")
     if params.path:
@@ -196,8 +215,9 @@ def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int,
     return " ".join(parts)
 
 
-def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], PolicyParameters],
-             progress: bool = True) -> list[dict]:
+def run_grid(
+    config: EvaluationConfig, parameters: dict[tuple[str, str, int], PolicyParameters], progress: bool = True
+) -> list[dict]:
     """Every episode of the grid (each training run of each cell, and the speed sweep), one row each
     (RESULT_COLUMNS)."""
     groups: list[tuple[str, WalkConfig, PolicyParameters]] = []
@@ -215,12 +235,19 @@ def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], Po
     seeds = config.terrain_seeds()
     total = len(groups) * len(seeds) * config.evals
     rows: list[dict] = []
-    with make_runner(groups[0][1], config.workers, diagrams=len(groups) * len(seeds),
-                     diagrams_per_worker=config.diagrams_per_worker) as runner, \
-            tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
+    with (
+        make_runner(
+            groups[0][1],
+            config.workers,
+            diagrams=len(groups) * len(seeds),
+            diagrams_per_worker=config.diagrams_per_worker,
+        ) as runner,
+        tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar,
+    ):
         for group, walk, params in groups:
-            tasks = [Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds
-                     for e in range(config.evals)]
+            tasks = [
+                Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds for e in range(config.evals)
+            ]
             for task, result in zip(tasks, runner.map(tasks)):
                 rows.append(_row(group, walk, params, task, result))
             bar.update(len(tasks))
@@ -231,21 +258,39 @@ def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, res
     S = planned_samples(walk.seconds, walk.generator.period)
     scores = Scores.from_sums(result.sums, S)
     d, acc, power, samples = (float(v) for v in result.sums)
-    return {"group": group, "policy": walk.policy, "terrain": walk.terrain, "speed": walk.generator.speed,
-            "terrain_seed": task.terrain_seed, "noise_seed": task.noise_seed, "seconds": walk.seconds,
-            "physics": walk.physics.engine, "search_seed": params.search_seed, "params": params.path,
-            "params_sha256": params.sha256,
-            "D": scores.D if result.ok else float("nan"), "S_d": scores.S_d if result.ok else float("nan"),
-            "P_d": scores.P_d if result.ok else float("nan"),
-            "distance": scores.distance if result.ok else float("nan"),
-            "fell": int(result.termination.value == "tilt"), "termination": result.termination.value,
-            "error": result.error, "d": d, "acc_sum": acc, "power_sum": power, "samples": samples,
-            "command": rerun_command(walk, params, task.terrain_seed, task.noise_seed)}
+    return {
+        "group": group,
+        "policy": walk.policy,
+        "terrain": walk.terrain,
+        "speed": walk.generator.speed,
+        "terrain_seed": task.terrain_seed,
+        "noise_seed": task.noise_seed,
+        "seconds": walk.seconds,
+        "physics": walk.physics.engine,
+        "search_seed": params.search_seed,
+        "params": params.path,
+        "params_sha256": params.sha256,
+        "D": scores.D if result.ok else float("nan"),
+        "S_d": scores.S_d if result.ok else float("nan"),
+        "P_d": scores.P_d if result.ok else float("nan"),
+        "distance": scores.distance if result.ok else float("nan"),
+        "fell": int(result.termination.value == "tilt"),
+        "termination": result.termination.value,
+        "error": result.error,
+        "d": d,
+        "acc_sum": acc,
+        "power_sum": power,
+        "samples": samples,
+        "command": rerun_command(walk, params, task.terrain_seed, task.noise_seed),
+    }
 
 
 def training_logs_in(directory: Path) -> dict[str, Path]:
     """`<name>.log.csv` files next to parameter files `<name>.npz` in `directory`, by name."""
     if not directory.is_dir():
         return {}
-    return {p.name[: -len(".log.csv")]: p for p in sorted(directory.glob("*.log.csv"))
-            if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()}
+    return {
+        p.name[: -len(".log.csv")]: p
+        for p in sorted(directory.glob("*.log.csv"))
+        if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()
+    }

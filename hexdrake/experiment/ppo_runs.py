@@ -50,8 +50,7 @@ class PPOBudget:
                 raise ValueError(f"ppo.policies: {policy!r} is not one of {list(PPO_POLICY_NAMES)}")
         for terrain in self.terrains:
             if terrain not in PRESET_NAMES:
-                raise ValueError(f"ppo.terrains: unknown terrain {terrain!r}; accepted values are "
-                                 f"{list(PRESET_NAMES)}")
+                raise ValueError(f"ppo.terrains: unknown terrain {terrain!r}; accepted values are {list(PRESET_NAMES)}")
         if self.simulated_seconds is not None:
             check_number("ppo.simulated_seconds", self.simulated_seconds, 0.0, 1e7, low_open=True)
         check_int("ppo.n_steps", self.n_steps, 2, 1_000_000)
@@ -84,21 +83,34 @@ def training_seconds(config: TrainConfig) -> float:
     return config.generations * config.population * episodes * config.walk.seconds
 
 
-def ppo_config(job: PPOJob, cma_es: TrainConfig, budget: PPOBudget, workers: int,
-               seconds: float | None = None) -> PPOConfig:
+def ppo_config(
+    job: PPOJob, cma_es: TrainConfig, budget: PPOBudget, workers: int, seconds: float | None = None
+) -> PPOConfig:
     """The PPOConfig of `job`, from the CMA-ES training config of the same cell (`cma_es`: terrains, episode
     length, reward, robot, generator) and `seconds` of experience (default: the budget's)."""
-    walk = dataclasses.replace(cma_es.walk, policy=job.action,
-                               network=dataclasses.replace(cma_es.walk.network, gp_decisions="simultaneous")
-                               if job.action == "lsa" else cma_es.walk.network)
+    walk = dataclasses.replace(
+        cma_es.walk,
+        policy=job.action,
+        network=dataclasses.replace(cma_es.walk.network, gp_decisions="simultaneous")
+        if job.action == "lsa"
+        else cma_es.walk.network,
+    )
     experience = seconds if seconds is not None else budget.simulated_seconds
     if experience is None:
         raise ValueError("ppo.simulated_seconds: no experience budget given")
     n_envs = 2
     steps = max(budget.n_steps * n_envs, round(experience / walk.generator.period))
-    return PPOConfig(seed=job.seed, terrain_seeds=list(cma_es.terrain_seeds), timesteps=steps, n_envs=n_envs,
-                     workers=min(workers, n_envs), n_steps=budget.n_steps, eval_every=budget.eval_every,
-                     reward=cma_es.reward, walk=walk)
+    return PPOConfig(
+        seed=job.seed,
+        terrain_seeds=list(cma_es.terrain_seeds),
+        timesteps=steps,
+        n_envs=n_envs,
+        workers=min(workers, n_envs),
+        n_steps=budget.n_steps,
+        eval_every=budget.eval_every,
+        reward=cma_es.reward,
+        walk=walk,
+    )
 
 
 def finished_ppo(run_dir: Path, config: PPOConfig) -> bool:

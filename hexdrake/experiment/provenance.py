@@ -28,10 +28,20 @@ def code_version() -> str:
     installed version."""
     checkout = Path(__file__).resolve().parents[2]
     try:
-        commit = subprocess.run(["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"], capture_output=True,
-                                text=True, timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(checkout), "status", "--porcelain", "--", "hexdrake"],
-                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        commit = subprocess.run(
+            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(checkout), "status", "--porcelain", "--", "hexdrake"],
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         try:
             return f"hexdrake {metadata.version('hexdrake')}"
@@ -42,8 +52,11 @@ def code_version() -> str:
 
 def this_code() -> dict[str, str]:
     """The row fields (all but `run`) of a training this process runs."""
-    return {"code": code_version(), "networks": NETWORKS,
-            "cma_es_blas": f"OpenBLAS {PINNED_CORETYPE}" if blas_kernel_pinned() else "the machine's OpenBLAS kernel"}
+    return {
+        "code": code_version(),
+        "networks": NETWORKS,
+        "cma_es_blas": f"OpenBLAS {PINNED_CORETYPE}" if blas_kernel_pinned() else "the machine's OpenBLAS kernel",
+    }
 
 
 def read_provenance(path: Path) -> dict[str, dict[str, str]]:

@@ -13,9 +13,31 @@ from hexdrake.common.files import atomic_write_csv, read_number_csv
 #: The largest results.csv read (a full campaign's grid is about 0.3 MB).
 MAX_RESULTS_BYTES = 100_000_000
 
-RESULT_COLUMNS = ("group", "policy", "terrain", "speed", "terrain_seed", "noise_seed", "seconds", "physics",
-                  "search_seed", "params", "params_sha256", "D", "S_d", "P_d", "distance", "fell", "termination",
-                  "error", "d", "acc_sum", "power_sum", "samples", "command")
+RESULT_COLUMNS = (
+    "group",
+    "policy",
+    "terrain",
+    "speed",
+    "terrain_seed",
+    "noise_seed",
+    "seconds",
+    "physics",
+    "search_seed",
+    "params",
+    "params_sha256",
+    "D",
+    "S_d",
+    "P_d",
+    "distance",
+    "fell",
+    "termination",
+    "error",
+    "d",
+    "acc_sum",
+    "power_sum",
+    "samples",
+    "command",
+)
 
 
 def write_results_csv(rows: list[dict], path: Path) -> None:
@@ -25,7 +47,13 @@ def write_results_csv(rows: list[dict], path: Path) -> None:
 def read_results_csv(path: Path) -> list[dict]:
     """The rows of a results.csv, numbers as numbers; ValueError naming the file, the line and the column of
     anything that is not a grid's results (a missing column, no episodes, a value that is not a number)."""
-    return read_number_csv(path, "results", "a results.csv of python -m hexdrake.evaluate", RESULT_COLUMNS,
-                           ("speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"),
-                           ("terrain_seed", "noise_seed", "fell", "search_seed"), MAX_RESULTS_BYTES,
-                           "no episodes (only a header); run python -m hexdrake.evaluate to fill it")
+    return read_number_csv(
+        path,
+        "results",
+        "a results.csv of python -m hexdrake.evaluate",
+        RESULT_COLUMNS,
+        ("speed", "seconds", "D", "S_d", "P_d", "distance", "d", "acc_sum", "power_sum", "samples"),
+        ("terrain_seed", "noise_seed", "fell", "search_seed"),
+        MAX_RESULTS_BYTES,
+        "no episodes (only a header); run python -m hexdrake.evaluate to fill it",
+    )

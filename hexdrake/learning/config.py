@@ -106,8 +106,9 @@ class TrainConfig:
         check_int("workers", self.workers, 1, MAX_WORKERS)
         check_number("sigma", self.sigma, 0.0, 10.0, low_open=True)
         if not isinstance(self.search_scale, dict) or set(self.search_scale) != set(DEFAULT_SEARCH_SCALE):
-            raise ValueError(f"search_scale: expected a value for each of {sorted(DEFAULT_SEARCH_SCALE)}, got "
-                             f"{self.search_scale!r}")
+            raise ValueError(
+                f"search_scale: expected a value for each of {sorted(DEFAULT_SEARCH_SCALE)}, got {self.search_scale!r}"
+            )
         for name, value in self.search_scale.items():
             check_number(f"search_scale.{name}", value, 0.0, 100.0, low_open=True)
         if self.backend not in BACKENDS:
@@ -119,14 +120,19 @@ class TrainConfig:
         if self.selection.candidates:
             shared = sorted(set(self.selection.terrain_seeds) & set(self.terrain_seeds + self.heldout_seeds))
             if shared:
-                raise ValueError(f"selection.terrain_seeds: {shared} are training or held-out terrains; re-scoring "
-                                 "needs terrains the run neither trained nor is judged on")
+                raise ValueError(
+                    f"selection.terrain_seeds: {shared} are training or held-out terrains; re-scoring "
+                    "needs terrains the run neither trained nor is judged on"
+                )
         if policy_spec(self.walk.policy).trainer != "cma_es":
-            raise ValueError(f"policy: {self.walk.policy!r} is trained by PPO (python -m hexdrake.rl); CMA-ES trains "
-                             f"{[p for p in POLICY_NAMES if p != 'sa']}")
+            raise ValueError(
+                f"policy: {self.walk.policy!r} is trained by PPO (python -m hexdrake.rl); CMA-ES trains "
+                f"{[p for p in POLICY_NAMES if p != 'sa']}"
+            )
         if self.walk.policy == "sa":
-            raise ValueError("policy: 'sa' has no parameters to train; choose one of "
-                             f"{[p for p in POLICY_NAMES if p != 'sa']}")
+            raise ValueError(
+                f"policy: 'sa' has no parameters to train; choose one of {[p for p in POLICY_NAMES if p != 'sa']}"
+            )
 
     @property
     def policy(self) -> str:
@@ -196,10 +202,14 @@ def check_trained_for(path: str | Path, stored_yaml: str, walk: WalkConfig, terr
     if trained.walk.robot != walk.robot:
         raise ValueError(f"{path}: trained for another robot (its HexapodParams differ from this walk's)")
     if policy_spec(walk.policy).structured and trained.walk.generator.speed != walk.generator.speed:
-        raise ValueError(f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not the requested "
-                         f"--speed {walk.generator.speed:g}")
+        raise ValueError(
+            f"{path}: trained at generator speed {trained.walk.generator.speed:g}, not the requested "
+            f"--speed {walk.generator.speed:g}"
+        )
     if policy_spec(walk.policy).structured and trained.walk.generator.feedback != walk.generator.feedback:
-        raise ValueError(f"{path}: trained with generator feedback {trained.walk.generator.feedback!r}, not the "
-                         f"requested {walk.generator.feedback!r}")
+        raise ValueError(
+            f"{path}: trained with generator feedback {trained.walk.generator.feedback!r}, not the "
+            f"requested {walk.generator.feedback!r}"
+        )
     if terrain is not None and trained.walk.terrain != terrain:
         raise ValueError(f"{path}: trained on {trained.walk.terrain!r}, not {terrain!r} as its name says")

@@ -42,8 +42,9 @@ class GaitComparison:
         return float(self.learned.mean()), float(self.algorithm4.mean())
 
 
-def compare_gait(walking: WalkingDiagram, theta: np.ndarray, seconds: float | None = None,
-                 noise_seed: int = 0) -> GaitComparison:
+def compare_gait(
+    walking: WalkingDiagram, theta: np.ndarray, seconds: float | None = None, noise_seed: int = 0
+) -> GaitComparison:
     """Runs one episode of a policy with a GP network and records both decisions at every generator step."""
     if "gp" not in walking.networks or walking.controller is None:
         raise ValueError(f"policy {walking.config.policy!r} has no GP network to compare with Algorithm 4")

@@ -14,8 +14,9 @@ from hexdrake.simulation.diagram import WalkConfig
 from hexdrake.simulation.runners import Runner, Task
 
 
-def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
-                       runner_factory: Callable[[WalkConfig], Runner]) -> dict:
+def compare_on_heldout(
+    config: TrainConfig, candidates: dict[str, np.ndarray], runner_factory: Callable[[WalkConfig], Runner]
+) -> dict:
     """Scores of each labelled parameter set of the trained policy, and of `sa`, on the held-out seeds."""
     out = {}
     runs = [(label, config.policy, theta) for label, theta in candidates.items()] + [("sa", "sa", np.zeros(0))]
@@ -26,15 +27,20 @@ def compare_on_heldout(config: TrainConfig, candidates: dict[str, np.ndarray],
         per_seed = [Scores.from_sums(r.sums, S) if r.ok else None for r in results]
         ok = [r.sums for r in results if r.ok]
         total = Scores.from_sums(ok, S) if ok else None
-        out[label] = {"per_seed_distance": [s.distance if s else None for s in per_seed],
-                      "scores": dataclasses.asdict(total) if total else None, "theta": parameters}
+        out[label] = {
+            "per_seed_distance": [s.distance if s else None for s in per_seed],
+            "scores": dataclasses.asdict(total) if total else None,
+            "theta": parameters,
+        }
     return out
 
 
 def format_comparison(config: TrainConfig, comparison: dict) -> str:
     """The comparison as a table: one row per parameter set and `sa`, with the per-seed distances."""
-    lines = [f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.walk.seconds:g} s episodes:",
-             f"  {'policy':22s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m"]
+    lines = [
+        f"held-out {config.terrain} seeds {config.heldout_seeds}, {config.walk.seconds:g} s episodes:",
+        f"  {'policy':22s} {'distance m':>10s} {'D':>10s} {'S_d':>10s} {'P_d':>8s}  per-seed distance m",
+    ]
     for label, row in comparison.items():
         policy = label if label == "sa" else f"{config.policy} ({label})"
         s = row["scores"]
@@ -42,6 +48,5 @@ def format_comparison(config: TrainConfig, comparison: dict) -> str:
         if s is None:
             lines.append(f"  {policy:22s} all episodes failed")
             continue
-        lines.append(f"  {policy:22s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  "
-                     f"{seeds}")
+        lines.append(f"  {policy:22s} {s['distance']:10.3f} {s['D']:10.3g} {s['S_d']:10.4g} {s['P_d']:8.3f}  {seeds}")
     return "\n".join(lines)

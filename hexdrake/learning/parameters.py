@@ -53,11 +53,13 @@ def read_policy_file(path: str | Path, walk: WalkConfig, terrain: str | None = N
         walk = dataclasses.replace(walk, network=network)
     expected = policy_parameter_count(walk.policy, walk.network)
     if data["theta"].size != expected:
-        raise ValueError(f"{path}: policy {walk.policy!r} needs {expected} parameters, the file has "
-                         f"{data['theta'].size}")
+        raise ValueError(
+            f"{path}: policy {walk.policy!r} needs {expected} parameters, the file has {data['theta'].size}"
+        )
     check_trained_for(path, stored, walk, terrain=terrain)
-    return PolicyFile(path, data["theta"], walk, trained, network, float(data["reward"]),
-                      hashlib.sha256(raw).hexdigest()[:16])
+    return PolicyFile(
+        path, data["theta"], walk, trained, network, float(data["reward"]), hashlib.sha256(raw).hexdigest()[:16]
+    )
 
 
 @dataclass(frozen=True)
@@ -89,11 +91,14 @@ def read_policy_bank(directory: str | Path, walk: WalkConfig, search_seed: int =
     for preset in walk.switch.presets:
         path = bank_file(directory, walk.policy, preset, search_seed)
         if not path.is_file():
-            raise ValueError(f"{path}: no such file; a switched {walk.policy!r} walk needs one trained on each of "
-                             f"{walk.switch.presets} at search seed {search_seed}")
+            raise ValueError(
+                f"{path}: no such file; a switched {walk.policy!r} walk needs one trained on each of "
+                f"{walk.switch.presets} at search seed {search_seed}"
+            )
         files.append(read_policy_file(path, walk, terrain=preset))
     odd = next((f for f in files if f.network != files[0].network), None)
     if odd is not None:
-        raise ValueError(f"{odd.path}: trained in other networks than {files[0].path}; a bank's entries must share "
-                         "their networks")
+        raise ValueError(
+            f"{odd.path}: trained in other networks than {files[0].path}; a bank's entries must share their networks"
+        )
     return PolicyBank(tuple(files), np.concatenate([f.theta for f in files]), files[0].walk)

@@ -47,8 +47,15 @@ from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST, Trainer, lo
 from hexdrake.simulation.replay import record_episode
 
 #: The files of a run directory; any of them present means the directory holds a run.
-RUN_FILES: tuple[str, ...] = ("checkpoint.npz", "config.yaml", "log.csv", "best.npz", "episodes.csv",
-                              TRAINING_BEST, SELECTION_FILE)
+RUN_FILES: tuple[str, ...] = (
+    "checkpoint.npz",
+    "config.yaml",
+    "log.csv",
+    "best.npz",
+    "episodes.csv",
+    TRAINING_BEST,
+    SELECTION_FILE,
+)
 
 
 @dataclass
@@ -62,6 +69,7 @@ class RunResult:
     seconds: wall time of the training loop. comparison: the held-out comparison
     (hexdrake.learning.heldout) or None. replay: the Meshcat replay written, or None.
     """
+
     out: Path
     config: TrainConfig
     best_theta: np.ndarray
@@ -92,8 +100,10 @@ def check_resumable(stored: TrainConfig, requested: TrainConfig, where: Path) ->
     conflicts = differences(stored, requested, ignore=RESUMABLE_FIELDS)
     if conflicts:
         name, was, asked = conflicts[0]
-        raise ConfigError(f"--resume: {name} is {was!r} in {where} but {asked!r} was asked; a resumed run "
-                          f"keeps its settings (only {', '.join(RESUMABLE_FIELDS)} may change)")
+        raise ConfigError(
+            f"--resume: {name} is {was!r} in {where} but {asked!r} was asked; a resumed run "
+            f"keeps its settings (only {', '.join(RESUMABLE_FIELDS)} may change)"
+        )
 
 
 #: Simulated seconds per wall second of one worker for LSA on big bumps at the 20 ms physics: the main job's
@@ -109,17 +119,28 @@ def opening_line(config: TrainConfig, out: Path, resume: bool, compare: bool) ->
     episodes = config.generations * config.population * len(seeds) * config.evals
     simulated = episodes * config.walk.seconds
     minutes = simulated / (TYPICAL_SPEED_PER_WORKER * config.workers) / 60.0
-    after = (f"; then compares it with sa on held-out terrain seeds {' '.join(map(str, config.heldout_seeds))} "
-             "and records its best held-out episode" if compare else "")
-    return (f"{'resuming' if resume else 'training'} {config.policy} on {config.terrain} by CMA-ES (search seed "
-            f"{config.search_seed}): {config.generations} generations x {config.population} candidates x terrain "
-            f"seeds {' '.join(map(str, seeds))} x {config.evals} noise seed(s) = {episodes} episodes of "
-            f"{config.walk.seconds:g} s, roughly {max(minutes, 0.1):.1f} min on {config.workers} worker(s){after}; "
-            f"writing {out}/")
+    after = (
+        f"; then compares it with sa on held-out terrain seeds {' '.join(map(str, config.heldout_seeds))} "
+        "and records its best held-out episode"
+        if compare
+        else ""
+    )
+    return (
+        f"{'resuming' if resume else 'training'} {config.policy} on {config.terrain} by CMA-ES (search seed "
+        f"{config.search_seed}): {config.generations} generations x {config.population} candidates x terrain "
+        f"seeds {' '.join(map(str, seeds))} x {config.evals} noise seed(s) = {episodes} episodes of "
+        f"{config.walk.seconds:g} s, roughly {max(minutes, 0.1):.1f} min on {config.workers} worker(s){after}; "
+        f"writing {out}/"
+    )
 
 
-def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compare: bool = True,
-              progress: Callable[[str], None] | None = None) -> RunResult:
+def train_run(
+    config: TrainConfig,
+    out: str | Path,
+    resume: bool = False,
+    compare: bool = True,
+    progress: Callable[[str], None] | None = None,
+) -> RunResult:
     """Trains `config` in the run directory `out` (see the module docstring).
 
     With `resume`, `config` must agree with the run's stored config.yaml except
@@ -143,12 +164,14 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
         else:
             results = [name for name in RUN_FILES if name != "config.yaml" and (out / name).exists()]
             if results:  # a run's results without their checkpoint (restored from shipped files): not to redo
-                raise ConfigError(f"--resume: {out} holds {', '.join(results)} but no checkpoint.npz; there is "
-                                  "nothing to resume")
+                raise ConfigError(
+                    f"--resume: {out} holds {', '.join(results)} but no checkpoint.npz; there is nothing to resume"
+                )
     elif holds_run(out):
         present = [name for name in RUN_FILES if (out / name).exists()]
-        raise ConfigError(f"{out} already holds a run ({', '.join(present)}); pass --resume to continue it or "
-                          "choose another --out")
+        raise ConfigError(
+            f"{out} already holds a run ({', '.join(present)}); pass --resume to continue it or choose another --out"
+        )
 
     say(opening_line(config, out, resume, compare))
     created = make_dirs_undoably(out)
@@ -169,20 +192,25 @@ def train_run(config: TrainConfig, out: str | Path, resume: bool = False, compar
             remove_created(created)
         raise
     result = RunResult(out, config, trainer.best_theta, trainer.best_reward, start, seconds)
-    say(f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} after "
-        f"{config.generations} generations ({seconds:.0f} s) -> {out / 'best.npz'}")
+    say(
+        f"trained {config.policy} on {config.terrain}: best reward D = {trainer.best_reward:.6g} after "
+        f"{config.generations} generations ({seconds:.0f} s) -> {out / 'best.npz'}"
+    )
     if compare:
         result.comparison, result.replay = _compare_and_replay(config, trainer.best_theta, out)
     return result
 
 
-def _compare_and_replay(config: TrainConfig, best_theta: np.ndarray, out: Path
-                        ) -> tuple[dict[str, Any], Path | None]:
+def _compare_and_replay(config: TrainConfig, best_theta: np.ndarray, out: Path) -> tuple[dict[str, Any], Path | None]:
     candidates = {"best.npz": best_theta}
     comparison = compare_on_heldout(config, candidates, config.make_runner)
     # The best episode: the trained parameter set's longest held-out walk, on its best seed.
     distances = [d if d is not None else -np.inf for d in comparison["best.npz"]["per_seed_distance"]]
     seed = config.heldout_seeds[int(np.argmax(distances))]
-    replay = record_episode(dataclasses.replace(config.walk, seed=seed), best_theta, out / "best_episode.html",
-                            noise_seed=train_heldout_noise_seed(seed))
+    replay = record_episode(
+        dataclasses.replace(config.walk, seed=seed),
+        best_theta,
+        out / "best_episode.html",
+        noise_seed=train_heldout_noise_seed(seed),
+    )
     return comparison, replay

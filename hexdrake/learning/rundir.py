@@ -31,8 +31,14 @@ from hexdrake.common.locks import DirectoryLock
 #: the generations already done do not depend on the total).
 RESUMABLE_FIELDS: tuple[str, ...] = ("workers", "backend", "ray_address", "generations")
 
-_CHECKPOINT = {"z": ArraySpec("f", 3), "loss": ArraySpec("f", 2), "config": ArraySpec("U", 0),
-               "best_reward": ArraySpec("f", 0), "best_theta": ArraySpec("f", 1), "episodes": ArraySpec("f", 4)}
+_CHECKPOINT = {
+    "z": ArraySpec("f", 3),
+    "loss": ArraySpec("f", 2),
+    "config": ArraySpec("U", 0),
+    "best_reward": ArraySpec("f", 0),
+    "best_theta": ArraySpec("f", 1),
+    "episodes": ArraySpec("f", 4),
+}
 
 
 def result_yaml(config: Any) -> str:
@@ -96,9 +102,15 @@ class RunDirectory:
 
     # ----------------------------------------------------------- checkpoint
     def save_checkpoint(self, checkpoint: Checkpoint) -> None:
-        atomic_savez(self.checkpoint_path, z=checkpoint.z, loss=checkpoint.loss,
-                     config=np.array(checkpoint.result_yaml), best_reward=np.array(checkpoint.best_reward),
-                     best_theta=checkpoint.best_theta, episodes=checkpoint.episodes)
+        atomic_savez(
+            self.checkpoint_path,
+            z=checkpoint.z,
+            loss=checkpoint.loss,
+            config=np.array(checkpoint.result_yaml),
+            best_reward=np.array(checkpoint.best_reward),
+            best_theta=checkpoint.best_theta,
+            episodes=checkpoint.episodes,
+        )
 
     def load_checkpoint(self, population: int, num_parameters: int) -> Checkpoint:
         """Reads and checks the checkpoint against the run's population J and parameter count n."""
@@ -109,18 +121,34 @@ class RunDirectory:
             raise ConfigError(str(exc)) from exc
         z, loss, best_theta, episodes = data["z"], data["loss"], data["best_theta"], data["episodes"]
         if z.shape[:2] != loss.shape or episodes.shape[:2] != loss.shape or episodes.shape[3:] != (2,):
-            raise ConfigError(f"{path}: inconsistent checkpoint: {z.shape[0]} x {z.shape[1]} candidates but "
-                              f"{loss.shape[0]} x {loss.shape[1]} losses")
+            raise ConfigError(
+                f"{path}: inconsistent checkpoint: {z.shape[0]} x {z.shape[1]} candidates but "
+                f"{loss.shape[0]} x {loss.shape[1]} losses"
+            )
         if z.shape[1] != population or z.shape[2] != num_parameters:
-            raise ConfigError(f"{path}: the checkpoint holds generations of {z.shape[1]} candidates with "
-                              f"{z.shape[2]} parameters; this run has {population} and {num_parameters}")
+            raise ConfigError(
+                f"{path}: the checkpoint holds generations of {z.shape[1]} candidates with "
+                f"{z.shape[2]} parameters; this run has {population} and {num_parameters}"
+            )
         if best_theta.shape != (num_parameters,):
             raise ConfigError(f"{path}: best_theta has {best_theta.size} values; the policy has {num_parameters}")
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(loss)) and np.all(np.isfinite(best_theta))
-                and np.all(np.isfinite(episodes))):
+        if not (
+            np.all(np.isfinite(z))
+            and np.all(np.isfinite(loss))
+            and np.all(np.isfinite(best_theta))
+            and np.all(np.isfinite(episodes))
+        ):
             raise ConfigError(f"{path}: the checkpoint contains NaN or inf")
         if len(z) and not np.isfinite(float(data["best_reward"])):
-            raise ConfigError(f"{path}: best_reward is {float(data['best_reward'])} after {len(z)} generation(s); "
-                              "expected a finite number")
-        return Checkpoint(z.astype(float), loss.astype(float), str(data["config"]), float(data["best_reward"]),
-                          best_theta.astype(float), episodes.astype(float))
+            raise ConfigError(
+                f"{path}: best_reward is {float(data['best_reward'])} after {len(z)} generation(s); "
+                "expected a finite number"
+            )
+        return Checkpoint(
+            z.astype(float),
+            loss.astype(float),
+            str(data["config"]),
+            float(data["best_reward"]),
+            best_theta.astype(float),
+            episodes.astype(float),
+        )

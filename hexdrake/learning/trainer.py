@@ -43,6 +43,7 @@ TERMINATIONS: tuple[Termination, ...] = (Termination.TIME_LIMIT, Termination.TIL
 class TrainingError(RuntimeError):
     """Training cannot go on (every episode of a generation failed)."""
 
+
 #: The record of a finished selection (Trainer.select); its presence marks the run's selection as done.
 SELECTION_FILE = "selection.csv"
 #: The best training candidate of a run whose selection shipped another (Trainer.select).
@@ -51,27 +52,32 @@ TRAINING_BEST = "training_best.npz"
 #: Reward given to a candidate whose simulation failed (D is metres per step, ~1e-3 when walking).
 WORST_REWARD = -1.0
 
+
 def load_checked_checkpoint(config: TrainConfig, run_dir: RunDirectory) -> Checkpoint:
     """The run directory's checkpoint, checked against `config` (shapes, settings, generations)."""
     path = run_dir.checkpoint_path
     checkpoint = run_dir.load_checkpoint(config.population, policy_parameter_count(config.policy, config.walk.network))
     if checkpoint.result_yaml != result_yaml(config):
-        raise ConfigError(f"{path}: the checkpoint was made with other settings than {run_dir.config_path}; "
-                          "use a new --out directory")
+        raise ConfigError(
+            f"{path}: the checkpoint was made with other settings than {run_dir.config_path}; use a new --out directory"
+        )
     episodes = len(config.terrain_seeds) * config.evals
     if checkpoint.episodes.shape[2] != episodes:
-        raise ConfigError(f"{path}: the checkpoint records {checkpoint.episodes.shape[2]} episodes per candidate; the "
-                          f"run has {episodes}")
+        raise ConfigError(
+            f"{path}: the checkpoint records {checkpoint.episodes.shape[2]} episodes per candidate; the "
+            f"run has {episodes}"
+        )
     if len(checkpoint.z) > config.generations:
-        raise ConfigError(f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for "
-                          f"{config.generations}")
+        raise ConfigError(
+            f"{path}: the checkpoint holds {len(checkpoint.z)} generations; the run asks for {config.generations}"
+        )
     return checkpoint
 
 
 class Trainer:
     """Owns ask -> evaluate -> tell, the log, the checkpoint and `best.npz`."""
-    def __init__(self, config: TrainConfig, out: Path, runner: Runner, progress: bool = True):
 
+    def __init__(self, config: TrainConfig, out: Path, runner: Runner, progress: bool = True):
 
         self.config = config
         self.out = Path(out)
@@ -82,12 +88,18 @@ class Trainer:
         network = config.walk.network
         self.theta0 = initial_policy_parameters(config.walk.policy, network)
         kinds = policy_spec(config.walk.policy).networks
-        self.scale = np.concatenate([np.full(parameter_count(network_sizes(kind, network)), config.search_scale[kind])
-                                     for kind in kinds]) if kinds else np.zeros(0)
+        self.scale = (
+            np.concatenate(
+                [np.full(parameter_count(network_sizes(kind, network)), config.search_scale[kind]) for kind in kinds]
+            )
+            if kinds
+            else np.zeros(0)
+        )
         parametrization = ng.p.Array(init=np.zeros(len(self.theta0))).set_mutation(sigma=config.sigma)
         parametrization.random_state = np.random.RandomState(config.search_seed)
         self.optimizer = ng.optimizers.ParametrizedCMA(popsize=config.population)(
-            parametrization=parametrization, budget=None, num_workers=config.population)
+            parametrization=parametrization, budget=None, num_workers=config.population
+        )
         self.config_yaml = dump_yaml(config)
         self.planned_samples = planned_samples(config.walk.seconds, config.walk.generator.period)
         self.result_yaml = result_yaml(config)
@@ -118,8 +130,10 @@ class Trainer:
             candidates = [self.optimizer.ask() for _ in range(self.config.population)]
             asked = np.array([c.value for c in candidates])
             if not np.array_equal(asked, zs[g]):
-                raise ConfigError(f"{path}: generation {g}'s candidates are not the ones this search seed asks (the "
-                                  "file was changed, or another nevergrad or BLAS kernel made it); use a new --out")
+                raise ConfigError(
+                    f"{path}: generation {g}'s candidates are not the ones this search seed asks (the "
+                    "file was changed, or another nevergrad or BLAS kernel made it); use a new --out"
+                )
             for c, loss in zip(candidates, losses[g]):
                 self.optimizer.tell(c, float(loss))
             self.history_z.append(zs[g])
@@ -135,14 +149,20 @@ class Trainer:
         return len(zs)
 
     def _save(self) -> None:
-        self.run_dir.save_checkpoint(Checkpoint(np.array(self.history_z), np.array(self.history_loss),
-                                                self.result_yaml, self.best_reward, self.best_theta,
-                                                np.array(self.history_episodes)))
+        self.run_dir.save_checkpoint(
+            Checkpoint(
+                np.array(self.history_z),
+                np.array(self.history_loss),
+                self.result_yaml,
+                self.best_reward,
+                self.best_theta,
+                np.array(self.history_episodes),
+            )
+        )
         self._save_derived()
 
     def _save_derived(self) -> None:
-        save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
-                        self.best_reward)
+        save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml, self.best_reward)
         buffer = io.StringIO()
         writer = csv.DictWriter(buffer, fieldnames=list(self.rows[0]))
         writer.writeheader()
@@ -169,24 +189,33 @@ class Trainer:
 
         best_so_far = max([r["best_so_far"] for r in self.rows] + [g9(rewards.max())])
         codes = episodes[..., 0].astype(int)
-        return {"generation": generation + 1, "evaluations": (generation + 1) * len(rewards),
-                "best_reward": g9(rewards.max()), "mean_reward": g9(rewards.mean()),
-                "std_reward": g9(rewards.std()), "best_so_far": best_so_far,
-                "fell": int((codes == TERMINATIONS.index(Termination.TILT)).sum()),
-                "errors": int((codes == TERMINATIONS.index(Termination.ERROR)).sum())}
+        return {
+            "generation": generation + 1,
+            "evaluations": (generation + 1) * len(rewards),
+            "best_reward": g9(rewards.max()),
+            "mean_reward": g9(rewards.mean()),
+            "std_reward": g9(rewards.std()),
+            "best_so_far": best_so_far,
+            "fell": int((codes == TERMINATIONS.index(Termination.TILT)).sum()),
+            "errors": int((codes == TERMINATIONS.index(Termination.ERROR)).sum()),
+        }
 
     # ------------------------------------------------------------ evaluate
     def evaluate(self, thetas: list[np.ndarray], generation: int) -> tuple[np.ndarray, np.ndarray]:
         """Rewards (J,) of the candidates and their episodes (J, K, 2): [termination code, distance m]."""
         cfg = self.config
         # Common random numbers: every candidate of a generation sees the same noise.
-        episodes = [(terrain_seed, training_noise_seed(cfg.search_seed, generation, e))
-                    for terrain_seed in cfg.terrain_seeds for e in range(cfg.evals)]
+        episodes = [
+            (terrain_seed, training_noise_seed(cfg.search_seed, generation, e))
+            for terrain_seed in cfg.terrain_seeds
+            for e in range(cfg.evals)
+        ]
         rewards, outcomes = self._score(thetas, episodes, f"generation {generation + 1}")
         return rewards, outcomes
 
-    def _score(self, thetas: list[np.ndarray], episodes: list[tuple[int, int]], what: str
-               ) -> tuple[np.ndarray, np.ndarray]:
+    def _score(
+        self, thetas: list[np.ndarray], episodes: list[tuple[int, int]], what: str
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Rewards (J,) of the candidates, each over the same (terrain seed, noise seed) episodes, and the
         episodes' outcomes (J, K, 2): [termination code, distance m]."""
         cfg = self.config
@@ -197,7 +226,7 @@ class Trainer:
         rewards = np.empty(len(thetas))
         outcomes = np.array([[TERMINATIONS.index(r.termination), r.sums[EPISODE_SUMS.index("d")]] for r in results])
         for k in range(len(thetas)):
-            mine = results[k * len(episodes):(k + 1) * len(episodes)]
+            mine = results[k * len(episodes) : (k + 1) * len(episodes)]
             failed = [r.error for r in mine if not r.ok]
             if failed:
                 log.warning("%s candidate %d: error: %s -> worst reward %g", what, k, failed[0], WORST_REWARD)
@@ -219,37 +248,56 @@ class Trainer:
         training_rewards = -np.concatenate(self.history_loss)
         zs = np.concatenate(self.history_z)
         population = self.config.population
-        order = np.argsort(-training_rewards, kind="stable")[:selection.candidates]
+        order = np.argsort(-training_rewards, kind="stable")[: selection.candidates]
         thetas = [self.theta(zs[i]) for i in order]
-        episodes = [(terrain_seed, selection_noise_seed(terrain_seed, e))
-                    for terrain_seed in selection.terrain_seeds for e in range(selection.evals)]
+        episodes = [
+            (terrain_seed, selection_noise_seed(terrain_seed, e))
+            for terrain_seed in selection.terrain_seeds
+            for e in range(selection.evals)
+        ]
         rescored, _ = self._score(thetas, episodes, "selection")
         chosen = int(np.argmax(rescored))
-        save_parameters(self.out / TRAINING_BEST, self.best_theta, self.config.policy, self.config_yaml,
-                        self.best_reward)
+        save_parameters(
+            self.out / TRAINING_BEST, self.best_theta, self.config.policy, self.config_yaml, self.best_reward
+        )
         self.best_theta, self.best_reward = thetas[chosen], float(rescored[chosen])
-        save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml,
-                        self.best_reward)
+        save_parameters(self.out / "best.npz", self.best_theta, self.config.policy, self.config_yaml, self.best_reward)
         buffer = io.StringIO()
         writer = csv.writer(buffer)
         writer.writerow(["rank", "generation", "candidate", "training_reward", "rescored_reward", "chosen"])
         for rank, (i, score) in enumerate(zip(order, rescored)):
-            writer.writerow([rank + 1, int(i) // population + 1, int(i) % population,
-                             f"{training_rewards[i]:.9g}", f"{score:.9g}", int(rank == chosen)])
+            writer.writerow(
+                [
+                    rank + 1,
+                    int(i) // population + 1,
+                    int(i) % population,
+                    f"{training_rewards[i]:.9g}",
+                    f"{score:.9g}",
+                    int(rank == chosen),
+                ]
+            )
         atomic_write_text(self.out / SELECTION_FILE, buffer.getvalue())
 
     def run(self, start_generation: int = 0, on_generation: Callable[[list[dict]], None] | None = None) -> None:
         """Generations `start_generation`..G-1, saving after each; `on_generation(rows)` sees log.csv's rows so far."""
         if not blas_kernel_pinned():
-            log.warning("CMA-ES runs on this machine's own OpenBLAS kernel: its candidates may differ in their last "
-                        "bits on another machine (python -m hexdrake.train pins one; hexdrake.common.blas)")
+            log.warning(
+                "CMA-ES runs on this machine's own OpenBLAS kernel: its candidates may differ in their last "
+                "bits on another machine (python -m hexdrake.train pins one; hexdrake.common.blas)"
+            )
         with one_blas_thread():
             self._generations(start_generation, on_generation)
 
     def _generations(self, start_generation: int, on_generation: Callable[[list[dict]], None] | None) -> None:
         cfg = self.config
-        bar = tqdm(total=cfg.generations, initial=start_generation, disable=not self.progress, unit="gen",
-                   dynamic_ncols=True, file=sys.stderr)
+        bar = tqdm(
+            total=cfg.generations,
+            initial=start_generation,
+            disable=not self.progress,
+            unit="gen",
+            dynamic_ncols=True,
+            file=sys.stderr,
+        )
         episodes_per_gen = cfg.population * cfg.evals * len(cfg.terrain_seeds)
         for g in range(start_generation, cfg.generations):
             t0 = time.perf_counter()
@@ -267,8 +315,12 @@ class Trainer:
             self.rows.append(self._row(g, rewards, episodes))
             self._save()
             rate = episodes_per_gen / max(time.perf_counter() - t0, 1e-9) * 60
-            bar.set_postfix(best=f"{rewards.max():.3g}", mean=f"{rewards.mean():.3g}",
-                            best_ever=f"{self.best_reward:.3g}", episodes_per_min=f"{rate:.0f}")
+            bar.set_postfix(
+                best=f"{rewards.max():.3g}",
+                mean=f"{rewards.mean():.3g}",
+                best_ever=f"{self.best_reward:.3g}",
+                episodes_per_min=f"{rate:.0f}",
+            )
             bar.update(1)
             if on_generation is not None:
                 on_generation(list(self.rows))

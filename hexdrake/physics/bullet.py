@@ -78,8 +78,10 @@ class BulletPhysics(SteppedPhysics):
             pybullet.changeDynamics(body, -1, lateralFriction=config.terrain_friction, physicsClientId=c)
         self._urdf_text = params.to_urdf()
         self._robot = self._load_robot()
-        names = {pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
-                 for j in range(pybullet.getNumJoints(self._robot, physicsClientId=c))}
+        names = {
+            pybullet.getJointInfo(self._robot, j, physicsClientId=c)[1].decode(): j
+            for j in range(pybullet.getNumJoints(self._robot, physicsClientId=c))
+        }
         self._joints = [names[n] for n in joint_names()]
         self._feet = [names[f"{leg}_foot_joint"] for leg in LEG_NAMES]  # a fixed joint's child link = foot
         self._effort = [params.effort_limit] * 18
@@ -97,18 +99,26 @@ class BulletPhysics(SteppedPhysics):
         if shape_kind == "heightfield" and H is not None:
             xs, ys = terrain.xs, terrain.ys
             # Bullet's rows run along x (x fastest in the data); it centres the field on its height range.
-            shape = pb.createCollisionShape(pb.GEOM_HEIGHTFIELD, meshScale=[xs[1] - xs[0], ys[1] - ys[0], 1.0],
-                                            heightfieldData=H.ravel(order="F").tolist(),
-                                            numHeightfieldRows=H.shape[0], numHeightfieldColumns=H.shape[1],
-                                            physicsClientId=c)
+            shape = pb.createCollisionShape(
+                pb.GEOM_HEIGHTFIELD,
+                meshScale=[xs[1] - xs[0], ys[1] - ys[0], 1.0],
+                heightfieldData=H.ravel(order="F").tolist(),
+                numHeightfieldRows=H.shape[0],
+                numHeightfieldColumns=H.shape[1],
+                physicsClientId=c,
+            )
             centre = [0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1]), 0.5 * (float(H.min()) + float(H.max()))]
             return pb.createMultiBody(0, shape, basePosition=centre, physicsClientId=c)
         # pybullet reads models from files only; each file lives just while pybullet loads it, so that no process
         # (a pool worker ends without running finalizers) leaves one behind.
         with tempfile.TemporaryDirectory(prefix="hexdrake_bullet_") as folder:
             terrain.save_obj(Path(folder) / "terrain.obj")
-            shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(Path(folder) / "terrain.obj"),
-                                            flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, physicsClientId=c)
+            shape = pb.createCollisionShape(
+                pb.GEOM_MESH,
+                fileName=str(Path(folder) / "terrain.obj"),
+                flags=pb.GEOM_FORCE_CONCAVE_TRIMESH,
+                physicsClientId=c,
+            )
         return pb.createMultiBody(0, shape, physicsClientId=c)
 
     def _load_robot(self) -> int:
@@ -133,10 +143,12 @@ class BulletPhysics(SteppedPhysics):
         pb.removeBody(self._robot, physicsClientId=c)
         self._robot = self._load_robot()
         w, qx, qy, qz = torso[TORSO_STATE.quat_WB]
-        pb.resetBasePositionAndOrientation(self._robot, torso[TORSO_STATE.p_WB].tolist(), [qx, qy, qz, w],
-                                           physicsClientId=c)
-        pb.resetBaseVelocity(self._robot, torso[TORSO_STATE.v_WB].tolist(), torso[TORSO_STATE.w_WB].tolist(),
-                             physicsClientId=c)
+        pb.resetBasePositionAndOrientation(
+            self._robot, torso[TORSO_STATE.p_WB].tolist(), [qx, qy, qz, w], physicsClientId=c
+        )
+        pb.resetBaseVelocity(
+            self._robot, torso[TORSO_STATE.v_WB].tolist(), torso[TORSO_STATE.w_WB].tolist(), physicsClientId=c
+        )
         q, v = joints[JOINT_STATE.q], joints[JOINT_STATE.v]
         for k, j in enumerate(self._joints):
             pb.resetJointState(self._robot, j, float(q[k]), float(v[k]), physicsClientId=c)
@@ -150,14 +162,21 @@ class BulletPhysics(SteppedPhysics):
             before = pb.getJointStates(robot, self._joints, physicsClientId=c)
             q, v = np.array([s[0] for s in before]), np.array([s[1] for s in before])
             pd_torque = np.clip(p.kp * (joint_position_target - q) - p.kd * v, -p.effort_limit, p.effort_limit)
-            pb.setJointMotorControlArray(robot, self._joints, pb.TORQUE_CONTROL, forces=pd_torque.tolist(),
-                                         physicsClientId=c)
+            pb.setJointMotorControlArray(
+                robot, self._joints, pb.TORQUE_CONTROL, forces=pd_torque.tolist(), physicsClientId=c
+            )
         else:
-            pb.setJointMotorControlArray(robot, self._joints, pb.POSITION_CONTROL,
-                                         targetPositions=joint_position_target.tolist(),
-                                         targetVelocities=[0.0] * 18, forces=self._effort,
-                                         positionGains=[self.position_gain] * 18,
-                                         velocityGains=[self.velocity_gain] * 18, physicsClientId=c)
+            pb.setJointMotorControlArray(
+                robot,
+                self._joints,
+                pb.POSITION_CONTROL,
+                targetPositions=joint_position_target.tolist(),
+                targetVelocities=[0.0] * 18,
+                forces=self._effort,
+                positionGains=[self.position_gain] * 18,
+                velocityGains=[self.velocity_gain] * 18,
+                physicsClientId=c,
+            )
         pb.stepSimulation(physicsClientId=c)
         torso, joints = new[STEPPED_STATE.torso_state], new[STEPPED_STATE.joint_state]
         pos, orn = pb.getBasePositionAndOrientation(robot, physicsClientId=c)

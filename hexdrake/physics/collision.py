@@ -72,14 +72,19 @@ class TerrainCollision:
             raise ValueError(f"height_at: a {self.shape}'s heights are Terrain.height_at (the same triangles)")
         flat = xy.reshape(-1, 2)
         b = self.boxes
-        inside = ((flat[:, None, 0] >= b[None, :, 0]) & (flat[:, None, 0] <= b[None, :, 3])
-                  & (flat[:, None, 1] >= b[None, :, 1]) & (flat[:, None, 1] <= b[None, :, 4]))
+        inside = (
+            (flat[:, None, 0] >= b[None, :, 0])
+            & (flat[:, None, 0] <= b[None, :, 3])
+            & (flat[:, None, 1] >= b[None, :, 1])
+            & (flat[:, None, 1] <= b[None, :, 4])
+        )
         tops = np.where(inside, b[None, :, 5], -np.inf).max(axis=1)
         return np.where(np.isfinite(tops), tops, np.nan).reshape(xy.shape[:-1])
 
 
-def terrain_collision(terrain: Terrain, kind: TerrainCollisionKind = "pieces",
-                      bounded: bool = False) -> TerrainCollision:
+def terrain_collision(
+    terrain: Terrain, kind: TerrainCollisionKind = "pieces", bounded: bool = False
+) -> TerrainCollision:
     """The collision geometry of `terrain` in representation `kind` ("pieces" or "mesh").
 
     `bounded` (a segment of a course, with neighbours) keeps flat ground to the terrain's own rectangle: one
@@ -106,8 +111,9 @@ def terrain_collision(terrain: Terrain, kind: TerrainCollisionKind = "pieces",
     return TerrainCollision("mesh_tiles", tiles=surface_tiles(terrain.surface.vertices, terrain.surface.faces))
 
 
-def surface_tiles(vertices: np.ndarray, faces: np.ndarray,
-                  tile_size: float = TILE_SIZE) -> list[tuple[np.ndarray, np.ndarray]]:
+def surface_tiles(
+    vertices: np.ndarray, faces: np.ndarray, tile_size: float = TILE_SIZE
+) -> list[tuple[np.ndarray, np.ndarray]]:
     """The triangles (vertices (n, 3), faces (m, 3)) cut into square tiles of `tile_size` m by centroid.
 
     Every triangle lands in exactly one tile, unchanged, so the union of the tiles is the input surface;
@@ -144,8 +150,7 @@ def merged_cell_boxes(xs: np.ndarray, ys: np.ndarray, heights: np.ndarray, z_bas
             while j_end < ny and not covered[i, j_end] and heights[i, j_end] == h:
                 j_end += 1
             i_end = i + 1
-            while (i_end < nx and not covered[i_end, j:j_end].any()
-                   and bool(np.all(heights[i_end, j:j_end] == h))):
+            while i_end < nx and not covered[i_end, j:j_end].any() and bool(np.all(heights[i_end, j:j_end] == h)):
                 i_end += 1
             covered[i:i_end, j:j_end] = True
             rows.append((xs[i], ys[j], z_base, xs[i_end], ys[j_end], h))

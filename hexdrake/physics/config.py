@@ -93,8 +93,10 @@ class DrakePhysicsConfig:
             raise ValueError(f"physics.engine: {self.engine!r} is not 'drake'")
         _check_step("time_step", self.time_step)
         if not isinstance(self.terrain_time_steps, dict):
-            raise ValueError(f"physics.terrain_time_steps: expected a mapping of preset names to steps, got "
-                             f"{self.terrain_time_steps!r}")
+            raise ValueError(
+                f"physics.terrain_time_steps: expected a mapping of preset names to steps, got "
+                f"{self.terrain_time_steps!r}"
+            )
         for name, step in self.terrain_time_steps.items():
             if not isinstance(step, (int, float)) or isinstance(step, bool):
                 raise ValueError(f"physics.terrain_time_steps.{name}: expected a number of seconds, got {step!r}")
@@ -102,26 +104,32 @@ class DrakePhysicsConfig:
                 raise ValueError(f"physics.terrain_time_steps: {name!r} is not one of {list(PRESET_NAMES)}")
             _check_step(f"terrain_time_steps.{name}", step)
         if self.discrete_contact_approximation not in CONTACT_APPROXIMATIONS:
-            raise ValueError(f"physics.discrete_contact_approximation: {self.discrete_contact_approximation!r} "
-                             f"is not one of {list(CONTACT_APPROXIMATIONS)}")
+            raise ValueError(
+                f"physics.discrete_contact_approximation: {self.discrete_contact_approximation!r} "
+                f"is not one of {list(CONTACT_APPROXIMATIONS)}"
+            )
         if not isinstance(self.terrain_contact_approximations, dict):
-            raise ValueError(f"physics.terrain_contact_approximations: expected a mapping of preset names to "
-                             f"approximations, got {self.terrain_contact_approximations!r}")
+            raise ValueError(
+                f"physics.terrain_contact_approximations: expected a mapping of preset names to "
+                f"approximations, got {self.terrain_contact_approximations!r}"
+            )
         for name, approximation in self.terrain_contact_approximations.items():
             if name not in PRESET_NAMES:
-                raise ValueError(f"physics.terrain_contact_approximations: {name!r} is not one of "
-                                 f"{list(PRESET_NAMES)}")
+                raise ValueError(f"physics.terrain_contact_approximations: {name!r} is not one of {list(PRESET_NAMES)}")
             if approximation not in CONTACT_APPROXIMATIONS:
-                raise ValueError(f"physics.terrain_contact_approximations.{name}: {approximation!r} is not one of "
-                                 f"{list(CONTACT_APPROXIMATIONS)}")
+                raise ValueError(
+                    f"physics.terrain_contact_approximations.{name}: {approximation!r} is not one of "
+                    f"{list(CONTACT_APPROXIMATIONS)}"
+                )
         if self.contact_surface_representation not in ("polygon", "triangle"):
-            raise ValueError(f"physics.contact_surface_representation: {self.contact_surface_representation!r} "
-                             "is not one of ['polygon', 'triangle']")
+            raise ValueError(
+                f"physics.contact_surface_representation: {self.contact_surface_representation!r} "
+                "is not one of ['polygon', 'triangle']"
+            )
         _check_non_negative("terrain_friction", self.terrain_friction)
         _check_non_negative("terrain_dissipation", self.terrain_dissipation)
         if self.terrain_collision not in ("pieces", "mesh"):
-            raise ValueError(f"physics.terrain_collision: {self.terrain_collision!r} "
-                             "is not one of ['pieces', 'mesh']")
+            raise ValueError(f"physics.terrain_collision: {self.terrain_collision!r} is not one of ['pieces', 'mesh']")
 
     def time_step_for(self, terrain: Terrain | Course) -> float:
         """The plant step on `terrain`: the smallest of its presets' `time_step_for_preset` (a course holds
@@ -151,16 +159,20 @@ class DrakePhysicsConfig:
     def plant_config(self, time_step: float | None = None, approximation: str | None = None) -> MultibodyPlantConfig:
         """Drake's own config of the plant these settings describe (at `time_step`, default `time_step`; with
         `approximation`, default `discrete_contact_approximation`)."""
-        return MultibodyPlantConfig(time_step=self.time_step if time_step is None else time_step,
-                                    contact_model="hydroelastic",
-                                    discrete_contact_approximation=(self.discrete_contact_approximation
-                                                                    if approximation is None else approximation),
-                                    contact_surface_representation=self.contact_surface_representation)
+        return MultibodyPlantConfig(
+            time_step=self.time_step if time_step is None else time_step,
+            contact_model="hydroelastic",
+            discrete_contact_approximation=(
+                self.discrete_contact_approximation if approximation is None else approximation
+            ),
+            contact_surface_representation=self.contact_surface_representation,
+        )
 
     def plant_config_for(self, terrain: Terrain | Course) -> MultibodyPlantConfig:
         """The plant's config on `terrain`: its presets' step and contact approximation."""
-        return self.plant_config(self.time_step_for(terrain),
-                                 self.contact_approximation_for_presets(terrain_presets(terrain)))
+        return self.plant_config(
+            self.time_step_for(terrain), self.contact_approximation_for_presets(terrain_presets(terrain))
+        )
 
 
 @dataclass
@@ -199,8 +211,9 @@ class BulletPhysicsConfig:
         if self.servo not in BULLET_SERVOS:
             raise ValueError(f"physics.servo: {self.servo!r} is not one of {list(BULLET_SERVOS)}")
         if self.terrain_shape not in BULLET_TERRAIN_SHAPES:
-            raise ValueError(f"physics.terrain_shape: {self.terrain_shape!r} is not one of "
-                             f"{list(BULLET_TERRAIN_SHAPES)}")
+            raise ValueError(
+                f"physics.terrain_shape: {self.terrain_shape!r} is not one of {list(BULLET_TERRAIN_SHAPES)}"
+            )
 
 
 #: How Bullet represents the terrain (BulletPhysicsConfig.terrain_shape).
@@ -242,10 +255,14 @@ class MujocoPhysicsConfig:
             raise ValueError(f"physics.integrator: {self.integrator!r} is not one of {list(MUJOCO_INTEGRATORS)}")
         if self.cone not in MUJOCO_CONES:
             raise ValueError(f"physics.cone: {self.cone!r} is not one of {list(MUJOCO_CONES)}")
-        if (not isinstance(self.solver_iterations, int) or isinstance(self.solver_iterations, bool)
-                or not 1 <= self.solver_iterations <= 10000):
-            raise ValueError(f"physics.solver_iterations: expected an integer in [1, 10000], got "
-                             f"{self.solver_iterations!r}")
+        if (
+            not isinstance(self.solver_iterations, int)
+            or isinstance(self.solver_iterations, bool)
+            or not 1 <= self.solver_iterations <= 10000
+        ):
+            raise ValueError(
+                f"physics.solver_iterations: expected an integer in [1, 10000], got {self.solver_iterations!r}"
+            )
         _check_non_negative("terrain_friction", self.terrain_friction)
 
 
@@ -266,8 +283,9 @@ class PhysicsBlock(Protocol):
         """Whether `system` exports `query_object` (needed by Meshcat)."""
         ...
 
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0,
-                           feet_B: np.ndarray | None = None) -> None:
+    def set_standing_state(
+        self, root_context: Context, terrain_height: float = 0.0, feet_B: np.ndarray | None = None
+    ) -> None:
         """At rest, feet just above their ground: the torso `default_torso_height` above `terrain_height`, the feet
         at `feet_B` (6, 3) m in B (default: the nominal stance over flat ground)."""
         ...

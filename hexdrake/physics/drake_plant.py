@@ -79,26 +79,31 @@ class DrakePhysics:
     def has_scene_graph(self) -> bool:
         return True
 
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0,
-                           feet_B: np.ndarray | None = None, drop: float = 0.003) -> None:
+    def set_standing_state(
+        self, root_context: Context, terrain_height: float = 0.0, feet_B: np.ndarray | None = None, drop: float = 0.003
+    ) -> None:
         """Puts the robot at rest in a stance `drop` m above its ground: the torso `default_torso_height` above
         `terrain_height`, the feet at `feet_B` (6, 3) m in B (default the nominal stance over flat ground)."""
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetPositionsAndVelocities(plant_context, self.model,
-                                             standing_state(self.plant, self.model, self.params,
-                                                            terrain_height + drop, feet_B))
+        self.plant.SetPositionsAndVelocities(
+            plant_context,
+            self.model,
+            standing_state(self.plant, self.model, self.params, terrain_height + drop, feet_B),
+        )
 
 
-def standing_state(plant: MultibodyPlant, model, params: HexapodParams, ground: float,
-                   feet_B: np.ndarray | None = None) -> np.ndarray:
+def standing_state(
+    plant: MultibodyPlant, model, params: HexapodParams, ground: float, feet_B: np.ndarray | None = None
+) -> np.ndarray:
     """Model state [q; v] (plant order) of the stance with the torso `default_torso_height` above `ground`, the
     feet at `feet_B` (default the nominal stance over flat ground)."""
     q_joints = analytic_inverse_kinematics(params, params.nominal_feet_B() if feet_B is None else feet_B).ravel()
     scratch = plant.CreateDefaultContext()
     for name, angle in zip(joint_names(), q_joints):
         cast(RevoluteJoint, plant.GetJointByName(name, model)).set_angle(scratch, angle)
-    plant.SetFreeBodyPose(scratch, plant.GetBodyByName("torso", model),
-                          RigidTransform([0.0, 0.0, ground + params.default_torso_height]))
+    plant.SetFreeBodyPose(
+        scratch, plant.GetBodyByName("torso", model), RigidTransform([0.0, 0.0, ground + params.default_torso_height])
+    )
     return np.concatenate([plant.GetPositions(scratch, model), plant.GetVelocities(scratch, model)])
 
 
@@ -121,7 +126,8 @@ class ContactForcesPerFoot(LeafSystem):
             for gid in plant.GetCollisionGeometriesForBody(body):
                 self._foot_geometry[gid] = i
         self.contact_results_port = self.DeclareAbstractInputPort(
-            "contact_results", plant.get_contact_results_output_port().Allocate())
+            "contact_results", plant.get_contact_results_output_port().Allocate()
+        )
         declare_output(self, "foot_contact_force", self._calc)
 
     def _calc(self, context, output) -> None:
@@ -164,8 +170,9 @@ def _quiet_half_space_warning() -> None:
 
 def _obj_mesh(vertices: np.ndarray, faces: np.ndarray, name: str) -> Mesh:
     # The vertices' text as Terrain.obj_text's, one %-format over all rows.
-    text = ("v %.6f %.6f %.6f\n" * len(vertices) % tuple(np.asarray(vertices).ravel().tolist())
-            + "f %d %d %d\n" * len(faces) % tuple((np.asarray(faces) + 1).ravel().tolist()))
+    text = "v %.6f %.6f %.6f\n" * len(vertices) % tuple(np.asarray(vertices).ravel().tolist()) + "f %d %d %d\n" * len(
+        faces
+    ) % tuple((np.asarray(faces) + 1).ravel().tolist())
     return Mesh(InMemoryMesh(mesh_file=MemoryFile(text, ".obj", name)))
 
 
@@ -175,9 +182,11 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain | Course, config: DrakeP
     A course registers each segment's pieces (its own preset's), named "terrain_<segment>..."."""
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
-    AddContactMaterial(dissipation=config.terrain_dissipation,
-                       friction=CoulombFriction(config.terrain_friction, config.terrain_friction),
-                       properties=props)
+    AddContactMaterial(
+        dissipation=config.terrain_dissipation,
+        friction=CoulombFriction(config.terrain_friction, config.terrain_friction),
+        properties=props,
+    )
     world = plant.world_body()
     parts = terrain_parts(terrain)
     for index, part in enumerate(parts):
@@ -185,18 +194,27 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain | Course, config: DrakeP
         collision = terrain_collision(part, config.terrain_collision, bounded=len(parts) > 1)
         if collision.shape == "half_space":
             _quiet_half_space_warning()
-            plant.RegisterCollisionGeometry(world, RigidTransform(HalfSpace.MakePose(collision.normal_W,
-                                                                                     collision.point_W)),
-                                            HalfSpace(), name, props)
+            plant.RegisterCollisionGeometry(
+                world,
+                RigidTransform(HalfSpace.MakePose(collision.normal_W, collision.point_W)),
+                HalfSpace(),
+                name,
+                props,
+            )
         elif collision.shape == "boxes":
             for k, (x0, y0, z0, x1, y1, z1) in enumerate(collision.boxes):
-                plant.RegisterCollisionGeometry(world,
-                                                RigidTransform([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]),
-                                                Box(x1 - x0, y1 - y0, z1 - z0), f"{name}_box_{k}", props)
+                plant.RegisterCollisionGeometry(
+                    world,
+                    RigidTransform([0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)]),
+                    Box(x1 - x0, y1 - y0, z1 - z0),
+                    f"{name}_box_{k}",
+                    props,
+                )
         elif collision.shape == "mesh_tiles":
             for k, (vertices, faces) in enumerate(collision.tiles):
-                plant.RegisterCollisionGeometry(world, RigidTransform(), _obj_mesh(vertices, faces, f"{name}_tile_{k}"),
-                                                f"{name}_tile_{k}", props)
+                plant.RegisterCollisionGeometry(
+                    world, RigidTransform(), _obj_mesh(vertices, faces, f"{name}_tile_{k}"), f"{name}_tile_{k}", props
+                )
         else:
             plant.RegisterCollisionGeometry(world, RigidTransform(), terrain_mesh_shape(part), name, props)
     add_terrain_visual(plant, terrain)
@@ -204,8 +222,13 @@ def add_terrain(plant: MultibodyPlant, terrain: Terrain | Course, config: DrakeP
 
 def add_terrain_visual(plant: MultibodyPlant, terrain: Terrain | Course) -> None:
     """The terrain's visual mesh welded to the world (what Meshcat draws)."""
-    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform(), terrain_mesh_shape(terrain), "terrain_visual",
-                                 np.array([0.55, 0.5, 0.42, 1.0]))
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        RigidTransform(),
+        terrain_mesh_shape(terrain),
+        "terrain_visual",
+        np.array([0.55, 0.5, 0.42, 1.0]),
+    )
 
 
 def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhysicsConfig) -> DrakePhysics:
@@ -224,8 +247,12 @@ def make_drake_physics(params: HexapodParams, terrain: Terrain, config: DrakePhy
     nq, nv = plant.num_positions(model), plant.num_velocities(model)
     index = model_local_indices(plant, model)
     S_torso = np.zeros((TORSO_STATE.size, nq + nv))
-    torso_columns = (index["torso_pos"] + index["torso_quat"] + [nq + k for k in index["torso_v"]]
-                     + [nq + k for k in index["torso_w"]])
+    torso_columns = (
+        index["torso_pos"]
+        + index["torso_quat"]
+        + [nq + k for k in index["torso_v"]]
+        + [nq + k for k in index["torso_w"]]
+    )
     S_torso[np.arange(TORSO_STATE.size), torso_columns] = 1.0
     S_joint = np.zeros((JOINT_STATE.size, nq + nv))
     S_joint[np.arange(JOINT_STATE.q.start, JOINT_STATE.q.stop), index["joints_q"]] = 1.0

@@ -63,15 +63,18 @@ def mujoco_model_spec(params: HexapodParams, terrain: Terrain, config: MujocoPhy
     spec.modelname = "hexapod"
     spec.compiler.fusestatic = False
     spec.option.timestep = config.time_step
-    spec.option.integrator = {"euler": mujoco.mjtIntegrator.mjINT_EULER,
-                              "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-                              "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT}[config.integrator]
-    spec.option.cone = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL,
-                        "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}[config.cone]
+    spec.option.integrator = {
+        "euler": mujoco.mjtIntegrator.mjINT_EULER,
+        "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+        "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT,
+    }[config.integrator]
+    spec.option.cone = {"pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL, "elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC}[
+        config.cone
+    ]
     spec.option.iterations = config.solver_iterations
     spec.option.gravity = [0.0, 0.0, -9.81]
     spec.body("torso").add_freejoint(name="torso_free")
-    armature = params.rotor_inertia * params.gear_ratio ** 2
+    armature = params.rotor_inertia * params.gear_ratio**2
     for name in joint_names():
         joint = spec.joint(name)
         joint.armature = armature  # the URDF gives no damping or friction: MuJoCo keeps both 0
@@ -103,38 +106,55 @@ def _add_terrain(mujoco: Any, spec: Any, terrain: Terrain | Course, friction: fl
     """The terrain's geoms: each part's (a course's segments, named terrain_<segment>...) of its own kind."""
     parts = terrain_parts(terrain)
     for index, part in enumerate(parts):
-        _add_terrain_part(mujoco, spec, part, friction, "terrain" if len(parts) == 1 else f"terrain_{index}",
-                          bounded=len(parts) > 1)
+        _add_terrain_part(
+            mujoco, spec, part, friction, "terrain" if len(parts) == 1 else f"terrain_{index}", bounded=len(parts) > 1
+        )
 
 
 def _add_terrain_part(mujoco: Any, spec: Any, terrain: Terrain, friction: float, name: str, bounded: bool) -> None:
     world = spec.worldbody
-    common = {"contype": 0, "conaffinity": TERRAIN_CONAFFINITY, "condim": 3,
-              "friction": [friction, 0.0, 0.0]}
+    common = {"contype": 0, "conaffinity": TERRAIN_CONAFFINITY, "condim": 3, "friction": [friction, 0.0, 0.0]}
     params = terrain.params
     if params.kind == "flat" and not bounded:
         # The plane z = tan(slope) x: the z axis turned about y by -slope.
         half = -0.5 * math.atan(math.tan(math.radians(params.slope)))
         (lx, ly), (cx, cy) = params.size, params.position
-        world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, size=[lx / 2 + cx, ly / 2 + abs(cy), 0.1],
-                       quat=[math.cos(half), 0.0, math.sin(half), 0.0], **common)
+        world.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[lx / 2 + cx, ly / 2 + abs(cy), 0.1],
+            quat=[math.cos(half), 0.0, math.sin(half), 0.0],
+            **common,
+        )
         return
     if terrain.vertex_heights is not None:
         H = terrain.vertex_heights  # (nx+1, ny+1), x-major
         low, high = float(H.min()), float(H.max())
         span = max(high - low, 1e-6)
         xs, ys = terrain.xs, terrain.ys
-        field = spec.add_hfield(name=f"{name}_heights", nrow=len(ys), ncol=len(xs),
-                                size=[0.5 * (xs[-1] - xs[0]), 0.5 * (ys[-1] - ys[0]), span,
-                                      max(low - terrain.z_base, 1e-3)])
+        field = spec.add_hfield(
+            name=f"{name}_heights",
+            nrow=len(ys),
+            ncol=len(xs),
+            size=[0.5 * (xs[-1] - xs[0]), 0.5 * (ys[-1] - ys[0]), span, max(low - terrain.z_base, 1e-3)],
+        )
         # MuJoCo's rows run along y (the first at y_min), its columns along x, scaled into [0, 1] by `span`.
         field.userdata = ((H.T - low) / span).ravel().tolist()
-        world.add_geom(name=name, type=mujoco.mjtGeom.mjGEOM_HFIELD, hfieldname=f"{name}_heights",
-                       pos=[0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1]), low], **common)
+        world.add_geom(
+            name=name,
+            type=mujoco.mjtGeom.mjGEOM_HFIELD,
+            hfieldname=f"{name}_heights",
+            pos=[0.5 * (xs[0] + xs[-1]), 0.5 * (ys[0] + ys[-1]), low],
+            **common,
+        )
         return
     assert terrain.cell_heights is not None  # a terrain has vertex or cell heights
     boxes = merged_cell_boxes(terrain.xs, terrain.ys, terrain.cell_heights, terrain.z_base)
     for k, (x0, y0, z0, x1, y1, z1) in enumerate(np.asarray(boxes).tolist()):
-        world.add_geom(name=f"{name}_box_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                       size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * (z1 - z0)],
-                       pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)], **common)
+        world.add_geom(
+            name=f"{name}_box_{k}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=[0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * (z1 - z0)],
+            pos=[0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)],
+            **common,
+        )

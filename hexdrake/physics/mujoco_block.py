@@ -61,8 +61,9 @@ class MujocoPhysics(SteppedPhysics):
         actuators = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{name}_servo") for name in joint_names()]
         # Where each signal sits, resolved once: a slice where the addresses run in order (as they do for the
         # URDF's joints), else the index array.
-        self._q, self._v, self._u = (_as_slice(np.array(a)) for a in ([m.jnt_qposadr[j] for j in ids],
-                                                                       [m.jnt_dofadr[j] for j in ids], actuators))
+        self._q, self._v, self._u = (
+            _as_slice(np.array(a)) for a in ([m.jnt_qposadr[j] for j in ids], [m.jnt_dofadr[j] for j in ids], actuators)
+        )
         # geom id -> leg (or -1), to pick the feet's contacts out of MuJoCo's contact arrays at once.
         self._leg_of_geom = np.full(m.ngeom, -1)
         for leg, name in enumerate(foot_geom_names()):
@@ -70,26 +71,28 @@ class MujocoPhysics(SteppedPhysics):
         self._wrench = np.zeros(6)
         self._w_W = np.zeros(3)
         T, J, S = TORSO_STATE, JOINT_STATE, STEPPED_STATE
-        self._out = {name: S.slice(name) for name in ("torso_state", "joint_state", "joint_torque",
-                                                     "foot_contact_force")}
+        self._out = {
+            name: S.slice(name) for name in ("torso_state", "joint_state", "joint_torque", "foot_contact_force")
+        }
         torso, joints = self._out["torso_state"].start, self._out["joint_state"].start
         self._p_WB, self._quat_WB, self._v_WB, self._w_WB = (
-            _shifted(T.slice(name), torso) for name in ("p_WB", "quat_WB", "v_WB", "w_WB"))
+            _shifted(T.slice(name), torso) for name in ("p_WB", "quat_WB", "v_WB", "w_WB")
+        )
         self._out_q, self._out_v = _shifted(J.slice("q"), joints), _shifted(J.slice("v"), joints)
 
     def _restore(self, torso: np.ndarray, joints: np.ndarray) -> None:
         mj, m, d = self._mj, self.model, self.data
         mj.mj_resetData(m, d)
         fq, fv = self._free_q, self._free_v
-        d.qpos[fq:fq + 3] = torso[TORSO_STATE.p_WB]
-        d.qpos[fq + 3:fq + 7] = torso[TORSO_STATE.quat_WB]
-        d.qvel[fv:fv + 3] = torso[TORSO_STATE.v_WB]
+        d.qpos[fq : fq + 3] = torso[TORSO_STATE.p_WB]
+        d.qpos[fq + 3 : fq + 7] = torso[TORSO_STATE.quat_WB]
+        d.qvel[fv : fv + 3] = torso[TORSO_STATE.v_WB]
         # MuJoCo's free-joint angular velocity is in the body frame: w_B = R_WB^T w_W.
         w_B = np.zeros(3)
         quat_inverse = np.zeros(4)
         mj.mju_negQuat(quat_inverse, np.ascontiguousarray(torso[TORSO_STATE.quat_WB]))
         mj.mju_rotVecQuat(w_B, np.ascontiguousarray(torso[TORSO_STATE.w_WB]), quat_inverse)
-        d.qvel[fv + 3:fv + 6] = w_B
+        d.qvel[fv + 3 : fv + 6] = w_B
         d.qpos[self._q] = joints[JOINT_STATE.q]
         d.qvel[self._v] = joints[JOINT_STATE.v]
         d.ctrl[self._u] = joints[JOINT_STATE.q]
@@ -103,10 +106,10 @@ class MujocoPhysics(SteppedPhysics):
         mj.mj_step(m, d)
         fq, fv = self._free_q, self._free_v
         qpos, qvel = d.qpos, d.qvel
-        new[self._p_WB] = qpos[fq:fq + 3]
-        new[self._quat_WB] = qpos[fq + 3:fq + 7]
-        new[self._v_WB] = qvel[fv:fv + 3]
-        mj.mju_rotVecQuat(self._w_W, qvel[fv + 3:fv + 6], qpos[fq + 3:fq + 7])
+        new[self._p_WB] = qpos[fq : fq + 3]
+        new[self._quat_WB] = qpos[fq + 3 : fq + 7]
+        new[self._v_WB] = qvel[fv : fv + 3]
+        mj.mju_rotVecQuat(self._w_W, qvel[fv + 3 : fv + 6], qpos[fq + 3 : fq + 7])
         new[self._w_WB] = self._w_W
         new[self._out_q] = qpos[self._q]
         new[self._out_v] = qvel[self._v]
@@ -117,8 +120,9 @@ class MujocoPhysics(SteppedPhysics):
             wrench = self._wrench
             for i in np.flatnonzero((legs >= 0).any(axis=1)).tolist():
                 mj.mj_contactForce(m, d, i, wrench)
-                force[max(legs[i, 0], legs[i, 1])] += math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1]
-                                                                + wrench[2] * wrench[2])
+                force[max(legs[i, 0], legs[i, 1])] += math.sqrt(
+                    wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2]
+                )
         new[self._out["foot_contact_force"]] = force
 
 

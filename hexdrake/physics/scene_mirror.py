@@ -64,8 +64,13 @@ class SceneMirror:
     model: object
 
 
-def add_scene_mirror(builder: DiagramBuilder, params: HexapodParams, terrain: Terrain | Course,
-                     torso_state: OutputPort, joint_state: OutputPort) -> SceneMirror:
+def add_scene_mirror(
+    builder: DiagramBuilder,
+    params: HexapodParams,
+    terrain: Terrain | Course,
+    torso_state: OutputPort,
+    joint_state: OutputPort,
+) -> SceneMirror:
     """Adds the mirror fed by `torso_state` and `joint_state` (another engine's outputs)."""
     scene_graph = SceneGraph()
     builder.AddNamedSystem("scene_mirror", scene_graph)

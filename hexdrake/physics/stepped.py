@@ -27,8 +27,9 @@ from hexdrake.robot.hexapod import HexapodParams
 from hexdrake.robot.kinematics import analytic_inverse_kinematics
 
 #: The discrete state: the physics outputs of the contract, in PHYSICS_OUTPUTS order.
-STEPPED_STATE = Layout("stepped_state", *(Field(name, int(SIGNALS[name].size or 0), SIGNALS[name].unit)
-                                          for name in PHYSICS_OUTPUTS))
+STEPPED_STATE = Layout(
+    "stepped_state", *(Field(name, int(SIGNALS[name].size or 0), SIGNALS[name].unit) for name in PHYSICS_OUTPUTS)
+)
 
 
 class SteppedPhysics(LeafSystem):
@@ -68,14 +69,15 @@ class SteppedPhysics(LeafSystem):
         torso, joints = x[STEPPED_STATE.torso_state], x[STEPPED_STATE.joint_state]
         torso[TORSO_STATE.p_WB] = [0.0, 0.0, ground + drop + p.default_torso_height]
         torso[TORSO_STATE.quat_WB.start] = 1.0
-        joints[JOINT_STATE.q] = analytic_inverse_kinematics(p, p.nominal_feet_B() if feet_B is None
-                                                            else feet_B).ravel()
+        joints[JOINT_STATE.q] = analytic_inverse_kinematics(p, p.nominal_feet_B() if feet_B is None else feet_B).ravel()
         return x
 
-    def set_standing_state(self, root_context: Context, terrain_height: float = 0.0,
-                           feet_B: np.ndarray | None = None) -> None:
+    def set_standing_state(
+        self, root_context: Context, terrain_height: float = 0.0, feet_B: np.ndarray | None = None
+    ) -> None:
         self.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-            self._state_index, self.standing_state(terrain_height, feet_B=feet_B))
+            self._state_index, self.standing_state(terrain_height, feet_B=feet_B)
+        )
 
     def _update(self, context, discrete_state) -> None:
         x = context.get_discrete_state(self._state_index).value()

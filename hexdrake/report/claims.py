@@ -19,8 +19,10 @@ STRUCTURED = ("lsa", "sa", "sa_gp", "sa_th", "sa_lh")
 ROUGHNESS_ORDER = ("flat", "bumps", "big_bumps", "rocks", "stairs")
 SLOW_SPEED = 0.3
 
-BY_CONSTRUCTION_SPEED = ("the generator's speed scales every planned velocity (Section 2.1.4): at 0.3 the same plan "
-                         "covers less ground per second and holds the legs up longer per metre")
+BY_CONSTRUCTION_SPEED = (
+    "the generator's speed scales every planned velocity (Section 2.1.4): at 0.3 the same plan "
+    "covers less ground per second and holds the legs up longer per metre"
+)
 
 
 @dataclass(frozen=True)
@@ -42,15 +44,13 @@ class Check:
         return self.terrain_b or self.terrain_a
 
     def label(self) -> str:
-        where = (self.terrain_a if self.other_terrain == self.terrain_a
-                 else f"{self.terrain_a} vs {self.other_terrain}")
+        where = self.terrain_a if self.other_terrain == self.terrain_a else f"{self.terrain_a} vs {self.other_terrain}"
         speeds = "" if self.speed_a == self.speed_b == 1.0 else f" (speed {self.speed_a:g} vs {self.speed_b:g})"
         who = self.a if self.a == self.b else f"{self.a} vs {self.b}"
         return f"{self.metric}: {who} on {where}{speeds}"
 
     def thesis_ratio(self) -> float:
-        return thesis_ratio(self.a, self.b, self.terrain_a, self.other_terrain, self.metric, self.speed_a,
-                            self.speed_b)
+        return thesis_ratio(self.a, self.b, self.terrain_a, self.other_terrain, self.metric, self.speed_a, self.speed_b)
 
     def thesis_says_better(self) -> bool | None:
         """Whether the thesis's own numbers have a better than b (None: no numbers, or equal)."""

@@ -81,8 +81,9 @@ def _learning_check(comparison: LearningComparison) -> Check:
     return Check("learning", "", comparison.a, comparison.b, comparison.terrain, LEARNING_METRIC)
 
 
-def judge_primary(summary: dict, policies_dir: Path | None = None,
-                  claims: list[Claim] | None = None) -> list[ClaimVerdict]:
+def judge_primary(
+    summary: dict, policies_dir: Path | None = None, claims: list[Claim] | None = None
+) -> list[ClaimVerdict]:
     """The primary family judged on `summary` (untestable claims and claims whose cells were not all evaluated
     are untestable)."""
     claims = claims if claims is not None else primary_claims()
@@ -99,8 +100,9 @@ def judge_primary(summary: dict, policies_dir: Path | None = None,
     out = []
     for claim, verdict in zip(claims, verdicts):
         if claim.untestable and verdict.verdict != BY_CONSTRUCTION:
-            verdict = ClaimVerdict(verdict.name, verdict.comparisons, math.nan, math.nan, math.nan, math.nan,
-                                   UNTESTABLE, claim.untestable)
+            verdict = ClaimVerdict(
+                verdict.name, verdict.comparisons, math.nan, math.nan, math.nan, math.nan, UNTESTABLE, claim.untestable
+            )
         out.append(verdict)
     return out
 
@@ -109,12 +111,21 @@ def declaration_markdown(claims: list[Claim] | None = None) -> str:
     """The family as declared in the code, before any result."""
     claims = claims if claims is not None else primary_claims()
     counted = [c for c in claims if c.counted]
-    lines = [f"{len(claims)} claims, in the thesis's words; {len(counted)} are counted (Holm over those that have a "
-             "test), the rest are labelled. Each holds only if every comparison in it does (intersection-union).",
-             "", "| # | claim | thesis | comparisons |", "| --- | --- | --- | --- |"]
+    lines = [
+        f"{len(claims)} claims, in the thesis's words; {len(counted)} are counted (Holm over those that have a "
+        "test), the rest are labelled. Each holds only if every comparison in it does (intersection-union).",
+        "",
+        "| # | claim | thesis | comparisons |",
+        "| --- | --- | --- | --- |",
+    ]
     for k, claim in enumerate(claims, 1):
-        label = (f"by construction: {claim.by_construction}" if claim.by_construction
-                 else f"untestable: {claim.untestable}" if claim.untestable else str(claim.size()))
+        label = (
+            f"by construction: {claim.by_construction}"
+            if claim.by_construction
+            else f"untestable: {claim.untestable}"
+            if claim.untestable
+            else str(claim.size())
+        )
         lines.append(f"| P{k} | **{claim.key}**: {claim.statement} | {claim.source} | {label} |")
     return "\n".join(lines) + "\n"
 
@@ -124,20 +135,25 @@ def _counted_alpha(verdicts: list[ClaimVerdict]) -> float:
     return ALPHA / max(m, 1)
 
 
-def verdicts_markdown(verdicts: list[ClaimVerdict], pilot: list[ClaimVerdict] | None = None,
-                      pilot_design: str = "") -> str:
+def verdicts_markdown(
+    verdicts: list[ClaimVerdict], pilot: list[ClaimVerdict] | None = None, pilot_design: str = ""
+) -> str:
     """The verdict of each claim with its deciding comparison; the pilot's verdicts (its design in words, e.g.
     "3 runs per cell, 5 held-out seeds") beside them when given."""
     counts = tally(verdicts)
     alpha = _counted_alpha(verdicts)
-    lines = [f"Verdicts: {tally_text(verdicts)}."
-             + (f" The pilot ({pilot_design}): {tally_text(pilot)}." if pilot else ""), "",
-             "p is the claim's intersection-union p (its weakest comparison's one-sided p; for a contradicted claim, "
-             f"its reversal's), Holm-adjusted over the "
-             f"{sum(counts[k] for k in COUNTED)} claims that have a test; \"detects\" is the smallest ratio the "
-             f"weakest comparison can detect at this n (one-sided at {alpha:.2g}, the first Holm step, 80 % power).",
-             "", "| # | claim | verdict | deciding comparison: ours [95 %] (thesis) | p Holm | detects |"
-             + (" pilot |" if pilot else ""), "| --- | --- | --- | --- | --- | --- |" + (" --- |" if pilot else "")]
+    lines = [
+        f"Verdicts: {tally_text(verdicts)}." + (f" The pilot ({pilot_design}): {tally_text(pilot)}." if pilot else ""),
+        "",
+        "p is the claim's intersection-union p (its weakest comparison's one-sided p; for a contradicted claim, "
+        f"its reversal's), Holm-adjusted over the "
+        f'{sum(counts[k] for k in COUNTED)} claims that have a test; "detects" is the smallest ratio the '
+        f"weakest comparison can detect at this n (one-sided at {alpha:.2g}, the first Holm step, 80 % power).",
+        "",
+        "| # | claim | verdict | deciding comparison: ours [95 %] (thesis) | p Holm | detects |"
+        + (" pilot |" if pilot else ""),
+        "| --- | --- | --- | --- | --- | --- |" + (" --- |" if pilot else ""),
+    ]
     for k, v in enumerate(verdicts):
         weakest = v.deciding()
         if weakest is not None:
@@ -171,8 +187,9 @@ def runs_needed(claim: Claim, summary: dict, alpha: float) -> tuple[int | None, 
     poolings = poolings_of(summary)
     needs = []
     for check in claim.comparisons:
-        ratio = thesis_ratio(check.a, check.b, check.terrain_a, check.other_terrain, check.metric, check.speed_a,
-                             check.speed_b)
+        ratio = thesis_ratio(
+            check.a, check.b, check.terrain_a, check.other_terrain, check.metric, check.speed_a, check.speed_b
+        )
         effect = better_sign(check.metric) * math.log(abs(ratio)) if math.isfinite(ratio) and ratio else math.nan
         if not effect > 0:
             return None, f"the thesis's own numbers do not have {check.label()} on the claim's side"
@@ -181,8 +198,13 @@ def runs_needed(claim: Claim, summary: dict, alpha: float) -> tuple[int | None, 
         if not math.isfinite(sd_a) and not math.isfinite(sd_b):
             return None, f"{check.label()}: no run variance (terrain seeds or one controller, not runs)"
         constant = not math.isfinite(sd_b) or not math.isfinite(sd_a)
-        n = runs_for_power(sd_a if math.isfinite(sd_a) else sd_b, sd_b if math.isfinite(sd_b) else 0.0, effect,
-                           alpha, b_constant=constant)
+        n = runs_for_power(
+            sd_a if math.isfinite(sd_a) else sd_b,
+            sd_b if math.isfinite(sd_b) else 0.0,
+            effect,
+            alpha,
+            b_constant=constant,
+        )
         if n is None:
             return None, f"{check.label()}: no number of runs up to {MAX_RUNS_SEARCHED} (thesis effect {ratio:.3g})"
         needs.append(n)
@@ -195,32 +217,46 @@ def power_markdown(claims: list[Claim], summary: dict, runs_now: int) -> str:
     """Runs per cell each counted claim needs for 80 % power at the thesis's effect, from `summary`'s run spread."""
     counted = [c for c in claims if c.counted]
     alpha = ALPHA / max(len(counted), 1)
-    lines = [f"Runs per cell for 80 % power on every comparison of a claim at the thesis's own effect (one-sided at "
-             f"{alpha:.2g}, the first Holm step over the {len(counted)} counted claims; run spread on the log scale "
-             f"from these runs, pooled where the pooling table allows). This campaign trains {runs_now} per cell; "
-             f"at most {RUNS_CAP} are trained here.", "", "| claim | runs per cell | note |", "| --- | --- | --- |"]
+    lines = [
+        f"Runs per cell for 80 % power on every comparison of a claim at the thesis's own effect (one-sided at "
+        f"{alpha:.2g}, the first Holm step over the {len(counted)} counted claims; run spread on the log scale "
+        f"from these runs, pooled where the pooling table allows). This campaign trains {runs_now} per cell; "
+        f"at most {RUNS_CAP} are trained here.",
+        "",
+        "| claim | runs per cell | note |",
+        "| --- | --- | --- |",
+    ]
     for claim in counted:
         n, why = runs_needed(claim, summary, alpha)
         if n is None:
             text, note = "-", why
         else:
             text = str(n)
-            note = (f"more than the cap of {RUNS_CAP}: this claim stays underpowered here" if n > RUNS_CAP
-                    else "met" if n <= runs_now else f"needs {n - runs_now} more per cell")
+            note = (
+                f"more than the cap of {RUNS_CAP}: this claim stays underpowered here"
+                if n > RUNS_CAP
+                else "met"
+                if n <= runs_now
+                else f"needs {n - runs_now} more per cell"
+            )
         lines.append(f"| {claim.key} | {text} | {note} |")
     return "\n".join(lines) + "\n"
 
 
 def pooling_markdown(summary: dict) -> str:
     """Which policies' run variances are pooled across their cells, per metric, and Bartlett's diagnostics."""
-    lines = ["| policy | metric | cells | run log-SD, smallest to largest | Bartlett p | run variance |",
-             "| --- | --- | --- | --- | --- | --- |"]
+    lines = [
+        "| policy | metric | cells | run log-SD, smallest to largest | Bartlett p | run variance |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     for (policy, metric), pooling in sorted(poolings_of(summary).items()):
         if metric not in ("D", "S_d", "P_d") or not pooling.cells:
             continue
         low, high = pooling.sd_range
-        lines.append(f"| {policy} | {metric} | {pooling.cells} | {low:.3g}-{high:.3g} | {p_text(pooling.bartlett_p)} | "
-                     f"{'pooled (df ' + format(pooling.df, 'g') + ')' if pooling.pooled else 'per cell'} |")
+        lines.append(
+            f"| {policy} | {metric} | {pooling.cells} | {low:.3g}-{high:.3g} | {p_text(pooling.bartlett_p)} | "
+            f"{'pooled (df ' + format(pooling.df, 'g') + ')' if pooling.pooled else 'per cell'} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -243,13 +279,16 @@ def discussion_markdown(verdicts: list[ClaimVerdict], claims: list[Claim] | None
             thesis = weakest.check.thesis_ratio()
             thesis_text = f" (the thesis's {ratio_text(thesis)})" if math.isfinite(thesis) else ""
             if v.verdict == REPRODUCED:
-                every = "its one comparison is" if len(v.comparisons) == 1 else \
-                    f"all {len(v.comparisons)} comparisons are"
+                every = (
+                    "its one comparison is" if len(v.comparisons) == 1 else f"all {len(v.comparisons)} comparisons are"
+                )
                 body = f"Holds: {every} on the thesis's side; {where}{thesis_text}, Holm p {p_text(v.p_holm)}."
             elif v.verdict == CONTRADICTED:
                 against = min(v.comparisons, key=lambda j: j.p_against)
-                body = (f"Contradicted: {against.check.label()} is {interval_text(against)}, on the other side "
-                        f"(reversal p {p_text(v.p_reverse_holm)} after Holm).")
+                body = (
+                    f"Contradicted: {against.check.label()} is {interval_text(against)}, on the other side "
+                    f"(reversal p {p_text(v.p_reverse_holm)} after Holm)."
+                )
             else:
                 opposite = [j for j in v.comparisons if not j.on_claims_side]
                 if v.verdict == UNDECIDED:
@@ -257,11 +296,14 @@ def discussion_markdown(verdicts: list[ClaimVerdict], claims: list[Claim] | None
                 elif len(v.comparisons) == 1:
                     side = "the point estimate is on the other side"
                 else:
-                    side = (f"{len(opposite)} of {len(v.comparisons)} point estimates are on the other side "
-                            f"(e.g. {opposite[0].check.label()}: {interval_text(opposite[0])})")
-                body = (f"Undecided: {side}; {where}{thesis_text}, Holm p {p_text(v.p_holm)}. At this n the "
-                        f"weakest comparison detects a ratio of {ratio_text(v.minimum_detectable(alpha))} with 80 % "
-                        "power; the power table gives the runs the thesis's effect would need.")
+                    side = (
+                        f"{len(opposite)} of {len(v.comparisons)} point estimates are on the other side "
+                        f"(e.g. {opposite[0].check.label()}: {interval_text(opposite[0])})"
+                    )
+                body = (
+                    f"Undecided: {side}; {where}{thesis_text}, Holm p {p_text(v.p_holm)}. At this n the "
+                    f"weakest comparison detects a ratio of {ratio_text(v.minimum_detectable(alpha))} with 80 % "
+                    "power; the power table gives the runs the thesis's effect would need."
+                )
         paragraphs.append(f"{head} {body}")
     return "\n\n".join(paragraphs) + "\n"
-

@@ -41,13 +41,18 @@ def courses_command(rows: Sequence[dict], out: str) -> str:
     courses = len({int(r["course"]) for r in rows})
     seeds = " ".join(str(s) for s in sorted({int(r["search_seed"]) for r in rows}))
     seconds = float(rows[0]["seconds"])
-    return (f"python -m hexdrake.courses --courses {courses} --seconds {seconds:g} --policy {rows[0]['policy']} "
-            f"--search-seeds {seeds} --out {out}")
+    return (
+        f"python -m hexdrake.courses --courses {courses} --seconds {seconds:g} --policy {rows[0]['policy']} "
+        f"--search-seeds {seeds} --out {out}"
+    )
 
 
 def _by_pair(rows: Sequence[dict], variant: str, preset: str = "") -> dict[tuple[int, int], dict]:
-    return {(int(r["course"]), int(r["search_seed"])): r for r in rows
-            if r["variant"] == variant and (not preset or r["preset"] == preset)}
+    return {
+        (int(r["course"]), int(r["search_seed"])): r
+        for r in rows
+        if r["variant"] == variant and (not preset or r["preset"] == preset)
+    }
 
 
 def paired_d(rows: Sequence[dict], a: tuple[str, str], b: tuple[str, str]) -> tuple[list[float], list[float]]:
@@ -59,8 +64,11 @@ def paired_d(rows: Sequence[dict], a: tuple[str, str], b: tuple[str, str]) -> tu
 
 def best_single(rows: Sequence[dict]) -> str:
     """The preset whose single file has the highest mean D over every pair."""
-    means = {p: np.mean([float(r["D"]) for r in _by_pair(rows, "single", p).values()]) for p in PRESET_NAMES
-             if _by_pair(rows, "single", p)}
+    means = {
+        p: np.mean([float(r["D"]) for r in _by_pair(rows, "single", p).values()])
+        for p in PRESET_NAMES
+        if _by_pair(rows, "single", p)
+    }
     return max(means, key=lambda p: means[p])
 
 
@@ -111,17 +119,25 @@ def courses_markdown(rows: Sequence[dict]) -> str:
     switch_best = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("single", best)))
     switch_oracle = paired_ratio_of_means(*paired_d(rows, ("switch", ""), ("oracle", "")))
     steered = {int(r["steered"]) for r in rows}
-    how = (", held on the centre line by the course following (hexdrake.control.steering)" if steered == {1} else
-           ", not steered (the command as given)" if steered == {0} else ", some steered and some not")
-    lines = [f"Held-out courses {courses[0]}-{courses[-1]} ({len(courses)}), one {seconds[0]:g} s walk each per "
-             f"training run ({', '.join(str(r) for r in runs)}){how}: {rows[0]['policy']}'s file of each preset "
-             "walked over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
-             "the true segment (oracle). Comparisons pair the same course and training run; before the numbers, "
-             f"the design detects (one-sided, alpha {ALPHA:g}, 80 %) a ratio of "
-             f"{switch_best.minimum_detectable(ALPHA):.2f} against the best single and "
-             f"{switch_oracle.minimum_detectable(ALPHA):.2f} against the oracle.", "",
-             "| walk | D x 1000 | S_d | P_d | distance m | falls | off the side | switches |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    how = (
+        ", held on the centre line by the course following (hexdrake.control.steering)"
+        if steered == {1}
+        else ", not steered (the command as given)"
+        if steered == {0}
+        else ", some steered and some not"
+    )
+    lines = [
+        f"Held-out courses {courses[0]}-{courses[-1]} ({len(courses)}), one {seconds[0]:g} s walk each per "
+        f"training run ({', '.join(str(r) for r in runs)}){how}: {rows[0]['policy']}'s file of each preset "
+        "walked over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
+        "the true segment (oracle). Comparisons pair the same course and training run; before the numbers, "
+        f"the design detects (one-sided, alpha {ALPHA:g}, 80 %) a ratio of "
+        f"{switch_best.minimum_detectable(ALPHA):.2f} against the best single and "
+        f"{switch_oracle.minimum_detectable(ALPHA):.2f} against the oracle.",
+        "",
+        "| walk | D x 1000 | S_d | P_d | distance m | falls | off the side | switches |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     variants = [("switch", ""), ("oracle", "")] + [("single", p) for p in PRESET_NAMES]
     for variant, preset in variants:
         walks = list(_by_pair(rows, variant, preset).values())
@@ -130,46 +146,74 @@ def courses_markdown(rows: Sequence[dict]) -> str:
         per_run = [np.mean([float(w["D"]) for w in walks if int(w["search_seed"]) == r]) for r in runs]
         spread = f" ± {np.std(per_run, ddof=1) * 1000:.2f}" if len(per_run) > 1 else ""
         name = f"{variant} ({preset})" if preset else variant
-        lines.append(f"| {name}{' (best single)' if preset == best else ''} | "
-                     f"{np.mean([float(w['D']) for w in walks]) * 1000:.2f}{spread} | "
-                     f"{np.nanmean([float(w['S_d']) for w in walks]):.4g} | "
-                     f"{np.nanmean([float(w['P_d']) for w in walks]):.4g} | "
-                     f"{np.mean([float(w['distance']) for w in walks]):.2f} | "
-                     f"{np.mean([int(w['fell']) for w in walks]):.2f} | "
-                     f"{np.mean([int(w['off_course']) for w in walks]):.2f} | "
-                     f"{np.mean([int(w['switches']) for w in walks]):.1f} |")
-    lines += ["", "D's ± is the standard deviation over the training runs' means over the courses; falls and off "
-              "the side are shares of the walks (off the side: the torso so near the course's edge that a middle "
-              "leg's range centre was past it, over the end of the ground).", "",
-              "| claim | ratio [95 %] | p | verdict |", "| --- | --- | --- | --- |"]
-    for name, ratio, threshold in (("switch's D above the best single's", switch_best, 1.0),
-                                   (f"switch's D above {ORACLE_SHARE:g} x the oracle's", switch_oracle, ORACLE_SHARE)):
+        lines.append(
+            f"| {name}{' (best single)' if preset == best else ''} | "
+            f"{np.mean([float(w['D']) for w in walks]) * 1000:.2f}{spread} | "
+            f"{np.nanmean([float(w['S_d']) for w in walks]):.4g} | "
+            f"{np.nanmean([float(w['P_d']) for w in walks]):.4g} | "
+            f"{np.mean([float(w['distance']) for w in walks]):.2f} | "
+            f"{np.mean([int(w['fell']) for w in walks]):.2f} | "
+            f"{np.mean([int(w['off_course']) for w in walks]):.2f} | "
+            f"{np.mean([int(w['switches']) for w in walks]):.1f} |"
+        )
+    lines += [
+        "",
+        "D's ± is the standard deviation over the training runs' means over the courses; falls and off "
+        "the side are shares of the walks (off the side: the torso so near the course's edge that a middle "
+        "leg's range centre was past it, over the end of the ground).",
+        "",
+        "| claim | ratio [95 %] | p | verdict |",
+        "| --- | --- | --- | --- |",
+    ]
+    for name, ratio, threshold in (
+        ("switch's D above the best single's", switch_best, 1.0),
+        (f"switch's D above {ORACLE_SHARE:g} x the oracle's", switch_oracle, ORACLE_SHARE),
+    ):
         kind, p_for, p_against = verdict(ratio, threshold)
         low, high = ratio.interval()
         p = p_against if kind == CONTRADICTED else p_for
         lines.append(f"| {name} | {ratio.ratio:.3f} [{low:.3f}, {high:.3f}] | {p:.3g} | {kind} |")
-    lines += ["", "Seconds to cross a segment of each preset (crossed / reached):", "",
-              f"| preset | switch | oracle | single ({best}) |", "| --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "Seconds to cross a segment of each preset (crossed / reached):",
+        "",
+        f"| preset | switch | oracle | single ({best}) |",
+        "| --- | --- | --- | --- |",
+    ]
     times = {v: crossing_seconds(rows, v, p) for v, p in (("switch", ""), ("oracle", ""), ("single", best))}
     for preset in PRESET_NAMES:
         lines.append(f"| {preset} | " + " | ".join(_mean_text(times[v][preset]) for v in times) + " |")
-    estimate = sum((read_confusion(r["estimate_confusion"]) for r in rows if r["variant"] == "switch"),
-                   np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64))
-    active = sum((read_confusion(r["active_confusion"]) for r in rows if r["variant"] == "switch"),
-                 np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64))
-    lines += ["", "The estimate against the true segment under the torso, over the switched walks' samples (every "
-              "0.1 s, off the start pad), in % of each row; then the active policy after the hysteresis:", "",
-              confusion_markdown(estimate, "samples"), confusion_markdown(active, "samples"),
-              accuracy_sentence(active), "", slower_sentence(times["switch"], times["single"], best, active)]
+    estimate = sum(
+        (read_confusion(r["estimate_confusion"]) for r in rows if r["variant"] == "switch"),
+        np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64),
+    )
+    active = sum(
+        (read_confusion(r["active_confusion"]) for r in rows if r["variant"] == "switch"),
+        np.zeros((len(PRESET_NAMES),) * 2, dtype=np.int64),
+    )
+    lines += [
+        "",
+        "The estimate against the true segment under the torso, over the switched walks' samples (every "
+        "0.1 s, off the start pad), in % of each row; then the active policy after the hysteresis:",
+        "",
+        confusion_markdown(estimate, "samples"),
+        confusion_markdown(active, "samples"),
+        accuracy_sentence(active),
+        "",
+        slower_sentence(times["switch"], times["single"], best, active),
+    ]
     return "\n".join(lines)
 
 
-def slower_sentence(switch: dict[str, list[float]], single: dict[str, list[float]], best: str,
-                    active: np.ndarray) -> str:
+def slower_sentence(
+    switch: dict[str, list[float]], single: dict[str, list[float]], best: str, active: np.ndarray
+) -> str:
     """Where the switcher loses time to the best single policy: each preset whose segments it crosses slower on
     average (or crosses fewer of), with the share of its samples there on that preset's own policy."""
+
     def crossed(values: list[float]) -> list[float]:
         return [v for v in values if math.isfinite(v)]
+
     slower = []
     for k, preset in enumerate(PRESET_NAMES):
         mine, theirs = switch[preset], single[preset]
@@ -205,8 +249,10 @@ def accuracy_sentence(active: np.ndarray) -> str:
         others = [(active[k, j], PRESET_NAMES[j]) for j in range(len(PRESET_NAMES)) if j != k]
         count, taken_for = max(others)
         # One decimal: 89.6 % must not read as "90 %, 0 points short".
-        short.append(f"{name} {100 * share:.1f} %, {100 * (ACCURACY_TARGET - share):.1f} points short "
-                     f"({100 * count / total:.0f} % of its samples run the {taken_for} policy)")
+        short.append(
+            f"{name} {100 * share:.1f} %, {100 * (ACCURACY_TARGET - share):.1f} points short "
+            f"({100 * count / total:.0f} % of its samples run the {taken_for} policy)"
+        )
     target = f"{100 * ACCURACY_TARGET:.0f} %"
     parts = [f"Against the target of {target} of each preset's samples on its own policy:"]
     parts.append(f"met on {', '.join(met)}" if met else "met on none")

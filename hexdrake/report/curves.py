@@ -32,8 +32,15 @@ from hexdrake.experiment.grid import parse_policy_file_name
 from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX
 from hexdrake.learning.config import trained_config
 
-CURVE_COLUMNS: tuple[str, ...] = ("policy", "terrain", "search_seed", "trainer", "simulated_seconds", "exploring",
-                                  "shipped")
+CURVE_COLUMNS: tuple[str, ...] = (
+    "policy",
+    "terrain",
+    "search_seed",
+    "trainer",
+    "simulated_seconds",
+    "exploring",
+    "shipped",
+)
 
 
 def _read(path: Path) -> list[dict[str, str]]:
@@ -55,9 +62,18 @@ def cma_es_curve(log: Path, parameters: Path) -> list[dict]:
     policy, terrain, _, seed = key
     config = trained_config(parameters, load_parameters(parameters)["config"])
     seconds_per_candidate = len(config.terrain_seeds) * config.evals * config.walk.seconds
-    return [{"policy": policy, "terrain": terrain, "search_seed": seed, "trainer": "cma_es",
-             "simulated_seconds": _float(row["evaluations"]) * seconds_per_candidate,
-             "exploring": _float(row["mean_reward"]), "shipped": _float(row["best_so_far"])} for row in _read(log)]
+    return [
+        {
+            "policy": policy,
+            "terrain": terrain,
+            "search_seed": seed,
+            "trainer": "cma_es",
+            "simulated_seconds": _float(row["evaluations"]) * seconds_per_candidate,
+            "exploring": _float(row["mean_reward"]),
+            "shipped": _float(row["best_so_far"]),
+        }
+        for row in _read(log)
+    ]
 
 
 def ppo_curve(log: Path) -> list[dict]:
@@ -65,9 +81,18 @@ def ppo_curve(log: Path) -> list[dict]:
     if key is None:
         raise ValueError(f"{log}: not a shipped PPO run's log name")
     policy, terrain, _, seed = key
-    return [{"policy": policy, "terrain": terrain, "search_seed": seed, "trainer": "ppo",
-             "simulated_seconds": _float(row["simulated_seconds"]), "exploring": _float(row["train_reward"]),
-             "shipped": _float(row["eval_D"])} for row in _read(log)]
+    return [
+        {
+            "policy": policy,
+            "terrain": terrain,
+            "search_seed": seed,
+            "trainer": "ppo",
+            "simulated_seconds": _float(row["simulated_seconds"]),
+            "exploring": _float(row["train_reward"]),
+            "shipped": _float(row["eval_D"]),
+        }
+        for row in _read(log)
+    ]
 
 
 def learning_curves(policies_dir: Path, policies: Iterable[str], terrains: Iterable[str]) -> list[dict]:
@@ -90,8 +115,9 @@ def write_curves_csv(rows: list[dict], path: Path) -> Path:
     return atomic_write_csv(path, CURVE_COLUMNS, rows)
 
 
-def mean_curve(rows: list[dict], policy: str, terrain: str, measure: str = "exploring"
-               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+def mean_curve(
+    rows: list[dict], policy: str, terrain: str, measure: str = "exploring"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """(simulated seconds, mean, min, max over runs, runs) at the points every run of the cell has."""
     runs: dict[int, dict[float, float]] = {}
     for row in rows:
@@ -120,7 +146,7 @@ def write_curves_plot(rows: list[dict], path: Path) -> Path | None:
             if not x.size:
                 continue
             style = "-" if policy_spec(policy).trainer == "ppo" else "--"
-            line, = ax.plot(x, mean * 1000.0, style, label=f"{policy} ({n} runs)")
+            (line,) = ax.plot(x, mean * 1000.0, style, label=f"{policy} ({n} runs)")
             ax.fill_between(x, low * 1000.0, high * 1000.0, color=line.get_color(), alpha=0.15)
         ax.set_title(terrain)
         ax.set_xscale("log")

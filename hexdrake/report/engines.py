@@ -75,17 +75,33 @@ def _of_means(a: Sequence[float], b: Sequence[float]) -> str:
 
 def engine_summary(rows: Sequence[dict]) -> str:
     """The markdown summary of the module docstring."""
-    lines = ["| policy | params from | terrain | engine | seeds | distance m [95 %] | S_d | P_d | slip/stance mm | "
-             "penetration mm (mean/max) | falls | wall s per s (closed loop / physics alone) |",
-             "|" + " --- |" * 12]
-    ratios = ["| policy | params from | terrain | engine / drake | distance [95 %] | per seed: median (range, seeds) "
-              "| S_d | P_d | wall |", "|" + " --- |" * 9]
+    lines = [
+        "| policy | params from | terrain | engine | seeds | distance m [95 %] | S_d | P_d | slip/stance mm | "
+        "penetration mm (mean/max) | falls | wall s per s (closed loop / physics alone) |",
+        "|" + " --- |" * 12,
+    ]
+    ratios = [
+        "| policy | params from | terrain | engine / drake | distance [95 %] | per seed: median (range, seeds) "
+        "| S_d | P_d | wall |",
+        "|" + " --- |" * 9,
+    ]
     for (policy, source, terrain), engines in _groups(rows).items():
         for engine, by_seed in engines.items():
             rs = list(by_seed.values())
-            col = {key: [_value(r, key) for r in rs] for key in
-                   ("distance", "S_d", "P_d", "slip_per_stance", "mean_penetration", "max_penetration", "fell",
-                    "wall_per_second", "physics_wall_per_second")}
+            col = {
+                key: [_value(r, key) for r in rs]
+                for key in (
+                    "distance",
+                    "S_d",
+                    "P_d",
+                    "slip_per_stance",
+                    "mean_penetration",
+                    "max_penetration",
+                    "fell",
+                    "wall_per_second",
+                    "physics_wall_per_second",
+                )
+            }
             physics = _finite_mean(col["physics_wall_per_second"])
             lines.append(
                 f"| {policy} | {source} | {terrain} | {engine} | {len(rs)} | {_interval(col['distance'])} | "
@@ -93,7 +109,8 @@ def engine_summary(rows: Sequence[dict]) -> str:
                 f"{_finite_mean(col['slip_per_stance']) * 1e3:.2f} | "
                 f"{_finite_mean(col['mean_penetration']) * 1e3:.2f} / {_finite_mean(col['max_penetration']) * 1e3:.2f}"
                 f" | {int(np.nansum(col['fell']))} | {_finite_mean(col['wall_per_second']):.3f} / "
-                + (f"{physics:.3f} |" if math.isfinite(physics) else "- |"))
+                + (f"{physics:.3f} |" if math.isfinite(physics) else "- |")
+            )
         reference = engines.get(REFERENCE)
         if reference is None:
             continue
@@ -101,23 +118,37 @@ def engine_summary(rows: Sequence[dict]) -> str:
             if engine == REFERENCE:
                 continue
             seeds = [s for s in by_seed if s in reference]
-            pairs = {key: ([_value(by_seed[s], key) for s in seeds], [_value(reference[s], key) for s in seeds])
-                     for key in ("distance", "S_d", "P_d", "wall_per_second")}
+            pairs = {
+                key: ([_value(by_seed[s], key) for s in seeds], [_value(reference[s], key) for s in seeds])
+                for key in ("distance", "S_d", "P_d", "wall_per_second")
+            }
             distance = paired_ratio_of_means(*pairs["distance"])
             low, high = distance.interval()
-            interval = (f"{distance.ratio:.2f} [{low:.2f}, {high:.2f}]" if math.isfinite(low)
-                        else f"{distance.ratio:.2f}" if math.isfinite(distance.ratio) else "-")
+            interval = (
+                f"{distance.ratio:.2f} [{low:.2f}, {high:.2f}]"
+                if math.isfinite(low)
+                else f"{distance.ratio:.2f}"
+                if math.isfinite(distance.ratio)
+                else "-"
+            )
             a, b = (np.asarray(v) for v in pairs["distance"])
             walked = b >= WALKED_M
             per_seed = a[walked] / b[walked]
-            spread = (f"{np.median(per_seed):.2f} ({per_seed.min():.2f} to {per_seed.max():.2f}, {walked.sum()})"
-                      if walked.any() else "no seed walked in drake")
+            spread = (
+                f"{np.median(per_seed):.2f} ({per_seed.min():.2f} to {per_seed.max():.2f}, {walked.sum()})"
+                if walked.any()
+                else "no seed walked in drake"
+            )
 
-            ratios.append(f"| {policy} | {source} | {terrain} | {engine} | {interval} | {spread} | "
-                          f"{_of_means(*pairs['S_d'])} | {_of_means(*pairs['P_d'])} | "
-                          f"{_of_means(*pairs['wall_per_second'])} |")
-    return ("\n".join(lines) + "\n\nEach engine against Drake on the same terrain seeds (ratios of means; the "
-            f"per-seed spread over seeds where Drake walked at least {WALKED_M:g} m):\n\n" + "\n".join(ratios) + "\n")
+            ratios.append(
+                f"| {policy} | {source} | {terrain} | {engine} | {interval} | {spread} | "
+                f"{_of_means(*pairs['S_d'])} | {_of_means(*pairs['P_d'])} | "
+                f"{_of_means(*pairs['wall_per_second'])} |"
+            )
+    return (
+        "\n".join(lines) + "\n\nEach engine against Drake on the same terrain seeds (ratios of means; the "
+        f"per-seed spread over seeds where Drake walked at least {WALKED_M:g} m):\n\n" + "\n".join(ratios) + "\n"
+    )
 
 
 def engine_plot(rows: Sequence[dict], path: Path) -> None:
@@ -128,12 +159,12 @@ def engine_plot(rows: Sequence[dict], path: Path) -> None:
     width = 0.8 / max(len(engines), 1)
     fig = Figure(figsize=(15, 4.5))
     axes = fig.subplots(1, 3)
-    for ax, metric, label in zip(axes, ("distance", "P_d", "wall_per_second"),
-                                 ("distance (m)", "P_d (N m s / m)", "wall s per simulated s")):
+    for ax, metric, label in zip(
+        axes, ("distance", "P_d", "wall_per_second"), ("distance (m)", "P_d (N m s / m)", "wall s per simulated s")
+    ):
         x = np.arange(len(keys))
         for k, engine in enumerate(engines):
-            values = [_finite_mean([_value(r, metric) for r in groups[key].get(engine, {}).values()])
-                      for key in keys]
+            values = [_finite_mean([_value(r, metric) for r in groups[key].get(engine, {}).values()]) for key in keys]
             ax.bar(x + (k - 0.5 * (len(engines) - 1)) * width, values, width, label=engine)
         ax.set_xticks(x, ["\n".join(key) for key in keys], fontsize=7)
         ax.set_ylabel(label)

@@ -147,7 +147,7 @@ def pooled_log_variance(cells: Sequence[Sequence[float]]) -> Pooling:
     sds = [float(x.std(ddof=1)) for x in logs]
     df = float(sum(len(x) - 1 for x in logs))
     variance = float(sum((len(x) - 1) * x.var(ddof=1) for x in logs)) / df
-    spread = [x for x in logs if x.var(ddof=1) > RELATIVE_TOLERANCE ** 2]
+    spread = [x for x in logs if x.var(ddof=1) > RELATIVE_TOLERANCE**2]
     bartlett_p = float(stats.bartlett(*spread).pvalue) if len(spread) >= 2 else math.nan
     # A cell without any spread (every run walked the same) is deterministic, not evidence of a small variance.
     pooled = len(spread) == len(logs) and len(logs) >= 2 and math.isfinite(bartlett_p) and bartlett_p >= POOLING_ALPHA
@@ -163,7 +163,7 @@ def trained_side(values: Sequence[float], pooling: Pooling | None = None) -> Sid
     if pooling is not None and pooling.pooled:
         return Side(float(logs.mean()), pooling.variance, n, pooling.df, "pooled")
     variance = float(logs.var(ddof=1)) if n > 1 else math.nan
-    if n > 1 and variance <= RELATIVE_TOLERANCE ** 2:
+    if n > 1 and variance <= RELATIVE_TOLERANCE**2:
         return Side(float(logs.mean()), 0.0, n, 0.0, "constant")
     return Side(float(logs.mean()), variance, n, float(n - 1), "own")
 
@@ -179,15 +179,16 @@ def _combine(a: Side, b: Side, test: str) -> LogRatio:
     if not (math.isfinite(va) and math.isfinite(vb)):
         return LogRatio(a.location - b.location, math.nan, math.nan, a.n, b.n, f"{test}: one run, no spread")
     total = va + vb
-    if total <= RELATIVE_TOLERANCE ** 2:
+    if total <= RELATIVE_TOLERANCE**2:
         return LogRatio(a.location - b.location, 0.0, math.inf, a.n, b.n, "identical in every run")
     # Welch-Satterthwaite over the two variances' own degrees of freedom (a constant side adds none).
-    df = total ** 2 / sum(v ** 2 / d for v, d in ((va, a.df), (vb, b.df)) if v > 0)
+    df = total**2 / sum(v**2 / d for v, d in ((va, a.df), (vb, b.df)) if v > 0)
     return LogRatio(a.location - b.location, math.sqrt(total), df, a.n, b.n, test)
 
 
-def ratio_of_runs(a: Sequence[float], b: Sequence[float], pooling_a: Pooling | None = None,
-                  pooling_b: Pooling | None = None) -> LogRatio:
+def ratio_of_runs(
+    a: Sequence[float], b: Sequence[float], pooling_a: Pooling | None = None, pooling_b: Pooling | None = None
+) -> LogRatio:
     """Two trained cells: the difference of their runs' mean logs (runs as the unit)."""
     side_a, side_b = trained_side(a, pooling_a), trained_side(b, pooling_b)
     if side_a is None or side_b is None:
@@ -196,8 +197,9 @@ def ratio_of_runs(a: Sequence[float], b: Sequence[float], pooling_a: Pooling | N
     return _combine(side_a, side_b, f"log runs ({how})")
 
 
-def ratio_to_constant(runs: Sequence[float], constant: float, pooling: Pooling | None = None,
-                      runs_first: bool = True) -> LogRatio:
+def ratio_to_constant(
+    runs: Sequence[float], constant: float, pooling: Pooling | None = None, runs_first: bool = True
+) -> LogRatio:
     """A trained cell's runs against a constant (SA's mean on the same terrains); runs / constant, or the inverse."""
     side, fixed = trained_side(runs, pooling), constant_side(constant)
     if side is None or fixed is None or (constant > 0) != (float(np.nanmean(runs)) > 0):
@@ -239,15 +241,16 @@ def paired_ratio_of_means(a: Sequence[float], b: Sequence[float]) -> LogRatio:
     return LogRatio(math.log(mean_a / mean_b), se, float(n - 1), n, n, test)
 
 
-def runs_for_power(sd_a: float, sd_b: float, effect: float, alpha: float, power: float = 0.8,
-                   b_constant: bool = False) -> int | None:
+def runs_for_power(
+    sd_a: float, sd_b: float, effect: float, alpha: float, power: float = 0.8, b_constant: bool = False
+) -> int | None:
     """The smallest number of runs per cell (each side alike; b a constant if `b_constant`) for which a one-sided
     t-test at `alpha` detects the log-ratio `effect` (> 0) with `power`, for run log-SDs `sd_a`, `sd_b`; None if no
     number up to MAX_RUNS_SEARCHED does (or the effect is not positive)."""
     if not (effect > 0 and math.isfinite(sd_a) and (b_constant or math.isfinite(sd_b))):
         return None
-    var = sd_a ** 2 + (0.0 if b_constant else sd_b ** 2)
-    if var <= RELATIVE_TOLERANCE ** 2:
+    var = sd_a**2 + (0.0 if b_constant else sd_b**2)
+    if var <= RELATIVE_TOLERANCE**2:
         return 2
     for n in range(2, MAX_RUNS_SEARCHED + 1):
         se = math.sqrt(var / n)

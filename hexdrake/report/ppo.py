@@ -26,8 +26,10 @@ from hexdrake.simulation.diagram import WalkConfig
 #: Where the thesis's end-to-end LUA walks the furthest (Tables 3.2, 3.3); elsewhere the structured ones do.
 END_TO_END_FURTHEST = ("flat", "bumps")
 
-PPO_SOURCE = ("Stable-Baselines3's PPO defaults, which are the PPO paper's continuous-control settings (Schulman "
-              "et al. 2017, Table 3)")
+PPO_SOURCE = (
+    "Stable-Baselines3's PPO defaults, which are the PPO paper's continuous-control settings (Schulman "
+    "et al. 2017, Table 3)"
+)
 
 
 def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
@@ -66,8 +68,13 @@ def _shipped_at(curves: list[dict], policy: str, terrain: str, seconds: float) -
     or before `seconds` of experience."""
     values = []
     for seed in sorted({r["search_seed"] for r in curves if r["policy"] == policy and r["terrain"] == terrain}):
-        points = [r for r in curves if (r["policy"], r["terrain"], r["search_seed"]) == (policy, terrain, seed)
-                  and r["simulated_seconds"] <= seconds and math.isfinite(r["shipped"])]
+        points = [
+            r
+            for r in curves
+            if (r["policy"], r["terrain"], r["search_seed"]) == (policy, terrain, seed)
+            and r["simulated_seconds"] <= seconds
+            and math.isfinite(r["shipped"])
+        ]
         if points:
             values.append(max(points, key=lambda r: r["simulated_seconds"])["shipped"])
     return values
@@ -93,38 +100,76 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
         if lsa is None or lua is None:
             continue
         if terrain in END_TO_END_FURTHEST:
-            claims.append({"claim": "PPO-end-to-end walks further than PPO-structured (D; the thesis's LUA reaches "
-                                    "the furthest on flat and bumps)", "terrain": terrain,
-                           "comparison": compare(lua["replicates"]["D"], lsa["replicates"]["D"]), "larger": True,
-                           "scale": 1000.0})
+            claims.append(
+                {
+                    "claim": "PPO-end-to-end walks further than PPO-structured (D; the thesis's LUA reaches "
+                    "the furthest on flat and bumps)",
+                    "terrain": terrain,
+                    "comparison": compare(lua["replicates"]["D"], lsa["replicates"]["D"]),
+                    "larger": True,
+                    "scale": 1000.0,
+                }
+            )
         else:
-            claims.append({"claim": "PPO-structured walks further than PPO-end-to-end (D; the thesis's LUA falls "
-                                    "behind the structured policies off the smooth terrains)", "terrain": terrain,
-                           "comparison": compare(lsa["replicates"]["D"], lua["replicates"]["D"]), "larger": True,
-                           "scale": 1000.0})
-        claims.append({"claim": "PPO-structured walks smoother (S_d closer to 0)", "terrain": terrain,
-                       "comparison": compare(lsa["replicates"]["S_d"], lua["replicates"]["S_d"]), "larger": True,
-                       "scale": 1.0})
-        claims.append({"claim": "PPO-end-to-end falls more often than PPO-structured (fraction of the held-out "
-                                "episodes that tipped over)", "terrain": terrain,
-                       "comparison": compare(lua["replicates"]["falls"], lsa["replicates"]["falls"]),
-                       "larger": True, "scale": 1.0})
+            claims.append(
+                {
+                    "claim": "PPO-structured walks further than PPO-end-to-end (D; the thesis's LUA falls "
+                    "behind the structured policies off the smooth terrains)",
+                    "terrain": terrain,
+                    "comparison": compare(lsa["replicates"]["D"], lua["replicates"]["D"]),
+                    "larger": True,
+                    "scale": 1000.0,
+                }
+            )
+        claims.append(
+            {
+                "claim": "PPO-structured walks smoother (S_d closer to 0)",
+                "terrain": terrain,
+                "comparison": compare(lsa["replicates"]["S_d"], lua["replicates"]["S_d"]),
+                "larger": True,
+                "scale": 1.0,
+            }
+        )
+        claims.append(
+            {
+                "claim": "PPO-end-to-end falls more often than PPO-structured (fraction of the held-out "
+                "episodes that tipped over)",
+                "terrain": terrain,
+                "comparison": compare(lua["replicates"]["falls"], lsa["replicates"]["falls"]),
+                "larger": True,
+                "scale": 1.0,
+            }
+        )
         gains = _gains(curves, "ppo_lsa", terrain)
         if gains:
-            claims.append({"claim": "PPO-structured learns from the sparse reward D (training reward, last update "
-                                    "minus first)", "terrain": terrain, "comparison": compare(gains, [0.0]),
-                           "larger": True, "scale": 1000.0})
+            claims.append(
+                {
+                    "claim": "PPO-structured learns from the sparse reward D (training reward, last update "
+                    "minus first)",
+                    "terrain": terrain,
+                    "comparison": compare(gains, [0.0]),
+                    "larger": True,
+                    "scale": 1000.0,
+                }
+            )
         cma_lsa = [r["simulated_seconds"] for r in curves if r["policy"] == "lsa" and r["terrain"] == terrain]
         if cma_lsa:
             budget = max(cma_lsa)
-            claims.append({"claim": f"PPO-structured's D (the actor's mean action, training terrains) is higher "
-                                    f"after {budget:g} simulated s (CMA-ES's LSA budget): it trains faster; by "
-                                    "construction where it leads (the movement generator walks from the first "
-                                    "episode)",
-                           "terrain": terrain, "by_construction": True,
-                           "comparison": compare(_shipped_at(curves, "ppo_lsa", terrain, budget),
-                                                 _shipped_at(curves, "ppo_lua", terrain, budget)),
-                           "larger": True, "scale": 1000.0})
+            claims.append(
+                {
+                    "claim": f"PPO-structured's D (the actor's mean action, training terrains) is higher "
+                    f"after {budget:g} simulated s (CMA-ES's LSA budget): it trains faster; by "
+                    "construction where it leads (the movement generator walks from the first "
+                    "episode)",
+                    "terrain": terrain,
+                    "by_construction": True,
+                    "comparison": compare(
+                        _shipped_at(curves, "ppo_lsa", terrain, budget), _shipped_at(curves, "ppo_lua", terrain, budget)
+                    ),
+                    "larger": True,
+                    "scale": 1000.0,
+                }
+            )
     counted = [c for c in claims if not c.get("by_construction")]
     for claim, p in zip(counted, holm([c["comparison"].p_value for c in counted])):
         claim["p_holm"] = p
@@ -134,8 +179,11 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
             # Leading is what the method gives; being overtaken by then is not, and is said so.
             led = claim["comparison"].mean > 0
             claim["p_holm"] = math.nan
-            claim["verdict"] = ("by construction (not counted)" if led or not math.isfinite(claim["comparison"].mean)
-                                else "overtaken (not counted)")
+            claim["verdict"] = (
+                "by construction (not counted)"
+                if led or not math.isfinite(claim["comparison"].mean)
+                else "overtaken (not counted)"
+            )
     return claims
 
 
@@ -148,16 +196,30 @@ def optimizer_claims(summary: dict, terrains: list[str]) -> list[dict]:
             if a is None or b is None:
                 continue
             for metric, scale in (("D", 1000.0), ("falls", 1.0)):
-                rows.append({"terrain": terrain, "network": cma, "metric": metric, "scale": scale,
-                             "comparison": compare(a["replicates"][metric], b["replicates"][metric])})
+                rows.append(
+                    {
+                        "terrain": terrain,
+                        "network": cma,
+                        "metric": metric,
+                        "scale": scale,
+                        "comparison": compare(a["replicates"][metric], b["replicates"][metric]),
+                    }
+                )
     for row, p in zip(rows, holm([r["comparison"].p_value for r in rows])):
         row["p_holm"] = p
         cmp = row["comparison"]
         if _without_spread(cmp):
             row["verdict"] = f"{UNTESTABLE} ({'PPO' if cmp.mean > 0 else 'CMA-ES'} higher in every run)"
         else:
-            row["verdict"] = (f"{UNTESTABLE} (no test)" if not math.isfinite(p) else "undecided" if p >= ALPHA
-                              else "PPO higher" if cmp.mean > 0 else "CMA-ES higher")
+            row["verdict"] = (
+                f"{UNTESTABLE} (no test)"
+                if not math.isfinite(p)
+                else "undecided"
+                if p >= ALPHA
+                else "PPO higher"
+                if cmp.mean > 0
+                else "CMA-ES higher"
+            )
     return rows
 
 
@@ -165,9 +227,12 @@ def _gains(curves: list[dict], policy: str, terrain: str) -> list[float]:
     """Each run's training reward at its last update minus at its first."""
     gains = []
     for seed in sorted({r["search_seed"] for r in curves if r["policy"] == policy and r["terrain"] == terrain}):
-        points = sorted((r["simulated_seconds"], r["exploring"]) for r in curves
-                        if (r["policy"], r["terrain"], r["search_seed"]) == (policy, terrain, seed)
-                        and math.isfinite(r["exploring"]))
+        points = sorted(
+            (r["simulated_seconds"], r["exploring"])
+            for r in curves
+            if (r["policy"], r["terrain"], r["search_seed"]) == (policy, terrain, seed)
+            and math.isfinite(r["exploring"])
+        )
         if len(points) >= 2:
             gains.append(points[-1][1] - points[0][1])
     return gains
@@ -179,13 +244,26 @@ def _hyperparameters(policies_dir: Path) -> str:
     if not configs:
         return "no shipped PPO run"
     c = configs[0]
-    keys = ("n_envs", "n_steps", "n_epochs", "batch_size", "learning_rate", "gamma", "gae_lambda", "clip_range",
-            "ent_coef", "critic_hidden", "reward_scale")
+    keys = (
+        "n_envs",
+        "n_steps",
+        "n_epochs",
+        "batch_size",
+        "learning_rate",
+        "gamma",
+        "gae_lambda",
+        "clip_range",
+        "ent_coef",
+        "critic_hidden",
+        "reward_scale",
+    )
     differ = sorted({k for other in configs for k in keys if getattr(other, k) != getattr(c, k)})
-    text = (f"{c.n_envs} environments x {c.n_steps} steps per update, {c.n_epochs} epochs, minibatch "
-            f"{c.batch_size}, Adam step {c.learning_rate:g}, discount {c.gamma:g}, GAE {c.gae_lambda:g}, clipping "
-            f"{c.clip_range:g}, entropy weight {c.ent_coef:g}; the critic a tanh MLP of {c.critic_hidden}; reward "
-            f"x {c.reward_scale:g}")
+    text = (
+        f"{c.n_envs} environments x {c.n_steps} steps per update, {c.n_epochs} epochs, minibatch "
+        f"{c.batch_size}, Adam step {c.learning_rate:g}, discount {c.gamma:g}, GAE {c.gae_lambda:g}, clipping "
+        f"{c.clip_range:g}, entropy weight {c.ent_coef:g}; the critic a tanh MLP of {c.critic_hidden}; reward "
+        f"x {c.reward_scale:g}"
+    )
     return text + (f" (the runs differ in {', '.join(differ)})" if differ else "")
 
 
@@ -193,9 +271,11 @@ def fall_times(rows: list[dict], policy: str, terrain: str) -> list[float]:
     """s into the episode at which each of `policy`'s held-out episodes on `terrain` that tipped over ended (its
     evaluator samples over the planned ones, times the episode's seconds)."""
     period = WalkConfig().generator.period
-    return [float(r["seconds"]) * float(r["samples"]) / planned_samples(float(r["seconds"]), period)
-            for r in rows if (r["group"], r["policy"], r["terrain"]) == ("grid", policy, terrain) and r["fell"]
-            and not r["error"]]
+    return [
+        float(r["seconds"]) * float(r["samples"]) / planned_samples(float(r["seconds"]), period)
+        for r in rows
+        if (r["group"], r["policy"], r["terrain"]) == ("grid", policy, terrain) and r["fell"] and not r["error"]
+    ]
 
 
 def _training_episode_seconds(policies_dir: Path, policy: str, terrain: str) -> float:
@@ -223,27 +303,47 @@ def _experience(policies_dir: Path, policy: str, terrain: str) -> str:
     return ", ".join(f"{s:g}" for s in sorted(seconds)) or "n/a"
 
 
-def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policies_dir: Path,
-                 timings: dict[str, float], figure: str | None, episodes: list[dict] | None = None) -> str:
-    lines = ["## PPO against CMA-ES", "",
-             "The same networks trained by PPO (Stable-Baselines3, `python -m hexdrake.rl`) instead of CMA-ES: "
-             "`ppo_lua` is LUA's network, `ppo_lsa` LSA's GP, TH and LH networks (its GP deciding every leg from one "
-             "observation). The environments' reward is the CMA-ES cell's (LUA's shaping for `ppo_lua`, D for "
-             "`ppo_lsa`), the shipped policy the actor's mean action, each run's experience in the table of runs "
-             "below (the campaign's default: the simulated seconds of CMA-ES's LUA training on the terrain). "
-             "Hyperparameters: " + PPO_SOURCE + ": " + _hyperparameters(policies_dir) + "; the actor is the "
-             "policy's own networks; no observation normalisation (the networks' observations are normalised by "
-             "design).", ""]
-    lines += ["| terrain | policy | training experience, simulated s per run | held-out D x 1000 | S_d | P_d | falls |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
+def ppo_markdown(
+    summary: dict,
+    curves: list[dict],
+    terrains: list[str],
+    policies_dir: Path,
+    timings: dict[str, float],
+    figure: str | None,
+    episodes: list[dict] | None = None,
+) -> str:
+    lines = [
+        "## PPO against CMA-ES",
+        "",
+        "The same networks trained by PPO (Stable-Baselines3, `python -m hexdrake.rl`) instead of CMA-ES: "
+        "`ppo_lua` is LUA's network, `ppo_lsa` LSA's GP, TH and LH networks (its GP deciding every leg from one "
+        "observation). The environments' reward is the CMA-ES cell's (LUA's shaping for `ppo_lua`, D for "
+        "`ppo_lsa`), the shipped policy the actor's mean action, each run's experience in the table of runs "
+        "below (the campaign's default: the simulated seconds of CMA-ES's LUA training on the terrain). "
+        "Hyperparameters: " + PPO_SOURCE + ": " + _hyperparameters(policies_dir) + "; the actor is the "
+        "policy's own networks; no observation normalisation (the networks' observations are normalised by "
+        "design).",
+        "",
+    ]
+    lines += [
+        "| terrain | policy | training experience, simulated s per run | held-out D x 1000 | S_d | P_d | falls |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for terrain in terrains:
         for policy in ("lsa", "ppo_lsa", "lua", "ppo_lua"):
             if (policy, terrain, 1.0) in summary:
-                lines.append(f"| {terrain} | {policy} | {_experience(policies_dir, policy, terrain)} | "
-                             + " | ".join(_value(summary, policy, terrain, m) for m in ("D", "S_d", "P_d", "falls"))
-                             + " |")
-    lines += ["", "Wall time and experience of each PPO training:", "",
-              "| run | simulated s | updates | wall time |", "| --- | --- | --- | --- |"]
+                lines.append(
+                    f"| {terrain} | {policy} | {_experience(policies_dir, policy, terrain)} | "
+                    + " | ".join(_value(summary, policy, terrain, m) for m in ("D", "S_d", "P_d", "falls"))
+                    + " |"
+                )
+    lines += [
+        "",
+        "Wall time and experience of each PPO training:",
+        "",
+        "| run | simulated s | updates | wall time |",
+        "| --- | --- | --- | --- |",
+    ]
     for log in sorted(policies_dir.glob(f"*{PPO_LOG_SUFFIX}")):
         name = log.name[: -len(PPO_LOG_SUFFIX)]
         rows = log.read_text().strip().splitlines()[1:]
@@ -252,22 +352,31 @@ def ppo_markdown(summary: dict, curves: list[dict], terrains: list[str], policie
         last = rows[-1].split(",")
         wall = timings.get(name, float(last[3]))
         lines.append(f"| {name} | {float(last[2]):g} | {len(rows)} | {wall / 60:.1f} min |")
-    lines += ["", "The thesis's claims asked of PPO's two policies (Welch's t over training runs, one-sample t for a "
-              "gain; Holm-adjusted over the counted rows):", "",
-              "| terrain | claim | difference [95 % interval] | ratio | Holm p | verdict |",
-              "| --- | --- | --- | --- | --- | --- |"]
+    lines += [
+        "",
+        "The thesis's claims asked of PPO's two policies (Welch's t over training runs, one-sample t for a "
+        "gain; Holm-adjusted over the counted rows):",
+        "",
+        "| terrain | claim | difference [95 % interval] | ratio | Holm p | verdict |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
     claims = ppo_claims(summary, curves, terrains)
     for c in claims:
         lines.append(f"| {c['terrain']} | {c['claim']} | " + _difference(c) + f" | {c['verdict']} |")
     optimizers = optimizer_claims(summary, terrains)
     if optimizers:
-        lines += ["", "The same network trained by PPO and by CMA-ES (held-out; difference PPO minus CMA-ES; Welch's t "
-                  "over training runs, Holm-adjusted over this table):", "",
-                  "| terrain | network | metric | difference [95 % interval] | ratio | Holm p | verdict |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        lines += [
+            "",
+            "The same network trained by PPO and by CMA-ES (held-out; difference PPO minus CMA-ES; Welch's t "
+            "over training runs, Holm-adjusted over this table):",
+            "",
+            "| terrain | network | metric | difference [95 % interval] | ratio | Holm p | verdict |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
         for r in optimizers:
-            lines.append(f"| {r['terrain']} | {r['network']} | {r['metric']} | " + _difference(r)
-                         + f" | {r['verdict']} |")
+            lines.append(
+                f"| {r['terrain']} | {r['network']} | {r['metric']} | " + _difference(r) + f" | {r['verdict']} |"
+            )
     lines += [""]
     for terrain in terrains:
         parts = []
@@ -289,8 +398,13 @@ def _difference(row: dict) -> str:
     """The difference [interval] | ratio | Holm p cells of a comparison row."""
     cmp: Comparison = row["comparison"]
     s = row["scale"]
-    interval = (f"{cmp.mean * s:+.3g} [{cmp.low * s:+.3g}, {cmp.high * s:+.3g}]" if math.isfinite(cmp.low)
-                else f"{cmp.mean * s:+.3g}" if math.isfinite(cmp.mean) else "n/a")
+    interval = (
+        f"{cmp.mean * s:+.3g} [{cmp.low * s:+.3g}, {cmp.high * s:+.3g}]"
+        if math.isfinite(cmp.low)
+        else f"{cmp.mean * s:+.3g}"
+        if math.isfinite(cmp.mean)
+        else "n/a"
+    )
     # A ratio of means of opposite signs says nothing.
     ratio = f"{cmp.ratio:.2f}" if math.isfinite(cmp.ratio) and cmp.ratio > 0 else "n/a"
     p = f"{row['p_holm']:.3g}" if math.isfinite(row["p_holm"]) else "n/a"
@@ -307,8 +421,9 @@ def _said(verdicts: dict[str, str], prefix: str) -> str:
     return next((v for k, v in verdicts.items() if k.startswith(prefix)), "not asked")
 
 
-def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list[dict], episodes: list[dict],
-            policies_dir: Path) -> str:
+def _answer(
+    summary: dict, curves: list[dict], terrains: list[str], claims: list[dict], episodes: list[dict], policies_dir: Path
+) -> str:
     """The paragraph that reads the section: the thesis's three claims, terrain by terrain, numbers from the above."""
     sentences = []
     for terrain in terrains:
@@ -320,18 +435,31 @@ def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list
         S_lsa, S_lua = _mean(summary, "ppo_lsa", terrain, "S_d"), _mean(summary, "ppo_lua", terrain, "S_d")
         f_lsa, f_lua = _mean(summary, "ppo_lsa", terrain, "falls"), _mean(summary, "ppo_lua", terrain, "falls")
         crossover = crossover_seconds(curves, terrain)
-        overtaken = (f"PPO-end-to-end's D passes PPO-structured's after {crossover:g} simulated s"
-                     if math.isfinite(crossover) else "PPO-end-to-end's D never passes PPO-structured's")
-        further = (_said(verdicts, "PPO-end-to-end walks further") if terrain in END_TO_END_FURTHEST
-                   else _said(verdicts, "PPO-structured walks further"))
-        thesis = ("the thesis's LUA walks the furthest there" if terrain in END_TO_END_FURTHEST
-                  else "the thesis's structured policies walk further there")
+        overtaken = (
+            f"PPO-end-to-end's D passes PPO-structured's after {crossover:g} simulated s"
+            if math.isfinite(crossover)
+            else "PPO-end-to-end's D never passes PPO-structured's"
+        )
+        further = (
+            _said(verdicts, "PPO-end-to-end walks further")
+            if terrain in END_TO_END_FURTHEST
+            else _said(verdicts, "PPO-structured walks further")
+        )
+        thesis = (
+            "the thesis's LUA walks the furthest there"
+            if terrain in END_TO_END_FURTHEST
+            else "the thesis's structured policies walk further there"
+        )
         smoother = _said(verdicts, "PPO-structured walks smoother")
         falls = _said(verdicts, "PPO-end-to-end falls more often")
         learns = _said(verdicts, "PPO-structured learns from the sparse reward")
         times = fall_times(episodes, "ppo_lua", terrain)
-        when = (f" (at {np.median(times):.2g} s of the episode, median; its training episodes lasted "
-                f"{_training_episode_seconds(policies_dir, 'ppo_lua', terrain):g} s)" if times else "")
+        when = (
+            f" (at {np.median(times):.2g} s of the episode, median; its training episodes lasted "
+            f"{_training_episode_seconds(policies_dir, 'ppo_lua', terrain):g} s)"
+            if times
+            else ""
+        )
         sentences.append(
             f"On {terrain}, PPO-end-to-end walks {D_lua / D_lsa:.2g}x PPO-structured's held-out D ({thesis}: "
             f"{further}) and falls in "
@@ -339,11 +467,18 @@ def _answer(summary: dict, curves: list[dict], terrains: list[str], claims: list
             f"{S_lua / S_lsa:.2g}x PPO-structured's (smoother: {smoother}; falls: {falls}). Faster training: "
             f"{overtaken} (the structured policy's lead before that is the method's). No shaping: PPO-structured "
             f"learns from D alone ({learns}); PPO-end-to-end was trained with LUA's shaped reward, as CMA-ES's LUA, "
-            "so whether PPO needs the shaping is not measured here.")
+            "so whether PPO needs the shaping is not measured here."
+        )
     if not sentences:
         return ""
     counted = [c for c in claims if not c.get("by_construction")]
     tally = {v: sum(1 for c in counted if c["verdict"] == v) for v in dict.fromkeys(c["verdict"] for c in counted)}
-    return ("**Does \"structured trains faster, walks smoother, needs no shaping\" hold against PPO?** "
-            + " ".join(sentences) + " Of the " + str(len(counted)) + " counted rows: "
-            + ", ".join(f"{n} {v}" for v, n in tally.items()) + ".")
+    return (
+        '**Does "structured trains faster, walks smoother, needs no shaping" hold against PPO?** '
+        + " ".join(sentences)
+        + " Of the "
+        + str(len(counted))
+        + " counted rows: "
+        + ", ".join(f"{n} {v}" for v, n in tally.items())
+        + "."
+    )

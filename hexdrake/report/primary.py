@@ -19,14 +19,19 @@ from hexdrake.report.claims import BY_CONSTRUCTION_SPEED, ROUGHNESS_ORDER, SLOW_
 from hexdrake.report.thesis import thesis_ratio
 
 TERRAINS = ROUGHNESS_ORDER
-BY_CONSTRUCTION_CALIBRATION = ("the presets were calibrated so that SA keeps the thesis's share of its flat-ground "
-                               "D on each terrain (hexdrake.world.terrain), which orders SA's D by roughness")
-BY_CONSTRUCTION_FIRST_GENERATION = ("the movement generator walks whatever its networks output, so every structured "
-                                    "candidate of the first generation already walks")
+BY_CONSTRUCTION_CALIBRATION = (
+    "the presets were calibrated so that SA keeps the thesis's share of its flat-ground "
+    "D on each terrain (hexdrake.world.terrain), which orders SA's D by roughness"
+)
+BY_CONSTRUCTION_FIRST_GENERATION = (
+    "the movement generator walks whatever its networks output, so every structured "
+    "candidate of the first generation already walks"
+)
 #: The metric of a comparison read from the training logs (the best training D at equal experience).
 LEARNING_METRIC = "training D at equal experience"
-UNTESTABLE_SHAPED_LOG = ("LUA's training logs record its shaped reward, not D, so D at equal experience cannot be "
-                         "read from them for LUA")
+UNTESTABLE_SHAPED_LOG = (
+    "LUA's training logs record its shaped reward, not D, so D at equal experience cannot be read from them for LUA"
+)
 
 
 @dataclass(frozen=True)
@@ -91,72 +96,158 @@ def _without_repeats(claims: list[Claim]) -> list[Claim]:
                 kept.append(check)
         statement = claim.statement
         if elsewhere:
-            statement += (" (its comparisons also in " + ", ".join(f"P{j}" for j in sorted(elsewhere))
-                          + " are judged there)")
+            statement += (
+                " (its comparisons also in " + ", ".join(f"P{j}" for j in sorted(elsewhere)) + " are judged there)"
+            )
         out.append(dataclasses.replace(claim, statement=statement, comparisons=tuple(kept)))
     return out
 
 
 def _claims() -> list[Claim]:
     claims = [
-        Claim("LSA beats SA everywhere", "The results show that the proposed LSA performed better than SA on all "
-              "terrains.", "Chapter 5",
-              tuple(_better("lsa>sa", "lsa", "sa", t, "D") for t in TERRAINS)),
-        Claim("structured smoother than LUA", "The structured approaches were much smoother and more natural "
-              "looking than LUA.", "Chapter 5",
-              tuple(_better("smooth", p, "lua", t, "S_d") for t in TERRAINS for p in STRUCTURED)),
-        Claim("learned variants beat SA", "In general, LSA and all its variants were able to perform better than "
-              "SA (on rough ground, where the thesis's own numbers have the variant ahead).", "Chapter 4",
-              tuple(_better("variants>sa", p, "sa", t, "D") for t in TERRAINS[1:] for p in ("sa_gp", "sa_th", "sa_lh")
-                    if thesis_ratio(p, "sa", t, t, "D") > 1.0)),
-        Claim("LUA best on smooth ground", "The LUA performed best on smoother terrains (flat and bumps, Tables 3.2 "
-              "and 3.3).", "Chapter 5",
-              tuple(_better("lua best", "lua", p, t, "D") for t in ("flat", "bumps") for p in STRUCTURED)),
-        Claim("LUA most power-efficient on flat", "[LUA] was able to generate very fast and power-efficient "
-              "locomotion (the lowest P_d on flat, Table 3.2).", "Chapter 5",
-              tuple(_better("lua P_d", "lua", p, "flat", "P_d") for p in STRUCTURED)),
-        Claim("LUA below every structured policy on rocks", "On the roughest terrain the LUA performance dropped "
-              "below all structured approaches.", "Chapter 4",
-              tuple(_better("rocks", p, "lua", "rocks", "D") for p in STRUCTURED)),
-        Claim("SA+LH beats SA on stairs", "The SA failed on stairs due to the low default leg lifting height ... and "
-              "was outperformed by the SA+LH.", "Chapter 5", (_better("stairs", "sa_lh", "sa", "stairs", "D"),)),
-        Claim("SA+LH best on stairs in every score", "The results show that SA+LH performed the best in all aspects "
-              "(D, S_d and P_d on the stairs).", "Section 3.5",
-              tuple(_better("stairs best", "sa_lh", p, "stairs", m) for m in ("D", "S_d", "P_d")
-                    for p in ("lua", "lsa", "sa", "sa_gp", "sa_th"))),
-        Claim("LSA below SA+LH on stairs, learning slower", "LSA did not perform as well as SA+LH, even though it "
-              "has the same ability. This was because a higher number of parameters resulted in slower learning.",
-              "Chapter 4", (_better("lsa<sa_lh", "sa_lh", "lsa", "stairs", "D"),),
-              learning=(LearningComparison("sa_lh", "lsa", "stairs"),)),
-        Claim("SA+GP beats SA on flat", "SA+GP managed to outperform the SA (at both speeds, Tables 3.1 and 3.2).",
-              "Chapter 4", tuple(_better("gp>sa", "sa_gp", "sa", "flat", "D", speed=v) for v in (SLOW_SPEED, 1.0))),
-        Claim("SA+GP best structured on flat", "In the case of the speed equal to 1.0, it even outperformed all "
-              "other structured approaches by a great margin.", "Chapter 4",
-              tuple(_better("gp best", "sa_gp", p, "flat", "D") for p in ("lsa", "sa", "sa_th", "sa_lh"))),
-        Claim("SA+TH beats SA on flat", "The third assumption [SA+TH about the same as SA] was also incorrect: "
-              "SA+TH learned to mitigate negative factors.", "Chapter 4",
-              (_better("th>sa", "sa_th", "sa", "flat", "D"),)),
-        Claim("SA+LH beats SA on flat", "The fourth assumption was verified. SA+LH was able to improve the "
-              "movement generator.", "Chapter 4", (_better("lh>sa", "sa_lh", "sa", "flat", "D"),)),
-        Claim("rougher is harder for LSA", "With increasing roughness, the distance reached decreased, the "
-              "smoothness per distance decreased, and the power consumption per distance increased (LSA).",
-              "Chapter 4",
-              tuple(_better("rough lsa", "lsa", "lsa", milder, m, terrain_b=rougher) for m in ("D", "S_d", "P_d")
-                    for milder, rougher in _rougher_pairs())),
-        Claim("rougher is less smooth and costlier for SA", "... the smoothness per distance decreased, and the "
-              "power consumption per distance increased (SA).", "Chapter 4",
-              tuple(_better("rough sa", "sa", "sa", milder, m, terrain_b=rougher) for m in ("S_d", "P_d")
-                    for milder, rougher in _rougher_pairs())),
-        Claim("rougher is shorter for SA", "... the distance reached decreased (SA).", "Chapter 4",
-              tuple(_better("rough sa D", "sa", "sa", milder, "D", terrain_b=rougher)
-                    for milder, rougher in _rougher_pairs()), by_construction=BY_CONSTRUCTION_CALIBRATION),
-        Claim("faster generator: further and cheaper, less smooth", "The structured algorithms moved faster, which "
-              "had a positive effect on the distance reached and the power consumption per distance and a negative "
-              "effect on the smoothness.", "Section 3.1", by_construction=BY_CONSTRUCTION_SPEED),
-        Claim("LSA walks from the first iterations", "LSA was able to learn basic locomotion even during the first "
-              "few iterations.", "Chapter 5", by_construction=BY_CONSTRUCTION_FIRST_GENERATION),
-        Claim("structured trains faster than LUA", "Structured algorithms also trained faster and did not require "
-              "reward shaping to achieve these results.", "Chapter 4", untestable=UNTESTABLE_SHAPED_LOG),
+        Claim(
+            "LSA beats SA everywhere",
+            "The results show that the proposed LSA performed better than SA on all terrains.",
+            "Chapter 5",
+            tuple(_better("lsa>sa", "lsa", "sa", t, "D") for t in TERRAINS),
+        ),
+        Claim(
+            "structured smoother than LUA",
+            "The structured approaches were much smoother and more natural looking than LUA.",
+            "Chapter 5",
+            tuple(_better("smooth", p, "lua", t, "S_d") for t in TERRAINS for p in STRUCTURED),
+        ),
+        Claim(
+            "learned variants beat SA",
+            "In general, LSA and all its variants were able to perform better than "
+            "SA (on rough ground, where the thesis's own numbers have the variant ahead).",
+            "Chapter 4",
+            tuple(
+                _better("variants>sa", p, "sa", t, "D")
+                for t in TERRAINS[1:]
+                for p in ("sa_gp", "sa_th", "sa_lh")
+                if thesis_ratio(p, "sa", t, t, "D") > 1.0
+            ),
+        ),
+        Claim(
+            "LUA best on smooth ground",
+            "The LUA performed best on smoother terrains (flat and bumps, Tables 3.2 and 3.3).",
+            "Chapter 5",
+            tuple(_better("lua best", "lua", p, t, "D") for t in ("flat", "bumps") for p in STRUCTURED),
+        ),
+        Claim(
+            "LUA most power-efficient on flat",
+            "[LUA] was able to generate very fast and power-efficient locomotion (the lowest P_d on flat, Table 3.2).",
+            "Chapter 5",
+            tuple(_better("lua P_d", "lua", p, "flat", "P_d") for p in STRUCTURED),
+        ),
+        Claim(
+            "LUA below every structured policy on rocks",
+            "On the roughest terrain the LUA performance dropped below all structured approaches.",
+            "Chapter 4",
+            tuple(_better("rocks", p, "lua", "rocks", "D") for p in STRUCTURED),
+        ),
+        Claim(
+            "SA+LH beats SA on stairs",
+            "The SA failed on stairs due to the low default leg lifting height ... and was outperformed by the SA+LH.",
+            "Chapter 5",
+            (_better("stairs", "sa_lh", "sa", "stairs", "D"),),
+        ),
+        Claim(
+            "SA+LH best on stairs in every score",
+            "The results show that SA+LH performed the best in all aspects (D, S_d and P_d on the stairs).",
+            "Section 3.5",
+            tuple(
+                _better("stairs best", "sa_lh", p, "stairs", m)
+                for m in ("D", "S_d", "P_d")
+                for p in ("lua", "lsa", "sa", "sa_gp", "sa_th")
+            ),
+        ),
+        Claim(
+            "LSA below SA+LH on stairs, learning slower",
+            "LSA did not perform as well as SA+LH, even though it "
+            "has the same ability. This was because a higher number of parameters resulted in slower learning.",
+            "Chapter 4",
+            (_better("lsa<sa_lh", "sa_lh", "lsa", "stairs", "D"),),
+            learning=(LearningComparison("sa_lh", "lsa", "stairs"),),
+        ),
+        Claim(
+            "SA+GP beats SA on flat",
+            "SA+GP managed to outperform the SA (at both speeds, Tables 3.1 and 3.2).",
+            "Chapter 4",
+            tuple(_better("gp>sa", "sa_gp", "sa", "flat", "D", speed=v) for v in (SLOW_SPEED, 1.0)),
+        ),
+        Claim(
+            "SA+GP best structured on flat",
+            "In the case of the speed equal to 1.0, it even outperformed all "
+            "other structured approaches by a great margin.",
+            "Chapter 4",
+            tuple(_better("gp best", "sa_gp", p, "flat", "D") for p in ("lsa", "sa", "sa_th", "sa_lh")),
+        ),
+        Claim(
+            "SA+TH beats SA on flat",
+            "The third assumption [SA+TH about the same as SA] was also incorrect: "
+            "SA+TH learned to mitigate negative factors.",
+            "Chapter 4",
+            (_better("th>sa", "sa_th", "sa", "flat", "D"),),
+        ),
+        Claim(
+            "SA+LH beats SA on flat",
+            "The fourth assumption was verified. SA+LH was able to improve the movement generator.",
+            "Chapter 4",
+            (_better("lh>sa", "sa_lh", "sa", "flat", "D"),),
+        ),
+        Claim(
+            "rougher is harder for LSA",
+            "With increasing roughness, the distance reached decreased, the "
+            "smoothness per distance decreased, and the power consumption per distance increased (LSA).",
+            "Chapter 4",
+            tuple(
+                _better("rough lsa", "lsa", "lsa", milder, m, terrain_b=rougher)
+                for m in ("D", "S_d", "P_d")
+                for milder, rougher in _rougher_pairs()
+            ),
+        ),
+        Claim(
+            "rougher is less smooth and costlier for SA",
+            "... the smoothness per distance decreased, and the power consumption per distance increased (SA).",
+            "Chapter 4",
+            tuple(
+                _better("rough sa", "sa", "sa", milder, m, terrain_b=rougher)
+                for m in ("S_d", "P_d")
+                for milder, rougher in _rougher_pairs()
+            ),
+        ),
+        Claim(
+            "rougher is shorter for SA",
+            "... the distance reached decreased (SA).",
+            "Chapter 4",
+            tuple(
+                _better("rough sa D", "sa", "sa", milder, "D", terrain_b=rougher)
+                for milder, rougher in _rougher_pairs()
+            ),
+            by_construction=BY_CONSTRUCTION_CALIBRATION,
+        ),
+        Claim(
+            "faster generator: further and cheaper, less smooth",
+            "The structured algorithms moved faster, which "
+            "had a positive effect on the distance reached and the power consumption per distance and a negative "
+            "effect on the smoothness.",
+            "Section 3.1",
+            by_construction=BY_CONSTRUCTION_SPEED,
+        ),
+        Claim(
+            "LSA walks from the first iterations",
+            "LSA was able to learn basic locomotion even during the first few iterations.",
+            "Chapter 5",
+            by_construction=BY_CONSTRUCTION_FIRST_GENERATION,
+        ),
+        Claim(
+            "structured trains faster than LUA",
+            "Structured algorithms also trained faster and did not require reward shaping to achieve these results.",
+            "Chapter 4",
+            untestable=UNTESTABLE_SHAPED_LOG,
+        ),
     ]
     by_key = {c.key: c for c in claims}
     return [by_key[key] for key in CLAIM_ORDER]
@@ -165,13 +256,26 @@ def _claims() -> list[Claim]:
 #: The report's order: Chapter 5's conclusions, then Chapter 4's, then the summaries of Chapter 3's sections; where
 #: two claims share a comparison, the earlier judges it.
 CLAIM_ORDER: tuple[str, ...] = (
-    "LSA beats SA everywhere", "structured smoother than LUA", "LUA best on smooth ground",
-    "LUA most power-efficient on flat", "SA+LH beats SA on stairs", "LSA walks from the first iterations",
-    "learned variants beat SA", "LUA below every structured policy on rocks", "SA+GP beats SA on flat",
-    "SA+GP best structured on flat", "SA+TH beats SA on flat", "SA+LH beats SA on flat",
-    "LSA below SA+LH on stairs, learning slower", "rougher is harder for LSA",
-    "rougher is less smooth and costlier for SA", "rougher is shorter for SA", "structured trains faster than LUA",
-    "SA+LH best on stairs in every score", "faster generator: further and cheaper, less smooth")
+    "LSA beats SA everywhere",
+    "structured smoother than LUA",
+    "LUA best on smooth ground",
+    "LUA most power-efficient on flat",
+    "SA+LH beats SA on stairs",
+    "LSA walks from the first iterations",
+    "learned variants beat SA",
+    "LUA below every structured policy on rocks",
+    "SA+GP beats SA on flat",
+    "SA+GP best structured on flat",
+    "SA+TH beats SA on flat",
+    "SA+LH beats SA on flat",
+    "LSA below SA+LH on stairs, learning slower",
+    "rougher is harder for LSA",
+    "rougher is less smooth and costlier for SA",
+    "rougher is shorter for SA",
+    "structured trains faster than LUA",
+    "SA+LH best on stairs in every score",
+    "faster generator: further and cheaper, less smooth",
+)
 
 
 def primary_comparisons() -> set[tuple]:

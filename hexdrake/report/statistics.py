@@ -57,8 +57,13 @@ class Summary:
 def seed_scores(sums: Sequence[np.ndarray], fell: Sequence[bool], planned_samples: int) -> dict[str, float]:
     """The metrics of one terrain seed's E episodes (Section 2.6 scores pooled over them)."""
     scores = Scores.from_sums(list(sums), planned_samples)
-    return {"D": scores.D, "S_d": scores.S_d, "P_d": scores.P_d, "distance": scores.distance,
-            "falls": float(np.mean(fell)) if len(fell) else math.nan}
+    return {
+        "D": scores.D,
+        "S_d": scores.S_d,
+        "P_d": scores.P_d,
+        "distance": scores.distance,
+        "falls": float(np.mean(fell)) if len(fell) else math.nan,
+    }
 
 
 @dataclass(frozen=True)
@@ -109,7 +114,7 @@ def compare(a: Sequence[float], b: Sequence[float]) -> Comparison:
     va, vb = float(x.var(ddof=1)) / len(x), float(y.var(ddof=1)) / len(y)
     if va + vb == 0.0:
         return _with_ratio(diff, math.nan, math.nan, math.nan, x, y, "Welch t: no spread")
-    df = (va + vb) ** 2 / (va ** 2 / (len(x) - 1) + vb ** 2 / (len(y) - 1))
+    df = (va + vb) ** 2 / (va**2 / (len(x) - 1) + vb**2 / (len(y) - 1))
     half = float(stats.t.ppf(0.975, df)) * math.sqrt(va + vb)
     p = _two_sided_p(diff / math.sqrt(va + vb), df)
     return _with_ratio(diff, diff - half, diff + half, p, x, y, "Welch t")
@@ -120,8 +125,7 @@ def _two_sided_p(t: float, df: float) -> float:
     return float(2.0 * stats.t.sf(abs(t), df))
 
 
-def _with_ratio(diff: float, low: float, high: float, p: float, x: np.ndarray, y: np.ndarray,
-                test: str) -> Comparison:
+def _with_ratio(diff: float, low: float, high: float, p: float, x: np.ndarray, y: np.ndarray, test: str) -> Comparison:
     base = float(y.mean())
     if base == 0.0:
         return Comparison(diff, low, high, p, len(x), len(y), math.nan, math.nan, math.nan, test)

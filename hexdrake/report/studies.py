@@ -1,14 +1,14 @@
 """The report's studies and discussion, computed from the files the campaign writes (no number typed by hand).
 
-  retention   each policy's D on a terrain over its D on flat, SA's against the thesis's
-              (Tables 3.2-3.6) with the calibration band RETENTION_BAND;
-  selection   the winner's curse: the best training reward, the held-out D of that
-              candidate, the re-scored reward of the shipped candidate and its held-out D
-              (hexdrake.learning.config.SelectionConfig), per cell over the training runs;
-  learning    the training claims of the conclusions from the runs' log.csv: how much of its
-              final reward a run has after its first generation (both hold by construction);
-  attribution what produces the distance (hexdrake.experiment.attribution);
-  discussion  the paragraphs that read the above, their numbers filled in from them.
+retention   each policy's D on a terrain over its D on flat, SA's against the thesis's
+            (Tables 3.2-3.6) with the calibration band RETENTION_BAND;
+selection   the winner's curse: the best training reward, the held-out D of that
+            candidate, the re-scored reward of the shipped candidate and its held-out D
+            (hexdrake.learning.config.SelectionConfig), per cell over the training runs;
+learning    the training claims of the conclusions from the runs' log.csv: how much of its
+            final reward a run has after its first generation (both hold by construction);
+attribution what produces the distance (hexdrake.experiment.attribution);
+discussion  the paragraphs that read the above, their numbers filled in from them.
 """
 
 from __future__ import annotations
@@ -71,11 +71,14 @@ def retention_markdown(summary: dict, policies: list[str], terrains: list[str]) 
             cells.append(text + (f" (thesis {100 * thesis:.0f} %)" if math.isfinite(thesis) else ""))
         lines.append(f"| {policy} | " + " | ".join(cells) + " |")
     inside = [t for t in rough if sa_retention_within_band(summary, t)]
-    lines += ["", f"SA's retention is within {RETENTION_BAND:g} points of the thesis's on {len(inside)} of "
-              f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + ". The presets were "
-              f"calibrated on terrain seeds {CALIBRATION_BASE}-{CALIBRATION_BASE + CALIBRATION_COUNT - 1}, which no "
-              "training or evaluation uses; these are the held-out "
-              "seeds of the evaluation."]
+    lines += [
+        "",
+        f"SA's retention is within {RETENTION_BAND:g} points of the thesis's on {len(inside)} of "
+        f"{len(rough)} rough presets" + (f" ({', '.join(inside)})" if inside else "") + ". The presets were "
+        f"calibrated on terrain seeds {CALIBRATION_BASE}-{CALIBRATION_BASE + CALIBRATION_COUNT - 1}, which no "
+        "training or evaluation uses; these are the held-out "
+        "seeds of the evaluation.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -103,11 +106,18 @@ def selection_rows(policies_dir: Path, summary: dict, training_best: dict | None
         log = _read_csv(path.with_name(path.name.replace(".selection.csv", ".log.csv")))
         shipped = load_parameters(path.with_name(path.name.replace(".selection.csv", ".npz")), policy=policy)
         before = training_best.get((policy, terrain, speed)) if training_best else None
-        out.append({"policy": policy, "terrain": terrain, "speed": speed, "search_seed": seed,
-                    "training_reward": max(float(r["best_so_far"]) for r in log),
-                    "shipped_reward": float(shipped["reward"]),
-                    "heldout_shipped": cell["runs"][seed]["D"],
-                    "heldout_training_best": before["runs"].get(seed, {}).get("D", math.nan) if before else math.nan})
+        out.append(
+            {
+                "policy": policy,
+                "terrain": terrain,
+                "speed": speed,
+                "search_seed": seed,
+                "training_reward": max(float(r["best_so_far"]) for r in log),
+                "shipped_reward": float(shipped["reward"]),
+                "heldout_shipped": cell["runs"][seed]["D"],
+                "heldout_training_best": before["runs"].get(seed, {}).get("D", math.nan) if before else math.nan,
+            }
+        )
     return out
 
 
@@ -130,22 +140,32 @@ def selection_markdown(rows: list[dict]) -> str:
     if not rows:
         return ""
     cells = _by_cell(rows)
-    lines = ["| cell | runs | best training reward | its held-out D | shipped reward (re-scored) | its held-out D |"
-             " curse: training - held-out | curse: re-score - held-out |", "| --- |" + " --- |" * 7]
+    lines = [
+        "| cell | runs | best training reward | its held-out D | shipped reward (re-scored) | its held-out D |"
+        " curse: training - held-out | curse: re-score - held-out |",
+        "| --- |" + " --- |" * 7,
+    ]
     gaps_before, gaps_after = [], []
     for (policy, terrain, speed), rs in sorted(cells.items()):
+
         def m(key: str, rs: list[dict] = rs) -> float:
             return _mean_of(rs, key, 1000.0)
+
         before, after = m("training_reward") - m("heldout_training_best"), m("shipped_reward") - m("heldout_shipped")
         if policy != "lua":
             gaps_before.append(before)
             gaps_after.append(after)
         name = f"{policy} {terrain}" + ("" if speed == 1.0 else f" {speed:g}")
-        lines.append(f"| {name} | {len(rs)} | {m('training_reward'):.3g} | {_num(m('heldout_training_best'))} | "
-                     f"{m('shipped_reward'):.3g} | {_num(m('heldout_shipped'))} | {_num(before)} | {_num(after)} |")
+        lines.append(
+            f"| {name} | {len(rs)} | {m('training_reward'):.3g} | {_num(m('heldout_training_best'))} | "
+            f"{m('shipped_reward'):.3g} | {_num(m('heldout_shipped'))} | {_num(before)} | {_num(after)} |"
+        )
     gb, ga = _nanmean(gaps_before), _nanmean(gaps_after)
-    lines += ["", f"Over the structured cells the best training reward overstates the held-out D by {_num(gb)} "
-              f"(x 1000) on average; the re-scored reward of the shipped candidate by {_num(ga)}."]
+    lines += [
+        "",
+        f"Over the structured cells the best training reward overstates the held-out D by {_num(gb)} "
+        f"(x 1000) on average; the re-scored reward of the shipped candidate by {_num(ga)}.",
+    ]
     return "\n".join(lines) + "\n"
 
 
@@ -178,16 +198,21 @@ def learning_markdown(policies_dir: Path, summary: dict) -> str:
         return ""
     terrains = list(dict.fromkeys(t for _, t in fractions))
     policies = list(dict.fromkeys(p for p, _ in fractions))
-    lines = ["Best training reward after the first generation, as a fraction of the run's final best (mean over "
-             "runs). The structured policies start from a walking gait -- the movement generator walks whatever "
-             "its networks output -- so \"LSA learns basic locomotion in the first few iterations\" holds by "
-             "construction (P18): these fractions describe the method, they are not evidence for it. LUA's "
-             "fractions are of its shaped reward, not of D, so they say nothing of \"structured trains faster\" "
-             "(P19).", "",
-             "| policy | " + " | ".join(terrains) + " |", "| --- |" + " --- |" * len(terrains)]
+    lines = [
+        "Best training reward after the first generation, as a fraction of the run's final best (mean over "
+        "runs). The structured policies start from a walking gait -- the movement generator walks whatever "
+        'its networks output -- so "LSA learns basic locomotion in the first few iterations" holds by '
+        "construction (P18): these fractions describe the method, they are not evidence for it. LUA's "
+        'fractions are of its shaped reward, not of D, so they say nothing of "structured trains faster" '
+        "(P19).",
+        "",
+        "| policy | " + " | ".join(terrains) + " |",
+        "| --- |" + " --- |" * len(terrains),
+    ]
     for p in policies:
-        cells = [f"{100 * float(np.nanmean(fractions[p, t])):.0f} %" if (p, t) in fractions else "n/a"
-                 for t in terrains]
+        cells = [
+            f"{100 * float(np.nanmean(fractions[p, t])):.0f} %" if (p, t) in fractions else "n/a" for t in terrains
+        ]
         lines.append(f"| {p} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -198,16 +223,23 @@ def attribution_markdown(rows: list[dict]) -> str:
     if not rows:
         return ""
     cells = _by_cell(rows)
-    lines = ["| cell | episodes | torso travel m | plan's own advance m | registration's pull m | lag m | plan cap m |"
-             " stances | slip per stance mm | fell |", "| --- |" + " --- |" * 9]
+    lines = [
+        "| cell | episodes | torso travel m | plan's own advance m | registration's pull m | lag m | plan cap m |"
+        " stances | slip per stance mm | fell |",
+        "| --- |" + " --- |" * 9,
+    ]
     for (policy, terrain, speed), rs in sorted(cells.items(), key=lambda kv: (kv[0][1], kv[0][2], kv[0][0])):
+
         def m(key: str, scale: float = 1.0, rs: list[dict] = rs) -> str:
             value = _mean_of(rs, key, scale)
             return f"{value:.3f}" if math.isfinite(value) else "-"
+
         name = f"{policy} {terrain}" + ("" if speed == 1.0 else f" {speed:g}")
-        lines.append(f"| {name} | {len(rs)} | {m('torso_travel')} | {m('plan_advance')} | {m('registration_pull')} |"
-                     f" {m('lag')} | {m('plan_cap')} | {m('stances')} | {m('slip_per_stance', 1000)} | "
-                     f"{m('fell')} |")
+        lines.append(
+            f"| {name} | {len(rs)} | {m('torso_travel')} | {m('plan_advance')} | {m('registration_pull')} |"
+            f" {m('lag')} | {m('plan_cap')} | {m('stances')} | {m('slip_per_stance', 1000)} | "
+            f"{m('fell')} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -216,8 +248,10 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
     rs = [r for r in rows if r["policy"] == policy and r["terrain"] == terrain and r["speed"] == 1.0]
     if not rs:
         return math.nan, math.nan
-    return (float(np.mean([r["plan_advance"] for r in rs])),
-            float(np.mean([r["registration_pull"] + r["lag"] for r in rs])))
+    return (
+        float(np.mean([r["plan_advance"] for r in rs])),
+        float(np.mean([r["registration_pull"] + r["lag"] for r in rs])),
+    )
 
 
 # ----------------------------------------------------------------------------------- provenance
@@ -267,34 +301,46 @@ def sensitivity_markdown(default: list[ClaimVerdict], sensitivity: list[ClaimVer
 
 
 # ----------------------------------------------------------------------------------- discussion
-def discussion_markdown(primary: list[ClaimVerdict], paragraphs: str, summary: dict, terrains: list[str],
-                        attribution: list[dict], runs: int) -> str:
+def discussion_markdown(
+    primary: list[ClaimVerdict], paragraphs: str, summary: dict, terrains: list[str], attribution: list[dict], runs: int
+) -> str:
     """The discussion: the primary claims' verdicts by kind, a paragraph per claim (`paragraphs`), what the
     retention and the attribution say, numbers from them."""
     counts = tally(primary)
     kinds = ", ".join(f"{n} {kind}" for kind, n in counts.items() if n)
-    parts = ["## Discussion", "",
-             f"**What the evidence carries.** The thesis's {len(primary)} conclusions, with {runs} training run(s) "
-             f"per cell as the replicates: {kinds}. A claim holds only where every comparison in it survives the "
-             "family's correction; an undecided claim says what this n can detect.", "", paragraphs]
+    parts = [
+        "## Discussion",
+        "",
+        f"**What the evidence carries.** The thesis's {len(primary)} conclusions, with {runs} training run(s) "
+        f"per cell as the replicates: {kinds}. A claim holds only where every comparison in it survives the "
+        "family's correction; an undecided claim says what this n can detect.",
+        "",
+        paragraphs,
+    ]
     rough = [t for t in ROUGH if t in terrains]
     if "flat" in terrains and rough:
         ours = ", ".join(f"{100 * retention(summary, 'sa', t):.0f} %" for t in rough)
         thesis = ", ".join(f"{100 * thesis_retention(t):.0f} %" for t in rough)
-        parts += [f"**How rough the terrains are.** SA keeps {ours} of its flat-ground D on {', '.join(rough)} "
-                  f"(held-out seeds); the thesis's SA kept {thesis}. The presets were calibrated to these retentions "
-                  "on seeds no run uses (docs/fidelity.md gives the relief).", ""]
+        parts += [
+            f"**How rough the terrains are.** SA keeps {ours} of its flat-ground D on {', '.join(rough)} "
+            f"(held-out seeds); the thesis's SA kept {thesis}. The presets were calibrated to these retentions "
+            "on seeds no run uses (docs/fidelity.md gives the relief).",
+            "",
+        ]
     if attribution:
         sentences = []
         for policy in ("sa", "sa_gp", "lsa"):
             plan, follow = attribution_share(attribution, policy, "flat")
             if math.isfinite(plan):
-                sentences.append(f"{policy} {plan:.3f} m planned and {follow:+.3f} m from following the measured "
-                                 "torso")
+                sentences.append(f"{policy} {plan:.3f} m planned and {follow:+.3f} m from following the measured torso")
         lengths = sorted({float(r["seconds"]) for r in attribution if r["terrain"] == "flat"})
         over = " or ".join(f"{s:g} s" for s in lengths) or "its episodes"
         if sentences:
-            parts += [f"**What produces the distance.** On flat ground over {over}: " + "; ".join(sentences) +
-                      " (the attribution table). Distance beyond the plan's cap is the torso running ahead of the "
-                      "plan and registration following it.", ""]
+            parts += [
+                f"**What produces the distance.** On flat ground over {over}: "
+                + "; ".join(sentences)
+                + " (the attribution table). Distance beyond the plan's cap is the torso running ahead of the "
+                "plan and registration following it.",
+                "",
+            ]
     return "\n".join(parts)

@@ -39,8 +39,7 @@ def summarize(rows: list[dict], group: str = "grid") -> dict[tuple[str, str, flo
     for row in rows:
         if row["group"] == group:
             key = (row["policy"], row["terrain"], row["speed"])
-            cells.setdefault(key, {}).setdefault(row["search_seed"], {}).setdefault(row["terrain_seed"],
-                                                                                    []).append(row)
+            cells.setdefault(key, {}).setdefault(row["search_seed"], {}).setdefault(row["terrain_seed"], []).append(row)
     out = {}
     for key, by_run in cells.items():
         per_run: dict[int, dict[str, dict[int, float]]] = {}
@@ -67,9 +66,15 @@ def summarize(rows: list[dict], group: str = "grid") -> dict[tuple[str, str, flo
             replicates = {m: [runs[UNTRAINED][m]] for m in METRICS}
         else:
             replicates = {m: list(per_run[UNTRAINED][m].values()) for m in METRICS}
-        out[key] = {"per_run": per_run, "runs": runs, "replicates": replicates, "unit": unit,
-                    "summary": {m: Summary.of(v) for m, v in replicates.items()},
-                    "episodes": episodes, "failed": failed}
+        out[key] = {
+            "per_run": per_run,
+            "runs": runs,
+            "replicates": replicates,
+            "unit": unit,
+            "summary": {m: Summary.of(v) for m, v in replicates.items()},
+            "episodes": episodes,
+            "failed": failed,
+        }
     return out
 
 
@@ -82,7 +87,16 @@ def summary_json(summary: dict) -> str:
     def plain(s: Summary) -> dict:
         return {k: (None if not np.isfinite(v) else v) for k, v in dataclasses.asdict(s).items()}
 
-    data = [{"policy": p, "terrain": t, "speed": v, "replicates": cell["unit"], "episodes": cell["episodes"],
-             "failed": cell["failed"], **{m: plain(s) for m, s in cell["summary"].items()}}
-            for (p, t, v), cell in sorted(summary.items())]
+    data = [
+        {
+            "policy": p,
+            "terrain": t,
+            "speed": v,
+            "replicates": cell["unit"],
+            "episodes": cell["episodes"],
+            "failed": cell["failed"],
+            **{m: plain(s) for m, s in cell["summary"].items()},
+        }
+        for (p, t, v), cell in sorted(summary.items())
+    ]
     return json.dumps(data, indent=1) + "\n"

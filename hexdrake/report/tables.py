@@ -1,18 +1,18 @@
 """Tables and plots of an evaluation (hexdrake.experiment.grid) in the layout of the thesis's Chapter 3.
 
-  summary.json   per cell, the Summary of every metric over its replicates (hexdrake.report.summary).
+summary.json   per cell, the Summary of every metric over its replicates (hexdrake.report.summary).
 
-  tables.md      one table per terrain (and speed) as Tables 3.1-3.6: a row per policy,
-                 D (x 1000, m per step), S_d, P_d, distance, falls as mean +- std
-                 [95 % interval] over the replicates (training runs; SA: terrain seeds) and
-                 the thesis's D beside; the best of each column
-                 in bold, the worst in italics (the thesis's blue and red).
-  bars.png       D, S_d and P_d per policy on each terrain, with the 95 % intervals over
-                 the training runs (SA: over the terrain seeds).
-  speed.png      SA on flat against the generator's speed (Fig. 2.7).
-  training.png   the training curves (best reward so far per generation, one line per
-                 training run) of every policy whose log.csv sits next to its parameters
-                 (Fig. 2.25).
+tables.md      one table per terrain (and speed) as Tables 3.1-3.6: a row per policy,
+               D (x 1000, m per step), S_d, P_d, distance, falls as mean +- std
+               [95 % interval] over the replicates (training runs; SA: terrain seeds) and
+               the thesis's D beside; the best of each column
+               in bold, the worst in italics (the thesis's blue and red).
+bars.png       D, S_d and P_d per policy on each terrain, with the 95 % intervals over
+               the training runs (SA: over the terrain seeds).
+speed.png      SA on flat against the generator's speed (Fig. 2.7).
+training.png   the training curves (best reward so far per generation, one line per
+               training run) of every policy whose log.csv sits next to its parameters
+               (Fig. 2.25).
 """
 
 from __future__ import annotations
@@ -34,8 +34,13 @@ from hexdrake.report.thesis import thesis_value
 #: The thesis's terrain letters (Table 2.12) and its table numbers (speed 1.0; flat at 0.3 is Table 3.1).
 THESIS_TERRAIN = {"flat": "a", "bumps": "b", "big_bumps": "c", "rocks": "d", "stairs": "e"}
 THESIS_TABLE = {"flat": "3.2", "bumps": "3.3", "big_bumps": "3.4", "rocks": "3.5", "stairs": "3.6"}
-COLUMNS = (("D", "D x 1000", 1000.0), ("S_d", "S_d", 1.0), ("P_d", "P_d", 1.0), ("distance", "distance m", 1.0),
-           ("falls", "falls", 1.0))
+COLUMNS = (
+    ("D", "D x 1000", 1000.0),
+    ("S_d", "S_d", 1.0),
+    ("P_d", "P_d", 1.0),
+    ("distance", "distance m", 1.0),
+    ("falls", "falls", 1.0),
+)
 
 
 def table_title(terrain: str, speed: float) -> str:
@@ -58,9 +63,12 @@ def _replicates(cell: dict) -> str:
 
 def terrain_table(summary: dict, policies: list[str], terrain: str, speed: float) -> str:
     rows = [(p, summary[p, terrain, speed]) for p in policies if (p, terrain, speed) in summary]
-    lines = [f"### {table_title(terrain, speed)}", "",
-             "| policy | replicates | " + " | ".join(label for _, label, _ in COLUMNS) + " | thesis D |",
-             "| --- | --- |" + " --- |" * len(COLUMNS) + " --- |"]
+    lines = [
+        f"### {table_title(terrain, speed)}",
+        "",
+        "| policy | replicates | " + " | ".join(label for _, label, _ in COLUMNS) + " | thesis D |",
+        "| --- | --- |" + " --- |" * len(COLUMNS) + " --- |",
+    ]
     marks: dict[tuple[str, str], str] = {}
     for metric, _, _ in COLUMNS:
         means = {p: cell["summary"][metric].mean for p, cell in rows if math.isfinite(cell["summary"][metric].mean)}
@@ -85,16 +93,20 @@ def terrain_table(summary: dict, policies: list[str], terrain: str, speed: float
 def tables_markdown(summary: dict, config: EvaluationConfig) -> str:
     seeds = config.terrain_seeds()
     runs = ", ".join(str(s) for s in config.search_seeds)
-    head = [f"Held-out terrain seeds {seeds[0]}-{seeds[-1]} ({config.seeds}) x {config.evals} observation-noise "
-            f"seeds, {config.seconds:g} s forward episodes, physics {config.physics}; trained policies at search "
-            f"seeds {runs}. Mean ± std [95 % interval] over the replicates: a trained policy's training runs (each "
-            "run's mean over the held-out terrains), SA's held-out terrains (on flat ground one terrain, whatever "
-            "the seed: no interval); best of each column in **bold**, worst in *italics*. "
-            "D is distance per evaluator step (x 1000: mm per step), S_d smoothness per distance (closer to 0 is "
-            "smoother), P_d power per distance (N s), falls the fraction of episodes that tipped over; thesis D the "
-            "thesis's own number (its units: compare ratios, not values).", ""]
-    return "\n".join(head) + "\n".join(terrain_table(summary, config.policies, t, config.speed) + "\n"
-                                       for t in config.terrains)
+    head = [
+        f"Held-out terrain seeds {seeds[0]}-{seeds[-1]} ({config.seeds}) x {config.evals} observation-noise "
+        f"seeds, {config.seconds:g} s forward episodes, physics {config.physics}; trained policies at search "
+        f"seeds {runs}. Mean ± std [95 % interval] over the replicates: a trained policy's training runs (each "
+        "run's mean over the held-out terrains), SA's held-out terrains (on flat ground one terrain, whatever "
+        "the seed: no interval); best of each column in **bold**, worst in *italics*. "
+        "D is distance per evaluator step (x 1000: mm per step), S_d smoothness per distance (closer to 0 is "
+        "smoother), P_d power per distance (N s), falls the fraction of episodes that tipped over; thesis D the "
+        "thesis's own number (its units: compare ratios, not values).",
+        "",
+    ]
+    return "\n".join(head) + "\n".join(
+        terrain_table(summary, config.policies, t, config.speed) + "\n" for t in config.terrains
+    )
 
 
 def write_tables(summary: dict, config: EvaluationConfig, path: Path) -> None:
@@ -112,8 +124,9 @@ def _figure_bytes(fig: Figure) -> bytes:
     return buffer.getvalue()
 
 
-def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: Path,
-                training_logs: dict[str, Path] | None = None) -> list[Path]:
+def write_plots(
+    rows: list[dict], summary: dict, config: EvaluationConfig, out: Path, training_logs: dict[str, Path] | None = None
+) -> list[Path]:
     written = []
     metrics = (("D", 1000.0, "D x 1000"), ("S_d", 1.0, "S_d"), ("P_d", 1.0, "P_d"))
     fig = Figure(figsize=(3.2 * len(config.terrains), 7.5))
@@ -129,17 +142,22 @@ def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: 
                 s = cell["summary"][metric]
                 names.append(policy)
                 means.append(s.mean * scale)
-                errs.append([(s.mean - s.low) * scale if math.isfinite(s.low) else 0.0,
-                             (s.high - s.mean) * scale if math.isfinite(s.high) else 0.0])
-            ax.bar(range(len(names)), means, yerr=np.array(errs).T if errs else None, capsize=3,
-                   color="tab:blue")
+                errs.append(
+                    [
+                        (s.mean - s.low) * scale if math.isfinite(s.low) else 0.0,
+                        (s.high - s.mean) * scale if math.isfinite(s.high) else 0.0,
+                    ]
+                )
+            ax.bar(range(len(names)), means, yerr=np.array(errs).T if errs else None, capsize=3, color="tab:blue")
             ax.set_xticks(range(len(names)), names, rotation=45, fontsize=8)
             if i == 0:
                 ax.set_title(f"({THESIS_TERRAIN[terrain]}) {terrain}", fontsize=10)
             if j == 0:
                 ax.set_ylabel(label)
-    fig.suptitle(f"policies on held-out terrains, speed {config.speed:g} (95 % intervals over training runs; SA: "
-                 "over terrain seeds)")
+    fig.suptitle(
+        f"policies on held-out terrains, speed {config.speed:g} (95 % intervals over training runs; SA: "
+        "over terrain seeds)"
+    )
     written.append(atomic_write_bytes(out / "bars.png", _figure_bytes(fig)))
 
     sweep = [r for r in rows if r["group"] == "speed_sweep"]
@@ -150,10 +168,16 @@ def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: 
         axes = fig.subplots(1, 3)
         for ax, (metric, scale, label) in zip(axes, metrics):
             s = [by_speed["sa", "flat", v]["summary"][metric] for v in speeds]
-            ax.errorbar(speeds, [x.mean * scale for x in s],
-                        yerr=[[(x.mean - x.low) * scale if math.isfinite(x.low) else 0 for x in s],
-                              [(x.high - x.mean) * scale if math.isfinite(x.high) else 0 for x in s]],
-                        marker="o", capsize=3)
+            ax.errorbar(
+                speeds,
+                [x.mean * scale for x in s],
+                yerr=[
+                    [(x.mean - x.low) * scale if math.isfinite(x.low) else 0 for x in s],
+                    [(x.high - x.mean) * scale if math.isfinite(x.high) else 0 for x in s],
+                ],
+                marker="o",
+                capsize=3,
+            )
             ax.set_xlabel("generator speed")
             ax.set_ylabel(label)
         fig.suptitle("speed characteristic of SA on flat ground (Fig. 2.7)")
@@ -173,8 +197,12 @@ def write_plots(rows: list[dict], summary: dict, config: EvaluationConfig, out: 
                 if (t, v) != (terrain, speed):
                     continue
                 log = read_training_log(training_logs[name])
-                ax.plot(log["generation"], log["best_so_far"], color=colors.get(policy, "k"),
-                        label=None if policy in labelled else policy)
+                ax.plot(
+                    log["generation"],
+                    log["best_so_far"],
+                    color=colors.get(policy, "k"),
+                    label=None if policy in labelled else policy,
+                )
                 labelled.add(policy)
             ax.set_title(terrain if speed == 1.0 else f"{terrain}, speed {speed:g}", fontsize=10)
             ax.set_xlabel("generation")

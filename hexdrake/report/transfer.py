@@ -55,8 +55,9 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
     references = {}
     for engine, rows in engines.items():
         seeds = {(r["policy"], r["terrain"], r["terrain_seed"]) for r in rows}
-        references[engine] = summarize([r for r in engines[TRAINED_IN]
-                                        if (r["policy"], r["terrain"], r["terrain_seed"]) in seeds])
+        references[engine] = summarize(
+            [r for r in engines[TRAINED_IN] if (r["policy"], r["terrain"], r["terrain_seed"]) in seeds]
+        )
     falls = {engine: {} for engine in engines}
     for engine, rows in engines.items():
         for row in rows:
@@ -67,17 +68,25 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
     table = []
     for (policy, terrain, speed), cell in reference.items():
         finite = [v for v in cell["replicates"]["D"] if math.isfinite(v)]
-        entry = {"policy": policy, "terrain": terrain, "unit": cell["unit"],
-                 "D": float(np.mean(finite)) if finite else math.nan, "retained": {}, "pairs": {}, "of_means": {},
-                 "falls": {e: falls[e].get((policy, terrain), 0) for e in engines}}
+        entry = {
+            "policy": policy,
+            "terrain": terrain,
+            "unit": cell["unit"],
+            "D": float(np.mean(finite)) if finite else math.nan,
+            "retained": {},
+            "pairs": {},
+            "of_means": {},
+            "falls": {e: falls[e].get((policy, terrain), 0) for e in engines},
+        }
         for engine, summary in summaries.items():
             if engine == TRAINED_IN or (policy, terrain, speed) not in summary:
                 continue
             a, b = _paired(references[engine][(policy, terrain, speed)], summary[(policy, terrain, speed)])
             entry["retained"][engine] = paired_ratio_of_means(a, b)
             entry["pairs"][engine] = len(a)
-            entry.setdefault("of_means", {})[engine] = (float(np.mean(a)) / float(np.mean(b))
-                                                        if len(a) and np.mean(b) != 0 else math.nan)
+            entry.setdefault("of_means", {})[engine] = (
+                float(np.mean(a)) / float(np.mean(b)) if len(a) and np.mean(b) != 0 else math.nan
+            )
         table.append(entry)
     return table
 
@@ -97,16 +106,26 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
     """The transfer table and the structured-against-end-to-end lines (module docstring)."""
     table = transfer_table(engines)
     others = [e for e in engines if e != TRAINED_IN]
-    lines = ["| policy | terrain | replicates | D in drake | "
-             + " | ".join(f"D retained in {e} [95 %]" for e in others) + " | falls ("
-             + " / ".join(engines) + ") |",
-             "|" + " --- |" * (5 + len(others))]
+    lines = [
+        "| policy | terrain | replicates | D in drake | "
+        + " | ".join(f"D retained in {e} [95 %]" for e in others)
+        + " | falls ("
+        + " / ".join(engines)
+        + ") |",
+        "|" + " --- |" * (5 + len(others)),
+    ]
     for entry in table:
         pairs = {e: entry["pairs"].get(e, 0) for e in others}
-        lines.append(f"| {entry['policy']} | {entry['terrain']} | {entry['unit']} ({max(pairs.values(), default=0)})"
-                     f" | {entry['D']:.3g} | " + " | ".join(_ratio(entry["retained"][e], entry["of_means"][e])
-                                                          if e in entry["retained"] else "-" for e in others)
-                     + " | " + " / ".join(str(entry["falls"][e]) for e in engines) + " |")
+        lines.append(
+            f"| {entry['policy']} | {entry['terrain']} | {entry['unit']} ({max(pairs.values(), default=0)})"
+            f" | {entry['D']:.3g} | "
+            + " | ".join(
+                _ratio(entry["retained"][e], entry["of_means"][e]) if e in entry["retained"] else "-" for e in others
+            )
+            + " | "
+            + " / ".join(str(entry["falls"][e]) for e in engines)
+            + " |"
+        )
     lines.append("")
     for engine in others:
         groups = {"structured": [], "end-to-end": []}
@@ -117,8 +136,12 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
             ratio = ratio if math.isfinite(ratio) else entry["of_means"][engine]
             if math.isfinite(ratio):
                 groups["end-to-end" if entry["policy"] in END_TO_END else "structured"].append(ratio)
-        described = [f"the {name} policies' cells keep {np.median(v):.2f}x of their Drake D at the median "
-                     f"({min(v):.2f} to {max(v):.2f} over {len(v)} cells)" for name, v in groups.items() if v]
+        described = [
+            f"the {name} policies' cells keep {np.median(v):.2f}x of their Drake D at the median "
+            f"({min(v):.2f} to {max(v):.2f} over {len(v)} cells)"
+            for name, v in groups.items()
+            if v
+        ]
         if described:
             lines.append(f"- In {engine}, " + "; ".join(described) + ".")
     return "\n".join(lines) + "\n"

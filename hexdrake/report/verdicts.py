@@ -40,8 +40,13 @@ from hexdrake.report.statistics import holm
 
 ALPHA = 0.05
 REPRODUCED, CONTRADICTED, UNDECIDED, OPPOSITE, UNTESTABLE, BY_CONSTRUCTION = (
-    "reproduced", "contradicted", "consistent but undecided", "opposite in point estimate, undecided",
-    "untestable at this n", "by construction")
+    "reproduced",
+    "contradicted",
+    "consistent but undecided",
+    "opposite in point estimate, undecided",
+    "untestable at this n",
+    "by construction",
+)
 VERDICTS: tuple[str, ...] = (REPRODUCED, CONTRADICTED, UNDECIDED, OPPOSITE, UNTESTABLE, BY_CONSTRUCTION)
 COUNTED: tuple[str, ...] = (REPRODUCED, CONTRADICTED, UNDECIDED, OPPOSITE)
 
@@ -108,8 +113,10 @@ class Judged:
     def why_untestable(self) -> str:
         r = self.ratio
         if r.deterministic:
-            return (f"identical in every run: the difference is a constant {100 * (r.ratio - 1):+.2f} % "
-                    f"({self.check.label()})")
+            return (
+                f"identical in every run: the difference is a constant {100 * (r.ratio - 1):+.2f} % "
+                f"({self.check.label()})"
+            )
         if not math.isfinite(r.estimate):
             return f"{r.test} ({self.check.label()})"
         return f"{r.test} ({self.check.label()}, n {r.n_a} and {r.n_b})"
@@ -199,8 +206,9 @@ def tally_text(verdicts: list[ClaimVerdict]) -> str:
     return ", ".join(f"{n} {kind}" for kind, n in counts.items() if n) or "none"
 
 
-def judge_checks(checks: list[Check], summary: dict,
-                 poolings: dict[tuple[str, str], Pooling] | None = None) -> list[Judged | None]:
+def judge_checks(
+    checks: list[Check], summary: dict, poolings: dict[tuple[str, str], Pooling] | None = None
+) -> list[Judged | None]:
     """Each check's judged comparison (None for a cell that was not evaluated)."""
     poolings = poolings if poolings is not None else poolings_of(summary)
     out: list[Judged | None] = []

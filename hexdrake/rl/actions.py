@@ -87,14 +87,17 @@ class ActionSource(LeafSystem):
         real numbers, before it reaches the diagram."""
         raw = np.asarray(action)
         if raw.dtype.kind not in "biuf":
-            raise ValueError(f"action: expected {self.size} real numbers for action space {self.kind!r}, got dtype "
-                             f"{raw.dtype}")
+            raise ValueError(
+                f"action: expected {self.size} real numbers for action space {self.kind!r}, got dtype {raw.dtype}"
+            )
         a = raw.astype(float).ravel()
         if a.shape != (self.size,):
             raise ValueError(f"action: expected {self.size} values for action space {self.kind!r}, got {a.shape}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"action: entries {np.flatnonzero(~np.isfinite(a)).tolist()} are NaN or infinite; "
-                             "expected finite numbers in [-1, 1]")
+            raise ValueError(
+                f"action: entries {np.flatnonzero(~np.isfinite(a)).tolist()} are NaN or infinite; "
+                "expected finite numbers in [-1, 1]"
+            )
         a = np.clip(a, -1.0, 1.0)
         context.get_mutable_numeric_parameter(self.action_index).SetFromVector(a)
 

@@ -75,8 +75,8 @@ class Actor(nn.Module):
             return self.lua(obs)
         n_gp, n_th = 6 * GP_OBSERVATION.size, TH_OBSERVATION.size
         gp_obs = obs[:, :n_gp].reshape(-1, 6, GP_OBSERVATION.size)
-        th_obs = obs[:, n_gp:n_gp + n_th]
-        lh_obs = obs[:, n_gp + n_th:].reshape(-1, 6, LH_OBSERVATION.size)
+        th_obs = obs[:, n_gp : n_gp + n_th]
+        lh_obs = obs[:, n_gp + n_th :].reshape(-1, 6, LH_OBSERVATION.size)
         gait = self.gp(gp_obs)[..., 0]
         torso = self.th(th_obs)
         lift = self.lh(lh_obs)[..., 0]
@@ -104,5 +104,10 @@ def actor_theta(actor: Actor) -> np.ndarray:
     if actor.kind == "lua":
         return _network_theta(actor.lua, scale=net.lua_range)
     lo, hi = net.lh_range
-    return np.concatenate([_network_theta(actor.gp), _network_theta(actor.th, scale=net.th_range),
-                           _network_theta(actor.lh, scale=(hi - lo) / 2.0, shift=(hi + lo) / 2.0)])
+    return np.concatenate(
+        [
+            _network_theta(actor.gp),
+            _network_theta(actor.th, scale=net.th_range),
+            _network_theta(actor.lh, scale=(hi - lo) / 2.0, shift=(hi + lo) / 2.0),
+        ]
+    )

@@ -63,8 +63,10 @@ class HexdrakeActorCritic(ActorCriticPolicy):
     def _build_mlp_extractor(self) -> None:
         actor = Actor(self._kind, self._network)
         if actor.observation_size != self.features_dim:
-            raise ValueError(f"observation: the {self._kind} actor reads {actor.observation_size} values, the "
-                             f"environment gives {self.features_dim}")
+            raise ValueError(
+                f"observation: the {self._kind} actor reads {actor.observation_size} values, the "
+                f"environment gives {self.features_dim}"
+            )
         self.mlp_extractor = ActorCriticExtractor(actor, self.features_dim, self._critic_hidden)
 
     def _build(self, lr_schedule: Any) -> None:

@@ -73,9 +73,18 @@ class HexapodEnv(gym.Env):
 
     metadata = {"render_modes": ["human"], "render_fps": 50}
 
-    def __init__(self, action: str = "lsa", terrain: str = "flat", terrain_seed: int = 0, physics: str = "drake",
-                 seconds: float = 10.0, reward: RewardConfig | dict | None = None, reward_scale: float = 1.0,
-                 walk: WalkConfig | None = None, render_mode: str | None = None):
+    def __init__(
+        self,
+        action: str = "lsa",
+        terrain: str = "flat",
+        terrain_seed: int = 0,
+        physics: str = "drake",
+        seconds: float = 10.0,
+        reward: RewardConfig | dict | None = None,
+        reward_scale: float = 1.0,
+        walk: WalkConfig | None = None,
+        render_mode: str | None = None,
+    ):
         if action not in ACTION_KINDS:
             raise ValueError(f"action: {action!r} is not one of {list(ACTION_KINDS)}")
         if terrain not in PRESET_NAMES:
@@ -84,8 +93,11 @@ class HexapodEnv(gym.Env):
             raise ValueError(f"physics: {physics!r} is not one of {list(ENGINES)}")
         if render_mode not in (None, "human"):
             raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'human']")
-        if isinstance(reward_scale, bool) or not isinstance(reward_scale, numbers.Real) or \
-                not (math.isfinite(reward_scale) and reward_scale > 0):
+        if (
+            isinstance(reward_scale, bool)
+            or not isinstance(reward_scale, numbers.Real)
+            or not (math.isfinite(reward_scale) and reward_scale > 0)
+        ):
             raise ValueError(f"reward_scale: must be a finite number > 0, got {reward_scale!r}")
         if reward is not None and not isinstance(reward, (RewardConfig, dict)):
             raise ValueError(f"reward: expected a RewardConfig, a mapping of its fields or None, got {reward!r}")
@@ -96,17 +108,25 @@ class HexapodEnv(gym.Env):
         if isinstance(seconds, numbers.Real) and not isinstance(seconds, bool):
             seconds = float(seconds)
         base = walk if walk is not None else WalkConfig()
-        self.walk = dataclasses.replace(base, policy=action, terrain=terrain, seed=terrain_seed, seconds=seconds,
-                                        physics=physics_config_for(physics, base.physics))
-        self.reward_config = load_dataclass(RewardConfig, reward, "reward") if isinstance(reward, dict) else \
-            (reward or RewardConfig())
+        self.walk = dataclasses.replace(
+            base,
+            policy=action,
+            terrain=terrain,
+            seed=terrain_seed,
+            seconds=seconds,
+            physics=physics_config_for(physics, base.physics),
+        )
+        self.reward_config = (
+            load_dataclass(RewardConfig, reward, "reward") if isinstance(reward, dict) else (reward or RewardConfig())
+        )
         self.reward_scale = float(reward_scale)
         self.render_mode = render_mode
         self.kind = action
         self._meshcat = start_meshcat() if render_mode == "human" else None
         self._source = ActionSource(action, self.walk.robot, self.walk.network)
-        self.walking = build_walking_diagram(self.walk, meshcat=self._meshcat,
-                                             extra_systems={"action_source": self._source})
+        self.walking = build_walking_diagram(
+            self.walk, meshcat=self._meshcat, extra_systems={"action_source": self._source}
+        )
         self.simulator = Simulator(self.walking.diagram)
         self.context = self.simulator.get_mutable_context()
         self.walking.set_initial_conditions(self.context)
@@ -119,8 +139,9 @@ class HexapodEnv(gym.Env):
         self.planned_samples = planned_samples(self.walk.seconds, self.period)
         size = action_size(action)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
-        self.observation_space = spaces.Box(-OBSERVATION_BOUND, OBSERVATION_BOUND,
-                                            shape=(self._observation().size,), dtype=np.float32)
+        self.observation_space = spaces.Box(
+            -OBSERVATION_BOUND, OBSERVATION_BOUND, shape=(self._observation().size,), dtype=np.float32
+        )
         self._steps = 0
         self._progress = 0.0
         self._was_reset = False
@@ -141,12 +162,20 @@ class HexapodEnv(gym.Env):
         self._yaw_total += wrap_angle(yaw - self._yaw_previous)
         self._yaw_previous = yaw
         self._tilt = max(self._tilt, abs(roll), abs(pitch))
-        terms = {"d": float(sums[EPISODE_SUMS.index("d")]), "lateral": abs(float(torso[1]) - self._y0),
-                 "heading": abs(self._yaw_total), "tilt": self._tilt,
-                 "power": float(sums[EPISODE_SUMS.index("power_sum")])}
+        terms = {
+            "d": float(sums[EPISODE_SUMS.index("d")]),
+            "lateral": abs(float(torso[1]) - self._y0),
+            "heading": abs(self._yaw_total),
+            "tilt": self._tilt,
+            "power": float(sums[EPISODE_SUMS.index("power_sum")]),
+        }
         r = self.reward_config
-        shaping = r.lateral * terms["lateral"] + r.heading * terms["heading"] + r.tilt * terms["tilt"] + \
-            r.power * terms["power"]
+        shaping = (
+            r.lateral * terms["lateral"]
+            + r.heading * terms["heading"]
+            + r.tilt * terms["tilt"]
+            + r.power * terms["power"]
+        )
         return (terms["d"] - shaping) / self.planned_samples, terms
 
     # ------------------------------------------------------------ gym API
@@ -163,8 +192,9 @@ class HexapodEnv(gym.Env):
         if getattr(self, "_closed", False):
             raise gym.error.ClosedEnvironmentError(f"{what}: the environment was closed; make a new one")
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         self._check_open("reset")
         if isinstance(seed, numbers.Integral) and not isinstance(seed, bool):
             seed = int(seed)  # numpy's integers too

@@ -47,16 +47,30 @@ from hexdrake.rl.ppo_config import PPOConfig
 from hexdrake.scoring.evaluator import planned_samples
 from hexdrake.simulation.tasks import EpisodeCache, Task
 
-LOG_COLUMNS: tuple[str, ...] = ("update", "timesteps", "simulated_seconds", "wall_seconds", "episodes",
-                                "train_reward", "fell_fraction", "eval_D")
+LOG_COLUMNS: tuple[str, ...] = (
+    "update",
+    "timesteps",
+    "simulated_seconds",
+    "wall_seconds",
+    "episodes",
+    "train_reward",
+    "fell_fraction",
+    "eval_D",
+)
 
 
 def make_environment(config: PPOConfig, rank: int) -> HexapodEnv:
     """Environment `rank` of a run: the walk on terrain seed terrain_seeds[rank % len]."""
     seeds = config.terrain_seeds
-    return HexapodEnv(action=config.policy, terrain=config.walk.terrain, terrain_seed=seeds[rank % len(seeds)],
-                      seconds=config.walk.seconds, reward=config.reward, reward_scale=config.reward_scale,
-                      walk=config.walk)
+    return HexapodEnv(
+        action=config.policy,
+        terrain=config.walk.terrain,
+        terrain_seed=seeds[rank % len(seeds)],
+        seconds=config.walk.seconds,
+        reward=config.reward,
+        reward_scale=config.reward_scale,
+        walk=config.walk,
+    )
 
 
 def _worker_environment(config: PPOConfig, rank: int) -> HexapodEnv:
@@ -69,19 +83,36 @@ def make_vector_environment(config: PPOConfig) -> VecEnv:
     """The run's n_envs environments, stepped in this process (workers 1) or in one process each."""
     if config.workers == 1 or config.n_envs == 1:
         return DummyVecEnv([partial(make_environment, config, rank) for rank in range(config.n_envs)])
-    return SubprocVecEnv([partial(_worker_environment, config, rank) for rank in range(config.n_envs)],
-                         start_method="forkserver")
+    return SubprocVecEnv(
+        [partial(_worker_environment, config, rank) for rank in range(config.n_envs)], start_method="forkserver"
+    )
 
 
 def make_model(config: PPOConfig, env: VecEnv) -> PPO:
     torch.set_num_threads(1)  # one thread: the same numbers on every machine, and the cores left to the physics
-    return PPO(HexdrakeActorCritic, env, n_steps=config.n_steps, batch_size=config.batch_size,
-               n_epochs=config.n_epochs, learning_rate=config.learning_rate, gamma=config.gamma,
-               gae_lambda=config.gae_lambda, clip_range=config.clip_range, ent_coef=config.ent_coef,
-               vf_coef=config.vf_coef, max_grad_norm=config.max_grad_norm, seed=config.seed, device="cpu",
-               policy_kwargs={"kind": config.policy, "network": config.walk.network,
-                              "critic_hidden": config.critic_hidden, "log_std_init": config.log_std_init},
-               verbose=0)
+    return PPO(
+        HexdrakeActorCritic,
+        env,
+        n_steps=config.n_steps,
+        batch_size=config.batch_size,
+        n_epochs=config.n_epochs,
+        learning_rate=config.learning_rate,
+        gamma=config.gamma,
+        gae_lambda=config.gae_lambda,
+        clip_range=config.clip_range,
+        ent_coef=config.ent_coef,
+        vf_coef=config.vf_coef,
+        max_grad_norm=config.max_grad_norm,
+        seed=config.seed,
+        device="cpu",
+        policy_kwargs={
+            "kind": config.policy,
+            "network": config.walk.network,
+            "critic_hidden": config.critic_hidden,
+            "log_std_init": config.log_std_init,
+        },
+        verbose=0,
+    )
 
 
 def actor_parameters(model: PPO) -> np.ndarray:
@@ -130,9 +161,14 @@ def stored_ppo_config(path: Path, workers: int | None = None) -> PPOConfig:
 
 def _rng_state() -> dict[str, Any]:
     name, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (SB3 shuffles with numpy's global generator)
-    return {"torch": torch.get_rng_state(), "numpy_keys": torch.from_numpy(np.asarray(keys, dtype=np.int64)),
-            "numpy_pos": int(pos), "numpy_has_gauss": int(has_gauss), "numpy_cached": float(cached),
-            "numpy_name": str(name)}
+    return {
+        "torch": torch.get_rng_state(),
+        "numpy_keys": torch.from_numpy(np.asarray(keys, dtype=np.int64)),
+        "numpy_pos": int(pos),
+        "numpy_has_gauss": int(has_gauss),
+        "numpy_cached": float(cached),
+        "numpy_name": str(name),
+    }
 
 
 def _set_rng_state(state: dict[str, Any]) -> None:
@@ -144,10 +180,14 @@ def _set_rng_state(state: dict[str, Any]) -> None:
 
 def save_checkpoint(run: PPORun, model: PPO, rows: list[dict[str, float]], wall_seconds: float) -> None:
     policy = model.policy
-    state = {"policy": policy.state_dict(), "optimizer": policy.optimizer.state_dict(),
-             "num_timesteps": int(model.num_timesteps), "wall_seconds": float(wall_seconds),
-             "rows": torch.tensor([[row[c] for c in LOG_COLUMNS] for row in rows], dtype=torch.float64),
-             "rng": _rng_state()}
+    state = {
+        "policy": policy.state_dict(),
+        "optimizer": policy.optimizer.state_dict(),
+        "num_timesteps": int(model.num_timesteps),
+        "wall_seconds": float(wall_seconds),
+        "rows": torch.tensor([[row[c] for c in LOG_COLUMNS] for row in rows], dtype=torch.float64),
+        "rng": _rng_state(),
+    }
     buffer = io.BytesIO()
     torch.save(state, buffer)
     atomic_write_bytes(run.checkpoint_path, buffer.getvalue())
@@ -174,8 +214,14 @@ def load_checkpoint(run: PPORun, model: PPO) -> tuple[list[dict[str, float]], fl
         state = torch.load(io.BytesIO(data), weights_only=True)
     except Exception as exc:  # torch reports a bad archive through many types (pickle, zip, EOF, runtime)
         raise refuse(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from exc
-    if not isinstance(state, dict) or not {"policy", "optimizer", "num_timesteps", "wall_seconds", "rows",
-                                           "rng"} <= set(state):
+    if not isinstance(state, dict) or not {
+        "policy",
+        "optimizer",
+        "num_timesteps",
+        "wall_seconds",
+        "rows",
+        "rng",
+    } <= set(state):
         raise refuse("it lacks the fields policy, optimizer, num_timesteps, wall_seconds, rows, rng")
     steps, wall, rows = state["num_timesteps"], state["wall_seconds"], state["rows"]
     if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
@@ -205,17 +251,23 @@ def export_policy(run: PPORun, config: PPOConfig, theta: np.ndarray, reward: flo
     # reads it for the robot, generator and networks the weights belong to); `trainer_config` is the whole run's.
     walk = replace(config.walk, seed=config.terrain_seeds[0])
     stored = dump_yaml({"search_seed": config.seed, "terrain_seeds": config.terrain_seeds, "walk": to_plain(walk)})
-    return atomic_savez(run.policy_path, theta=np.asarray(theta, dtype=np.float64),
-                        policy=np.array(exported_policy_name(config)),
-                        config=np.array(stored), reward=np.array(reward), trainer=np.array("ppo"),
-                        trainer_config=np.array(dump_yaml(config)))
+    return atomic_savez(
+        run.policy_path,
+        theta=np.asarray(theta, dtype=np.float64),
+        policy=np.array(exported_policy_name(config)),
+        config=np.array(stored),
+        reward=np.array(reward),
+        trainer=np.array("ppo"),
+        trainer_config=np.array(dump_yaml(config)),
+    )
 
 
 class _UpdateLog(BaseCallback):
     """Counts finished training episodes; after every update, logs, evaluates, checkpoints and exports."""
 
-    def __init__(self, run: PPORun, config: PPOConfig, rows: list[dict[str, float]], wall_before: float,
-                 progress: Any = None):
+    def __init__(
+        self, run: PPORun, config: PPOConfig, rows: list[dict[str, float]], wall_before: float, progress: Any = None
+    ):
         super().__init__()
         self.run, self.config, self.rows, self.progress = run, config, rows, progress
         self.wall_before = wall_before
@@ -232,8 +284,12 @@ class _UpdateLog(BaseCallback):
         # The environments' own float64 increments: a one-process vector env keeps rewards in float32, a
         # multi-process one in float64, and the training reward would depend on the worker count.
         infos = self.locals["infos"]
-        rewards = np.array([float(info["reward_unscaled"]) if "reward_unscaled" in info else
-                            float(r) / self.config.reward_scale for info, r in zip(infos, self.locals["rewards"])])
+        rewards = np.array(
+            [
+                float(info["reward_unscaled"]) if "reward_unscaled" in info else float(r) / self.config.reward_scale
+                for info, r in zip(infos, self.locals["rewards"])
+            ]
+        )
         self.returns += rewards
         for k in np.flatnonzero(self.locals["dones"]):
             self.finished.append((float(self.returns[k]), bool(self.locals["infos"][k].get("fell", False))))
@@ -258,12 +314,16 @@ class _UpdateLog(BaseCallback):
         eval_D = evaluate_theta(self.config, theta, self.cache) if evaluate else float("nan")
         wall = self.wall_before + time.perf_counter() - self.started
         rewards = [r for r, _ in self.finished]
-        row = {"update": float(update), "timesteps": float(self.model.num_timesteps),
-               "simulated_seconds": self.model.num_timesteps * self.config.walk.generator.period,
-               "wall_seconds": wall, "episodes": float(len(self.finished)),
-               "train_reward": float(np.mean(rewards)) if rewards else float("nan"),
-               "fell_fraction": float(np.mean([f for _, f in self.finished])) if self.finished else float("nan"),
-               "eval_D": eval_D}
+        row = {
+            "update": float(update),
+            "timesteps": float(self.model.num_timesteps),
+            "simulated_seconds": self.model.num_timesteps * self.config.walk.generator.period,
+            "wall_seconds": wall,
+            "episodes": float(len(self.finished)),
+            "train_reward": float(np.mean(rewards)) if rewards else float("nan"),
+            "fell_fraction": float(np.mean([f for _, f in self.finished])) if self.finished else float("nan"),
+            "eval_D": eval_D,
+        }
         self.finished = []
         self.rows.append(row)
         save_checkpoint(self.run, self.model, self.rows, wall)
@@ -271,8 +331,9 @@ class _UpdateLog(BaseCallback):
         last = [r["eval_D"] for r in self.rows if np.isfinite(r["eval_D"])]
         export_policy(self.run, self.config, theta, last[-1] if last else float("nan"))
         if self.progress is not None:
-            self.progress.set_postfix(update=update, train_D=f"{row['train_reward']:.3g}",
-                                      eval_D=f"{last[-1]:.3g}" if last else "-")
+            self.progress.set_postfix(
+                update=update, train_D=f"{row['train_reward']:.3g}", eval_D=f"{last[-1]:.3g}" if last else "-"
+            )
 
 
 def train_ppo(config: PPOConfig, out: str | Path, resume: bool = False, progress: Any = None) -> PPORun:
@@ -285,8 +346,9 @@ def train_ppo(config: PPOConfig, out: str | Path, resume: bool = False, progress
     with lock.held():
         if not resume:
             if run.config_path.exists() or run.checkpoint_path.exists():
-                raise ConfigError(f"--out: {run.path} already holds a PPO run; add --resume to continue it, or give "
-                                  "another directory")
+                raise ConfigError(
+                    f"--out: {run.path} already holds a PPO run; add --resume to continue it, or give another directory"
+                )
             atomic_write_text(run.config_path, dump_yaml(config))
         env = make_vector_environment(config)
         try:
@@ -296,8 +358,10 @@ def train_ppo(config: PPOConfig, out: str | Path, resume: bool = False, progress
             if resume and run.checkpoint_path.exists():
                 rows, wall = load_checkpoint(run, model)
                 if config.timesteps < model.num_timesteps:
-                    raise ConfigError(f"--timesteps: the run in {run.path} has done {model.num_timesteps} steps; "
-                                      f"{config.timesteps} would train nothing (give more to extend it)")
+                    raise ConfigError(
+                        f"--timesteps: the run in {run.path} has done {model.num_timesteps} steps; "
+                        f"{config.timesteps} would train nothing (give more to extend it)"
+                    )
                 atomic_write_csv(run.log_path, LOG_COLUMNS, rows)  # the log as the checkpoint has it
             if resume:
                 atomic_write_text(run.config_path, dump_yaml(config))  # an extended run records its new budget

@@ -85,8 +85,10 @@ class PPOConfig:
         check_int("n_steps", self.n_steps, 2, 1_000_000)
         check_int("batch_size", self.batch_size, 2, 1_000_000)
         if isinstance(self.batch_size, int) and self.batch_size > self.n_steps * self.n_envs:
-            raise ValueError(f"batch_size: {self.batch_size} is more than an update's n_steps x n_envs = "
-                             f"{self.n_steps * self.n_envs} samples")
+            raise ValueError(
+                f"batch_size: {self.batch_size} is more than an update's n_steps x n_envs = "
+                f"{self.n_steps * self.n_envs} samples"
+            )
         check_int("n_epochs", self.n_epochs, 1, 1000)
         check_number("learning_rate", self.learning_rate, 0.0, 1.0, low_open=True)
         check_number("gamma", self.gamma, 0.0, 1.0, low_open=True)
@@ -105,8 +107,10 @@ class PPOConfig:
         if self.walk.policy not in PPO_POLICIES:
             raise ValueError(f"walk.policy: PPO trains one of {list(PPO_POLICIES)}, not {self.walk.policy!r}")
         if self.walk.policy == "lsa" and self.walk.network.gp_decisions != "simultaneous":
-            raise ValueError("walk.network.gp_decisions: PPO's structured agent decides every leg's phase from one "
-                             "observation; it must be 'simultaneous' (the trained GP then runs the same way)")
+            raise ValueError(
+                "walk.network.gp_decisions: PPO's structured agent decides every leg's phase from one "
+                "observation; it must be 'simultaneous' (the trained GP then runs the same way)"
+            )
 
     @property
     def policy(self) -> str:

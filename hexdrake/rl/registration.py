@@ -21,8 +21,12 @@ def register_environments() -> None:
     """Registers every id of ENVIRONMENT_IDS (again: a no-op for ids already there)."""
     for env_id, action in ENVIRONMENT_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="hexdrake.rl.environment:HexapodEnv",
-                               kwargs={"action": action}, disable_env_checker=True)
+            gymnasium.register(
+                id=env_id,
+                entry_point="hexdrake.rl.environment:HexapodEnv",
+                kwargs={"action": action},
+                disable_env_checker=True,
+            )
 
 
 register_environments()

@@ -26,13 +26,20 @@ TRIPOD_GROUPS: tuple[tuple[int, int, int], tuple[int, int, int]] = ((0, 2, 4), (
 #: The legs counter-clockwise around the body seen from above: lf, lm, lr, rr, rm, rf.
 POLYGON_ORDER: np.ndarray = np.array([0, 1, 2, 5, 4, 3])
 #: Row i: every leg in polygon order starting at leg i (each leg's own view, for networks shared by the legs).
-LEG_RELATIVE_ORDER: np.ndarray = np.array([np.roll(POLYGON_ORDER, -int(np.argsort(POLYGON_ORDER)[i]))
-                                            for i in range(6)])
+LEG_RELATIVE_ORDER: np.ndarray = np.array(
+    [np.roll(POLYGON_ORDER, -int(np.argsort(POLYGON_ORDER)[i])) for i in range(6)]
+)
 
 
 def _default_coxa_positions() -> list[list[float]]:
-    return [[0.12, 0.06, 0.0], [0.0, 0.10, 0.0], [-0.12, 0.06, 0.0],
-            [0.12, -0.06, 0.0], [0.0, -0.10, 0.0], [-0.12, -0.06, 0.0]]
+    return [
+        [0.12, 0.06, 0.0],
+        [0.0, 0.10, 0.0],
+        [-0.12, 0.06, 0.0],
+        [0.12, -0.06, 0.0],
+        [0.0, -0.10, 0.0],
+        [-0.12, -0.06, 0.0],
+    ]
 
 
 def _default_coxa_yaws() -> list[float]:
@@ -99,7 +106,8 @@ class HexapodParams:
     link_radius: float = 0.012
     foot_radius: float = 0.015
     joint_lower: list[float] = field(
-        default_factory=lambda: [math.radians(-80), math.radians(-100), math.radians(-140)])
+        default_factory=lambda: [math.radians(-80), math.radians(-100), math.radians(-140)]
+    )
     joint_upper: list[float] = field(default_factory=lambda: [math.radians(80), math.radians(100), math.radians(80)])
     effort_limit: float = 2.5
     velocity_limit: float = 8.0
@@ -132,11 +140,25 @@ class HexapodParams:
         shape("torso_size", self.torso_size, (3,))
         if self.range_centers is not None:
             shape("range_centers", self.range_centers, (6, 3))
-        positive = ("range_radius", "default_torso_height", "torso_mass", "coxa_mass", "femur_mass",
-                    "tibia_mass", "foot_mass", "link_radius", "foot_radius", "effort_limit",
-                    "velocity_limit", "kp", "hydroelastic_modulus", "resolution_hint", "foot_resolution_hint",
-                    "gear_ratio",
-                    "range_center_distance")
+        positive = (
+            "range_radius",
+            "default_torso_height",
+            "torso_mass",
+            "coxa_mass",
+            "femur_mass",
+            "tibia_mass",
+            "foot_mass",
+            "link_radius",
+            "foot_radius",
+            "effort_limit",
+            "velocity_limit",
+            "kp",
+            "hydroelastic_modulus",
+            "resolution_hint",
+            "foot_resolution_hint",
+            "gear_ratio",
+            "range_center_distance",
+        )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"HexapodParams.{name}: must be > 0, got {getattr(self, name)}")
@@ -258,14 +280,18 @@ class _UrdfWriter:
         i_axial = 0.5 * mass * r * r
         i_trans = mass * (3 * r * r + length * length) / 12
         parts.append(self._inertial(mass, mid, [i_trans, i_trans, i_axial], R))
-        parts.append(f'<visual>{self._origin(mid, R)}<geometry><cylinder radius="{r:.12g}" '
-                     f'length="{length:.12g}"/></geometry><material name="leg"/></visual>')
+        parts.append(
+            f'<visual>{self._origin(mid, R)}<geometry><cylinder radius="{r:.12g}" '
+            f'length="{length:.12g}"/></geometry><material name="leg"/></visual>'
+        )
         if collide:
             c_len = max(length - shorten, 1e-3)
             c_mid = axis * (c_len / 2)
-            parts.append(f'<collision name="{name}_collision">{self._origin(c_mid, R)}<geometry>'
-                         f'<cylinder radius="{r:.12g}" length="{c_len:.12g}"/></geometry>'
-                         f"{self._proximity()}</collision>")
+            parts.append(
+                f'<collision name="{name}_collision">{self._origin(c_mid, R)}<geometry>'
+                f'<cylinder radius="{r:.12g}" length="{c_len:.12g}"/></geometry>'
+                f"{self._proximity()}</collision>"
+            )
         parts.append("</link>")
         return "".join(parts)
 
@@ -279,13 +305,25 @@ class _UrdfWriter:
         L.append('<material name="foot"><color rgba="0.15 0.15 0.15 1"/></material>')
         lx, ly, lz = p.torso_size
         L.append('<link name="torso">')
-        L.append(self._inertial(p.torso_mass, [0, 0, 0], [p.torso_mass * (ly**2 + lz**2) / 12,
-                                                         p.torso_mass * (lx**2 + lz**2) / 12,
-                                                         p.torso_mass * (lx**2 + ly**2) / 12]))
-        L.append(f'<visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="{_fmt(p.torso_size)}"/>'
-                 '</geometry><material name="torso"/></visual>')
-        L.append(f'<collision name="torso_collision"><origin xyz="0 0 0" rpy="0 0 0"/><geometry>'
-                 f'<box size="{_fmt(p.torso_size)}"/></geometry>{self._proximity()}</collision>')
+        L.append(
+            self._inertial(
+                p.torso_mass,
+                [0, 0, 0],
+                [
+                    p.torso_mass * (ly**2 + lz**2) / 12,
+                    p.torso_mass * (lx**2 + lz**2) / 12,
+                    p.torso_mass * (lx**2 + ly**2) / 12,
+                ],
+            )
+        )
+        L.append(
+            f'<visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><box size="{_fmt(p.torso_size)}"/>'
+            '</geometry><material name="torso"/></visual>'
+        )
+        L.append(
+            f'<collision name="torso_collision"><origin xyz="0 0 0" rpy="0 0 0"/><geometry>'
+            f'<box size="{_fmt(p.torso_size)}"/></geometry>{self._proximity()}</collision>'
+        )
         L.append("</link>")
         dh = p.dh
         masses = (p.coxa_mass, p.femur_mass, p.tibia_mass)
@@ -299,38 +337,47 @@ class _UrdfWriter:
                 link = f"{leg_name}_{joint}"
                 jname = f"{leg_name}_{joint}_joint"
                 R_joint = matmul_in_order(prev_R, rot_z(theta))
-                L.append(f'<joint name="{jname}" type="revolute"><parent link="{parent}"/>'
-                         f'<child link="{link}"/>{self._origin(prev_xyz, R_joint)}<axis xyz="0 0 1"/>'
-                         f'<limit lower="{p.joint_lower[k]:.12g}" upper="{p.joint_upper[k]:.12g}" '
-                         f'effort="{p.effort_limit:.12g}" velocity="{p.velocity_limit:.12g}"/>'
-                         f'<dynamics damping="0" friction="0"/></joint>')
+                L.append(
+                    f'<joint name="{jname}" type="revolute"><parent link="{parent}"/>'
+                    f'<child link="{link}"/>{self._origin(prev_xyz, R_joint)}<axis xyz="0 0 1"/>'
+                    f'<limit lower="{p.joint_lower[k]:.12g}" upper="{p.joint_upper[k]:.12g}" '
+                    f'effort="{p.effort_limit:.12g}" velocity="{p.velocity_limit:.12g}"/>'
+                    f'<dynamics damping="0" friction="0"/></joint>'
+                )
                 end = np.array([a, 0.0, d])
                 is_tibia = k == 2
                 # Coxa links sit inside the torso's envelope, so they get no collision shape.
-                L.append(self._segment_link(link, masses[k], end, collide=k > 0,
-                                            shorten=p.foot_radius if is_tibia else 0.0))
-                L.append(f'<transmission name="{jname}_transmission"><type>transmission_interface/'
-                         f'SimpleTransmission</type><joint name="{jname}"><hardwareInterface>'
-                         f'PositionJointInterface</hardwareInterface></joint>'
-                         f'<actuator name="{jname}_actuator"><mechanicalReduction>1</mechanicalReduction>'
-                         f'<drake:rotor_inertia value="{p.rotor_inertia:.12g}"/>'
-                         f'<drake:gear_ratio value="{p.gear_ratio:.12g}"/>'
-                         f'<drake:controller_gains p="{p.kp:.12g}" d="{p.kd:.12g}"/>'
-                         f"</actuator></transmission>")
+                L.append(
+                    self._segment_link(link, masses[k], end, collide=k > 0, shorten=p.foot_radius if is_tibia else 0.0)
+                )
+                L.append(
+                    f'<transmission name="{jname}_transmission"><type>transmission_interface/'
+                    f'SimpleTransmission</type><joint name="{jname}"><hardwareInterface>'
+                    f"PositionJointInterface</hardwareInterface></joint>"
+                    f'<actuator name="{jname}_actuator"><mechanicalReduction>1</mechanicalReduction>'
+                    f'<drake:rotor_inertia value="{p.rotor_inertia:.12g}"/>'
+                    f'<drake:gear_ratio value="{p.gear_ratio:.12g}"/>'
+                    f'<drake:controller_gains p="{p.kp:.12g}" d="{p.kd:.12g}"/>'
+                    f"</actuator></transmission>"
+                )
                 parent = link
                 prev_xyz = end
                 prev_R = rot_x(alpha)
             foot = f"{leg_name}_foot"
             r = p.foot_radius
             i_foot = 0.4 * p.foot_mass * r * r
-            L.append(f'<joint name="{leg_name}_foot_joint" type="fixed"><parent link="{parent}"/>'
-                     f'<child link="{foot}"/>{self._origin(prev_xyz, prev_R)}</joint>')
-            L.append(f'<link name="{foot}">{self._inertial(p.foot_mass, [0, 0, 0], [i_foot] * 3)}'
-                     f'<visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="{r:.12g}"/>'
-                     f'</geometry><material name="foot"/></visual>'
-                     f'<collision name="{foot}_collision"><origin xyz="0 0 0" rpy="0 0 0"/><geometry>'
-                     f'<sphere radius="{r:.12g}"/></geometry>{self._proximity(p.foot_resolution_hint)}'
-                     "</collision></link>")
+            L.append(
+                f'<joint name="{leg_name}_foot_joint" type="fixed"><parent link="{parent}"/>'
+                f'<child link="{foot}"/>{self._origin(prev_xyz, prev_R)}</joint>'
+            )
+            L.append(
+                f'<link name="{foot}">{self._inertial(p.foot_mass, [0, 0, 0], [i_foot] * 3)}'
+                f'<visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="{r:.12g}"/>'
+                f'</geometry><material name="foot"/></visual>'
+                f'<collision name="{foot}_collision"><origin xyz="0 0 0" rpy="0 0 0"/><geometry>'
+                f'<sphere radius="{r:.12g}"/></geometry>{self._proximity(p.foot_resolution_hint)}'
+                "</collision></link>"
+            )
         L.append("</robot>")
         return "\n".join(L) + "\n"
 

@@ -58,6 +58,7 @@ class LegGeometry(Protocol):
     @property
     def dh(self) -> Any: ...
 
+
 #: Keep targets this far inside the reach annulus so acos stays well defined.
 _REACH_MARGIN = 1e-9
 
@@ -137,9 +138,16 @@ _CONSTANTS: dict[tuple, _LegConstants] = {}
 
 def _constants(params: LegGeometry) -> _LegConstants:
     """Per-robot constants of the IK, cached by value (IK sits in the control loop)."""
-    key = (tuple(map(tuple, params.coxa_positions)), tuple(params.coxa_yaws), tuple(params.dh_theta),
-           tuple(params.dh_d), tuple(params.dh_a), tuple(params.dh_alpha), tuple(params.joint_lower),
-           tuple(params.joint_upper))
+    key = (
+        tuple(map(tuple, params.coxa_positions)),
+        tuple(params.coxa_yaws),
+        tuple(params.dh_theta),
+        tuple(params.dh_d),
+        tuple(params.dh_a),
+        tuple(params.dh_alpha),
+        tuple(params.joint_lower),
+        tuple(params.joint_upper),
+    )
     found = _CONSTANTS.get(key)
     if found is not None:
         return found
@@ -151,9 +159,18 @@ def _constants(params: LegGeometry) -> _LegConstants:
         )
     yaws = np.asarray(params.coxa_yaws, dtype=float)
     found = _LegConstants(
-        np.asarray(params.coxa_positions, dtype=float), np.cos(yaws), np.sin(yaws), float(dh[0, 2]),
-        float(dh[0, 1]), float(np.sign(np.sin(dh[0, 3]))), float(dh[1, 2]), float(dh[2, 2]), dh[:, 0].copy(),
-        np.asarray(params.joint_lower, dtype=float), np.asarray(params.joint_upper, dtype=float))
+        np.asarray(params.coxa_positions, dtype=float),
+        np.cos(yaws),
+        np.sin(yaws),
+        float(dh[0, 2]),
+        float(dh[0, 1]),
+        float(np.sign(np.sin(dh[0, 3]))),
+        float(dh[1, 2]),
+        float(dh[2, 2]),
+        dh[:, 0].copy(),
+        np.asarray(params.joint_lower, dtype=float),
+        np.asarray(params.joint_upper, dtype=float),
+    )
     if len(_CONSTANTS) > 64:
         _CONSTANTS.clear()
     _CONSTANTS[key] = found

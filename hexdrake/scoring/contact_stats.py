@@ -45,8 +45,18 @@ STATISTICS_STATE = Layout(
 )
 _L = STATISTICS_STATE
 _PREV_XY, _PREV_CONTACT, _OPEN_SLIP = _L.prev_xy, _L.prev_contact, _L.open_slip
-_SLIP_TOTAL, _STANCES, _PEN_SUM, _PEN_MAX, _PEN_COUNT, _CONTACT_SUM, _SAMPLES = (_L.index(n) for n in (
-    "slip_total", "stances", "penetration_sum", "penetration_max", "penetration_count", "contact_sum", "samples"))
+_SLIP_TOTAL, _STANCES, _PEN_SUM, _PEN_MAX, _PEN_COUNT, _CONTACT_SUM, _SAMPLES = (
+    _L.index(n)
+    for n in (
+        "slip_total",
+        "stances",
+        "penetration_sum",
+        "penetration_max",
+        "penetration_count",
+        "contact_sum",
+        "samples",
+    )
+)
 
 
 class ContactStatistics(LeafSystem):
@@ -98,6 +108,12 @@ class ContactStatistics(LeafSystem):
     def _calc(self, context: Context, output: BasicVector) -> None:
         x = context.get_discrete_state(self._state_index).value()
         stances = x[_STANCES]
-        output.SetFromVector([x[_SLIP_TOTAL] / stances if stances else 0.0, stances,
-                              x[_PEN_SUM] / x[_PEN_COUNT] if x[_PEN_COUNT] else 0.0, x[_PEN_MAX],
-                              x[_CONTACT_SUM] / x[_SAMPLES] if x[_SAMPLES] else 0.0])
+        output.SetFromVector(
+            [
+                x[_SLIP_TOTAL] / stances if stances else 0.0,
+                stances,
+                x[_PEN_SUM] / x[_PEN_COUNT] if x[_PEN_COUNT] else 0.0,
+                x[_PEN_MAX],
+                x[_CONTACT_SUM] / x[_SAMPLES] if x[_SAMPLES] else 0.0,
+            ]
+        )

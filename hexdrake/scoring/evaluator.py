@@ -57,8 +57,9 @@ ACCUMULATOR = Layout(
     Field("samples", 1, "-", "samples taken"),
     Field("x_last", 1, "m", "x of the latest sample"),
 )
-_X0, _STARTED, _ACC, _POWER, _COUNT, _X_LAST = (ACCUMULATOR.index(n) for n in (
-    "x_first", "started", "acc_sum", "power_sum", "samples", "x_last"))
+_X0, _STARTED, _ACC, _POWER, _COUNT, _X_LAST = (
+    ACCUMULATOR.index(n) for n in ("x_first", "started", "acc_sum", "power_sum", "samples", "x_last")
+)
 _V_PREV, _W_PREV, _TAU_PREV = ACCUMULATOR.v_prev, ACCUMULATOR.w_prev, ACCUMULATOR.tau_prev
 
 
@@ -173,7 +174,7 @@ def _accumulate(x, torso_state, torque, dt, angular_weight):
             a = (torso_state[_V_WB + k] - x[_V0 + k]) / dt + angular_weight * (torso_state[_W_WB + k] - x[_W0 + k]) / dt
             squared_norm += a * a
         new[_ACC] += squared_norm
-        new[_POWER] += _pairwise_abs_sum(x[_TAU0:_TAU0 + 18]) * dt
+        new[_POWER] += _pairwise_abs_sum(x[_TAU0 : _TAU0 + 18]) * dt
     for k in range(3):
         new[_V0 + k] = torso_state[_V_WB + k]
         new[_W0 + k] = torso_state[_W_WB + k]

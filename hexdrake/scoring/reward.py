@@ -63,6 +63,10 @@ class RewardConfig:
         f = np.atleast_2d(features)
         F = SHAPING_FEATURES
         E = len(f)
-        penalty = (self.lateral * f[:, F.index("lateral")].sum() + self.heading * f[:, F.index("heading")].sum()
-                   + self.tilt * f[:, F.index("tilt")].sum() + self.power * power_sum) / (planned_samples * E)
+        penalty = (
+            self.lateral * f[:, F.index("lateral")].sum()
+            + self.heading * f[:, F.index("heading")].sum()
+            + self.tilt * f[:, F.index("tilt")].sum()
+            + self.power * power_sum
+        ) / (planned_samples * E)
         return float(D - penalty - self.fall * f[:, F.index("fell")].sum() / E)

@@ -70,8 +70,15 @@ from hexdrake.world.terrain_estimator import TerrainEstimator, TrueTerrain
 #: generator's `command`, or with course following (WalkConfig.steer) the steering's `operator_command`.
 EXPORTED_INPUTS: dict[str, str] = {"command": "command", "operator_command": "command"}
 #: Outputs the diagram exports, in this order, when some system provides them.
-EXPORTED_OUTPUTS: tuple[str, ...] = ("generator_state", "joint_position_target", *PHYSICS_OUTPUTS, "episode_sums",
-                                     "contact_stats", "terrain_estimate", "active_policy")
+EXPORTED_OUTPUTS: tuple[str, ...] = (
+    "generator_state",
+    "joint_position_target",
+    *PHYSICS_OUTPUTS,
+    "episode_sums",
+    "contact_stats",
+    "terrain_estimate",
+    "active_policy",
+)
 
 
 @dataclass
@@ -120,15 +127,20 @@ class WalkConfig:
     def __post_init__(self) -> None:
         spec = policy_spec(self.policy)
         if self.switch is not None and not spec.networks:
-            raise ValueError(f"switch: policy {self.policy!r} has no networks, so nothing to switch; use one of "
-                             f"{[name for name in POLICY_NAMES if policy_spec(name).networks]}")
+            raise ValueError(
+                f"switch: policy {self.policy!r} has no networks, so nothing to switch; use one of "
+                f"{[name for name in POLICY_NAMES if policy_spec(name).networks]}"
+            )
         if self.switch is not None and self.switch.estimator == "oracle" and self.terrain != COURSE:
-            raise ValueError(f"switch.estimator: 'oracle' reads a course's segments; terrain {self.terrain!r} is not "
-                             f"{COURSE!r}")
+            raise ValueError(
+                f"switch.estimator: 'oracle' reads a course's segments; terrain {self.terrain!r} is not {COURSE!r}"
+            )
         if self.steer is not None and not spec.structured:
             structured = [name for name in POLICY_NAMES if policy_spec(name).structured]
-            raise ValueError(f"steer: policy {self.policy!r} has no movement generator to steer (its network walks "
-                             f"forward by its reward); use one of {structured}")
+            raise ValueError(
+                f"steer: policy {self.policy!r} has no movement generator to steer (its network walks "
+                f"forward by its reward); use one of {structured}"
+            )
         if self.terrain not in TERRAIN_NAMES:
             raise ValueError(f"terrain: unknown terrain {self.terrain!r}; accepted values are {list(TERRAIN_NAMES)}")
         check_seed("seed", self.seed)
@@ -141,14 +153,20 @@ class WalkConfig:
         if self.start not in STARTS:
             raise ValueError(f"start: {self.start!r} is not one of {list(STARTS)}")
         if not isinstance(self.terrain_overrides, dict):
-            raise ValueError(f"terrain_overrides: expected a mapping of TerrainParams fields, got "
-                             f"{self.terrain_overrides!r}")
-        step = (self.physics.time_step_for_presets(self.presets()) if isinstance(self.physics, DrakePhysicsConfig)
-                else self.physics.time_step)
+            raise ValueError(
+                f"terrain_overrides: expected a mapping of TerrainParams fields, got {self.terrain_overrides!r}"
+            )
+        step = (
+            self.physics.time_step_for_presets(self.presets())
+            if isinstance(self.physics, DrakePhysicsConfig)
+            else self.physics.time_step
+        )
         steps = self.seconds / step
         if steps > MAX_PLANT_STEPS:
-            raise ValueError(f"physics.time_step: {step:g} s over a {self.seconds:g} s episode is {steps:.3g} "
-                             f"physics steps; at most {MAX_PLANT_STEPS:g} (a larger time_step or fewer seconds)")
+            raise ValueError(
+                f"physics.time_step: {step:g} s over a {self.seconds:g} s episode is {steps:.3g} "
+                f"physics steps; at most {MAX_PLANT_STEPS:g} (a larger time_step or fewer seconds)"
+            )
 
     def command_vector(self) -> np.ndarray:
         return np.asarray(self.direction if self.direction is not None else COMMANDS[self.command], dtype=float)
@@ -189,9 +207,12 @@ def as_walked(config: WalkConfig, seeds: Sequence[int]) -> WalkConfig:
     if isinstance(physics, DrakePhysicsConfig):
         presets = config.presets()
         physics = dataclasses.replace(
-            physics, time_step=physics.time_step_for_presets(presets), terrain_time_steps={},
+            physics,
+            time_step=physics.time_step_for_presets(presets),
+            terrain_time_steps={},
             discrete_contact_approximation=physics.contact_approximation_for_presets(presets),
-            terrain_contact_approximations={})
+            terrain_contact_approximations={},
+        )
         config = dataclasses.replace(config, physics=physics)
     return config
 
@@ -239,8 +260,10 @@ class WalkingDiagram:
         if theta.shape != (self.num_parameters,):
             entries = len(self.switcher.presets) if self.switcher is not None else 1
             bank = f" ({entries} switched vectors of {self.num_parameters // entries})" if entries > 1 else ""
-            raise ValueError(f"policy {self.config.policy!r} has {self.num_parameters} parameters{bank}, "
-                             f"got a vector of shape {theta.shape}")
+            raise ValueError(
+                f"policy {self.config.policy!r} has {self.num_parameters} parameters{bank}, "
+                f"got a vector of shape {theta.shape}"
+            )
         if not np.all(np.isfinite(theta)):
             raise ValueError("parameters contain NaN or inf")
         if self.switcher is not None:
@@ -248,7 +271,7 @@ class WalkingDiagram:
             return
         offset = 0
         for net in self.networks.values():
-            net.set_weights(net.GetMyMutableContextFromRoot(root_context), theta[offset:offset + net.num_parameters])
+            net.set_weights(net.GetMyMutableContextFromRoot(root_context), theta[offset : offset + net.num_parameters])
             offset += net.num_parameters
 
     def set_noise_seed(self, root_context: Context, seed: int) -> None:
@@ -266,15 +289,18 @@ class WalkingDiagram:
             ground, feet_B = stance_on_terrain(self.config.robot, self.terrain.height_at(nominal_B[:, :2]))
         self.physics.set_standing_state(root_context, terrain_height=ground, feet_B=feet_B)
         if self.generator is not None:
-            self.generator.set_initial_state(self.generator.GetMyMutableContextFromRoot(root_context), ground,
-                                             feet_B=feet_B)
+            self.generator.set_initial_state(
+                self.generator.GetMyMutableContextFromRoot(root_context), ground, feet_B=feet_B
+            )
         if fix_command:
-            self.diagram.GetInputPort("command").FixValue(self.diagram.GetMyMutableContextFromRoot(root_context),
-                                                          self.config.command_vector())
+            self.diagram.GetInputPort("command").FixValue(
+                self.diagram.GetMyMutableContextFromRoot(root_context), self.config.command_vector()
+            )
 
 
-def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
-                    exported_inputs: Mapping[str, str] = EXPORTED_INPUTS) -> dict[str, OutputPort]:
+def connect_by_name(
+    builder: DiagramBuilder, systems: Sequence[System], exported_inputs: Mapping[str, str] = EXPORTED_INPUTS
+) -> dict[str, OutputPort]:
     """Connects every input port of `systems` to the output port of the same name; returns the providers.
 
     Providers are taken in `systems` order and a later one replaces an earlier
@@ -292,8 +318,9 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
             port = system.get_input_port(k)
             name = port.get_name()
             if name not in SIGNALS:
-                raise ValueError(f"{system.get_name()}.{name}: not a signal of the contract "
-                                 "(hexdrake.contract.signals)")
+                raise ValueError(
+                    f"{system.get_name()}.{name}: not a signal of the contract (hexdrake.contract.signals)"
+                )
             if name in providers:
                 builder.Connect(providers[name], port)
             elif name in exported_inputs and exported_inputs[name] not in exported:
@@ -304,10 +331,13 @@ def connect_by_name(builder: DiagramBuilder, systems: Sequence[System],
     return providers
 
 
-def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
-                          terrain: Terrain | Course | None = None,
-                          contact_stats: bool = False, extra_systems: dict[str, System] | None = None
-                          ) -> WalkingDiagram:
+def build_walking_diagram(
+    config: WalkConfig,
+    meshcat: Meshcat | None = None,
+    terrain: Terrain | Course | None = None,
+    contact_stats: bool = False,
+    extra_systems: dict[str, System] | None = None,
+) -> WalkingDiagram:
     """Builds the diagram of `config.policy` (see hexdrake.control.policies) from `config`.
 
     `contact_stats` adds a "contact_stats" system (hexdrake.scoring.contact_stats) and exports its output.
@@ -337,11 +367,14 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
         controller = add("controller", TripodController())
         if config.steer is not None:
             add("course_steering", CourseSteering(config.steer))
-    networks = {kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
-                for kind in spec.networks}
+    networks = {
+        kind: add(NETWORK_SYSTEM_NAMES[kind], make_network(kind, config.robot, config.network, period))
+        for kind in spec.networks
+    }
     if config.switch is not None:
-        switcher = add("policy_switcher", _switched(config.switch, networks, terrain, period, add,
-                                                             config.generator.tile_size))
+        switcher = add(
+            "policy_switcher", _switched(config.switch, networks, terrain, period, add, config.generator.tile_size)
+        )
     for name, system in (extra_systems or {}).items():
         add(name, system)
     if contact_stats:
@@ -358,11 +391,20 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
     visualizer = None
     if meshcat is not None:
         # An engine without a SceneGraph (Bullet, MuJoCo) is drawn through a mirror posed from its states.
-        query = (physics_system.GetOutputPort("query_object") if physics.has_scene_graph else
-                 add_scene_mirror(builder, config.robot, terrain, physics_system.GetOutputPort("torso_state"),
-                                  physics_system.GetOutputPort("joint_state")).query_port)
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, query, meshcat,
-                                                    MeshcatVisualizerParams(publish_period=1 / 30))
+        query = (
+            physics_system.GetOutputPort("query_object")
+            if physics.has_scene_graph
+            else add_scene_mirror(
+                builder,
+                config.robot,
+                terrain,
+                physics_system.GetOutputPort("torso_state"),
+                physics_system.GetOutputPort("joint_state"),
+            ).query_port
+        )
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, query, meshcat, MeshcatVisualizerParams(publish_period=1 / 30)
+        )
         visualizer.set_name("meshcat_visualizer")
         camera = builder.AddNamedSystem("camera_follower", CameraFollower(meshcat))
         builder.Connect(physics_system.GetOutputPort("torso_state"), camera.GetInputPort("torso_state"))
@@ -372,12 +414,30 @@ def build_walking_diagram(config: WalkConfig, meshcat: Meshcat | None = None,
             builder.Connect(switcher.GetOutputPort("active_policy"), marker.GetInputPort("active_policy"))
     diagram = builder.Build()
     diagram.set_name("hexdrake_walk")
-    return WalkingDiagram(diagram, config, terrain, physics, generator, controller, heightmap, evaluator, networks,
-                          meshcat, visualizer, switcher)
+    return WalkingDiagram(
+        diagram,
+        config,
+        terrain,
+        physics,
+        generator,
+        controller,
+        heightmap,
+        evaluator,
+        networks,
+        meshcat,
+        visualizer,
+        switcher,
+    )
 
 
-def _switched(switch: SwitchConfig, networks: dict[str, PolicyNetwork], terrain: Terrain | Course, period: float,
-              add: Callable[[str, System], Any], tile_size: float) -> PolicySwitcher:
+def _switched(
+    switch: SwitchConfig,
+    networks: dict[str, PolicyNetwork],
+    terrain: Terrain | Course,
+    period: float,
+    add: Callable[[str, System], Any],
+    tile_size: float,
+) -> PolicySwitcher:
     """The switcher of a switched walk, its estimate's source added, and the networks set to read its output."""
     offset = 0
     for net in networks.values():

@@ -86,8 +86,11 @@ class Episode:
         self._torso_port = walking.diagram.GetOutputPort("torso_state")
         self._sums_port = walking.diagram.GetOutputPort("episode_sums")
         diagram = walking.diagram
-        self._switch_ports = ((diagram.GetOutputPort("terrain_estimate"), diagram.GetOutputPort("active_policy"))
-                              if walking.switcher is not None else None)
+        self._switch_ports = (
+            (diagram.GetOutputPort("terrain_estimate"), diagram.GetOutputPort("active_policy"))
+            if walking.switcher is not None
+            else None
+        )
 
     def reset(self, noise_seed: int | None = None) -> None:
         """Back to the clean initial context (with `noise_seed` for the observation noise, if given)."""
@@ -100,8 +103,9 @@ class Episode:
         """Sets the policy parameters used by every following run (no rebuild)."""
         self.walking.set_parameters(self._clean, theta)
 
-    def run(self, seconds: float | None = None, command: np.ndarray | None = None,
-            noise_seed: int = 0) -> EpisodeResult:
+    def run(
+        self, seconds: float | None = None, command: np.ndarray | None = None, noise_seed: int = 0
+    ) -> EpisodeResult:
         """One episode of `seconds` (default: the config's) under `command` [dx, dy, turn] (default: the config's)."""
         seconds = self.walking.config.seconds if seconds is None else seconds
         max_tilt = np.radians(self.walking.config.max_tilt_deg)

@@ -44,8 +44,9 @@ class TeleopResult:
     commands: list[str]
 
 
-def run_teleop(config: WalkConfig, meshcat: Meshcat, seconds: float, theta: np.ndarray | None = None,
-               realtime: float = 1.0) -> TeleopResult:
+def run_teleop(
+    config: WalkConfig, meshcat: Meshcat, seconds: float, theta: np.ndarray | None = None, realtime: float = 1.0
+) -> TeleopResult:
     """Drives the robot live from Meshcat's buttons for `seconds` of simulated time, in real time."""
     diagram, walking, teleop = build_teleop(config, meshcat, theta)
     simulator = Simulator(diagram)
@@ -74,5 +75,6 @@ def run_teleop(config: WalkConfig, meshcat: Meshcat, seconds: float, theta: np.n
         teleop.remove_controls()
     end_xy, end_yaw = pose()
     yaw = float(np.angle(np.exp(1j * (end_yaw - start_yaw))))
-    return TeleopResult(time.perf_counter() - t0, (float(end_xy[0] - start_xy[0]), float(end_xy[1] - start_xy[1])),
-                        yaw, commands)
+    return TeleopResult(
+        time.perf_counter() - t0, (float(end_xy[0] - start_xy[0]), float(end_xy[1] - start_xy[1])), yaw, commands
+    )

@@ -23,8 +23,9 @@ from hexdrake.physics.config import PhysicsBlock
 from hexdrake.simulation.diagram import WalkConfig, WalkingDiagram
 
 
-def run_recording_targets(walking: WalkingDiagram, simulator: Simulator,
-                          seconds: float) -> tuple[float, PiecewisePolynomial]:
+def run_recording_targets(
+    walking: WalkingDiagram, simulator: Simulator, seconds: float
+) -> tuple[float, PiecewisePolynomial]:
     """Runs the closed loop from the simulator's current state for `seconds`, sampling the joint targets just after
     each generator step; returns the wall seconds and the targets as a zero-order hold (for replays)."""
     context = simulator.get_mutable_context()
@@ -42,8 +43,13 @@ def run_recording_targets(walking: WalkingDiagram, simulator: Simulator,
     return wall, PiecewisePolynomial.ZeroOrderHold(np.array(times + [seconds]), np.array(targets + [targets[-1]]).T)
 
 
-def physics_alone_wall(config: WalkConfig, walking: WalkingDiagram, trajectory: PiecewisePolynomial,
-                       seconds: float, prepare: Callable[[PhysicsBlock, Context], None] | None = None) -> float:
+def physics_alone_wall(
+    config: WalkConfig,
+    walking: WalkingDiagram,
+    trajectory: PiecewisePolynomial,
+    seconds: float,
+    prepare: Callable[[PhysicsBlock, Context], None] | None = None,
+) -> float:
     """Wall seconds per simulated second of a fresh physics block of `config` on `walking`'s terrain, from the
     standing pose, fed `trajectory` (joint targets, rad) for `seconds`; `prepare(block, context)`, if given, runs
     on the standing context first (a benchmark that switches contact off, say)."""

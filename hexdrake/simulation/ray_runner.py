@@ -34,10 +34,12 @@ log = logging.getLogger("hexdrake.ray")
 #: Seconds to wait for a TCP answer from a Ray cluster's address.
 CONNECT_TIMEOUT = 5.0
 
-LISTEN_WARNING = ("backend 'ray': a local Ray instance listens on all network interfaces (gcs_server, raylet, its "
-                  "workers and this process's core worker bind 0.0.0.0; Ray has no loopback-only setting). Use it "
-                  "on a trusted network, or --backend local, which listens on nothing. Ray's processes are stopped "
-                  "when this training ends, also if it is killed.")
+LISTEN_WARNING = (
+    "backend 'ray': a local Ray instance listens on all network interfaces (gcs_server, raylet, its "
+    "workers and this process's core worker bind 0.0.0.0; Ray has no loopback-only setting). Use it "
+    "on a trusted network, or --backend local, which listens on nothing. Ray's processes are stopped "
+    "when this training ends, also if it is killed."
+)
 
 
 def parse_ray_address(address: str) -> tuple[str, int]:
@@ -55,8 +57,10 @@ def check_reachable(address: str, timeout: float = CONNECT_TIMEOUT) -> None:
         with socket.create_connection((host, port), timeout=timeout):
             pass
     except OSError as exc:
-        raise ValueError(f"ray_address: nothing answers at {address} within {timeout:g} s "
-                         f"({exc.strerror or exc}); start the cluster with `ray start --head` first") from exc
+        raise ValueError(
+            f"ray_address: nothing answers at {address} within {timeout:g} s "
+            f"({exc.strerror or exc}); start the cluster with `ray start --head` first"
+        ) from exc
 
 
 # ------------------------------------------------------------------ runner
@@ -93,4 +97,3 @@ class RayRunner(ClosingRunner):
         for a in self.actors:
             self.ray.kill(a)
         self.actors = []
-

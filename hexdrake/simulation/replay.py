@@ -14,8 +14,13 @@ from hexdrake.simulation.episode import Episode, EpisodeResult
 from hexdrake.viewing.meshcat import recording_meshcat, write_replay
 
 
-def run_episode(walk: WalkConfig, theta: np.ndarray | None = None, noise_seed: int = 0,
-                meshcat: Meshcat | None = None, record: str | Path | None = None) -> EpisodeResult:
+def run_episode(
+    walk: WalkConfig,
+    theta: np.ndarray | None = None,
+    noise_seed: int = 0,
+    meshcat: Meshcat | None = None,
+    record: str | Path | None = None,
+) -> EpisodeResult:
     """One episode of `walk` with parameters `theta`, shown in `meshcat` if given; with `record`, also written
     as a self-contained HTML replay there (through `recording_meshcat` if no Meshcat is given: no URL printed)."""
     if record is not None:
@@ -25,8 +30,9 @@ def run_episode(walk: WalkConfig, theta: np.ndarray | None = None, noise_seed: i
     return _run(walk, theta, noise_seed, meshcat, record)
 
 
-def _run(walk: WalkConfig, theta: np.ndarray | None, noise_seed: int, meshcat: Meshcat | None,
-         record: str | Path | None) -> EpisodeResult:
+def _run(
+    walk: WalkConfig, theta: np.ndarray | None, noise_seed: int, meshcat: Meshcat | None, record: str | Path | None
+) -> EpisodeResult:
     walking = build_walking_diagram(walk, meshcat=meshcat)
     episode = Episode(walking)
     if theta is not None and np.asarray(theta).size:
@@ -42,8 +48,9 @@ def _run(walk: WalkConfig, theta: np.ndarray | None, noise_seed: int, meshcat: M
     return result
 
 
-def record_episode(walk: WalkConfig, theta: np.ndarray, path: str | Path, noise_seed: int = 0,
-                   meshcat: Meshcat | None = None) -> Path:
+def record_episode(
+    walk: WalkConfig, theta: np.ndarray, path: str | Path, noise_seed: int = 0, meshcat: Meshcat | None = None
+) -> Path:
     """Simulates one episode of `walk` with parameters `theta` and writes it as an HTML replay at `path`.
 
     Without a `meshcat`, the episode is recorded in a process of its own: a Meshcat server lives as long as the

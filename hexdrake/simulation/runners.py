@@ -115,8 +115,9 @@ class PoolRunner(ClosingRunner):
     diagrams retires with its last result and is replaced too (not counted as a crash), so memory stays bounded.
     """
 
-    def __init__(self, walk: WalkConfig, workers: int, max_restarts: int = 5,
-                 diagrams_per_worker: int = DIAGRAMS_PER_WORKER):
+    def __init__(
+        self, walk: WalkConfig, workers: int, max_restarts: int = 5, diagrams_per_worker: int = DIAGRAMS_PER_WORKER
+    ):
         self.walk, self.workers = walk, workers
         self.max_restarts = max_restarts
         self.diagrams_per_worker = diagrams_per_worker
@@ -125,8 +126,9 @@ class PoolRunner(ClosingRunner):
 
     def _start_worker(self):
         parent, child = self._context.Pipe()
-        process = self._context.Process(target=_worker_main, args=(child, self.walk, self.diagrams_per_worker),
-                                        daemon=True)
+        process = self._context.Process(
+            target=_worker_main, args=(child, self.walk, self.diagrams_per_worker), daemon=True
+        )
         process.start()
         child.close()
         return process, parent
@@ -168,8 +170,9 @@ class PoolRunner(ClosingRunner):
                     i = busy.pop(slot)
                     restarts += 1
                     process.join(timeout=1.0)
-                    log.warning("a worker process died (exit code %s); replacing it and rerunning its task",
-                                process.exitcode)
+                    log.warning(
+                        "a worker process died (exit code %s); replacing it and rerunning its task", process.exitcode
+                    )
                     connection.close()
                     self._workers[slot] = self._start_worker()
                     if restarts > self.max_restarts:
@@ -192,9 +195,14 @@ class PoolRunner(ClosingRunner):
         self._workers = []
 
 
-def make_runner(walk: WalkConfig, workers: int = 1, backend: str = "local",
-                ray_address: str | None = None, diagrams: int = 0,
-                diagrams_per_worker: int = DIAGRAMS_PER_WORKER) -> Runner:
+def make_runner(
+    walk: WalkConfig,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    diagrams: int = 0,
+    diagrams_per_worker: int = DIAGRAMS_PER_WORKER,
+) -> Runner:
     """Backend "local": in process for 1 worker, else a process pool; "ray": actors (local Ray unless an address).
 
     `diagrams`, the number of diagrams the tasks will build (0: a few), sends one worker's tasks to a pool of one

@@ -66,5 +66,6 @@ def watch(parent: int, period: float = 0.5) -> None:
 def start_watchdog() -> subprocess.Popen:
     """Starts the watchdog of this process's children (it ends by itself after this process)."""
     code = f"from hexdrake.simulation.watchdog import watch; watch({os.getpid()})"
-    return subprocess.Popen([sys.executable, "-c", code],
-                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(
+        [sys.executable, "-c", code], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )

@@ -47,6 +47,7 @@ class CameraFollower(LeafSystem):
 
     def _follow(self, context: Context) -> EventStatus:
         p = eval_vector(self.torso_state_port, context)[TORSO_STATE.p_WB]
-        self.meshcat.SetTransform("/Cameras/default", RigidTransform([float(p[0]), float(p[1]), 0.0]),
-                                  context.get_time())
+        self.meshcat.SetTransform(
+            "/Cameras/default", RigidTransform([float(p[0]), float(p[1]), 0.0]), context.get_time()
+        )
         return EventStatus.Succeeded()

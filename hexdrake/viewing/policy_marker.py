@@ -27,8 +27,12 @@ MARKER_PATH = "/hexdrake/active_policy"
 MARKER_HEIGHT = 0.12
 #: The presets' colours (matplotlib's first five, as in the report's course plot).
 PRESET_COLOURS: dict[str, tuple[float, float, float]] = {
-    "flat": (0.12, 0.47, 0.71), "bumps": (1.0, 0.5, 0.05), "big_bumps": (0.17, 0.63, 0.17),
-    "rocks": (0.84, 0.15, 0.16), "stairs": (0.58, 0.4, 0.74)}
+    "flat": (0.12, 0.47, 0.71),
+    "bumps": (1.0, 0.5, 0.05),
+    "big_bumps": (0.17, 0.63, 0.17),
+    "rocks": (0.84, 0.15, 0.16),
+    "stairs": (0.58, 0.4, 0.74),
+}
 
 
 class ActivePolicyMarker(LeafSystem):

@@ -31,8 +31,15 @@ from hexdrake.contract.signals import declare_output
 
 COMMAND_NAMES: tuple[str, ...] = tuple(COMMANDS)
 #: Keyboard shortcut of each command's button (JavaScript KeyboardEvent.code).
-TELEOP_KEYS: dict[str, str] = {"nothing": "Space", "forward": "KeyW", "backward": "KeyS", "left": "KeyA",
-                               "right": "KeyD", "turn_left": "KeyQ", "turn_right": "KeyE"}
+TELEOP_KEYS: dict[str, str] = {
+    "nothing": "Space",
+    "forward": "KeyW",
+    "backward": "KeyS",
+    "left": "KeyA",
+    "right": "KeyD",
+    "turn_left": "KeyQ",
+    "turn_right": "KeyE",
+}
 SCALE_SLIDER = "command scale"
 
 

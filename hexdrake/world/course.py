@@ -103,7 +103,7 @@ class CourseParams:
             if names and batch[0] == names[-1]:
                 batch.append(batch.pop(0))  # the same preset never follows itself
             names.extend(batch)
-        return names[:self.segments]
+        return names[: self.segments]
 
 
 @dataclass(frozen=True)
@@ -142,10 +142,18 @@ def segment_params(params: CourseParams) -> list[tuple[CourseSegment, TerrainPar
             length += params.behind  # the first segment's own length starts at the origin
         else:
             changes.update(start_pad_radius=0.0)
-        terrain = dataclasses.replace(drawn, size=[length, params.width], position=[x + length / 2, 0.0],
-                                      base_height=level, end_margin=params.end_margin, end_blend=params.end_blend,
-                                      point_density=params.point_density, point_noise=params.point_noise,
-                                      holds_start=index == 0, **changes)
+        terrain = dataclasses.replace(
+            drawn,
+            size=[length, params.width],
+            position=[x + length / 2, 0.0],
+            base_height=level,
+            end_margin=params.end_margin,
+            end_blend=params.end_blend,
+            point_density=params.point_density,
+            point_noise=params.point_noise,
+            holds_start=index == 0,
+            **changes,
+        )
         out.append((CourseSegment(name, x, x + length, level), terrain))
         level += terrain.step_count * terrain.step_height if name == "stairs" else 0.0
         x += length
@@ -171,8 +179,9 @@ class Course:
         self.presets = list(dict.fromkeys(s.preset for s in self.segments))
         self._x_ends = np.array([s.x_end for s in self.segments])
         self._labels = np.array([PRESET_NAMES.index(s.preset) for s in self.segments])
-        self.bounds_xy = np.array([[self.segments[0].x_start, -params.width / 2],
-                                   [self.segments[-1].x_end, params.width / 2]])
+        self.bounds_xy = np.array(
+            [[self.segments[0].x_start, -params.width / 2], [self.segments[-1].x_end, params.width / 2]]
+        )
         # concatenate is typed as returning any Geometry; of Trimesh parts it is one Trimesh.
         self.mesh = cast(trimesh.Trimesh, trimesh.util.concatenate([t.mesh for t in self.parts]))
         self.surface = cast(trimesh.Trimesh, trimesh.util.concatenate([t.surface for t in self.parts]))

@@ -35,8 +35,9 @@ class Heightmap:
       filled_from_points: (nx, ny) bool, True where a point fell in the tile.
     """
 
-    def __init__(self, origin_xy: np.ndarray, tile_size: float, heights: np.ndarray,
-                 filled_from_points: np.ndarray | None = None):
+    def __init__(
+        self, origin_xy: np.ndarray, tile_size: float, heights: np.ndarray, filled_from_points: np.ndarray | None = None
+    ):
         if not tile_size > 0:
             raise ValueError(f"tile_size: must be > 0 m, got {tile_size}")
         heights = np.asarray(heights, dtype=float)
@@ -49,8 +50,9 @@ class Heightmap:
         self.heights = heights
         self._flat = heights.ravel()
         self._nx, self._ny = heights.shape
-        self.filled_from_points = (np.ones_like(heights, dtype=bool) if filled_from_points is None
-                                   else filled_from_points)
+        self.filled_from_points = (
+            np.ones_like(heights, dtype=bool) if filled_from_points is None else filled_from_points
+        )
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -62,8 +64,7 @@ class Heightmap:
         return np.array([self.origin_xy, self.origin_xy + self.tile_size * np.array(self.shape)])
 
     @classmethod
-    def from_points(cls, points: np.ndarray, tile_size: float,
-                    bounds_xy: np.ndarray | None = None) -> Heightmap:
+    def from_points(cls, points: np.ndarray, tile_size: float, bounds_xy: np.ndarray | None = None) -> Heightmap:
         """Builds the heightmap of `points` (N, 3) m with square tiles of `tile_size` m.
 
         `bounds_xy` ([[xmin, ymin], [xmax, ymax]]) fixes the mapped rectangle;
@@ -124,16 +125,23 @@ class Heightmap:
         h = self._flat[i * self._ny + j]
         if outside != "clamp" and not np.all(inside):
             if outside == "raise":
-                raise ValueError(f"{int(np.size(inside) - np.count_nonzero(inside))} query point(s) lie outside "
-                                 f"the mapped area {self.bounds_xy.tolist()}")
+                raise ValueError(
+                    f"{int(np.size(inside) - np.count_nonzero(inside))} query point(s) lie outside "
+                    f"the mapped area {self.bounds_xy.tolist()}"
+                )
             h = np.where(inside, h, np.nan)
         return h
 
     def grid_arrays(self) -> tuple[float, float, float, np.ndarray, np.ndarray]:
         """(origin x, origin y, tile size, [nx, ny], the heights flattened row-major): what a compiled sampler
         needs (hexdrake.control.stages), the same tiles `sample` reads."""
-        return (float(self.origin_xy[0]), float(self.origin_xy[1]), float(self.tile_size),
-                np.array([self._nx, self._ny], dtype=np.int64), self._flat)
+        return (
+            float(self.origin_xy[0]),
+            float(self.origin_xy[1]),
+            float(self.tile_size),
+            np.array([self._nx, self._ny], dtype=np.int64),
+            self._flat,
+        )
 
     def sample_one(self, x: float, y: float) -> float:
         """Height (m) at one point, clamped to the border: scalar arithmetic only."""
@@ -172,10 +180,9 @@ def _fill_holes(grid: np.ndarray, filled: np.ndarray) -> np.ndarray:
             for dj in (-1, 0, 1):
                 if di == 0 and dj == 0:
                     continue
-                total += values[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
-                number += counts[1 + di:1 + di + nx, 1 + dj:1 + dj + ny]
+                total += values[1 + di : 1 + di + nx, 1 + dj : 1 + dj + ny]
+                number += counts[1 + di : 1 + di + nx, 1 + dj : 1 + dj + ny]
         newly = (~filled) & (number > 0)
         grid[newly] = total[newly] / number[newly]
         filled |= newly
     return grid
-

@@ -30,8 +30,11 @@ class HeightmapSystem(LeafSystem):
         self.bounds_xy = None if bounds_xy is None else np.asarray(bounds_xy, dtype=float)
         self.point_cloud_port = declare_input(self, "point_cloud")
         self.heightmap_port = self.DeclareAbstractOutputPort(
-            "heightmap", lambda: AbstractValue.Make(empty_heightmap()), self._calc,
-            prerequisites_of_calc={self.point_cloud_port.ticket()})
+            "heightmap",
+            lambda: AbstractValue.Make(empty_heightmap()),
+            self._calc,
+            prerequisites_of_calc={self.point_cloud_port.ticket()},
+        )
 
     def _calc(self, context, output) -> None:
         points = cast(np.ndarray, self.point_cloud_port.Eval(context))
@@ -53,9 +56,9 @@ class PointCloudSource(LeafSystem):
         if points.ndim != 2 or points.shape[1] != 3:
             raise ValueError(f"points: expected shape (N, 3), got {points.shape}")
         self._points = points
-        self.DeclareAbstractOutputPort("point_cloud", lambda: model_value("point_cloud"),
-                                       self._calc,
-                                       prerequisites_of_calc={self.nothing_ticket()})
+        self.DeclareAbstractOutputPort(
+            "point_cloud", lambda: model_value("point_cloud"), self._calc, prerequisites_of_calc={self.nothing_ticket()}
+        )
 
     def _calc(self, context: Context, output: AbstractValue) -> None:
         output.set_value(self._points)

@@ -42,8 +42,11 @@ def corridor_relief(terrain: Terrain, x_range: tuple[float, float] = CORRIDOR_X)
     heights = terrain.height_at(np.stack([X, Y], axis=-1))
     if terrain.cell_heights is not None:
         # Corridor walls of the stairs are not ground to walk on: the corridor of a stairs terrain is its inside.
-        inside = np.abs(Y) <= terrain.params.corridor_width / 2 - 1e-9 if terrain.params.kind == "stairs" else \
-            np.ones_like(X, dtype=bool)
+        inside = (
+            np.abs(Y) <= terrain.params.corridor_width / 2 - 1e-9
+            if terrain.params.kind == "stairs"
+            else np.ones_like(X, dtype=bool)
+        )
         heights = np.where(inside, heights, np.nan)
     peak_to_valley = float(np.nanmax(heights) - np.nanmin(heights))
     if terrain.cell_heights is None:
@@ -60,21 +63,28 @@ def corridor_relief(terrain: Terrain, x_range: tuple[float, float] = CORRIDOR_X)
 def course_relief(course: Course) -> list[tuple[str, Relief]]:
     """Each segment's preset and relief under the corridor over the segment's own x range (a course holds several
     presets: one relief for the whole would mix them)."""
-    return [(segment.preset, corridor_relief(part, (max(segment.x_start, CORRIDOR_X[0]), segment.x_end)))
-            for segment, part in zip(course.segments, course.parts)]
+    return [
+        (segment.preset, corridor_relief(part, (max(segment.x_start, CORRIDOR_X[0]), segment.x_end)))
+        for segment, part in zip(course.segments, course.parts)
+    ]
 
 
 def relief_markdown(presets: list[str], seeds: list[int]) -> str:
     """A table of each preset's corridor relief, mean (min-max) over `seeds`."""
-    lines = ["| preset | peak to valley m | slope (90th percentile) | edge height m, median (largest) |",
-             "| --- | --- | --- | --- |"]
+    lines = [
+        "| preset | peak to valley m | slope (90th percentile) | edge height m, median (largest) |",
+        "| --- | --- | --- | --- |",
+    ]
     for name in presets:
         reliefs = [corridor_relief(make_terrain(name, seed)) for seed in seeds]
         p2v = np.array([r.peak_to_valley for r in reliefs])
         slope = np.array([r.slope_p90 for r in reliefs])
         with_edges = [r for r in reliefs if r.edges]
-        edges = (f"{np.mean([r.edge_median for r in with_edges]):.3f} ({max(r.edge_max for r in with_edges):.3f})"
-                 if with_edges else "none")
+        edges = (
+            f"{np.mean([r.edge_median for r in with_edges]):.3f} ({max(r.edge_max for r in with_edges):.3f})"
+            if with_edges
+            else "none"
+        )
         slope_text = f"{slope.mean():.2f}" if slope.max() > 0 else "-"
         lines.append(f"| {name} | {p2v.mean():.3f} ({p2v.min():.3f}-{p2v.max():.3f}) | {slope_text} | {edges} |")
     return "\n".join(lines) + "\n"

@@ -117,11 +117,26 @@ class TerrainParams:
             raise ValueError(f"TerrainParams.kind: {self.kind!r} is not one of {list(kinds)}")
         length, width = check_vector("TerrainParams.size", self.size, 2, 0.05, 100.0)
         check_vector("TerrainParams.position", self.position, 2, -100.0, 100.0)
-        for name, high in (("scale", 100.0), ("point_density", 1e6), ("cell_size", 1.0), ("rock_step", 1.0),
-                           ("step_length", 10.0), ("corridor_width", 100.0), ("base_depth", 10.0)):
+        for name, high in (
+            ("scale", 100.0),
+            ("point_density", 1e6),
+            ("cell_size", 1.0),
+            ("rock_step", 1.0),
+            ("step_length", 10.0),
+            ("corridor_width", 100.0),
+            ("base_depth", 10.0),
+        ):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high, low_open=True)
-        for name, high in (("height", 2.0), ("point_noise", 0.5), ("start_pad_radius", 10.0), ("start_pad_blend", 10.0),
-                           ("step_height", 1.0), ("wall_height", 2.0), ("end_margin", 10.0), ("end_blend", 10.0)):
+        for name, high in (
+            ("height", 2.0),
+            ("point_noise", 0.5),
+            ("start_pad_radius", 10.0),
+            ("start_pad_blend", 10.0),
+            ("step_height", 1.0),
+            ("wall_height", 2.0),
+            ("end_margin", 10.0),
+            ("end_blend", 10.0),
+        ):
             check_number(f"TerrainParams.{name}", getattr(self, name), 0.0, high)
         check_number("TerrainParams.slope", self.slope, -45.0, 45.0, low_open=True, high_open=True)
         check_number("TerrainParams.step_start", self.step_start, -100.0, 100.0)
@@ -130,16 +145,24 @@ class TerrainParams:
             raise ValueError(f"TerrainParams.holds_start: expected true or false, got {self.holds_start!r}")
         check_int("TerrainParams.step_count", self.step_count, 0, 1000)
         if self.kind == "stairs" and self.step_count * self.step_height > MAX_STAIRS_RISE:
-            raise ValueError(f"TerrainParams.step_count: {self.step_count} steps of {self.step_height:g} m rise "
-                             f"{self.step_count * self.step_height:g} m; at most {MAX_STAIRS_RISE:g} m in all (fewer "
-                             "or lower steps)")
+            raise ValueError(
+                f"TerrainParams.step_count: {self.step_count} steps of {self.step_height:g} m rise "
+                f"{self.step_count * self.step_height:g} m; at most {MAX_STAIRS_RISE:g} m in all (fewer "
+                "or lower steps)"
+            )
         check_seed("TerrainParams.seed", self.seed)
         px, py = self.position
-        if self.holds_start and not (px - length / 2 <= -START_CLEARANCE and px + length / 2 >= START_CLEARANCE
-                and py - width / 2 <= -START_CLEARANCE and py + width / 2 >= START_CLEARANCE):
-            raise ValueError(f"TerrainParams.size/position: the terrain {self.size} m centred at {self.position} "
-                             f"does not hold the robot's start (the origin, +-{START_CLEARANCE:g} m); the robot "
-                             "would stand off the terrain")
+        if self.holds_start and not (
+            px - length / 2 <= -START_CLEARANCE
+            and px + length / 2 >= START_CLEARANCE
+            and py - width / 2 <= -START_CLEARANCE
+            and py + width / 2 >= START_CLEARANCE
+        ):
+            raise ValueError(
+                f"TerrainParams.size/position: the terrain {self.size} m centred at {self.position} "
+                f"does not hold the robot's start (the origin, +-{START_CLEARANCE:g} m); the robot "
+                "would stand off the terrain"
+            )
         if min(length, width) < 4 * self.cell_size:
             raise ValueError(f"TerrainParams.cell_size: {self.cell_size} m is too coarse for size {self.size}")
         area = length * width
@@ -147,12 +170,16 @@ class TerrainParams:
             raise ValueError(f"TerrainParams.size: {self.size} covers {area:g} m^2; at most {MAX_TERRAIN_AREA:g} m^2")
         cells = (length / self.cell_size) * (width / self.cell_size)
         if cells > MAX_TERRAIN_CELLS:
-            raise ValueError(f"TerrainParams.cell_size: {self.cell_size} m gives {cells:.3g} mesh cells on "
-                             f"{self.size}; at most {MAX_TERRAIN_CELLS:g} (a larger cell_size or a smaller size)")
+            raise ValueError(
+                f"TerrainParams.cell_size: {self.cell_size} m gives {cells:.3g} mesh cells on "
+                f"{self.size}; at most {MAX_TERRAIN_CELLS:g} (a larger cell_size or a smaller size)"
+            )
         points = self.point_density * area
         if points > MAX_TERRAIN_POINTS:
-            raise ValueError(f"TerrainParams.point_density: {self.point_density:g} points/m^2 gives {points:.3g} "
-                             f"points on {area:g} m^2; at most {MAX_TERRAIN_POINTS:g}")
+            raise ValueError(
+                f"TerrainParams.point_density: {self.point_density:g} points/m^2 gives {points:.3g} "
+                f"points on {area:g} m^2; at most {MAX_TERRAIN_POINTS:g}"
+            )
 
 
 #: m around the origin, where the robot stands at the start, that every terrain must cover.
@@ -173,8 +200,9 @@ def preset(name: str) -> TerrainParams:
     return presets[name]
 
 
-def terrain_params(name: str, seed: int = 0, overrides: dict | None = None,
-                   where: str = "terrain_overrides") -> TerrainParams:
+def terrain_params(
+    name: str, seed: int = 0, overrides: dict | None = None, where: str = "terrain_overrides"
+) -> TerrainParams:
     """The checked TerrainParams of preset `name` with `seed` and `overrides` (types and ranges, before any mesh)."""
     check_seed("seed", seed)
     params = preset(name)
@@ -187,8 +215,12 @@ def terrain_params(name: str, seed: int = 0, overrides: dict | None = None,
 
 
 #: Ranges the stairs' dimensions are drawn from for a seed other than 0 (seed 0: the preset's values).
-STAIRS_RANGES: dict[str, tuple[float, float]] = {"step_height": (0.04, 0.06), "step_length": (0.25, 0.35),
-                                                 "step_start": (0.28, 0.38), "corridor_width": (0.8, 1.0)}
+STAIRS_RANGES: dict[str, tuple[float, float]] = {
+    "step_height": (0.04, 0.06),
+    "step_length": (0.25, 0.35),
+    "step_start": (0.28, 0.38),
+    "corridor_width": (0.8, 1.0),
+}
 
 
 def seeded_stairs(seed: int) -> dict[str, float]:
@@ -255,8 +287,12 @@ class Terrain:
         self.params = params
         self.name = name or params.kind
         p = params
-        self.bounds_xy = np.array([[p.position[0] - p.size[0] / 2, p.position[1] - p.size[1] / 2],
-                                   [p.position[0] + p.size[0] / 2, p.position[1] + p.size[1] / 2]])
+        self.bounds_xy = np.array(
+            [
+                [p.position[0] - p.size[0] / 2, p.position[1] - p.size[1] / 2],
+                [p.position[0] + p.size[0] / 2, p.position[1] + p.size[1] / 2],
+            ]
+        )
         nx = max(int(round(p.size[0] / p.cell_size)), 4)
         ny = max(int(round(p.size[1] / p.cell_size)), 4)
         self.xs = np.linspace(self.bounds_xy[0, 0], self.bounds_xy[1, 0], nx + 1)
@@ -337,9 +373,11 @@ class Terrain:
         areas = self.surface.area_faces
         count = max(int(round(density * areas.sum())), 1)
         if count > MAX_TERRAIN_POINTS:  # walls and risers count: the surface is larger than the footprint
-            raise ValueError(f"point_density: {density:g} points/m^2 on this surface of {areas.sum():.3g} m^2 "
-                             f"(walls included) gives {count:.3g} points; at most {MAX_TERRAIN_POINTS:g} (a lower "
-                             "point_density, or fewer or lower steps)")
+            raise ValueError(
+                f"point_density: {density:g} points/m^2 on this surface of {areas.sum():.3g} m^2 "
+                f"(walls included) gives {count:.3g} points; at most {MAX_TERRAIN_POINTS:g} (a lower "
+                "point_density, or fewer or lower steps)"
+            )
         face = rng.choice(len(tri), size=count, p=areas / areas.sum())
         r1, r2 = rng.random(count), rng.random(count)
         flip = r1 + r2 > 1
@@ -366,9 +404,12 @@ def mesh_obj_text(mesh: trimesh.Trimesh, name: str) -> str:
     one = np.arange(1, len(f) + 1)
     corners = np.column_stack([f[:, 0] + 1, one, f[:, 1] + 1, one, f[:, 2] + 1, one])
     # One %-format over all rows: the text of per-row f"{x:.6f}" lines, several times faster.
-    return (f"# hexdrake terrain {name}\n" + "v %.6f %.6f %.6f\n" * len(v) % tuple(v.ravel().tolist())
-            + "vn %.6f %.6f %.6f\n" * len(n) % tuple(n.ravel().tolist())
-            + "f %d//%d %d//%d %d//%d\n" * len(f) % tuple(corners.ravel().tolist()))
+    return (
+        f"# hexdrake terrain {name}\n"
+        + "v %.6f %.6f %.6f\n" * len(v) % tuple(v.ravel().tolist())
+        + "vn %.6f %.6f %.6f\n" * len(n) % tuple(n.ravel().tolist())
+        + "f %d//%d %d//%d %d//%d\n" * len(f) % tuple(corners.ravel().tolist())
+    )
 
 
 # ---------------------------------------------------------------- mesh parts
@@ -387,8 +428,9 @@ def _vertex_field_top(xs, ys, H):
     v = np.column_stack([X.ravel(), Y.ravel(), H.ravel()])
     idx = np.arange(nx * ny).reshape(nx, ny)
     a, b, c, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
-    f = np.concatenate([np.column_stack([a.ravel(), b.ravel(), c.ravel()]),
-                        np.column_stack([a.ravel(), c.ravel(), d.ravel()])])
+    f = np.concatenate(
+        [np.column_stack([a.ravel(), b.ravel(), c.ravel()]), np.column_stack([a.ravel(), c.ravel(), d.ravel()])]
+    )
     return v, f
 
 
@@ -405,8 +447,12 @@ def _cell_field_top_and_walls(xs, ys, H):
     X0, Y0 = np.meshgrid(xs[:-1], ys[:-1], indexing="ij")
     X1, Y1 = np.meshgrid(xs[1:], ys[1:], indexing="ij")
     h = H.ravel()
-    top_v, top_f = _quads(np.column_stack([X0.ravel(), Y0.ravel(), h]), np.column_stack([X1.ravel(), Y0.ravel(), h]),
-                          np.column_stack([X1.ravel(), Y1.ravel(), h]), np.column_stack([X0.ravel(), Y1.ravel(), h]))
+    top_v, top_f = _quads(
+        np.column_stack([X0.ravel(), Y0.ravel(), h]),
+        np.column_stack([X1.ravel(), Y0.ravel(), h]),
+        np.column_stack([X1.ravel(), Y1.ravel(), h]),
+        np.column_stack([X0.ravel(), Y1.ravel(), h]),
+    )
     parts = []
     # Walls between x-neighbours, at x = xs[i+1]; outward normal points to the lower cell.
     ha, hb = H[:-1, :], H[1:, :]
@@ -418,8 +464,14 @@ def _cell_field_top_and_walls(xs, ys, H):
         faces_plus_x = ha[i, j] > hb[i, j]  # wall faces +x when the -x cell is higher
         ya = np.where(faces_plus_x, y0, y1)
         yb = np.where(faces_plus_x, y1, y0)
-        parts.append(_quads(np.column_stack([x, ya, lo]), np.column_stack([x, yb, lo]),
-                            np.column_stack([x, yb, hi]), np.column_stack([x, ya, hi])))
+        parts.append(
+            _quads(
+                np.column_stack([x, ya, lo]),
+                np.column_stack([x, yb, lo]),
+                np.column_stack([x, yb, hi]),
+                np.column_stack([x, ya, hi]),
+            )
+        )
     ha, hb = H[:, :-1], H[:, 1:]
     i, j = np.nonzero(ha != hb)
     if len(i):
@@ -429,8 +481,14 @@ def _cell_field_top_and_walls(xs, ys, H):
         faces_plus_y = ha[i, j] > hb[i, j]
         xa = np.where(faces_plus_y, x1, x0)
         xb = np.where(faces_plus_y, x0, x1)
-        parts.append(_quads(np.column_stack([xa, y, lo]), np.column_stack([xb, y, lo]),
-                            np.column_stack([xb, y, hi]), np.column_stack([xa, y, hi])))
+        parts.append(
+            _quads(
+                np.column_stack([xa, y, lo]),
+                np.column_stack([xb, y, lo]),
+                np.column_stack([xb, y, hi]),
+                np.column_stack([xa, y, hi]),
+            )
+        )
     if parts:
         wall_v, wall_f = _concat([_split_tall_walls(part, max_height=xs[1] - xs[0]) for part in parts])
     else:
@@ -442,7 +500,7 @@ def _split_tall_walls(mesh, max_height):
     """Cuts each wall quad into horizontal bands no taller than `max_height`, keeping triangles small."""
     v, f = mesh
     n = len(v) // 4
-    p0, p1, p2, p3 = v[:n], v[n:2 * n], v[2 * n:3 * n], v[3 * n:]
+    p0, p1, p2, p3 = v[:n], v[n : 2 * n], v[2 * n : 3 * n], v[3 * n :]
     lo, hi = p0[:, 2], p3[:, 2]
     bands = np.maximum(np.ceil((hi - lo) / max_height - 1e-9).astype(int), 1)
     quad = np.repeat(np.arange(n), bands)

@@ -81,10 +81,15 @@ class TerrainClassifier:
         if tuple(self.classes) != PRESET_NAMES:
             raise ValueError(f"terrain classifier: classes {list(self.classes)}; expected {list(PRESET_NAMES)}")
         if tuple(self.features) != FEATURE_NAMES:
-            raise ValueError(f"terrain classifier: features {list(self.features)}; this code computes "
-                             f"{list(FEATURE_NAMES)}")
-        shapes = {"mean": (NUM_FEATURES,), "scale": (NUM_FEATURES,), "weights": (len(PRESET_NAMES), NUM_FEATURES),
-                  "bias": (len(PRESET_NAMES),)}
+            raise ValueError(
+                f"terrain classifier: features {list(self.features)}; this code computes {list(FEATURE_NAMES)}"
+            )
+        shapes = {
+            "mean": (NUM_FEATURES,),
+            "scale": (NUM_FEATURES,),
+            "weights": (len(PRESET_NAMES), NUM_FEATURES),
+            "bias": (len(PRESET_NAMES),),
+        }
         for name, shape in shapes.items():
             value = getattr(self, name)
             if value.shape != shape or not np.all(np.isfinite(value)):
@@ -94,47 +99,75 @@ class TerrainClassifier:
         if not (np.isfinite(self.tile_size) and self.tile_size > 0):
             raise ValueError(f"terrain classifier: tile_size {self.tile_size} must be > 0 m")
         if self.window.shape != window_geometry().shape or not np.array_equal(self.window, window_geometry()):
-            raise ValueError(f"terrain classifier: fitted on windows {np.asarray(self.window).tolist()}, this code "
-                             f"computes {window_geometry().tolist()} (hexdrake.world.terrain_features); fit it again")
+            raise ValueError(
+                f"terrain classifier: fitted on windows {np.asarray(self.window).tolist()}, this code "
+                f"computes {window_geometry().tolist()} (hexdrake.world.terrain_features); fit it again"
+            )
 
     def check_tile_size(self, tile_size: float, where: str) -> None:
         """ValueError unless `tile_size` (m, the heightmap's tile at `where`) is the one this classifier was fitted
         on."""
         if not np.isclose(tile_size, self.tile_size, rtol=0.0, atol=1e-9):
-            raise ValueError(f"terrain classifier: fitted on a heightmap of {self.tile_size:g} m tiles, {where} is "
-                             f"{tile_size:g} m; set it to {self.tile_size:g} or fit the classifier again on "
-                             f"{tile_size:g} m tiles (python -m hexdrake.estimator)")
+            raise ValueError(
+                f"terrain classifier: fitted on a heightmap of {self.tile_size:g} m tiles, {where} is "
+                f"{tile_size:g} m; set it to {self.tile_size:g} or fit the classifier again on "
+                f"{tile_size:g} m tiles (python -m hexdrake.estimator)"
+            )
 
     def probabilities(self, features: np.ndarray) -> np.ndarray:
         """p(preset | features) (C,) for one window's features (F,)."""
         return _probabilities(self.weights, self.bias, self.mean, self.scale, np.asarray(features, dtype=float))
 
     def save(self, path: str | Path) -> Path:
-        return atomic_savez(path, classes=np.array(self.classes), features=np.array(self.features), mean=self.mean,
-                            scale=self.scale, weights=self.weights, bias=self.bias,
-                            tile_size=np.array(self.tile_size), fit=np.array(self.fit), window=self.window)
+        return atomic_savez(
+            path,
+            classes=np.array(self.classes),
+            features=np.array(self.features),
+            mean=self.mean,
+            scale=self.scale,
+            weights=self.weights,
+            bias=self.bias,
+            tile_size=np.array(self.tile_size),
+            fit=np.array(self.fit),
+            window=self.window,
+        )
 
 
-_CLASSIFIER_FILE = {"classes": ArraySpec("U", 1), "features": ArraySpec("U", 1), "mean": ArraySpec("f", 1),
-                    "scale": ArraySpec("f", 1), "weights": ArraySpec("f", 2), "bias": ArraySpec("f", 1),
-                    "tile_size": ArraySpec("f", 0), "fit": ArraySpec("U", 0, False), "window": ArraySpec("f", 1)}
+_CLASSIFIER_FILE = {
+    "classes": ArraySpec("U", 1),
+    "features": ArraySpec("U", 1),
+    "mean": ArraySpec("f", 1),
+    "scale": ArraySpec("f", 1),
+    "weights": ArraySpec("f", 2),
+    "bias": ArraySpec("f", 1),
+    "tile_size": ArraySpec("f", 0),
+    "fit": ArraySpec("U", 0, False),
+    "window": ArraySpec("f", 1),
+}
 
 
 def load_classifier(path: str | Path) -> TerrainClassifier:
     """Reads a classifier file (ValueError naming the file and the problem)."""
     data = read_npz(path, _CLASSIFIER_FILE, "terrain classifier file")
     try:
-        return TerrainClassifier(tuple(str(c) for c in data["classes"]), tuple(str(f) for f in data["features"]),
-                                 data["mean"].astype(float), data["scale"].astype(float),
-                                 data["weights"].astype(float), data["bias"].astype(float),
-                                 float(data["tile_size"]), str(data["fit"]) if "fit" in data else "",
-                                 data["window"].astype(float))
+        return TerrainClassifier(
+            tuple(str(c) for c in data["classes"]),
+            tuple(str(f) for f in data["features"]),
+            data["mean"].astype(float),
+            data["scale"].astype(float),
+            data["weights"].astype(float),
+            data["bias"].astype(float),
+            float(data["tile_size"]),
+            str(data["fit"]) if "fit" in data else "",
+            data["window"].astype(float),
+        )
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from exc
 
 
-def course_windows(seeds: Sequence[int], tile_size: float, overrides: dict | None = None,
-                   windows_per_metre: int = WINDOWS_PER_METRE) -> tuple[np.ndarray, np.ndarray]:
+def course_windows(
+    seeds: Sequence[int], tile_size: float, overrides: dict | None = None, windows_per_metre: int = WINDOWS_PER_METRE
+) -> tuple[np.ndarray, np.ndarray]:
     """(features (n, F), labels (n,) preset indices) of torso poses drawn along the courses of `seeds`: x uniform
     from START_PAD_CLEAR to 0.3 m before the course's end, y and yaw within +-POSE_SPREAD_Y m and
     +-POSE_SPREAD_YAW rad."""
@@ -154,8 +187,15 @@ def course_windows(seeds: Sequence[int], tile_size: float, overrides: dict | Non
     return np.array(features), np.concatenate(labels)
 
 
-def fit_classifier(features: np.ndarray, labels: np.ndarray, tile_size: float, l2: float = 1e-3, steps: int = 3000,
-                   step_size: float = 0.5, note: str = "") -> TerrainClassifier:
+def fit_classifier(
+    features: np.ndarray,
+    labels: np.ndarray,
+    tile_size: float,
+    l2: float = 1e-3,
+    steps: int = 3000,
+    step_size: float = 0.5,
+    note: str = "",
+) -> TerrainClassifier:
     """The L2-regularised multinomial logistic regression of `labels` (n,) on `features` (n, F), windows read from a
     heightmap of `tile_size` m tiles (module docstring)."""
     features = np.asarray(features, dtype=float)
@@ -163,8 +203,10 @@ def fit_classifier(features: np.ndarray, labels: np.ndarray, tile_size: float, l
     classes = len(PRESET_NAMES)
     missing = sorted(set(range(classes)) - set(labels.tolist()))
     if missing:
-        raise ValueError(f"fit_classifier: no window of {[PRESET_NAMES[k] for k in missing]}; every preset needs "
-                         "examples (more or longer courses)")
+        raise ValueError(
+            f"fit_classifier: no window of {[PRESET_NAMES[k] for k in missing]}; every preset needs "
+            "examples (more or longer courses)"
+        )
     mean = features.mean(axis=0)
     scale = features.std(axis=0)
     scale = np.where(scale > 1e-9, scale, 1.0)
@@ -187,8 +229,12 @@ def fit_classifier(features: np.ndarray, labels: np.ndarray, tile_size: float, l
 def fit_on_courses(seeds: Sequence[int], tile_size: float) -> TerrainClassifier:
     """The classifier fitted on the windows of the courses of `seeds` (`course_windows`, `fit_classifier`)."""
     features, labels = course_windows(seeds, tile_size)
-    return fit_classifier(features, labels, tile_size, note=f"courses {seeds[0]}-{seeds[-1]} ({len(seeds)}), "
-                                                 f"{len(labels)} windows, tiles {tile_size:g} m")
+    return fit_classifier(
+        features,
+        labels,
+        tile_size,
+        note=f"courses {seeds[0]}-{seeds[-1]} ({len(seeds)}), {len(labels)} windows, tiles {tile_size:g} m",
+    )
 
 
 def confusion(classifier: TerrainClassifier, seeds: Sequence[int], tile_size: float) -> np.ndarray:
@@ -202,8 +248,10 @@ def confusion(classifier: TerrainClassifier, seeds: Sequence[int], tile_size: fl
 
 def confusion_markdown(matrix: np.ndarray, counted: str = "windows") -> str:
     """A confusion matrix as a markdown table of row shares (%), with each row's count of `counted`."""
-    lines = ["| true \\ estimated | " + " | ".join(PRESET_NAMES) + f" | {counted} |",
-             "| --- |" + " --- |" * (len(PRESET_NAMES) + 1)]
+    lines = [
+        "| true \\ estimated | " + " | ".join(PRESET_NAMES) + f" | {counted} |",
+        "| --- |" + " --- |" * (len(PRESET_NAMES) + 1),
+    ]
     for k, name in enumerate(PRESET_NAMES):
         total = int(matrix[k].sum())
         if not total:

@@ -61,8 +61,9 @@ class TerrainEstimator(LeafSystem):
         initial = np.concatenate([np.full(_CLASSES, 1.0 / _CLASSES), np.zeros(3)])
         self._state_index = self.DeclareDiscreteState(initial)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.terrain_estimate_port = declare_output(self, "terrain_estimate", self._output,
-                                                    {self.discrete_state_ticket(self._state_index)})
+        self.terrain_estimate_port = declare_output(
+            self, "terrain_estimate", self._output, {self.discrete_state_ticket(self._state_index)}
+        )
         self._grid = GridArrays()
 
     def window_probabilities(self, context: Context) -> np.ndarray:

@@ -50,9 +50,22 @@ FEATURE_FLOOR = 1e-3
 
 WIDE_HALF_LENGTH = 0.5
 WIDE_HALF_WIDTH = 0.8
-FEATURE_NAMES: tuple[str, ...] = ("log_std", "log_range", "log_step_x", "log_step_y", "log_curvature", "edges",
-                                  "edges_along_x", "climb", "level_share", "wide_log_std", "wide_log_range",
-                                  "wide_log_step_x", "wide_log_step_y", "wide_log_curvature")
+FEATURE_NAMES: tuple[str, ...] = (
+    "log_std",
+    "log_range",
+    "log_step_x",
+    "log_step_y",
+    "log_curvature",
+    "edges",
+    "edges_along_x",
+    "climb",
+    "level_share",
+    "wide_log_std",
+    "wide_log_range",
+    "wide_log_step_x",
+    "wide_log_step_y",
+    "wide_log_curvature",
+)
 NUM_FEATURES = len(FEATURE_NAMES)
 
 
@@ -60,8 +73,19 @@ def window_geometry() -> np.ndarray:
     """The constants the features depend on, in one array (a fitted classifier records them and is refused
     where they changed): [back, ahead, half width, spacing, wide half length, wide half width, edge jump,
     level jump, floor]."""
-    return np.array([WINDOW_BACK, WINDOW_AHEAD, WINDOW_HALF_WIDTH, WINDOW_SPACING, WIDE_HALF_LENGTH, WIDE_HALF_WIDTH,
-                     EDGE_JUMP, LEVEL_JUMP, FEATURE_FLOOR])
+    return np.array(
+        [
+            WINDOW_BACK,
+            WINDOW_AHEAD,
+            WINDOW_HALF_WIDTH,
+            WINDOW_SPACING,
+            WIDE_HALF_LENGTH,
+            WIDE_HALF_WIDTH,
+            EDGE_JUMP,
+            LEVEL_JUMP,
+            FEATURE_FLOOR,
+        ]
+    )
 
 
 def window_size() -> tuple[int, int]:
@@ -147,18 +171,45 @@ def _features(h, edge_jump, level_jump, floor):
     return out
 
 
-def window_features(grid: tuple[float, float, float, np.ndarray, np.ndarray], x: float, y: float,
-                    yaw: float) -> np.ndarray:
+def window_features(
+    grid: tuple[float, float, float, np.ndarray, np.ndarray], x: float, y: float, yaw: float
+) -> np.ndarray:
     """The features (NUM_FEATURES,) of the window around a torso at (x, y) m with heading `yaw` rad on the
     heightmap `grid` (Heightmap.grid_arrays())."""
     origin_x, origin_y, tile, shape, heights = grid
     nu, nv = window_size()
-    h = _window_heights(origin_x, origin_y, tile, shape, heights, float(x), float(y), float(yaw), WINDOW_BACK,
-                        WINDOW_SPACING, WINDOW_HALF_WIDTH, nu, nv)
+    h = _window_heights(
+        origin_x,
+        origin_y,
+        tile,
+        shape,
+        heights,
+        float(x),
+        float(y),
+        float(yaw),
+        WINDOW_BACK,
+        WINDOW_SPACING,
+        WINDOW_HALF_WIDTH,
+        nu,
+        nv,
+    )
     near = _features(h, EDGE_JUMP, LEVEL_JUMP, FEATURE_FLOOR)
     wide_u = int(round(2 * WIDE_HALF_LENGTH / WINDOW_SPACING)) + 1
     wide_v = int(round(2 * WIDE_HALF_WIDTH / WINDOW_SPACING)) + 1
-    h = _window_heights(origin_x, origin_y, tile, shape, heights, float(x), float(y), float(yaw), WIDE_HALF_LENGTH,
-                        WINDOW_SPACING, WIDE_HALF_WIDTH, wide_u, wide_v)
+    h = _window_heights(
+        origin_x,
+        origin_y,
+        tile,
+        shape,
+        heights,
+        float(x),
+        float(y),
+        float(yaw),
+        WIDE_HALF_LENGTH,
+        WINDOW_SPACING,
+        WIDE_HALF_WIDTH,
+        wide_u,
+        wide_v,
+    )
     wide = _features(h, EDGE_JUMP, LEVEL_JUMP, FEATURE_FLOOR)
     return np.concatenate((near, wide[:5]))

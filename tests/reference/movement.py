@@ -45,8 +45,13 @@ def newell_normal(points: np.ndarray) -> np.ndarray:
     """Eq. 2.6-2.7 (see module doc): unit normal of the polygon `points` (n,3), z >= 0."""
     a = points - points.mean(axis=0)
     b = np.concatenate([a[1:], a[:1]])
-    n = np.array([(a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]).sum(), (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]).sum(),
-                  (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum()])
+    n = np.array(
+        [
+            (a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]).sum(),
+            (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]).sum(),
+            (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]).sum(),
+        ]
+    )
     norm = math.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
     if norm < 1e-12:
         return np.array([0.0, 0.0, 1.0])
@@ -77,8 +82,9 @@ def feet_from_joints(params: HexapodParams, joint_state: np.ndarray, torso_state
     return matmul_in_order(feet_B, R_WB.T) + torso_state[TORSO_STATE.p_WB]
 
 
-def follow_measured_joints(pose: PlanarPose, feet_W: np.ndarray, joint_state: np.ndarray,
-                           torso_state: np.ndarray, params: HexapodParams) -> None:
+def follow_measured_joints(
+    pose: PlanarPose, feet_W: np.ndarray, joint_state: np.ndarray, torso_state: np.ndarray, params: HexapodParams
+) -> None:
     """Stage 1 with feedback "joint_fk", in place: feet from FK of the measured joints, planar pose measured."""
     feet_W[:] = feet_from_joints(params, joint_state, torso_state)
     p_measured = torso_state[TORSO_STATE.p_WB]
@@ -100,19 +106,22 @@ def command_in_world(command: np.ndarray, yaw: float) -> tuple[np.ndarray, float
 def range_centers_W(centers_B: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
     """(6, 2) range centres in W; horizontal placement uses yaw only (the range cylinder is vertical)."""
     cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.column_stack([x + cy * centers_B[:, 0] - sy * centers_B[:, 1],
-                            y + sy * centers_B[:, 0] + cy * centers_B[:, 1]])
+    return np.column_stack(
+        [x + cy * centers_B[:, 0] - sy * centers_B[:, 1], y + sy * centers_B[:, 0] + cy * centers_B[:, 1]]
+    )
 
 
-def range_center_motion(turn_dirs_B: np.ndarray, yaw: float, d_W: np.ndarray,
-                        turn: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def range_center_motion(
+    turn_dirs_B: np.ndarray, yaw: float, d_W: np.ndarray, turn: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """How each range centre moves under the command: (motion (6,2), unit direction (6,2), moving (6,) bool).
 
     motion = d + turn * w/|w| (Eq. 2.3 and Eq. 2.4-2.5; a planar direction and a turn together add).
     """
     cy, sy = math.cos(yaw), math.sin(yaw)
-    tangential = np.column_stack([cy * turn_dirs_B[:, 0] - sy * turn_dirs_B[:, 1],
-                                  sy * turn_dirs_B[:, 0] + cy * turn_dirs_B[:, 1]])
+    tangential = np.column_stack(
+        [cy * turn_dirs_B[:, 0] - sy * turn_dirs_B[:, 1], sy * turn_dirs_B[:, 0] + cy * turn_dirs_B[:, 1]]
+    )
     motion = d_W[None, :] + turn * tangential
     motion_norm = np.hypot(motion[:, 0], motion[:, 1])
     moving = motion_norm > 1e-9
@@ -120,8 +129,9 @@ def range_center_motion(turn_dirs_B: np.ndarray, yaw: float, d_W: np.ndarray,
     return motion, unit, moving
 
 
-def foot_targets(centers_xy: np.ndarray, unit: np.ndarray, radius: float, heightmap: Heightmap,
-                 foot_radius: float) -> tuple[np.ndarray, np.ndarray]:
+def foot_targets(
+    centers_xy: np.ndarray, unit: np.ndarray, radius: float, heightmap: Heightmap, foot_radius: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Stage 3, Eq. 2.3 / 2.5: targets (6,3) on the range edge in the moving direction (the centre when still).
 
     Returns (targets_W, ground height under each target).
@@ -148,8 +158,15 @@ def tilt_toward_normal(pose: PlanarPose, targets_W: np.ndarray, max_step: float)
     return normal
 
 
-def stuck_legs(feet_W: np.ndarray, centers_xy: np.ndarray, motion: np.ndarray, moving: np.ndarray,
-               phase: np.ndarray, radius: float, edge_margin: float) -> np.ndarray:
+def stuck_legs(
+    feet_W: np.ndarray,
+    centers_xy: np.ndarray,
+    motion: np.ndarray,
+    moving: np.ndarray,
+    phase: np.ndarray,
+    radius: float,
+    edge_margin: float,
+) -> np.ndarray:
     """Stage 5, Section 2.1.4: (6,) bool, a stance leg at its range's edge whose centre moves away from it."""
     offset = feet_W[:, :2] - centers_xy
     offset_norm = np.hypot(offset[:, 0], offset[:, 1])
@@ -159,8 +176,9 @@ def stuck_legs(feet_W: np.ndarray, centers_xy: np.ndarray, motion: np.ndarray, m
     return stance & at_edge & against & moving
 
 
-def advance_torso(pose: PlanarPose, any_stuck: bool, d_W: np.ndarray, turn: float, height_goal: float,
-                  config: GeneratorConfig) -> None:
+def advance_torso(
+    pose: PlanarPose, any_stuck: bool, d_W: np.ndarray, turn: float, height_goal: float, config: GeneratorConfig
+) -> None:
     """Stage 6, in place: translate and turn unless a leg is stuck; height toward Eq. 2.1's, rate limited."""
     dt = config.period
     if not any_stuck:
@@ -172,9 +190,18 @@ def advance_torso(pose: PlanarPose, any_stuck: bool, d_W: np.ndarray, turn: floa
     pose.z += _clamp(height_goal - pose.z, -max_dz, max_dz)
 
 
-def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_ground: np.ndarray,
-              gait_phase: np.ndarray, leg_lift_offset: np.ndarray, targets_W: np.ndarray, heightmap: Heightmap,
-              params: HexapodParams, config: GeneratorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def move_legs(
+    feet_W: np.ndarray,
+    phase: np.ndarray,
+    subphase: np.ndarray,
+    lift_ground: np.ndarray,
+    gait_phase: np.ndarray,
+    leg_lift_offset: np.ndarray,
+    targets_W: np.ndarray,
+    heightmap: Heightmap,
+    params: HexapodParams,
+    config: GeneratorConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Stage 7, Algorithm 2: feet_W moved in place; returns the new (phase, subphase, lift_ground).
 
     A leg commanded to swing starts with the lift sub-phase, rising to the Eq. 2.2
@@ -193,8 +220,9 @@ def move_legs(feet_W: np.ndarray, phase: np.ndarray, subphase: np.ndarray, lift_
     elif config.lift_terrain == "under_foot":
         lift_ground = np.where(commanded_swing, ground_under, lift_ground)
     else:
-        lift_ground = np.where(commanded_swing, highest_on_path(heightmap, feet_W[:, :2], targets_W[:, :2]),
-                               lift_ground)
+        lift_ground = np.where(
+            commanded_swing, highest_on_path(heightmap, feet_W[:, :2], targets_W[:, :2]), lift_ground
+        )
     phase = commanded_swing.astype(float)
     swing_step = config.speed * config.swing_speed * config.period
     lift_step = config.speed * config.lift_speed * config.period
@@ -247,8 +275,13 @@ def clamp_to_range(feet_W: np.ndarray, centers_xy: np.ndarray, radius: float) ->
         feet_W[too_far, :2] = centers_xy[too_far] + offset[too_far] * (radius / offset_norm[too_far])[:, None]
 
 
-def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose, ik: str = "analytic",
-                  q_previous: np.ndarray | None = None) -> np.ndarray:
+def joint_targets(
+    params: HexapodParams,
+    feet_W: np.ndarray,
+    pose: PlanarPose,
+    ik: str = "analytic",
+    q_previous: np.ndarray | None = None,
+) -> np.ndarray:
     """Stage 9: (6, 3) joint angles placing the feet at feet_W with the torso at the planned pose.
 
     ik "ccd" runs the thesis's CCD (Algorithm 3) from the previous targets `q_previous`.
@@ -260,11 +293,20 @@ def joint_targets(params: HexapodParams, feet_W: np.ndarray, pose: PlanarPose, i
     return analytic_inverse_kinematics(params, feet_B)
 
 
-
-def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray, command: np.ndarray,
-                   gait_phase: np.ndarray, torso_height_offset: float, leg_lift_offset: np.ndarray,
-                   heightmap: Heightmap, torso_state: np.ndarray, centers_B: np.ndarray | None = None,
-                   turn_dirs_B: np.ndarray | None = None, joint_state: np.ndarray | None = None) -> np.ndarray:
+def generator_step(
+    params: HexapodParams,
+    config: GeneratorConfig,
+    x: np.ndarray,
+    command: np.ndarray,
+    gait_phase: np.ndarray,
+    torso_height_offset: float,
+    leg_lift_offset: np.ndarray,
+    heightmap: Heightmap,
+    torso_state: np.ndarray,
+    centers_B: np.ndarray | None = None,
+    turn_dirs_B: np.ndarray | None = None,
+    joint_state: np.ndarray | None = None,
+) -> np.ndarray:
     """One generator step (Algorithm 1) in numpy: the next GENERATOR_STATE from the state and the inputs.
 
     `centers_B` and `turn_dirs_B` (range centres and Eq. 2.4 directions in B) are derived from `params`
@@ -294,9 +336,18 @@ def generator_step(params: HexapodParams, config: GeneratorConfig, x: np.ndarray
     stuck = stuck_legs(feet, centers_xy, motion, moving, x[L.phase], radius, config.edge_margin)
     height_goal = float(target_ground.mean()) + params.default_torso_height + torso_height_offset  # Eq. 2.1
     advance_torso(pose, bool(stuck.any()), d_W, turn, height_goal, config)
-    phase, subphase, lift_ground = move_legs(feet, x[L.phase].copy(), x[L.swing_subphase].copy(),
-                                             x[L.lift_ground].copy(), gait_phase, leg_lift_offset, targets,
-                                             heightmap, params, config)
+    phase, subphase, lift_ground = move_legs(
+        feet,
+        x[L.phase].copy(),
+        x[L.swing_subphase].copy(),
+        x[L.lift_ground].copy(),
+        gait_phase,
+        leg_lift_offset,
+        targets,
+        heightmap,
+        params,
+        config,
+    )
     clamp_to_range(feet, centers_xy, radius)
     q = joint_targets(params, feet, pose, config.ik, x[L.q_target].reshape(6, 3))
 

@@ -25,8 +25,9 @@ from hexdrake.robot.hexapod import LEG_RELATIVE_ORDER, TRIPOD_GROUPS
 from hexdrake.scoring.evaluator import ACCUMULATOR, Evaluator
 from hexdrake.world.perception import eval_heightmap
 
-_X0, _STARTED, _ACC, _POWER, _COUNT, _X_LAST = (ACCUMULATOR.index(n) for n in (
-    "x_first", "started", "acc_sum", "power_sum", "samples", "x_last"))
+_X0, _STARTED, _ACC, _POWER, _COUNT, _X_LAST = (
+    ACCUMULATOR.index(n) for n in ("x_first", "started", "acc_sum", "power_sum", "samples", "x_last")
+)
 _V_PREV, _W_PREV, _TAU_PREV = ACCUMULATOR.v_prev, ACCUMULATOR.w_prev, ACCUMULATOR.tau_prev
 
 
@@ -47,8 +48,9 @@ def tripod_decide(controller: TripodController, generator_state: np.ndarray, foo
     return phase.astype(float)
 
 
-def evaluator_accumulate(evaluator: Evaluator, x: np.ndarray, torso_state: np.ndarray,
-                         torque: np.ndarray) -> np.ndarray:
+def evaluator_accumulate(
+    evaluator: Evaluator, x: np.ndarray, torso_state: np.ndarray, torque: np.ndarray
+) -> np.ndarray:
     """One evaluator sample j: the accumulator after it."""
     x = x.copy()
     v, w = torso_state[TORSO_STATE.v_WB], torso_state[TORSO_STATE.w_WB]
