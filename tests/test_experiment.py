@@ -19,9 +19,9 @@ from hexdrake.common.files import load_parameters, save_parameters
 from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
-from hexdrake.experiment.provenance import code_version, read_provenance, record_provenance
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.learning.config import TrainConfig
+from hexdrake.learning.provenance import code_version, read_provenance, record_provenance
 from hexdrake.report.statistics import Summary, compare, holm
 from hexdrake.report.summary import summarize
 from hexdrake.robot.hexapod import HexapodParams

@@ -8,7 +8,6 @@ attribution  episodes re-simulated with probes: what produces the distance;
 campaign     the Chapter-3 campaign: every training, the evaluations, the report handed in;
 ppo_runs     the campaign's PPO trainings;
 timings      the trainings' wall times (timings.csv);
-provenance   which code trained which run (provenance.csv);
 compare      one episode on Drake and on Bullet side by side;
 courses      the mixed-course evaluation: switched policies against each single one and the oracle.
 """

@@ -29,14 +29,12 @@ the same config) counts as finished even if DIR was lost.
 from __future__ import annotations
 
 import dataclasses
-import os
-import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from hexdrake.common.config import ConfigError, dump_yaml, load_yaml, to_plain
+from hexdrake.common.config import ConfigError, dump_yaml, to_plain
 from hexdrake.common.files import (
     atomic_write_bytes,
     atomic_write_text,
@@ -67,13 +65,14 @@ from hexdrake.experiment.ppo_runs import (
     shipped_ppo,
     training_seconds,
 )
-from hexdrake.experiment.provenance import record_provenance, this_code
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings, write_timings
 from hexdrake.learning.config import SelectionConfig, TrainConfig, trained_config
+from hexdrake.learning.provenance import record_provenance, this_code
 from hexdrake.learning.run import stored_config, train_run
 from hexdrake.learning.rundir import differences
-from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
+from hexdrake.learning.shipping import ship_run
+from hexdrake.learning.trainer import SELECTION_FILE
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig, as_walked
 from hexdrake.world.terrain import PRESET_NAMES
@@ -105,7 +104,7 @@ DEFAULT_CONFIG = next(
     Path("models") / "configs" / "experiment.yaml",
 )
 SLOW_SPEED = 0.3  # Table 3.1
-#: Which code trained each shipped run (hexdrake.experiment.provenance), beside the policies.
+#: Which code trained each shipped run (hexdrake.learning.provenance), beside the policies.
 PROVENANCE_FILE = "provenance.csv"
 DEFAULT_FEEDBACK = "registration"  # GeneratorConfig's default
 
@@ -367,69 +366,6 @@ def run_training(
     return time.perf_counter() - t0
 
 
-def publish(job: Job, out: Path, destinations: list[Path], budget_name: str, timings: dict[str, float]) -> None:
-    """Copies a finished training's shipped parameters, log and selection record to every destination as
-    <name>.npz/.log.csv/.selection.csv, and
-    records how it was trained in the destination's README.md."""
-    run_dir = out / "train" / job.name
-    for destination in destinations:
-        (destination / job.name).parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_bytes(destination / f"{job.name}.npz", (run_dir / "best.npz").read_bytes())
-        atomic_write_bytes(destination / f"{job.name}.log.csv", (run_dir / "log.csv").read_bytes())
-        if (run_dir / SELECTION_FILE).is_file():
-            atomic_write_bytes(destination / f"{job.name}.selection.csv", (run_dir / SELECTION_FILE).read_bytes())
-        if (run_dir / TRAINING_BEST).is_file():
-            (destination / "training_best" / job.name).parent.mkdir(parents=True, exist_ok=True)
-            atomic_write_bytes(
-                destination / "training_best" / f"{job.name}.npz", (run_dir / TRAINING_BEST).read_bytes()
-            )
-        _record_training(destination / "README.md", job, run_dir, budget_name, timings.get(job.name))
-
-
-_README_HEAD = """# Trained policies
-
-Written by `python -m hexdrake.experiment` as each training finished: `<name>.npz` (parameters,
-policy, the resolved training config; no pickle) and `<name>.log.csv` (one row per generation).
-Load one with `python -m hexdrake.walk --policy P --terrain T --params models/policies/<name>.npz`,
-or all with `python -m hexdrake.evaluate`. `_s<seed>` is the training's CMA-ES search seed (one file per
-training run). Best training reward: the best candidate's D in training; shipped reward: the D of the shipped
-candidate, re-scored on validation terrains when the budget re-scores its best candidates (`<name>.selection.csv`
-lists them). Wall time is the training's own on the machine named; for a training that was interrupted and
-resumed, only the part after the resume. `ppo_<policy>_<terrain>_s<seed>.npz` and `.ppo_log.csv` (one row per
-update) are the PPO comparison's (`--part ppo`, `_s<seed>` its PPO seed); docs/results.md's PPO section gives each
-one's experience and wall time. A PPO file's `reward` is the D of its actor's mean action on its training terrains
-(noise seed 0) as the walk command walks it, with the networks summed in the fixed order of
-hexdrake.control.network_kernels; its log's `eval_D` was measured while it trained, with the BLAS-summed forward
-passes of the machine that trained it, and can differ from it in the chaotic end-to-end episodes. The CMA-ES
-rewards are the training's own, likewise.
-
-| policy file | command | budget | G x J x episodes | best training reward | shipped reward | wall time | machine |
-| --- | --- | --- | --- | --- | --- | --- | --- |
-"""
-
-
-def _record_training(readme: Path, job: Job, run_dir: Path, budget_name: str, seconds: float | None) -> None:
-    config = load_yaml(TrainConfig, run_dir / "config.yaml")
-    rows = run_dir / "log.csv"
-    best = max(float(line.split(",")[5]) for line in rows.read_text().strip().splitlines()[1:])
-    shipped = load_parameters(run_dir / "best.npz", policy=job.policy)["reward"]
-    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    command = f"python -m hexdrake.experiment --budget {budget_name}"
-    wall = f"{seconds / 60:.1f} min" if seconds else "n/a"
-    episodes = len(config.terrain_seeds) * config.evals
-    line = (
-        f"| {job.name}.npz | `{command}` | {budget_name} | {config.generations} x {config.population} x "
-        f"{episodes} ({config.walk.seconds:g} s) | {best:.6g} | {shipped:.6g} | {wall} | {machine} |"
-    )
-    lines = readme.read_text().splitlines() if readme.is_file() else _README_HEAD.splitlines()
-    if seconds is None and any(x.startswith(f"| {job.name}.npz ") for x in lines):
-        return  # skipped this time: the row written when it was trained stays
-    lines = [x for x in lines if not x.startswith(f"| {job.name}.npz ")]
-    last_row = max(i for i, x in enumerate(lines) if x.startswith("| "))
-    lines.insert(last_row + 1, line)  # inside the table, whatever notes follow it
-    atomic_write_text(readme, "\n".join(lines) + "\n")
-
-
 def run_campaign(
     budget: Budget,
     budget_name: str,
@@ -512,7 +448,7 @@ def _run_locked(
             timings[job.name] = seconds  # for a resumed training, the part after the resume
             for path in timing_files:
                 write_timings(path, timings)
-        publish(job, out, destinations, budget_name, timings)
+        ship_run(out / "train" / job.name, job.name, job.policy, destinations, budget_name, timings.get(job.name))
         if seconds > 0:
             for destination in destinations:
                 record_provenance(destination / PROVENANCE_FILE, job.name, this_code())

@@ -318,7 +318,7 @@ def write_findings(
             "",
             "Every run is evaluated by the same code (the compiled step and the fixed-order network kernels, "
             "the defaults); the trainings ran the code `provenance.csv` beside the policies records "
-            "(hexdrake.experiment.provenance):",
+            "(hexdrake.learning.provenance):",
             "",
             provenance,
         ]

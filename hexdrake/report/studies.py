@@ -23,7 +23,7 @@ import numpy as np
 from hexdrake.common.files import load_parameters, read_bounded
 from hexdrake.common.seeds import CALIBRATION_BASE, CALIBRATION_COUNT
 from hexdrake.experiment.grid import parse_policy_file_name, policy_file_name
-from hexdrake.experiment.provenance import read_provenance
+from hexdrake.learning.provenance import read_provenance
 from hexdrake.report.inference import ratio_of_means, ratio_of_runs
 from hexdrake.report.thesis import thesis_retention
 from hexdrake.report.verdicts import ClaimVerdict, tally
@@ -256,7 +256,7 @@ def attribution_share(rows: list[dict], policy: str, terrain: str) -> tuple[floa
 
 # ----------------------------------------------------------------------------------- provenance
 def provenance_markdown(policies_dir: Path, summary: dict) -> str:
-    """The evaluated runs grouped by the arithmetic of the code that trained them (hexdrake.experiment.provenance:
+    """The evaluated runs grouped by the arithmetic of the code that trained them (hexdrake.learning.provenance:
     how it summed the networks, which BLAS kernel CMA-ES ran on); every run is evaluated by this code."""
     records = read_provenance(policies_dir / "provenance.csv")
     groups: dict[tuple[str, str], list[tuple[str, str]]] = {}
