@@ -7,16 +7,14 @@ import pytest
 
 from hexdrake.contract.frames import rpy_to_rotation
 from hexdrake.contract.signals import GENERATOR_STATE, JOINT_STATE, TORSO_STATE
+from hexdrake.control.kinematics_kernels import analytic_ik, ccd_ik, feet_from_joints
 from hexdrake.control.movement import SWING_LIFT, SWING_PLACE, SWING_TRANSLATE, GeneratorConfig, initial_state
 from hexdrake.control.stages import (
     POLYGON,
     MovementStep,
     advance_torso,
-    analytic_ik,
-    ccd_ik,
     clamp_to_range,
     command_in_world,
-    feet_from_joints,
     follow_measured_joints,
     foot_targets,
     generator_step,
