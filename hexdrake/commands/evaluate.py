@@ -5,7 +5,8 @@
         [--speed-sweep V ...] [--out DIR]
 
 The grid is hexdrake.experiment.grid; what is written into --out,
-hexdrake.experiment.evaluation (`evaluate`).
+hexdrake.experiment.evaluation (`evaluate`). Rerun into the same --out, it walks only the cells
+an interrupted run had not finished.
 """
 
 from __future__ import annotations
