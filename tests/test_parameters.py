@@ -45,3 +45,20 @@ def test_a_file_is_refused_for_another_speed_terrain_policy_or_size(tmp_path):
     short = _file(tmp_path, walk, size=3)
     with pytest.raises(ValueError, match=r"needs \d+ parameters, the file has 3"):
         read_policy_file(short, walk)
+
+
+def test_a_ppo_export_is_read_by_the_same_reader_and_a_cma_es_file_is_no_ppo_file(tmp_path):
+    from pathlib import Path
+
+    from hexdrake.common.files import load_parameters
+    from hexdrake.experiment.ppo_runs import shipped_ppo_config
+
+    shipped = Path(__file__).resolve().parents[1] / "models" / "policies" / "ppo_lsa_flat_s0.npz"
+    data = load_parameters(shipped, policy="ppo_lsa")
+    assert data["trainer"] == "ppo" and "n_steps" in data["trainer_config"]
+    config = shipped_ppo_config(shipped)
+    assert config.policy == "lsa" and config.walk.terrain == "flat"
+    cma_es = _file(tmp_path, WalkConfig(policy="lsa"))
+    assert load_parameters(cma_es)["trainer_config"] == ""
+    with pytest.raises(ValueError, match=r"p\.npz: not a PPO policy file \(it records no trainer_config\)"):
+        shipped_ppo_config(cma_es)

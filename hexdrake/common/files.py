@@ -329,11 +329,17 @@ _PARAMETER_FILE = {
     "policy": ArraySpec("U", 0),
     "config": ArraySpec("U", 0, False),
     "reward": ArraySpec("fi", 0, False),
+    # A PPO export's trainer and that trainer's whole configuration (hexdrake.rl.ppo.export_policy).
+    "trainer": ArraySpec("U", 0, False),
+    "trainer_config": ArraySpec("U", 0, False),
 }
 
 
 def load_parameters(path: str | Path, policy: str | None = None, expected_size: int | None = None) -> dict:
-    """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length."""
+    """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length.
+
+    The one reader of parameter files: returns theta, policy, config (the training's YAML), reward (NaN where not
+    recorded), and trainer and trainer_config ("" for CMA-ES's files, which record neither)."""
     path = Path(path)
     data = read_npz(path, _PARAMETER_FILE, "parameter file")
     theta = data["theta"].astype(np.float64, copy=False)
@@ -353,7 +359,14 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
         raise ValueError(
             f"{path}: policy {stored_policy!r} needs {expected_size} parameters, the file has {theta.size}"
         )
-    return {"theta": theta, "policy": stored_policy, "config": config, "reward": reward}
+    return {
+        "theta": theta,
+        "policy": stored_policy,
+        "config": config,
+        "reward": reward,
+        "trainer": str(data["trainer"]) if "trainer" in data else "",
+        "trainer_config": str(data["trainer_config"]) if "trainer_config" in data else "",
+    }
 
 
 # ------------------------------------------------------------ output paths

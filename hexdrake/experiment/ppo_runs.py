@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from hexdrake.common.config import load_dataclass, parse_yaml
-from hexdrake.common.files import ArraySpec, atomic_write_bytes, read_npz
+from hexdrake.common.files import atomic_write_bytes, load_parameters
 from hexdrake.common.limits import check_int, check_number
 from hexdrake.control.policies import PPO_POLICY_NAMES
 from hexdrake.experiment.grid import policy_file_name
@@ -142,8 +142,10 @@ def publish_ppo(job: PPOJob, out: Path, destinations: list[Path]) -> None:
 def shipped_ppo_config(path: Path) -> PPOConfig:
     """The PPOConfig a shipped PPO policy file was trained with (its `trainer_config`; one that records no
     `walk.start` trained from UNRECORDED_START)."""
-    data = read_npz(path, {"trainer_config": ArraySpec("U", 0)}, "PPO policy file")
-    stored = as_stored(parse_yaml(str(data["trainer_config"])) | {"workers": 1})
+    trainer_config = load_parameters(path)["trainer_config"]
+    if not trainer_config:
+        raise ValueError(f"{path}: not a PPO policy file (it records no trainer_config)")
+    stored = as_stored(parse_yaml(trainer_config) | {"workers": 1})
     return load_dataclass(PPOConfig, stored, str(path))
 
 
