@@ -326,7 +326,6 @@ def _counting_runner(monkeypatch) -> list[int]:
 def test_an_evaluation_rerun_walks_only_the_cells_it_had_not_finished(tmp_path, monkeypatch):
     import json
 
-    from hexdrake.common.config import ConfigError
     from hexdrake.experiment.evaluation import CELLS, evaluate
 
     walked = _counting_runner(monkeypatch)
@@ -349,7 +348,7 @@ def test_an_evaluation_rerun_walks_only_the_cells_it_had_not_finished(tmp_path, 
     # A damaged cell file is named, with what to do, before any episode runs.
     cells[0].write_text("[{")
     walked.clear()
-    with pytest.raises(ConfigError, match=rf"{cells[0].name}: not an evaluation cell's JSON .*remove it"):
+    with pytest.raises(ValueError, match=rf"evaluation cell .*{cells[0].name}: not JSON .*remove it"):
         evaluate(_sa_evaluation(), out, progress=False)
     assert walked == []
 

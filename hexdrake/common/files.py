@@ -10,6 +10,8 @@ Parameter files are `.npz` without pickle: `theta` (float64), `policy` (str),
 .npz read goes through `read_npz`, which checks each array's header (dtype,
 dimensions, element count) before loading it. Output paths are checked
 before the work that produces them (`check_output_file`, `check_output_dir`).
+The finished pieces of resumable work (an evaluation's cells, a course run's
+walks) are JSON files (`atomic_write_json`, `read_json`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import json
 import math
 import os
 import secrets
@@ -120,6 +123,22 @@ def atomic_write_csv(path: str | Path, columns: Sequence[str], rows: Iterable[di
     for row in rows:
         writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
     return atomic_write_text(path, buffer.getvalue())
+
+
+def atomic_write_json(path: str | Path, value: Any) -> Path:
+    """`value` as JSON, written atomically; floats keep every bit (NaN and infinity as JavaScript's literals)."""
+    return atomic_write_text(path, json.dumps(value))
+
+
+def read_json(path: str | Path, what: str, limit: int) -> Any:
+    """The value a file of `atomic_write_json` holds, of at most `limit` bytes (ValueError naming the file and
+    what to do otherwise): the finished pieces of resumable work, which a rerun of the same command redoes once
+    removed."""
+    data = read_bounded(path, what, limit)
+    try:
+        return json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{what} {path}: not JSON ({exc}); remove it, and the same command redoes it") from exc
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:

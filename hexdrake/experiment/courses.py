@@ -20,7 +20,6 @@ evaluation resumes where it stopped; results.csv is written at the end from ever
 from __future__ import annotations
 
 import dataclasses
-import json
 import multiprocessing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -28,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.common.files import atomic_write_csv, atomic_write_text, read_number_csv
+from hexdrake.common.files import atomic_write_csv, atomic_write_json, read_json, read_number_csv
 from hexdrake.common.limits import check_int, check_number, check_seeds
 from hexdrake.common.locks import writing_into
 from hexdrake.common.seeds import course_evaluation_seeds, course_noise_seed
@@ -205,8 +204,12 @@ def _run_job(job: tuple[CourseEvaluationConfig, CourseTask, Path]) -> str:
 
 def _run_in_worker(config: CourseEvaluationConfig, task: CourseTask, rows_dir: Path) -> str:
     row = run_course_task(config, task)
-    atomic_write_text(rows_dir / f"{task.key}.json", json.dumps(row))
+    atomic_write_json(rows_dir / f"{task.key}.json", row)
     return task.key
+
+
+#: The largest row file of one course walk read back (a row is about 1 kB).
+MAX_ROW_BYTES = 1_000_000
 
 
 def evaluate_courses(config: CourseEvaluationConfig, out: Path, progress: bool = True) -> list[dict]:
@@ -240,7 +243,7 @@ def evaluate_courses(config: CourseEvaluationConfig, out: Path, progress: bool =
                 for k, key in enumerate(pool.imap(_run_job, jobs), 1):
                     if progress:
                         print(f"[{k}/{len(todo)}] {key}", flush=True)
-        rows = [json.loads((rows_dir / f"{t.key}.json").read_text()) for t in tasks]
+        rows = [read_json(rows_dir / f"{t.key}.json", "course walk row", MAX_ROW_BYTES) for t in tasks]
         atomic_write_csv(out / "results.csv", COURSE_COLUMNS, rows)
     return rows
 

@@ -31,7 +31,7 @@ import numpy as np
 from tqdm import tqdm
 
 from hexdrake.common.config import ConfigError, to_plain
-from hexdrake.common.files import atomic_write_text, read_bounded
+from hexdrake.common.files import atomic_write_json, read_json
 from hexdrake.common.limits import (
     MAX_EVALS,
     MAX_WORKERS,
@@ -244,11 +244,8 @@ MAX_CELL_BYTES = 20_000_000
 
 
 def read_cell(path: Path, tasks: list[Task]) -> list[dict]:
-    """A finished cell's rows, checked against the episodes it stands for (ConfigError naming the file)."""
-    try:
-        rows = json.loads(read_bounded(path, "an evaluation cell", MAX_CELL_BYTES))
-    except (ValueError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not an evaluation cell's JSON ({exc}); remove it to walk that cell again") from exc
+    """A finished cell's rows, checked against the episodes it stands for (ValueError naming the file)."""
+    rows = read_json(path, "evaluation cell", MAX_CELL_BYTES)
     if not isinstance(rows, list) or len(rows) != len(tasks) or not all(isinstance(r, dict) for r in rows):
         raise ConfigError(f"{path}: holds no {len(tasks)} episode rows; remove it to walk that cell again")
     for row, task in zip(rows, tasks):
@@ -313,7 +310,7 @@ def run_grid(
                     rows = [_row(group, walk, params, t, result) for t, result in zip(tasks, runner.map(tasks))]
                     path = cell_paths[k]
                     if path is not None:
-                        atomic_write_text(path, json.dumps(rows))
+                        atomic_write_json(path, rows)
                     finished[k] = rows
                     bar.update(len(tasks))
     return [row for rows in finished if rows is not None for row in rows]
