@@ -1,6 +1,6 @@
 """Chapter 3 run: the held-out grid, its evaluations and the whole campaign; the report is hexdrake.report's.
 
-grid         the held-out grid of policies x terrains x seeds, its parameter files and episode tasks;
+grid         the held-out grid of policies x terrains x seeds, its parameter files, episode tasks and finished cells;
 evaluation   a grid run and written into one directory (results.csv, and a Describer's files);
 results      results.csv: one row per episode, written and read back checked;
 episodes     one results.csv row walked again: its walk config and parameters;
