@@ -108,7 +108,8 @@ def test_an_export_is_a_grid_policy_evaluated_in_the_networks_it_was_trained_in(
 
     from hexdrake.commands.walk import main as walk
     from hexdrake.common.seeds import evaluation_noise_seed
-    from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, policy_file_name, run_grid
+    from hexdrake.experiment.grid import EvaluationConfig, load_grid_parameters, run_grid
+    from hexdrake.learning.shipping import policy_file_name
 
     run = train_ppo(small("lsa", "bumps", timesteps=128), tmp_path / "run")
     shipped = tmp_path / "policies"

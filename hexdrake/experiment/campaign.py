@@ -55,7 +55,7 @@ from hexdrake.common.seeds import EVALUATION_BASE, TRAINING
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
 from hexdrake.experiment.evaluation import Describer, evaluate
-from hexdrake.experiment.grid import EvaluationConfig, policy_file_name, uses_generator
+from hexdrake.experiment.grid import EvaluationConfig
 from hexdrake.experiment.ppo_runs import (
     PPOBudget,
     ppo_config,
@@ -71,7 +71,7 @@ from hexdrake.learning.config import SelectionConfig, TrainConfig, trained_confi
 from hexdrake.learning.provenance import record_provenance, this_code
 from hexdrake.learning.run import stored_config, train_run
 from hexdrake.learning.rundir import differences
-from hexdrake.learning.shipping import ship_run
+from hexdrake.learning.shipping import policy_file_name, ship_run, uses_generator
 from hexdrake.learning.trainer import SELECTION_FILE
 from hexdrake.scoring.reward import RewardConfig
 from hexdrake.simulation.diagram import WalkConfig, as_walked

@@ -3,7 +3,7 @@
 For each policy x terrain it runs K held-out terrain seeds (EVALUATION_BASE + k,
 never trained on) x E observation-noise seeds, forward, and scores D, S_d, P_d
 (Section 2.6), distance and falls per episode. The parameters of a learned policy
-come from `DIR/<policy>_<terrain>[_speed<V>].npz` (`policy_file_name`); every file
+come from `DIR/<policy>_<terrain>[_speed<V>].npz` (hexdrake.learning.shipping.policy_file_name); every file
 is read and checked -- policy, length, robot, speed -- before any episode runs
 (`load_grid_parameters`). SA needs no file. The speed sweep runs SA on flat at each
 speed (Fig. 2.7). Episodes run in parallel; the numbers depend only on the
@@ -45,6 +45,7 @@ from hexdrake.control.movement import FEEDBACK
 from hexdrake.control.networks import NetworkConfig
 from hexdrake.control.policies import ALL_POLICY_NAMES, POLICY_NAMES, policy_spec
 from hexdrake.learning.parameters import read_policy_file
+from hexdrake.learning.shipping import policy_file_name
 from hexdrake.physics.config import ENGINES, physics_config_for
 from hexdrake.scoring.evaluator import Scores, planned_samples
 from hexdrake.simulation.diagram import WalkConfig
@@ -57,38 +58,6 @@ DEFAULT_SPEED_SWEEP: tuple[float, ...] = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 MAX_HELDOUT_SEEDS = 100
 #: The search seed recorded for a policy without parameters (SA): one run, nothing trained.
 NO_TRAINING = -1
-
-
-def policy_file_name(policy: str, terrain: str, speed: float = 1.0, search_seed: int = 0) -> str:
-    """`<policy>_<terrain>[_speed<V>]_s<search seed>.npz`: the speed part for a generator speed other than 1.
-
-    LUA has no movement generator, so the speed changes nothing for it and its file has no speed in its name
-    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers). The search seed is the CMA-ES seed of
-    the training: one file per training run.
-    """
-    speed_part = "" if speed == 1.0 or not uses_generator(policy) else f"_speed{speed:g}"
-    return f"{policy}_{terrain}{speed_part}_s{search_seed}.npz"
-
-
-def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
-    """(policy, terrain, speed, search seed) of a `policy_file_name` (with or without .npz), or None."""
-    stem = name[: -len(".npz")] if name.endswith(".npz") else name
-    for policy in sorted(ALL_POLICY_NAMES, key=len, reverse=True):
-        if not stem.startswith(policy + "_"):
-            continue
-        rest, _, seed = stem[len(policy) + 1 :].rpartition("_s")
-        terrain, _, speed = rest.partition("_speed")
-        if terrain in PRESET_NAMES and seed.isdigit():
-            try:
-                value = float(speed) if speed else 1.0
-            except ValueError:
-                return None
-            return policy, terrain, value, int(seed)
-    return None
-
-
-def uses_generator(policy: str) -> bool:
-    return policy_spec(policy).structured
 
 
 #: Diagrams an evaluation worker builds before a fresh process replaces it. bench/bench_evaluate_memory.py (sa and
@@ -344,15 +313,4 @@ def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, res
         "power_sum": power,
         "samples": samples,
         "command": rerun_command(walk, params, task.terrain_seed, task.noise_seed),
-    }
-
-
-def training_logs_in(directory: Path) -> dict[str, Path]:
-    """`<name>.log.csv` files next to parameter files `<name>.npz` in `directory`, by name."""
-    if not directory.is_dir():
-        return {}
-    return {
-        p.name[: -len(".log.csv")]: p
-        for p in sorted(directory.glob("*.log.csv"))
-        if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()
     }

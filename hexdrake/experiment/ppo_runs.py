@@ -20,8 +20,8 @@ from hexdrake.common.config import load_dataclass, parse_yaml
 from hexdrake.common.files import atomic_write_bytes, load_parameters
 from hexdrake.common.limits import check_int, check_number
 from hexdrake.control.policies import PPO_POLICY_NAMES
-from hexdrake.experiment.grid import policy_file_name
 from hexdrake.learning.config import TrainConfig, as_stored
+from hexdrake.learning.shipping import policy_file_name
 from hexdrake.rl.ppo_config import PPOConfig
 from hexdrake.simulation.diagram import as_walked
 from hexdrake.world.terrain import PRESET_NAMES

@@ -5,6 +5,9 @@ training-best file where the run kept one) into each destination as <name>.npz, 
 <name>.selection.csv and training_best/<name>.npz, and writes the training's row into the destination's README.md
 table (the budget, generations x candidates x episodes, the best training reward, the shipped reward, the wall time
 and the machine). Every file is written whole (hexdrake.common.files), so a destination never holds half a file.
+
+A shipped policy's name says what it is: `policy_file_name` (`<policy>_<terrain>[_speed<V>]_s<search seed>.npz`)
+and its inverse `parse_policy_file_name`; `training_logs_in` finds the logs beside the files.
 """
 
 from __future__ import annotations
@@ -15,9 +18,11 @@ from pathlib import Path
 
 from hexdrake.common.config import load_yaml
 from hexdrake.common.files import atomic_write_bytes, atomic_write_text
+from hexdrake.control.policies import ALL_POLICY_NAMES, policy_spec
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.parameters import load_parameters
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
+from hexdrake.world.terrain import PRESET_NAMES
 
 
 def ship_run(
@@ -82,3 +87,46 @@ def _record_training(
     last_row = max(i for i, x in enumerate(lines) if x.startswith("| "))
     lines.insert(last_row + 1, line)  # inside the table, whatever notes follow it
     atomic_write_text(readme, "\n".join(lines) + "\n")
+
+
+def policy_file_name(policy: str, terrain: str, speed: float = 1.0, search_seed: int = 0) -> str:
+    """`<policy>_<terrain>[_speed<V>]_s<search seed>.npz`: the speed part for a generator speed other than 1.
+
+    LUA has no movement generator, so the speed changes nothing for it and its file has no speed in its name
+    (the thesis's LUA rows of Tables 3.1 and 3.2 are the same numbers). The search seed is the CMA-ES seed of
+    the training: one file per training run.
+    """
+    speed_part = "" if speed == 1.0 or not uses_generator(policy) else f"_speed{speed:g}"
+    return f"{policy}_{terrain}{speed_part}_s{search_seed}.npz"
+
+
+def parse_policy_file_name(name: str) -> tuple[str, str, float, int] | None:
+    """(policy, terrain, speed, search seed) of a `policy_file_name` (with or without .npz), or None."""
+    stem = name[: -len(".npz")] if name.endswith(".npz") else name
+    for policy in sorted(ALL_POLICY_NAMES, key=len, reverse=True):
+        if not stem.startswith(policy + "_"):
+            continue
+        rest, _, seed = stem[len(policy) + 1 :].rpartition("_s")
+        terrain, _, speed = rest.partition("_speed")
+        if terrain in PRESET_NAMES and seed.isdigit():
+            try:
+                value = float(speed) if speed else 1.0
+            except ValueError:
+                return None
+            return policy, terrain, value, int(seed)
+    return None
+
+
+def uses_generator(policy: str) -> bool:
+    return policy_spec(policy).structured
+
+
+def training_logs_in(directory: Path) -> dict[str, Path]:
+    """`<name>.log.csv` files next to parameter files `<name>.npz` in `directory`, by name."""
+    if not directory.is_dir():
+        return {}
+    return {
+        p.name[: -len(".log.csv")]: p
+        for p in sorted(directory.glob("*.log.csv"))
+        if (directory / (p.name[: -len(".log.csv")] + ".npz")).is_file()
+    }

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.experiment.grid import parse_policy_file_name
+from hexdrake.learning.shipping import parse_policy_file_name
 from hexdrake.report.claims import Check
 from hexdrake.report.inference import MAX_RUNS_SEARCHED, RUNS_CAP, ratio_of_runs, runs_for_power
 from hexdrake.report.primary import LEARNING_METRIC, Claim, LearningComparison, primary_claims

@@ -28,9 +28,9 @@ from matplotlib.figure import Figure
 from hexdrake.common.files import atomic_write_bytes, atomic_write_csv, load_parameters, read_bounded
 from hexdrake.common.limits import MAX_YAML_BYTES
 from hexdrake.control.policies import policy_spec
-from hexdrake.experiment.grid import parse_policy_file_name
 from hexdrake.experiment.ppo_runs import PPO_LOG_SUFFIX
 from hexdrake.learning.config import trained_config
+from hexdrake.learning.shipping import parse_policy_file_name
 
 CURVE_COLUMNS: tuple[str, ...] = (
     "policy",

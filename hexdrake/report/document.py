@@ -18,8 +18,9 @@ from hexdrake.common.files import atomic_write_text
 from hexdrake.common.seeds import EVALUATION_BASE
 from hexdrake.experiment.attribution import read_attribution_csv
 from hexdrake.experiment.courses import read_course_csv
-from hexdrake.experiment.grid import NO_TRAINING, EvaluationConfig, parse_policy_file_name
+from hexdrake.experiment.grid import NO_TRAINING, EvaluationConfig
 from hexdrake.experiment.results import read_results_csv
+from hexdrake.learning.shipping import parse_policy_file_name
 from hexdrake.report.claims import Check
 from hexdrake.report.conclusions import (
     declaration_markdown,

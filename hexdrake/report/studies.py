@@ -22,8 +22,8 @@ import numpy as np
 
 from hexdrake.common.files import load_parameters, read_bounded
 from hexdrake.common.seeds import CALIBRATION_BASE, CALIBRATION_COUNT
-from hexdrake.experiment.grid import parse_policy_file_name, policy_file_name
 from hexdrake.learning.provenance import read_provenance
+from hexdrake.learning.shipping import parse_policy_file_name, policy_file_name
 from hexdrake.report.inference import ratio_of_means, ratio_of_runs
 from hexdrake.report.thesis import thesis_retention
 from hexdrake.report.verdicts import ClaimVerdict, tally

@@ -26,7 +26,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from hexdrake.common.files import atomic_write_bytes, atomic_write_text
-from hexdrake.experiment.grid import EvaluationConfig, parse_policy_file_name, training_logs_in
+from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.learning.shipping import parse_policy_file_name, training_logs_in
 from hexdrake.report.statistics import METRICS, Summary
 from hexdrake.report.summary import summarize, summary_json
 from hexdrake.report.thesis import thesis_value
