@@ -10,6 +10,8 @@ Parameter files are `.npz` without pickle: `theta` (float64), `policy` (str),
 .npz read goes through `read_npz`, which checks each array's header (dtype,
 dimensions, element count) before loading it. Output paths are checked
 before the work that produces them (`check_output_file`, `check_output_dir`).
+The finished pieces of resumable work (an evaluation's cells, a course run's
+walks) are JSON files (`atomic_write_json`, `read_json`).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import json
 import math
 import os
 import secrets
@@ -120,6 +123,22 @@ def atomic_write_csv(path: str | Path, columns: Sequence[str], rows: Iterable[di
     for row in rows:
         writer.writerow({k: (f"{v:.9g}" if isinstance(v, float) else v) for k, v in row.items()})
     return atomic_write_text(path, buffer.getvalue())
+
+
+def atomic_write_json(path: str | Path, value: Any) -> Path:
+    """`value` as JSON, written atomically; floats keep every bit (NaN and infinity as JavaScript's literals)."""
+    return atomic_write_text(path, json.dumps(value))
+
+
+def read_json(path: str | Path, what: str, limit: int) -> Any:
+    """The value a file of `atomic_write_json` holds, of at most `limit` bytes (ValueError naming the file and
+    what to do otherwise): the finished pieces of resumable work, which a rerun of the same command redoes once
+    removed."""
+    data = read_bounded(path, what, limit)
+    try:
+        return json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{what} {path}: not JSON ({exc}); remove it, and the same command redoes it") from exc
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
@@ -329,11 +348,17 @@ _PARAMETER_FILE = {
     "policy": ArraySpec("U", 0),
     "config": ArraySpec("U", 0, False),
     "reward": ArraySpec("fi", 0, False),
+    # A PPO export's trainer and that trainer's whole configuration (hexdrake.rl.ppo.export_policy).
+    "trainer": ArraySpec("U", 0, False),
+    "trainer_config": ArraySpec("U", 0, False),
 }
 
 
 def load_parameters(path: str | Path, policy: str | None = None, expected_size: int | None = None) -> dict:
-    """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length."""
+    """Reads and checks a parameter file: no pickle, float theta, finite values, the right policy and length.
+
+    The one reader of parameter files: returns theta, policy, config (the training's YAML), reward (NaN where not
+    recorded), and trainer and trainer_config ("" for CMA-ES's files, which record neither)."""
     path = Path(path)
     data = read_npz(path, _PARAMETER_FILE, "parameter file")
     theta = data["theta"].astype(np.float64, copy=False)
@@ -353,7 +378,14 @@ def load_parameters(path: str | Path, policy: str | None = None, expected_size: 
         raise ValueError(
             f"{path}: policy {stored_policy!r} needs {expected_size} parameters, the file has {theta.size}"
         )
-    return {"theta": theta, "policy": stored_policy, "config": config, "reward": reward}
+    return {
+        "theta": theta,
+        "policy": stored_policy,
+        "config": config,
+        "reward": reward,
+        "trainer": str(data["trainer"]) if "trainer" in data else "",
+        "trainer_config": str(data["trainer_config"]) if "trainer_config" in data else "",
+    }
 
 
 # ------------------------------------------------------------ output paths
