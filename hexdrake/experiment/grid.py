@@ -213,16 +213,11 @@ MAX_CELL_BYTES = 20_000_000
 
 
 def read_cell(path: Path, tasks: list[Task]) -> list[dict]:
-    """A finished cell's rows, checked against the episodes it stands for (ValueError naming the file)."""
+    """A finished cell's rows (ValueError naming the file where it holds no row per episode; which episodes they
+    are, its name's digest says)."""
     rows = read_json(path, "evaluation cell", MAX_CELL_BYTES)
     if not isinstance(rows, list) or len(rows) != len(tasks) or not all(isinstance(r, dict) for r in rows):
         raise ConfigError(f"{path}: holds no {len(tasks)} episode rows; remove it to walk that cell again")
-    for row, task in zip(rows, tasks):
-        if (row.get("terrain_seed"), row.get("noise_seed")) != (task.terrain_seed, task.noise_seed):
-            raise ConfigError(
-                f"{path}: its rows are not the episodes of terrain seed {task.terrain_seed}, noise seed "
-                f"{task.noise_seed}; remove it to walk that cell again"
-            )
     return rows
 
 
