@@ -223,6 +223,94 @@ def test_a_campaign_rerun_with_another_budget_refuses_the_trainings_of_the_first
     assert (tmp_path / "c" / "train" / "sa_lh_flat_s0" / "log.csv").read_text() == log
 
 
+def _sa_evaluation(**changes) -> EvaluationConfig:
+    base = EvaluationConfig(
+        policies=["sa"], terrains=["flat"], seeds=1, evals=1, seconds=0.5, workers=1, speed_sweep=[0.6]
+    )
+    return dataclasses.replace(base, **changes)
+
+
+def _counting_runner(monkeypatch) -> list[int]:
+    """Patches the grid's runner so that each walked episode's terrain seed is recorded."""
+    import hexdrake.experiment.grid as grid
+
+    walked: list[int] = []
+    real = grid.make_runner
+
+    class Counting:
+        def __init__(self, runner):
+            self.runner = runner
+
+        def __enter__(self):
+            self.runner.__enter__()
+            return self
+
+        def __exit__(self, *exc):
+            return self.runner.__exit__(*exc)
+
+        def map(self, tasks):
+            walked.extend(t.terrain_seed for t in tasks)
+            return self.runner.map(tasks)
+
+    monkeypatch.setattr(grid, "make_runner", lambda *a, **k: Counting(real(*a, **k)))
+    return walked
+
+
+def test_an_evaluation_rerun_walks_only_the_cells_it_had_not_finished(tmp_path, monkeypatch):
+    import json
+
+    from hexdrake.common.config import ConfigError
+    from hexdrake.experiment.evaluation import CELLS, evaluate
+
+    walked = _counting_runner(monkeypatch)
+    out = tmp_path / "e"
+    first = evaluate(_sa_evaluation(), out, progress=False)
+    assert len(walked) == 2 and len(first) == 2  # SA on flat, and the sweep's one speed
+    cells = sorted((out / CELLS).glob("*.json"))
+    assert [p.name.split("_v")[0] for p in cells] == ["grid_sa_flat", "speed_sweep_sa_flat"]
+    # Killed after the first cell: the rerun walks the second only, to the same bits.
+    cells[1].unlink()
+    (out / "results.csv").unlink()
+    walked.clear()
+    again = evaluate(_sa_evaluation(), out, progress=False)
+    assert len(walked) == 1
+    assert json.dumps(again) == json.dumps(first)
+    # A changed setting is another cell: nothing finished is taken for it.
+    walked.clear()
+    longer = evaluate(_sa_evaluation(seconds=0.6), out, progress=False)
+    assert len(walked) == 2 and [r["seconds"] for r in longer] == [0.6, 0.6]
+    # A damaged cell file is named, with what to do, before any episode runs.
+    cells[0].write_text("[{")
+    walked.clear()
+    with pytest.raises(ConfigError, match=rf"{cells[0].name}: not an evaluation cell's JSON .*remove it"):
+        evaluate(_sa_evaluation(), out, progress=False)
+    assert walked == []
+
+
+@pytest.mark.slow
+def test_a_killed_evaluation_resumes_to_the_uninterrupted_result(tmp_path, capsys):
+    argv = ["--policies", "sa", "--terrains", "flat", "bumps", "--seeds", "2", "--evals", "1", "--seconds", "1"]
+    argv += ["--workers", "1", "--speed-sweep", "0.5", "1", "--no-plots"]
+    assert evaluate_main([*argv, "--out", str(tmp_path / "whole")]) == 0
+    out = tmp_path / "killed"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hexdrake.evaluate", *argv, "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and len(list((out / "cells").glob("*.json"))) < 1:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    finished = len(list((out / "cells").glob("*.json")))
+    assert 1 <= finished < 4 and not (out / "results.csv").exists()
+    capsys.readouterr()
+    assert evaluate_main([*argv, "--out", str(out)]) == 0
+    assert (out / "results.csv").read_bytes() == (tmp_path / "whole" / "results.csv").read_bytes()
+
+
 def test_evaluation_config_checks_its_ranges():
     with pytest.raises(ValueError, match="--seeds"):
         EvaluationConfig(seeds=0)

@@ -9,11 +9,19 @@ is read and checked -- policy, length, robot, speed -- before any episode runs
 speed (Fig. 2.7). Episodes run in parallel; the numbers depend only on the
 settings, never on the worker count. Rows are hexdrake.experiment.results's
 RESULT_COLUMNS; hexdrake.experiment.evaluation writes them and their tables.
+
+A cell (one training run of one policy x terrain, or one speed of the sweep) is the unit of resumption: with a
+`cells` directory, each finished cell's rows are written at once to `<cell key>.json`, named by a digest of
+everything its episodes depend on (the walk's whole configuration, the parameter file's path and SHA-256, the
+terrain and noise seeds), and a rerun reads them back instead of walking them again. The rows are the same bits
+either way (JSON keeps every float exactly); a changed setting or a retrained file has another key.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import shlex
 import sys
 from dataclasses import dataclass, field
@@ -22,6 +30,8 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from hexdrake.common.config import ConfigError, to_plain
+from hexdrake.common.files import atomic_write_text, read_bounded
 from hexdrake.common.limits import (
     MAX_EVALS,
     MAX_WORKERS,
@@ -188,10 +198,50 @@ def rerun_command(walk: WalkConfig, params: PolicyParameters, terrain_seed: int,
     return " ".join(parts)
 
 
-def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], PolicyParameters],
-             progress: bool = True) -> list[dict]:
+def cell_key(group: str, walk: WalkConfig, params: PolicyParameters, tasks: list[Task]) -> str:
+    """The file stem of a cell's rows: readable names, then a digest of everything its episodes depend on."""
+    identity = {
+        "group": group,
+        "walk": to_plain(walk),
+        "params": params.path,
+        "params_sha256": params.sha256,
+        "search_seed": params.search_seed,
+        "episodes": [[task.terrain_seed, task.noise_seed] for task in tasks],
+    }
+    digest = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
+    return f"{group}_{walk.policy}_{walk.terrain}_v{walk.generator.speed:g}_s{params.search_seed}_{digest}"
+
+
+#: The largest cell file read back (a cell of 100 seeds x 10 evals is about 1 MB).
+MAX_CELL_BYTES = 20_000_000
+
+
+def read_cell(path: Path, tasks: list[Task]) -> list[dict]:
+    """A finished cell's rows, checked against the episodes it stands for (ConfigError naming the file)."""
+    try:
+        rows = json.loads(read_bounded(path, "an evaluation cell", MAX_CELL_BYTES))
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not an evaluation cell's JSON ({exc}); remove it to walk that cell again") from exc
+    if not isinstance(rows, list) or len(rows) != len(tasks) or not all(isinstance(r, dict) for r in rows):
+        raise ConfigError(f"{path}: holds no {len(tasks)} episode rows; remove it to walk that cell again")
+    for row, task in zip(rows, tasks):
+        if (row.get("terrain_seed"), row.get("noise_seed")) != (task.terrain_seed, task.noise_seed):
+            raise ConfigError(
+                f"{path}: its rows are not the episodes of terrain seed {task.terrain_seed}, noise seed "
+                f"{task.noise_seed}; remove it to walk that cell again"
+            )
+    return rows
+
+
+def run_grid(
+    config: EvaluationConfig,
+    parameters: dict[tuple[str, str, int], PolicyParameters],
+    progress: bool = True,
+    cells: Path | None = None,
+) -> list[dict]:
     """Every episode of the grid (each training run of each cell, and the speed sweep), one row each
-    (RESULT_COLUMNS)."""
+    (RESULT_COLUMNS); with `cells`, finished cells are read from there and each new one is written there as it
+    finishes (module docstring)."""
     groups: list[tuple[str, WalkConfig, PolicyParameters]] = []
     for policy in config.policies:
         for terrain in config.terrains:
@@ -205,17 +255,36 @@ def run_grid(config: EvaluationConfig, parameters: dict[tuple[str, str, int], Po
         for speed in config.speed_sweep:
             groups.append(("speed_sweep", config.walk("sa", "flat", speed), PolicyParameters(np.zeros(0), "", "")))
     seeds = config.terrain_seeds()
+    cell_tasks = [
+        [Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds for e in range(config.evals)]
+        for _, walk, params in groups
+    ]
+    cell_paths = [
+        cells / f"{cell_key(group, walk, params, tasks)}.json" if cells is not None else None
+        for (group, walk, params), tasks in zip(groups, cell_tasks)
+    ]
+    finished = [
+        read_cell(path, tasks) if path is not None and path.is_file() else None
+        for path, tasks in zip(cell_paths, cell_tasks)
+    ]
+    todo = [k for k, rows in enumerate(finished) if rows is None]
+    if cells is not None:
+        cells.mkdir(parents=True, exist_ok=True)
     total = len(groups) * len(seeds) * config.evals
-    rows: list[dict] = []
-    with make_runner(groups[0][1], config.workers) as runner, \
-            tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
-        for group, walk, params in groups:
-            tasks = [Task(params.theta, s, evaluation_noise_seed(s, e), walk) for s in seeds
-                     for e in range(config.evals)]
-            for task, result in zip(tasks, runner.map(tasks)):
-                rows.append(_row(group, walk, params, task, result))
-            bar.update(len(tasks))
-    return rows
+    with tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
+        bar.update(total - sum(len(cell_tasks[k]) for k in todo))
+        if todo:
+            with make_runner(groups[todo[0]][1], config.workers) as runner:
+                for k in todo:
+                    group, walk, params = groups[k]
+                    tasks = cell_tasks[k]
+                    rows = [_row(group, walk, params, t, result) for t, result in zip(tasks, runner.map(tasks))]
+                    path = cell_paths[k]
+                    if path is not None:
+                        atomic_write_text(path, json.dumps(rows))
+                    finished[k] = rows
+                    bar.update(len(tasks))
+    return [row for rows in finished if rows is not None for row in rows]
 
 
 def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, result: TaskResult) -> dict:
