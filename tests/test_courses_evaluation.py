@@ -18,6 +18,7 @@ from hexdrake.experiment.courses import (
     went_off_course,
 )
 from hexdrake.report.courses import (
+    accuracy_intervals,
     accuracy_sentence,
     best_single,
     courses_markdown,
@@ -96,7 +97,8 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     claims = [line for line in text.splitlines() if line.startswith("| switch's D above")]
     assert claims[0].endswith(f"| {REPRODUCED} |") and claims[1].endswith(f"| {REPRODUCED} |")
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
-    assert "met on flat (100 %), bumps (100 %), big_bumps (100 %), rocks (100 %), stairs (100 %) and on every" in text
+    every = ", ".join(f"{p} (100 % [100.0, 100.0])" for p in PRESET_NAMES)
+    assert f"met on {every} and on every" in text
     assert "crosses the segments of every preset at least as fast as the best single (flat)" in text
     assert "held on the centre line by the course following" in text
     rows[0]["steered"], rows[1]["off_course"] = 0, 1
@@ -173,3 +175,32 @@ def test_a_small_evaluation_writes_every_walk_and_resumes(tmp_path):
     # Seven walks are more than a worker's share: they ran in a pool of one; the missing one runs in this process.
     again = evaluate_courses(config, tmp_path, progress=False)  # the same numbers
     assert again == rows
+
+
+def _switch_row(course, seed, own, other):
+    """A switched walk whose bumps samples are `own` on the bumps policy and `other` on big bumps'."""
+    row = _row(course, "switch", "", seed, 0.002)
+    active = np.eye(5, dtype=int) * 50
+    active[1, 1], active[1, 2] = own, other
+    row["active_confusion"] = " ".join(str(v) for v in active.ravel())
+    return row
+
+
+def test_the_accuracy_interval_is_over_courses_and_says_when_the_target_is_out_of_reach():
+    # Every course misreads the same share: the interval is a point, wholly below the target.
+    even = [_switch_row(c, s, 80, 20) for c in range(5) for s in (0, 1, 2)]
+    low, high, courses = accuracy_intervals(even)["bumps"]
+    assert courses == 5 and low == pytest.approx(0.8) and high == pytest.approx(0.8)
+    assert "bumps 80.0 % [80.0, 80.0], 10.0 points short, the whole interval below the target" in accuracy_sentence(
+        sum(read_confusion(r["active_confusion"]) for r in even), accuracy_intervals(even)
+    )
+    # The same pooled share from courses that differ: one course misreads everything, the rest nothing. The
+    # three runs of a course are one unit, so their agreement does not narrow the interval.
+    uneven = [_switch_row(c, s, 0 if c == 0 else 100, 100 if c == 0 else 0) for c in range(5) for s in (0, 1, 2)]
+    low, high, courses = accuracy_intervals(uneven)["bumps"]
+    assert courses == 5 and low < 0.5 and high == 1.0
+    text = accuracy_sentence(sum(read_confusion(r["active_confusion"]) for r in uneven), accuracy_intervals(uneven))
+    assert "bumps 80.0 % [" in text and "whole interval below" not in text
+    assert "flat (100 % [100.0, 100.0])" in text
+    # One course is no interval.
+    assert "bumps" not in accuracy_intervals([_switch_row(0, 0, 80, 20)])

@@ -11,7 +11,9 @@ report's ALPHA and worded like every verdict of the report (hexdrake.report.verd
 
 The design's power is stated before the numbers: the smallest ratio the paired test detects at 80 % with these
 pairs' spread. Per preset, the time the torso took to cross each segment of it says where a walk is lost, and the
-active policy's confusion against the true segment says why.
+active policy's confusion against the true segment says why. The share of a preset's samples on its own policy has an
+interval over the courses (`accuracy_intervals`): the course is the unit there, since every training run walks the
+same ground and misreads the same stretches of it.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from scipy import stats
 
 from hexdrake.contract.names import PRESET_NAMES
 from hexdrake.experiment.courses import MAX_SEGMENTS_RECORDED, read_confusion
@@ -198,7 +201,7 @@ def courses_markdown(rows: Sequence[dict]) -> str:
         "",
         confusion_markdown(estimate, "samples"),
         confusion_markdown(active, "samples"),
-        accuracy_sentence(active),
+        accuracy_sentence(active, accuracy_intervals(rows)),
         "",
         slower_sentence(times["switch"], times["single"], best, active),
     ]
@@ -234,9 +237,43 @@ def slower_sentence(
     return f"The switcher loses time to the best single ({best}) on {'; '.join(slower)}."
 
 
-def accuracy_sentence(active: np.ndarray) -> str:
+def accuracy_intervals(rows: Sequence[dict], confidence: float = 0.95) -> dict[str, tuple[float, float, int]]:
+    """Per preset, (low, high, courses): the interval of the share of its samples on its own policy over the
+    switched walks' courses. Each course's samples of every training run are pooled (the runs walk the same
+    ground); the share is the ratio estimator sum(a_c) / sum(n_c) over the courses c, its standard error the
+    cluster (linearised) one, sqrt(m / (m - 1) * sum((a_c - share n_c)^2)) / sum(n_c), with Student's t at m - 1
+    degrees of freedom and the bounds clipped to [0, 1]. A preset met on fewer than two courses gets none."""
+    by_course: dict[int, np.ndarray] = {}
+    for r in rows:
+        if r["variant"] == "switch":
+            course = int(r["course"])
+            by_course[course] = by_course.get(course, 0) + read_confusion(r["active_confusion"])
+    out: dict[str, tuple[float, float, int]] = {}
+    for k, name in enumerate(PRESET_NAMES):
+        own = np.array([float(m[k, k]) for m in by_course.values() if m[k].sum()])
+        samples = np.array([float(m[k].sum()) for m in by_course.values() if m[k].sum()])
+        courses = len(samples)
+        if courses < 2:
+            continue
+        share = own.sum() / samples.sum()
+        se = math.sqrt(courses / (courses - 1) * float(np.sum((own - share * samples) ** 2))) / samples.sum()
+        half = float(stats.t.ppf(0.5 + confidence / 2, courses - 1)) * se
+        out[name] = (max(share - half, 0.0), min(share + half, 1.0), courses)
+    return out
+
+
+def accuracy_sentence(active: np.ndarray, intervals: dict[str, tuple[float, float, int]] | None = None) -> str:
     """Which presets the active policy matches in at least ACCURACY_TARGET of their samples, and by how many points
-    each other preset falls short and which preset it is taken for most."""
+    each other preset falls short, whether its interval over the courses (`accuracy_intervals`, where given) lies
+    wholly below the target, and which preset it is taken for most."""
+    intervals = intervals or {}
+
+    def bounds(name: str) -> str:
+        if name not in intervals:
+            return ""
+        low, high, _ = intervals[name]
+        return f" [{100 * low:.1f}, {100 * high:.1f}]"
+
     met, short = [], []
     for k, name in enumerate(PRESET_NAMES):
         total = int(active[k].sum())
@@ -244,17 +281,20 @@ def accuracy_sentence(active: np.ndarray) -> str:
             continue
         share = active[k, k] / total
         if share >= ACCURACY_TARGET:
-            met.append(f"{name} ({100 * share:.0f} %)")
+            met.append(f"{name} ({100 * share:.0f} %{bounds(name)})")
             continue
         others = [(active[k, j], PRESET_NAMES[j]) for j in range(len(PRESET_NAMES)) if j != k]
         count, taken_for = max(others)
+        below = name in intervals and intervals[name][1] < ACCURACY_TARGET
         # One decimal: 89.6 % must not read as "90 %, 0 points short".
         short.append(
-            f"{name} {100 * share:.1f} %, {100 * (ACCURACY_TARGET - share):.1f} points short "
+            f"{name} {100 * share:.1f} %{bounds(name)}, {100 * (ACCURACY_TARGET - share):.1f} points short"
+            f"{', the whole interval below the target' if below else ''} "
             f"({100 * count / total:.0f} % of its samples run the {taken_for} policy)"
         )
     target = f"{100 * ACCURACY_TARGET:.0f} %"
-    parts = [f"Against the target of {target} of each preset's samples on its own policy:"]
+    over = " (95 % intervals over the courses that reach it, each course's walks pooled)" if intervals else ""
+    parts = [f"Against the target of {target} of each preset's samples on its own policy{over}:"]
     parts.append(f"met on {', '.join(met)}" if met else "met on none")
     parts.append(f"short on {'; '.join(short)}." if short else "and on every preset.")
     return parts[0] + " " + parts[1] + ("; " if short else " ") + parts[2]
