@@ -23,6 +23,7 @@ from hexdrake.report.courses import (
     best_single,
     courses_markdown,
     crossing_seconds,
+    paired_crossings,
     slower_sentence,
     verdict,
 )
@@ -99,7 +100,7 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
     assert crossing_seconds(rows, "switch")["rocks"] == [15.0] * 30
     every = ", ".join(f"{p} (100 % [100.0, 100.0])" for p in PRESET_NAMES)
     assert f"met on {every} and on every" in text
-    assert "crosses the segments of every preset at least as fast as the best single (flat)" in text
+    assert "rocks -5.0 [-5.0, -5.0] (30). The switcher loses time on no preset and gains it on rocks." in text
     assert "held on the centre line by the course following" in text
     rows[0]["steered"], rows[1]["off_course"] = 0, 1
     text = courses_markdown(rows)
@@ -110,14 +111,28 @@ def test_the_section_names_the_best_single_and_judges_both_claims():
 def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
     active = np.eye(5, dtype=np.int64) * 10
     active[3, 3], active[3, 1] = 6, 4
-    switch = {p: [] for p in PRESET_NAMES} | {"rocks": [12.0, float("nan")], "flat": [5.0, 6.0], "bumps": [9.0]}
-    single = {p: [] for p in PRESET_NAMES} | {"rocks": [10.0, 11.0], "flat": [6.0, 6.0], "bumps": [8.0]}
-    text = slower_sentence(switch, single, "flat", active)
-    assert text == (
-        "The switcher loses time to the best single (flat) on bumps (9.0 s against 8.0 s a segment, on "
-        "the bumps policy in 100 % of its samples there); rocks (it crosses 50 % of the segments it "
-        "reaches against 100 %, on the rocks policy in 60 % of its samples there)."
+    pairs = {p: [] for p in PRESET_NAMES} | {
+        "rocks": [(12.0, 10.0), (13.0, 10.5), (12.5, 10.2)],  # 2.3 s slower, every time: lost
+        "flat": [(5.0, 6.0), (5.5, 6.6), (5.2, 6.1)],  # faster every time: gained
+        "bumps": [(9.0, 8.0), (8.0, 9.0)],  # either way: no difference
+        "stairs": [(9.0, 1.0)],  # one segment: no interval
+    }
+    text = slower_sentence(pairs, "big_bumps", active)
+    assert text.startswith("Crossing the same segments as the best single (big_bumps), paired by course, ")
+    assert "flat -1.0 [" in text and "bumps +0.0 [-12.7, +12.7] (2)" in text and "stairs" not in text
+    assert text.endswith(
+        "The switcher loses time on rocks (2.3 s a segment, on the rocks policy in 60 % of its samples there) "
+        "and gains it on flat."
     )
+    assert slower_sentence({"bumps": [(9.0, 8.0), (8.0, 9.0)]}, "flat", active).endswith("loses time on no preset.")
+
+
+def test_crossings_are_paired_by_course_run_and_segment_over_those_both_crossed():
+    fast = _row(0, "switch", "", 0, 0.002, crossings=(10.0, 25.0))
+    slow = _row(0, "single", "flat", 0, 0.002, crossings=(12.0, float("nan")))  # never crossed the rocks
+    other_run = _row(0, "single", "flat", 1, 0.002, crossings=(1.0, 2.0))  # no switched walk of run 1
+    pairs = paired_crossings([fast, slow, other_run], ("switch", ""), ("single", "flat"))
+    assert pairs["flat"] == [(10.0, 12.0)] and pairs["rocks"] == []
 
 
 def test_the_section_says_which_presets_miss_the_accuracy_target_and_by_how_much():

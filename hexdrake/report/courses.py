@@ -6,12 +6,14 @@ policies walked the same course with files of the same training run and the same
 report's ALPHA and worded like every verdict of the report (hexdrake.report.verdicts):
 
   switch_vs_best_single  the switcher's mean D above the best single policy's (the single file with the highest
-                         mean D over every pair), which the issue asks it at least to match;
+                         mean D over every pair), which it should at least match;
   switch_vs_oracle       the switcher's mean D above 0.9 x the oracle's (within 10 % of switching on the truth).
 
 The design's power is stated before the numbers: the smallest ratio the paired test detects at 80 % with these
 pairs' spread. Per preset, the time the torso took to cross each segment of it says where a walk is lost, and the
-active policy's confusion against the true segment says why. The share of a preset's samples on its own policy has an
+active policy's confusion against the true segment says why; the switcher's extra time a segment over the best
+single's is paired by segment (`paired_crossings`), so that a segment left uncrossed when the minute ran out
+does not count as a loss. The share of a preset's samples on its own policy has an
 interval over the courses (`accuracy_intervals`): the course is the unit there, since every training run walks the
 same ground and misreads the same stretches of it.
 """
@@ -101,6 +103,24 @@ def crossing_seconds(rows: Sequence[dict], variant: str, preset: str = "") -> di
             out[str(r[f"segment_{k}"])].append(crossed - entered if math.isfinite(crossed) else math.nan)
             if not math.isfinite(crossed):
                 break
+            entered = crossed
+    return out
+
+
+def paired_crossings(
+    rows: Sequence[dict], a: tuple[str, str], b: tuple[str, str]
+) -> dict[str, list[tuple[float, float]]]:
+    """Per preset, (seconds of a, seconds of b) to cross the same segment of the same course with files of the same
+    training run, over the segments both walks crossed (variants as (variant, preset))."""
+    left, right = _by_pair(rows, *a), _by_pair(rows, *b)
+    out: dict[str, list[tuple[float, float]]] = {p: [] for p in PRESET_NAMES}
+    for pair in sorted(set(left) & set(right)):
+        entered = [0.0, 0.0]
+        for k in range(min(int(left[pair]["segments"]), MAX_SEGMENTS_RECORDED)):
+            crossed = [float(left[pair][f"crossing_{k}"]), float(right[pair][f"crossing_{k}"])]
+            if not all(math.isfinite(c) for c in crossed):
+                break
+            out[str(left[pair][f"segment_{k}"])].append((crossed[0] - entered[0], crossed[1] - entered[1]))
             entered = crossed
     return out
 
@@ -203,38 +223,40 @@ def courses_markdown(rows: Sequence[dict]) -> str:
         confusion_markdown(active, "samples"),
         accuracy_sentence(active, accuracy_intervals(rows)),
         "",
-        slower_sentence(times["switch"], times["single"], best, active),
+        slower_sentence(paired_crossings(rows, ("switch", ""), ("single", best)), best, active),
     ]
     return "\n".join(lines)
 
 
-def slower_sentence(
-    switch: dict[str, list[float]], single: dict[str, list[float]], best: str, active: np.ndarray
-) -> str:
-    """Where the switcher loses time to the best single policy: each preset whose segments it crosses slower on
-    average (or crosses fewer of), with the share of its samples there on that preset's own policy."""
-
-    def crossed(values: list[float]) -> list[float]:
-        return [v for v in values if math.isfinite(v)]
-
-    slower = []
+def slower_sentence(pairs: dict[str, list[tuple[float, float]]], best: str, active: np.ndarray) -> str:
+    """Where the switcher loses time to the best single policy: per preset, the mean extra seconds it takes to cross
+    the same segments (`paired_crossings`: switch, single) with a 95 % t interval over them; a preset is lost where
+    the interval lies above 0, gained where below, with the share of the switcher's samples there on that preset's
+    own policy."""
+    differences, lost, gained = [], [], []
     for k, preset in enumerate(PRESET_NAMES):
-        mine, theirs = switch[preset], single[preset]
-        if not mine or not theirs:
+        extra = np.array([mine - theirs for mine, theirs in pairs.get(preset, [])])
+        if len(extra) < 2:
             continue
-        share_mine, share_theirs = len(crossed(mine)) / len(mine), len(crossed(theirs)) / len(theirs)
-        if share_mine < share_theirs:
-            why = f"it crosses {100 * share_mine:.0f} % of the segments it reaches against {100 * share_theirs:.0f} %"
-        elif crossed(mine) and crossed(theirs) and np.mean(crossed(mine)) > np.mean(crossed(theirs)):
-            why = f"{np.mean(crossed(mine)):.1f} s against {np.mean(crossed(theirs)):.1f} s a segment"
-        else:
-            continue
+        mean = float(extra.mean())
+        half = float(stats.t.ppf(0.975, len(extra) - 1)) * float(extra.std(ddof=1)) / math.sqrt(len(extra))
+        differences.append(f"{preset} {mean:+.1f} [{mean - half:+.1f}, {mean + half:+.1f}] ({len(extra)})")
         total = int(active[k].sum())
         own = f", on the {preset} policy in {100 * active[k, k] / total:.0f} % of its samples there" if total else ""
-        slower.append(f"{preset} ({why}{own})")
-    if not slower:
-        return f"The switcher crosses the segments of every preset at least as fast as the best single ({best})."
-    return f"The switcher loses time to the best single ({best}) on {'; '.join(slower)}."
+        if mean - half > 0:
+            lost.append(f"{preset} ({mean:.1f} s a segment{own})")
+        elif mean + half < 0:
+            gained.append(preset)
+    if not differences:
+        return f"No preset has two segments that both the switcher and the best single ({best}) crossed."
+    head = (
+        f"Crossing the same segments as the best single ({best}), paired by course, training run and segment, "
+        f"the switcher's extra seconds a segment [95 %] (segments both crossed): {'; '.join(differences)}."
+    )
+    verdict = (
+        f" The switcher loses time on {'; '.join(lost)}" if lost else " The switcher loses time on no preset"
+    ) + (f" and gains it on {', '.join(gained)}." if gained else ".")
+    return head + verdict
 
 
 def accuracy_intervals(rows: Sequence[dict], confidence: float = 0.95) -> dict[str, tuple[float, float, int]]:
