@@ -61,11 +61,19 @@ def _regenerate(tmp_path: Path, pilot: Path | None = None) -> str:
         sensitivity=sensitivity,
         ppo=evaluations.get("ppo"),
         pilot=pilot or (PILOT if PILOT.is_dir() else None),
-        transfer={name.removeprefix("transfer_"): d for name, d in evaluations.items() if name.startswith("transfer_")}
-        or None,
+        transfer=_transfer_grids(evaluations) or None,
         courses=_courses_dir(tmp_path),
     )
     return report.read_text()
+
+
+def _transfer_grids(evaluations: dict[str, Path]) -> dict[str, list[Path]]:
+    """engine -> its transfer grids' directories, the Chapter-3 grid's (transfer_<engine>) first."""
+    grids: dict[str, list[Path]] = {}
+    for name in sorted(n for n in evaluations if n.startswith("transfer_")):
+        engine = name.removeprefix("transfer_").split("_")[0]
+        grids.setdefault(engine, []).append(evaluations[name])
+    return grids
 
 
 def _courses_dir(tmp_path: Path) -> Path | None:

@@ -1,17 +1,28 @@
 """The transfer matrix: policies trained in Drake, walked in MuJoCo on the same held-out grid."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
+from hexdrake.experiment.evaluation import evaluate
+from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.experiment.results import read_results_csv, write_results_csv
+from hexdrake.report.document import regenerate_markdown, write_findings
+from hexdrake.report.transfer import (
+    merge_grids,
+    transfer_figure,
+    transfer_grid_names,
+    transfer_markdown,
+    transfer_table,
+)
 
-from hexdrake.experiment.evaluation import evaluate  # noqa: E402
-from hexdrake.experiment.grid import EvaluationConfig  # noqa: E402
-from hexdrake.report.transfer import transfer_figure, transfer_markdown, transfer_table  # noqa: E402
+FILES = Path(__file__).resolve().parents[1] / "docs" / "results"
 
 
 @pytest.mark.slow
 def test_the_shipped_lsa_keeps_its_flat_ground_walk_in_mujoco_and_the_table_pairs_its_runs(tmp_path):
+    pytest.importorskip("mujoco")
     grids = {}
     for engine, seeds in (("drake", 2), ("mujoco", 1)):  # Drake's grid holds a seed MuJoCo's does not
         config = EvaluationConfig(
@@ -73,3 +84,74 @@ def test_findings_refuses_a_transfer_that_names_no_other_engine(tmp_path):
             text=True,
         )
         assert run.returncode == 2 and message in run.stderr, (item, run.stderr)
+
+
+def _walked_in(rows: list[dict], engine: str, scale: float) -> list[dict]:
+    """The same episodes as if walked in `engine` with each distance scaled by `scale` (a constructed transfer grid;
+    the report sums an episode's distance d and samples into D)."""
+    return [r | {"physics": engine, "d": r["d"] * scale, "D": r["D"] * scale} for r in rows]
+
+
+def test_ppo_policies_transfer_from_their_own_grid_against_their_drake_evaluation():
+    drake = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == "lsa"]
+    ppo = [r for r in read_results_csv(FILES / "results_ppo.csv") if r["policy"] == "ppo_lsa"]
+    assert drake and ppo, "the committed evaluations hold LSA's and PPO's LSA's episodes"
+    grids = [_walked_in(drake, "bullet", 0.8), _walked_in(ppo, "bullet", 0.5)]
+    assert transfer_grid_names("bullet", grids) == ["transfer_bullet", "transfer_bullet_ppo"]
+    table = transfer_table({"drake": drake + ppo, "bullet": merge_grids("bullet", grids)})
+    retained = {(e["policy"], e["terrain"]): e["retained"]["bullet"].ratio for e in table if "bullet" in e["retained"]}
+    assert {p for p, _ in retained} == {"lsa", "ppo_lsa"}
+    assert all(v == pytest.approx(0.5 if p == "ppo_lsa" else 0.8) for (p, _), v in retained.items())
+    # Each grid is rerun by its own command into its own directory, and named to findings once.
+    text = regenerate_markdown(
+        drake,
+        [],
+        [],
+        Path("docs/results.md"),
+        ppo_rows=ppo,
+        transfer_grids={"bullet": list(zip(transfer_grid_names("bullet", grids), grids))},
+    )
+    assert "--physics bullet" in text and "--out runs/evaluation/transfer_bullet_ppo" in text
+    assert (
+        "--transfer bullet=runs/evaluation/transfer_bullet --transfer bullet=runs/evaluation/transfer_bullet_ppo"
+        in text
+    )
+    with pytest.raises(ValueError, match="is in two of its grids"):
+        merge_grids("bullet", [grids[1], grids[1]])
+    with pytest.raises(ValueError, match="two grids of PPO's policies"):
+        transfer_grid_names("bullet", [grids[0], grids[1], grids[1]])
+
+
+@pytest.mark.slow
+def test_the_report_walks_ppo_in_the_other_engine_against_its_own_drake_evaluation(tmp_path):
+    drake = read_results_csv(FILES / "results_speed1.csv")
+    ppo = read_results_csv(FILES / "results_ppo.csv")
+    directories = {}
+    for name, rows in (
+        ("speed1", drake),
+        ("ppo", ppo),
+        ("transfer_bullet", _walked_in(drake, "bullet", 0.8)),
+        ("transfer_bullet_ppo", _walked_in(ppo, "bullet", 0.5)),
+    ):
+        directories[name] = tmp_path / "evaluation" / name
+        directories[name].mkdir(parents=True)
+        write_results_csv(rows, directories[name] / "results.csv")
+    report = write_findings(
+        directories["speed1"],
+        None,
+        tmp_path / "docs" / "results.md",
+        figures=tmp_path / "docs" / "results",
+        ppo=directories["ppo"],
+        transfer={"bullet": [directories["transfer_bullet"], directories["transfer_bullet_ppo"]]},
+    )
+    section = report.read_text().split("## The policies in engines they were not trained in")[1].split("\n## ")[0]
+    assert "| ppo_lsa | flat | training runs (3) |" in section and "| ppo_lua | rocks |" in section
+    assert "| lsa | rocks | training runs (3) |" in section
+    for line in section.splitlines():
+        if line.startswith(("| ppo_lsa |", "| lsa |")):
+            retained = line.split("|")[5].strip()  # every pair scaled alike: the ratio, with no interval
+            assert retained == ("0.50" if line.startswith("| ppo") else "0.80"), line
+    copies = tmp_path / "docs" / "results"
+    assert (copies / "results_transfer_bullet_ppo.csv").read_bytes() == (
+        directories["transfer_bullet_ppo"] / "results.csv"
+    ).read_bytes()

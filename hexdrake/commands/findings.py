@@ -53,7 +53,8 @@ def make_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="ENGINE=DIR",
         help="an evaluation directory of the same grid walked in another engine (bullet, mujoco), "
-        "repeatable: the transfer matrix (default none)",
+        "repeatable, an engine more than once for more grids (the Chapter-3 policies' first, then PPO's, "
+        "whose Drake side is --ppo): the transfer matrix (default none)",
     )
     p.add_argument(
         "--courses",
@@ -81,7 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     from hexdrake.experiment.timings import read_timings
     from hexdrake.report.document import write_findings
 
-    transfer = {}
+    transfer: dict[str, list[Path]] = {}
     for item in args.transfer:
         engine, _, directory = item.partition("=")
         if engine not in ENGINES or engine == "drake" or not directory:
@@ -89,12 +90,13 @@ def main(argv: list[str] | None = None) -> int:
                 f"--transfer: expected ENGINE=DIR with ENGINE one of {[e for e in ENGINES if e != 'drake']}, "
                 f"got {item!r}"
             )
-        if engine in transfer:
-            return fail(f"--transfer: {engine} given twice; give one directory per engine")
-        transfer[engine] = Path(directory)
+        if Path(directory).resolve() in {d.resolve() for d in transfer.get(engine, [])}:
+            return fail(f"--transfer: {item} given twice; give each grid's directory once")
+        transfer.setdefault(engine, []).append(Path(directory))
+    transfer_dirs = [d for directories in transfer.values() for d in directories]
     for directory in [args.evaluation] + [
         d
-        for d in (args.slow, args.training_best, args.sensitivity, args.ppo, args.courses, *transfer.values())
+        for d in (args.slow, args.training_best, args.sensitivity, args.ppo, args.courses, *transfer_dirs)
         if d is not None
     ]:
         if not (directory / "results.csv").is_file():
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
         args.figures,
         args.replays,
         args.courses,
-        *transfer.values(),
+        *transfer_dirs,
     ]
     directories = {d.resolve(): d for d in read_and_written if d is not None and d.is_dir()}
     with contextlib.ExitStack() as held:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import shutil
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from hexdrake.common.files import atomic_write_text
@@ -48,7 +48,14 @@ from hexdrake.report.studies import (
 )
 from hexdrake.report.summary import summarize
 from hexdrake.report.tables import PLOT_NAMES, tables_markdown
-from hexdrake.report.transfer import TRAINED_IN, TRANSFER_FIGURE, transfer_figure, transfer_markdown
+from hexdrake.report.transfer import (
+    TRAINED_IN,
+    TRANSFER_FIGURE,
+    merge_grids,
+    transfer_figure,
+    transfer_grid_names,
+    transfer_markdown,
+)
 from hexdrake.world.relief import relief_markdown
 
 
@@ -204,22 +211,26 @@ def write_findings(
     sensitivity: Path | None = None,
     ppo: Path | None = None,
     pilot: Path | None = None,
-    transfer: Mapping[str, Path] | None = None,
+    transfer: Mapping[str, Sequence[Path]] | None = None,
     courses: Path | None = None,
 ) -> Path:
     """The report at `report` (module docstring); plots and the files it reads copied to `figures`. `pilot`: a
     directory with an earlier campaign's results_speed*.csv, whose verdicts are shown beside these and whose run
-    spread the power table uses. `transfer`: engine -> evaluation directory of the same grid walked in that engine
-    (the transfer matrix, hexdrake.report.transfer). `courses`: the directory of `python -m hexdrake.courses` (the
+    spread the power table uses. `transfer`: engine -> evaluation directories of the same grids walked in that engine
+    (the transfer matrix, hexdrake.report.transfer: the Chapter-3 grid's first, then PPO's, whose Drake reference is
+    `ppo`). `courses`: the directory of `python -m hexdrake.courses` (the
     mixed-course section, hexdrake.report.courses)."""
     rows = read_results_csv(speed1 / "results.csv")
     slow_rows = read_results_csv(slow_dir / "results.csv") if slow_dir is not None else []
     best_rows = read_results_csv(training_best / "results.csv") if training_best is not None else []
     sensitivity_rows = read_results_csv(sensitivity / "results.csv") if sensitivity is not None else []
     ppo_rows = read_results_csv(ppo / "results.csv") if ppo is not None else []
-    transfer_rows = {
-        engine: read_results_csv(directory / "results.csv") for engine, directory in (transfer or {}).items()
+    transfer_grids = {
+        engine: [read_results_csv(directory / "results.csv") for directory in directories]
+        for engine, directories in (transfer or {}).items()
     }
+    transfer_names = {engine: transfer_grid_names(engine, grids) for engine, grids in transfer_grids.items()}
+    transfer_rows = {engine: merge_grids(engine, grids) for engine, grids in transfer_grids.items()}
     attribution_rows = read_attribution_csv(attribution) if attribution is not None else []
     course_rows = read_course_csv(courses / "results.csv") if courses is not None else []
     config = evaluation_config_of(rows)
@@ -256,8 +267,9 @@ def write_findings(
             copied["results_sensitivity.csv"] = sensitivity / "results.csv"
         if ppo is not None:
             copied["results_ppo.csv"] = ppo / "results.csv"
-        for engine, directory in (transfer or {}).items():
-            copied[f"results_transfer_{engine}.csv"] = directory / "results.csv"
+        for engine, directories in (transfer or {}).items():
+            for name, directory in zip(transfer_names[engine], directories):
+                copied[f"results_{name}.csv"] = directory / "results.csv"
         if courses is not None:
             copied["results_courses.csv"] = courses / "results.csv"
             if (courses / COURSE_FIGURE).is_file():
@@ -437,9 +449,9 @@ def write_findings(
             + " with the files trained in Drake (hexdrake.report.transfer): "
             "D retained over the terrain seeds both walked, paired by training run, and the falls.",
             "",
-            transfer_markdown({TRAINED_IN: rows, **transfer_rows}),
+            transfer_markdown({TRAINED_IN: rows + ppo_rows, **transfer_rows}),
         ]
-        if transfer_figure({TRAINED_IN: rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
+        if transfer_figure({TRAINED_IN: rows + ppo_rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
             parts += [
                 f"![Each cell's D retained in the other engines, with its 95 % interval]"
                 f"({(rel / TRANSFER_FIGURE).as_posix()})",
@@ -475,7 +487,7 @@ def write_findings(
     if replays is not None:
         recorded = [(label, row, path) for label, (row, path) in record_replays(rows, replays).items()]
         if transfer_rows:
-            recorded += record_one_engine_walks(rows, transfer_rows, replays)
+            recorded += record_one_engine_walks(rows + ppo_rows, transfer_rows, replays)
         parts += [replays_markdown(recorded, report)]
     parts += [
         regenerate_markdown(
@@ -490,7 +502,7 @@ def write_findings(
             sensitivity_rows,
             ppo_rows,
             pilot,
-            transfer_rows,
+            {engine: list(zip(transfer_names[engine], grids)) for engine, grids in transfer_grids.items()},
             course_rows,
         )
     ]
@@ -510,7 +522,7 @@ def regenerate_markdown(
     sensitivity_rows: list[dict] | None = None,
     ppo_rows: list[dict] | None = None,
     pilot: Path | None = None,
-    transfer_rows: Mapping[str, list[dict]] | None = None,
+    transfer_grids: Mapping[str, list[tuple[str, list[dict]]]] | None = None,
     course_rows: list[dict] | None = None,
 ) -> str:
     """The commands that rebuild the report at `report`: the evaluations, the studies, then the report."""
@@ -537,9 +549,10 @@ def regenerate_markdown(
     if ppo_rows:
         lines.append(evaluate_command(ppo_rows, "runs/evaluation/ppo"))
         findings.append("--ppo runs/evaluation/ppo")
-    for engine, engine_rows in (transfer_rows or {}).items():
-        lines.append(evaluate_command(engine_rows, f"runs/evaluation/transfer_{engine}"))
-        findings.append(f"--transfer {engine}=runs/evaluation/transfer_{engine}")
+    for engine, grids in (transfer_grids or {}).items():
+        for name, grid_rows in grids:
+            lines.append(evaluate_command(grid_rows, f"runs/evaluation/{name}"))
+            findings.append(f"--transfer {engine}=runs/evaluation/{name}")
     if course_rows:
         lines.append(courses_command(course_rows, "runs/courses"))
         findings.append("--courses runs/courses")

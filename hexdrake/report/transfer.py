@@ -10,6 +10,9 @@ policies, terrains, seeds and training runs), per policy and terrain:
                     (hexdrake.report.inference.paired_ratio_of_means) over those replicates;
   falls             the episodes that ended on the tilt limit, per engine.
 
+An engine's episodes may come in several grids (the Chapter-3 policies' and PPO's, whose Drake reference is
+the PPO evaluation): `merge_grids` joins them, refusing an episode walked twice, and `transfer_grid_names` names
+each grid's copy and run directory.
 `transfer_markdown` gives the table and, per engine, the structured policies' retained D beside the
 end-to-end ones' (LUA and PPO's LUA: no movement generator between the network and the joints) -- the
 simulator's form of the thesis's "safe to use on a real platform": does a walk survive physics it never saw?
@@ -35,6 +38,42 @@ TRAINED_IN = "drake"
 END_TO_END: tuple[str, ...] = ("lua", "ppo_lua")
 #: The transfer matrix's plot, beside the report.
 TRANSFER_FIGURE = "transfer.png"
+
+
+def transfer_grid_names(engine: str, grids: Sequence[Sequence[dict]]) -> list[str]:
+    """The name of each of an engine's transfer grids, as its report copy results_<name>.csv and its run directory
+    runs/evaluation/<name> say it: transfer_<engine> for the first, then transfer_<engine>_ppo for a grid of PPO's
+    policies only, else transfer_<engine>_<k> (k from 2)."""
+    names = []
+    for k, rows in enumerate(grids):
+        if k == 0:
+            names.append(f"transfer_{engine}")
+        elif rows and all(str(r["policy"]).startswith("ppo_") for r in rows):
+            names.append(f"transfer_{engine}_ppo")
+        else:
+            names.append(f"transfer_{engine}_{k + 1}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"--transfer {engine}: two grids of PPO's policies; give one directory per kind of policy")
+    return names
+
+
+def merge_grids(engine: str, grids: Sequence[Sequence[dict]]) -> list[dict]:
+    """The episodes of an engine's grids, one list; ValueError where two grids hold the same episode."""
+    merged, seen = [], set()
+    for rows in grids:
+        for row in rows:
+            key = tuple(
+                row[c] for c in ("group", "policy", "terrain", "speed", "terrain_seed", "noise_seed", "search_seed")
+            )
+            if key in seen:
+                raise ValueError(
+                    f"--transfer {engine}: the episode {row['policy']} on {row['terrain']} (terrain seed "
+                    f"{row['terrain_seed']}, training run {row['search_seed']}) is in two of its grids; give each "
+                    "grid of other policies once"
+                )
+            seen.add(key)
+            merged.append(row)
+    return merged
 
 
 def _paired(reference: dict, other: dict) -> tuple[list[float], list[float]]:
