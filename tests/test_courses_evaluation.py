@@ -125,6 +125,13 @@ def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
         "and gains it on flat."
     )
     assert slower_sentence({"bumps": [(9.0, 8.0), (8.0, 9.0)]}, "flat", active).endswith("loses time on no preset.")
+    # Whose loss: the oracle, on the rocks policy throughout, loses the same time (the bank's entry is slower), or
+    # does not (the estimate is).
+    oracle = {"rocks": [(12.1, 10.0), (12.9, 10.5), (12.4, 10.2)]}
+    assert "the oracle loses there too, +2.2 s [" in slower_sentence(pairs, "big_bumps", active, oracle)
+    assert "than the big_bumps policy)" in slower_sentence(pairs, "big_bumps", active, oracle)
+    oracle = {"rocks": [(10.0, 10.0), (10.4, 10.5), (10.3, 10.2)]}
+    assert "the oracle does not, +0.0 s [" in slower_sentence(pairs, "big_bumps", active, oracle)
 
 
 def test_crossings_are_paired_by_course_run_and_segment_over_those_both_crossed():

@@ -13,7 +13,8 @@ The design's power is stated before the numbers: the smallest ratio the paired t
 pairs' spread. Per preset, the time the torso took to cross each segment of it says where a walk is lost, and the
 active policy's confusion against the true segment says why; the switcher's extra time a segment over the best
 single's is paired by segment (`paired_crossings`), so that a segment left uncrossed when the minute ran out
-does not count as a loss. The share of a preset's samples on its own policy has an
+does not count as a loss, and the oracle's extra time on a preset the switcher loses says whose loss it is (the
+bank's entry for that preset, or the estimate). The share of a preset's samples on its own policy has an
 interval over the courses (`accuracy_intervals`): the course is the unit there, since every training run walks the
 same ground and misreads the same stretches of it.
 """
@@ -223,28 +224,45 @@ def courses_markdown(rows: Sequence[dict]) -> str:
         confusion_markdown(active, "samples"),
         accuracy_sentence(active, accuracy_intervals(rows)),
         "",
-        slower_sentence(paired_crossings(rows, ("switch", ""), ("single", best)), best, active),
+        slower_sentence(
+            paired_crossings(rows, ("switch", ""), ("single", best)),
+            best,
+            active,
+            paired_crossings(rows, ("oracle", ""), ("single", best)),
+        ),
     ]
     return "\n".join(lines)
 
 
-def slower_sentence(pairs: dict[str, list[tuple[float, float]]], best: str, active: np.ndarray) -> str:
+def _mean_interval(extra: np.ndarray) -> tuple[float, float]:
+    """The mean of `extra` and the half width of its 95 % t interval (at least two values)."""
+    half = float(stats.t.ppf(0.975, len(extra) - 1)) * float(extra.std(ddof=1)) / math.sqrt(len(extra))
+    return float(extra.mean()), half
+
+
+def slower_sentence(
+    pairs: dict[str, list[tuple[float, float]]],
+    best: str,
+    active: np.ndarray,
+    oracle_pairs: dict[str, list[tuple[float, float]]] | None = None,
+) -> str:
     """Where the switcher loses time to the best single policy: per preset, the mean extra seconds it takes to cross
     the same segments (`paired_crossings`: switch, single) with a 95 % t interval over them; a preset is lost where
     the interval lies above 0, gained where below, with the share of the switcher's samples there on that preset's
-    own policy."""
+    own policy. For a lost preset, the oracle's extra seconds over the same single (`oracle_pairs`, where given)
+    say whose loss it is: the oracle runs that preset's own policy on it throughout, so if it loses too, the bank's
+    entry is slower there than the best single, not the estimate wrong."""
     differences, lost, gained = [], [], []
     for k, preset in enumerate(PRESET_NAMES):
         extra = np.array([mine - theirs for mine, theirs in pairs.get(preset, [])])
         if len(extra) < 2:
             continue
-        mean = float(extra.mean())
-        half = float(stats.t.ppf(0.975, len(extra) - 1)) * float(extra.std(ddof=1)) / math.sqrt(len(extra))
+        mean, half = _mean_interval(extra)
         differences.append(f"{preset} {mean:+.1f} [{mean - half:+.1f}, {mean + half:+.1f}] ({len(extra)})")
         total = int(active[k].sum())
         own = f", on the {preset} policy in {100 * active[k, k] / total:.0f} % of its samples there" if total else ""
         if mean - half > 0:
-            lost.append(f"{preset} ({mean:.1f} s a segment{own})")
+            lost.append(f"{preset} ({mean:.1f} s a segment{own}{_whose_loss(preset, best, oracle_pairs)})")
         elif mean + half < 0:
             gained.append(preset)
     if not differences:
@@ -257,6 +275,18 @@ def slower_sentence(pairs: dict[str, list[tuple[float, float]]], best: str, acti
         f" The switcher loses time on {'; '.join(lost)}" if lost else " The switcher loses time on no preset"
     ) + (f" and gains it on {', '.join(gained)}." if gained else ".")
     return head + verdict
+
+
+def _whose_loss(preset: str, best: str, oracle_pairs: dict[str, list[tuple[float, float]]] | None) -> str:
+    """The clause on whether the oracle loses the same time on `preset` (slower_sentence)."""
+    extra = np.array([mine - theirs for mine, theirs in (oracle_pairs or {}).get(preset, [])])
+    if len(extra) < 2:
+        return ""
+    mean, half = _mean_interval(extra)
+    numbers = f"{mean:+.1f} s [{mean - half:+.1f}, {mean + half:+.1f}]"
+    if mean - half > 0:
+        return f"; the oracle loses there too, {numbers}: the {preset} policy is slower on it than the {best} policy"
+    return f"; the oracle does not, {numbers}: the loss is the estimate's"
 
 
 def accuracy_intervals(rows: Sequence[dict], confidence: float = 0.95) -> dict[str, tuple[float, float, int]]:
