@@ -24,6 +24,7 @@ from hexdrake.report.courses import (
     courses_markdown,
     crossing_seconds,
     paired_crossings,
+    paired_d,
     slower_sentence,
     verdict,
 )
@@ -226,3 +227,10 @@ def test_the_accuracy_interval_is_over_courses_and_says_when_the_target_is_out_o
     assert "flat (100 % [100.0, 100.0])" in text
     # One course is no interval.
     assert "bumps" not in accuracy_intervals([_switch_row(0, 0, 80, 20)])
+
+
+def test_d_is_paired_by_course_averaged_over_the_runs_both_walked():
+    rows = [_row(c, "switch", "", s, 0.001 * (c + 1) + 0.0001 * s) for c in (0, 1) for s in (0, 1, 2)]
+    rows += [_row(c, "oracle", "", s, 0.002) for c in (0, 1) for s in (0, 1)]  # run 2 walked no oracle
+    switch, oracle = paired_d(rows, ("switch", ""), ("oracle", ""))
+    assert switch == pytest.approx([0.00105, 0.00205]) and oracle == pytest.approx([0.002, 0.002])

@@ -1,8 +1,9 @@
 """The mixed-course section: the switched policies against each single policy and the oracle (one course walk each).
 
-Read from the rows of hexdrake.experiment.courses. The unit of a comparison is a pair (course, training run): both
-policies walked the same course with files of the same training run and the same observation noise, so
-`paired_ratio_of_means` over the pairs removes what the course does to both. Claims, tested one-sided at the
+Read from the rows of hexdrake.experiment.courses. The unit of a comparison is a course: both policies walked it
+with files of the same training runs and the same observation noise, each side's D is its mean over those runs
+(`paired_d`; the runs on one course share its ground, so they are not independent pairs), and
+`paired_ratio_of_means` over the courses removes what a course does to both. Claims, tested one-sided at the
 report's ALPHA and worded like every verdict of the report (hexdrake.report.verdicts):
 
   switch_vs_best_single  the switcher's mean D above the best single policy's (the single file with the highest
@@ -62,10 +63,15 @@ def _by_pair(rows: Sequence[dict], variant: str, preset: str = "") -> dict[tuple
 
 
 def paired_d(rows: Sequence[dict], a: tuple[str, str], b: tuple[str, str]) -> tuple[list[float], list[float]]:
-    """D of variant a and variant b (each (variant, preset)) over the pairs both walked, in pair order."""
+    """Per course, the mean D of variant a and of variant b (each (variant, preset)) over the training runs both
+    walked it with, in course order: the course is the unit, since the runs walk the same ground."""
     left, right = _by_pair(rows, *a), _by_pair(rows, *b)
     pairs = sorted(set(left) & set(right))
-    return [float(left[p]["D"]) for p in pairs], [float(right[p]["D"]) for p in pairs]
+    courses = sorted({course for course, _ in pairs})
+    return (
+        [float(np.mean([left[p]["D"] for p in pairs if p[0] == c])) for c in courses],
+        [float(np.mean([right[p]["D"] for p in pairs if p[0] == c])) for c in courses],
+    )
 
 
 def best_single(rows: Sequence[dict]) -> str:
@@ -154,7 +160,8 @@ def courses_markdown(rows: Sequence[dict]) -> str:
         f"Held-out courses {courses[0]}-{courses[-1]} ({len(courses)}), one {seconds[0]:g} s walk each per "
         f"training run ({', '.join(str(r) for r in runs)}){how}: {rows[0]['policy']}'s file of each preset "
         "walked over the whole course (single), the bank of them switched on the terrain estimate (switch) and on "
-        "the true segment (oracle). Comparisons pair the same course and training run; before the numbers, "
+        "the true segment (oracle). Comparisons pair the same course (D averaged over its training runs); before "
+        "the numbers, "
         f"the design detects (one-sided, alpha {ALPHA:g}, 80 %) a ratio of "
         f"{switch_best.minimum_detectable(ALPHA):.2f} against the best single and "
         f"{switch_oracle.minimum_detectable(ALPHA):.2f} against the oracle.",
