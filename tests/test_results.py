@@ -14,6 +14,7 @@ from hexdrake.commands.evaluate import config_from_args, make_parser
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings
 from hexdrake.report.document import evaluation_config_of, write_findings
+from hexdrake.report.transfer import transfer_engine
 
 ROOT = Path(__file__).resolve().parents[1]
 REPORT = ROOT / "docs" / "results.md"
@@ -71,8 +72,7 @@ def _transfer_grids(evaluations: dict[str, Path]) -> dict[str, list[Path]]:
     """engine -> its transfer grids' directories, the Chapter-3 grid's (transfer_<engine>) first."""
     grids: dict[str, list[Path]] = {}
     for name in sorted(n for n in evaluations if n.startswith("transfer_")):
-        engine = name.removeprefix("transfer_").split("_")[0]
-        grids.setdefault(engine, []).append(evaluations[name])
+        grids.setdefault(transfer_engine(name), []).append(evaluations[name])
     return grids
 
 

@@ -11,6 +11,7 @@ from hexdrake.experiment.results import read_results_csv, write_results_csv
 from hexdrake.report.document import regenerate_markdown, write_findings
 from hexdrake.report.transfer import (
     merge_grids,
+    transfer_engine,
     transfer_figure,
     transfer_grid_names,
     transfer_markdown,
@@ -98,6 +99,7 @@ def test_ppo_policies_transfer_from_their_own_grid_against_their_drake_evaluatio
     assert drake and ppo, "the committed evaluations hold LSA's and PPO's LSA's episodes"
     grids = [_walked_in(drake, "bullet", 0.8), _walked_in(ppo, "bullet", 0.5)]
     assert transfer_grid_names("bullet", grids) == ["transfer_bullet", "transfer_bullet_ppo"]
+    assert {transfer_engine(f"results_{n}") for n in transfer_grid_names("bullet", grids)} == {"bullet"}
     table = transfer_table({"drake": drake + ppo, "bullet": merge_grids("bullet", grids)})
     retained = {(e["policy"], e["terrain"]): e["retained"]["bullet"].ratio for e in table if "bullet" in e["retained"]}
     assert {p for p, _ in retained} == {"lsa", "ppo_lsa"}

@@ -33,6 +33,7 @@ from scipy import stats
 from hexdrake.contract.names import PRESET_NAMES
 from hexdrake.experiment.courses import MAX_SEGMENTS_RECORDED, read_confusion
 from hexdrake.report.inference import LogRatio, paired_ratio_of_means
+from hexdrake.report.statistics import Summary
 from hexdrake.report.verdicts import ALPHA, CONTRADICTED, OPPOSITE, REPRODUCED, UNDECIDED, UNTESTABLE
 from hexdrake.world.terrain_classifier import confusion_markdown
 
@@ -241,12 +242,6 @@ def courses_markdown(rows: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def _mean_interval(extra: np.ndarray) -> tuple[float, float]:
-    """The mean of `extra` and the half width of its 95 % t interval (at least two values)."""
-    half = float(stats.t.ppf(0.975, len(extra) - 1)) * float(extra.std(ddof=1)) / math.sqrt(len(extra))
-    return float(extra.mean()), half
-
-
 def slower_sentence(
     pairs: dict[str, list[tuple[float, float]]],
     best: str,
@@ -261,16 +256,15 @@ def slower_sentence(
     entry is slower there than the best single, not the estimate wrong."""
     differences, lost, gained = [], [], []
     for k, preset in enumerate(PRESET_NAMES):
-        extra = np.array([mine - theirs for mine, theirs in pairs.get(preset, [])])
-        if len(extra) < 2:
+        extra = Summary.of([mine - theirs for mine, theirs in pairs.get(preset, [])])
+        if extra.n < 2:
             continue
-        mean, half = _mean_interval(extra)
-        differences.append(f"{preset} {mean:+.1f} [{mean - half:+.1f}, {mean + half:+.1f}] ({len(extra)})")
+        differences.append(f"{preset} {extra.mean:+.1f} [{extra.low:+.1f}, {extra.high:+.1f}] ({extra.n})")
         total = int(active[k].sum())
         own = f", on the {preset} policy in {100 * active[k, k] / total:.0f} % of its samples there" if total else ""
-        if mean - half > 0:
-            lost.append(f"{preset} ({mean:.1f} s a segment{own}{_whose_loss(preset, best, oracle_pairs)})")
-        elif mean + half < 0:
+        if extra.low > 0:
+            lost.append(f"{preset} ({extra.mean:.1f} s a segment{own}{_whose_loss(preset, best, oracle_pairs)})")
+        elif extra.high < 0:
             gained.append(preset)
     if not differences:
         return f"No preset has two segments that both the switcher and the best single ({best}) crossed."
@@ -286,18 +280,17 @@ def slower_sentence(
 
 def _whose_loss(preset: str, best: str, oracle_pairs: dict[str, list[tuple[float, float]]] | None) -> str:
     """The clause on whether the oracle loses the same time on `preset` (slower_sentence)."""
-    extra = np.array([mine - theirs for mine, theirs in (oracle_pairs or {}).get(preset, [])])
-    if len(extra) < 2:
+    extra = Summary.of([mine - theirs for mine, theirs in (oracle_pairs or {}).get(preset, [])])
+    if extra.n < 2:
         return ""
-    mean, half = _mean_interval(extra)
-    numbers = f"{mean:+.1f} s [{mean - half:+.1f}, {mean + half:+.1f}]"
-    if mean - half > 0:
+    numbers = f"{extra.mean:+.1f} s [{extra.low:+.1f}, {extra.high:+.1f}]"
+    if extra.low > 0:
         return f"; the oracle loses there too, {numbers}: the {preset} policy is slower on it than the {best} policy"
     return f"; the oracle does not, {numbers}: the loss is the estimate's"
 
 
-def accuracy_intervals(rows: Sequence[dict], confidence: float = 0.95) -> dict[str, tuple[float, float, int]]:
-    """Per preset, (low, high, courses): the interval of the share of its samples on its own policy over the
+def accuracy_intervals(rows: Sequence[dict]) -> dict[str, tuple[float, float, int]]:
+    """Per preset, (low, high, courses): the 95 % interval of the share of its samples on its own policy over the
     switched walks' courses. Each course's samples of every training run are pooled (the runs walk the same
     ground); the share is the ratio estimator sum(a_c) / sum(n_c) over the courses c, its standard error the
     cluster (linearised) one, sqrt(m / (m - 1) * sum((a_c - share n_c)^2)) / sum(n_c), with Student's t at m - 1
@@ -316,7 +309,7 @@ def accuracy_intervals(rows: Sequence[dict], confidence: float = 0.95) -> dict[s
             continue
         share = own.sum() / samples.sum()
         se = math.sqrt(courses / (courses - 1) * float(np.sum((own - share * samples) ** 2))) / samples.sum()
-        half = float(stats.t.ppf(0.5 + confidence / 2, courses - 1)) * se
+        half = float(stats.t.ppf(0.975, courses - 1)) * se
         out[name] = (max(share - half, 0.0), min(share + half, 1.0), courses)
     return out
 

@@ -225,6 +225,8 @@ def write_findings(
     best_rows = read_results_csv(training_best / "results.csv") if training_best is not None else []
     sensitivity_rows = read_results_csv(sensitivity / "results.csv") if sensitivity is not None else []
     ppo_rows = read_results_csv(ppo / "results.csv") if ppo is not None else []
+    # Every episode of a policy trained in Drake: PPO's policies are walked in their own grid.
+    trained_rows = rows + ppo_rows
     transfer_grids = {
         engine: [read_results_csv(directory / "results.csv") for directory in directories]
         for engine, directories in (transfer or {}).items()
@@ -431,7 +433,7 @@ def write_findings(
         figure = write_curves_plot(curve_rows, figure_dir / "learning_curves.png")
         parts += [
             ppo_markdown(
-                summarize(rows + ppo_rows),
+                summarize(trained_rows),
                 curve_rows,
                 ppo_terrains,
                 policies_dir,
@@ -449,9 +451,9 @@ def write_findings(
             + " with the files trained in Drake (hexdrake.report.transfer): "
             "D retained over the terrain seeds both walked, paired by training run, and the falls.",
             "",
-            transfer_markdown({TRAINED_IN: rows + ppo_rows, **transfer_rows}),
+            transfer_markdown({TRAINED_IN: trained_rows, **transfer_rows}),
         ]
-        if transfer_figure({TRAINED_IN: rows + ppo_rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
+        if transfer_figure({TRAINED_IN: trained_rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
             parts += [
                 f"![Each cell's D retained in the other engines, with its 95 % interval]"
                 f"({(rel / TRANSFER_FIGURE).as_posix()})",
@@ -487,7 +489,7 @@ def write_findings(
     if replays is not None:
         recorded = [(label, row, path) for label, (row, path) in record_replays(rows, replays).items()]
         if transfer_rows:
-            recorded += record_one_engine_walks(rows + ppo_rows, transfer_rows, replays)
+            recorded += record_one_engine_walks(trained_rows, transfer_rows, replays)
         parts += [replays_markdown(recorded, report)]
     parts += [
         regenerate_markdown(

@@ -12,7 +12,7 @@ policies, terrains, seeds and training runs), per policy and terrain:
 
 An engine's episodes may come in several grids (the Chapter-3 policies' and PPO's, whose Drake reference is
 the PPO evaluation): `merge_grids` joins them, refusing an episode walked twice, and `transfer_grid_names` names
-each grid's copy and run directory.
+each grid's copy and run directory (`transfer_engine` reads the engine back).
 `transfer_markdown` gives the table and, per engine, the structured policies' retained D beside the
 end-to-end ones' (LUA and PPO's LUA: no movement generator between the network and the joints) -- the
 simulator's form of the thesis's "safe to use on a real platform": does a walk survive physics it never saw?
@@ -55,6 +55,11 @@ def transfer_grid_names(engine: str, grids: Sequence[Sequence[dict]]) -> list[st
     if len(set(names)) != len(names):
         raise ValueError(f"--transfer {engine}: two grids of PPO's policies; give one directory per kind of policy")
     return names
+
+
+def transfer_engine(name: str) -> str:
+    """The engine a transfer grid's name (`transfer_grid_names`, or its copy's stem results_<name>) is of."""
+    return name.removeprefix("results_").removeprefix("transfer_").split("_")[0]
 
 
 def merge_grids(engine: str, grids: Sequence[Sequence[dict]]) -> list[dict]:
