@@ -669,6 +669,30 @@ def test_provenance_keeps_one_row_per_run_and_refuses_another_file(tmp_path):
         read_provenance(tmp_path / "other.csv")
 
 
+def test_a_run_names_the_commit_that_last_changed_the_code_not_one_that_added_policies(tmp_path):
+    def git(*args):
+        return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True, text=True, check=True).stdout
+
+    git("init", "-q")
+    git("config", "user.email", "t@example.org")
+    git("config", "user.name", "t")
+    (tmp_path / "hexdrake").mkdir()
+    (tmp_path / "hexdrake" / "step.py").write_text("GAIN = 1\n")
+    git("add", "-A")
+    git("commit", "-q", "-m", "code")
+    code_commit = git("rev-parse", "--short", "HEAD").strip()
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "lsa_flat_s0.npz").write_bytes(b"trained")
+    git("add", "-A")
+    git("commit", "-q", "-m", "a trained policy")
+    assert git("rev-parse", "--short", "HEAD").strip() != code_commit
+    assert code_version(tmp_path) == code_commit
+    (tmp_path / "models" / "lsa_flat_s1.npz").write_bytes(b"not yet committed")
+    assert code_version(tmp_path) == code_commit  # files beside the code leave it as it was
+    (tmp_path / "hexdrake" / "step.py").write_text("GAIN = 2\n")
+    assert code_version(tmp_path) == code_commit + "+changes"
+
+
 def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
     from hexdrake.report.replays import pick_one_engine_walks
 

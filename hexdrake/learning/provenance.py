@@ -23,20 +23,27 @@ NETWORKS = "fixed-order loops"
 MAX_BYTES = 1_000_000
 
 
-def code_version() -> str:
-    """The checkout's commit (`git rev-parse --short HEAD`, "+changes" when its tree differs), else the package's
-    installed version."""
-    checkout = Path(__file__).resolve().parents[2]
+#: What decides a training's numbers: the package and the files it reads its defaults from.
+CODE_PATHS: tuple[str, ...] = ("hexdrake", "pyproject.toml")
+
+
+def code_version(checkout: Path | None = None) -> str:
+    """The checkout's commit that last changed the code (`git log -1 -- hexdrake pyproject.toml`, "+changes" when
+    the working tree differs from it), else the package's installed version. A commit that only adds trained
+    policies or results leaves the code as it was, so runs trained on either side of it name one commit.
+    `checkout`: the git work tree to ask (default: the one this module sits in)."""
+    if checkout is None:
+        checkout = Path(__file__).resolve().parents[2]
     try:
         commit = subprocess.run(
-            ["git", "-C", str(checkout), "rev-parse", "--short", "HEAD"],
+            ["git", "-C", str(checkout), "log", "-1", "--format=%h", "HEAD", "--", *CODE_PATHS],
             capture_output=True,
             text=True,
             timeout=10,
             check=True,
         ).stdout.strip()
         dirty = subprocess.run(
-            ["git", "-C", str(checkout), "status", "--porcelain", "--", "hexdrake"],
+            ["git", "-C", str(checkout), "status", "--porcelain", "--", *CODE_PATHS],
             capture_output=True,
             text=True,
             timeout=10,
