@@ -694,14 +694,16 @@ def test_a_run_names_the_commit_that_last_changed_the_code_not_one_that_added_po
 
 
 def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
-    from hexdrake.report.replays import pick_one_engine_walks
+    from hexdrake.report.replays import one_engine_walks_markdown, pick_one_engine_walks
 
-    def row(policy, seed, distance, physics, search_seed=0, group="grid"):
+    def row(policy, seed, distance, physics, search_seed=0, group="grid", noise_seed=94000, command="walk"):
         return {
             "policy": policy,
             "terrain": "bumps",
             "search_seed": search_seed,
             "terrain_seed": seed,
+            "noise_seed": noise_seed,
+            "command": f"{command} --physics {physics}",
             "distance": distance,
             "physics": physics,
             "group": group,
@@ -730,3 +732,11 @@ def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
     assert all(a["physics"] == "drake" for a, _ in pairs)
     assert pick_one_engine_walks(drake, {"bullet": bullet}, per_engine=1) == pairs[:1]
     assert pick_one_engine_walks(drake, {"bullet": [row("sa", 1000, 0.2, "bullet", -1)]}) == []
+    # Only the same episode pairs: another observation-noise draw of that terrain seed is another walk.
+    assert pick_one_engine_walks(drake, {"bullet": [row("lua", 1000, 0.30, "bullet", noise_seed=94001)]}) == []
+    # The transfer section lists each pair with the commands that record both replays.
+    listed = one_engine_walks_markdown(pairs)
+    assert "- lsa on bumps, run s0, terrain seed 1000: drake 0.400 m, bullet 0.050 m" in listed
+    assert "`walk --physics bullet --record runs/replays/one_engine_bullet_lua_bumps_s0_seed1000.html`" in listed
+    assert listed.count("--record ") == 4
+    assert one_engine_walks_markdown([]).startswith("No walk of these grids exists in one engine only")

@@ -90,7 +90,10 @@ def test_findings_refuses_a_transfer_that_names_no_other_engine(tmp_path):
 def _walked_in(rows: list[dict], engine: str, scale: float) -> list[dict]:
     """The same episodes as if walked in `engine` with each distance scaled by `scale` (a constructed transfer grid;
     the report sums an episode's distance d and samples into D)."""
-    return [r | {"physics": engine, "d": r["d"] * scale, "D": r["D"] * scale} for r in rows]
+    return [
+        r | {"physics": engine, "d": r["d"] * scale, "D": r["D"] * scale, "distance": r["distance"] * scale}
+        for r in rows
+    ]
 
 
 def test_ppo_policies_transfer_from_their_own_grid_against_their_drake_evaluation():
@@ -129,11 +132,18 @@ def test_the_report_walks_ppo_in_the_other_engine_against_its_own_drake_evaluati
     drake = read_results_csv(FILES / "results_speed1.csv")
     ppo = read_results_csv(FILES / "results_ppo.csv")
     directories = {}
+    ppo_in_bullet = _walked_in(ppo, "bullet", 0.5)
+    # One PPO walk goes nowhere in Bullet: the walk exists in Drake only.
+    lost = max(
+        (k for k, r in enumerate(ppo_in_bullet) if r["group"] == "grid" and not r["error"]),
+        key=lambda k: ppo[k]["distance"],
+    )
+    ppo_in_bullet[lost] = _walked_in([ppo[lost]], "bullet", 0.1)[0]
     for name, rows in (
         ("speed1", drake),
         ("ppo", ppo),
         ("transfer_bullet", _walked_in(drake, "bullet", 0.8)),
-        ("transfer_bullet_ppo", _walked_in(ppo, "bullet", 0.5)),
+        ("transfer_bullet_ppo", ppo_in_bullet),
     ):
         directories[name] = tmp_path / "evaluation" / name
         directories[name].mkdir(parents=True)
@@ -149,6 +159,13 @@ def test_the_report_walks_ppo_in_the_other_engine_against_its_own_drake_evaluati
     section = report.read_text().split("## The policies in engines they were not trained in")[1].split("\n## ")[0]
     assert "| ppo_lsa | flat | training runs (3) |" in section and "| ppo_lua | rocks |" in section
     assert "| lsa | rocks | training runs (3) |" in section
+    listed = [line for line in section.splitlines() if line.startswith("- ") and ", terrain seed " in line]
+    gone = ppo[lost]
+    assert listed == [
+        f"- {gone['policy']} on {gone['terrain']}, run s{gone['search_seed']}, terrain seed {gone['terrain_seed']}: "
+        f"drake {gone['distance']:.3f} m, bullet {0.1 * gone['distance']:.3f} m"
+    ]
+    assert f"  - `{ppo_in_bullet[lost]['command']} --record runs/replays/one_engine_bullet_" in section
     for line in section.splitlines():
         if line.startswith(("| ppo_lsa |", "| lsa |")):
             retained = line.split("|")[5].strip()  # every pair scaled alike: the ratio, with no interval

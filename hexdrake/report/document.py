@@ -34,7 +34,13 @@ from hexdrake.report.courses import COURSE_FIGURE, courses_command, courses_mark
 from hexdrake.report.curves import learning_curves, write_curves_csv, write_curves_plot
 from hexdrake.report.ppo import ppo_markdown
 from hexdrake.report.primary import Claim, primary_claims
-from hexdrake.report.replays import record_one_engine_walks, record_replays, replays_markdown
+from hexdrake.report.replays import (
+    one_engine_walks_markdown,
+    pick_one_engine_walks,
+    record_one_engine_walks,
+    record_replays,
+    replays_markdown,
+)
 from hexdrake.report.secondary import comparisons_markdown, judge_claims, secondary_claims, secondary_markdown
 from hexdrake.report.studies import (
     attribution_markdown,
@@ -452,6 +458,7 @@ def write_findings(
             "D retained over the terrain seeds both walked, paired by training run, and the falls.",
             "",
             transfer_markdown({TRAINED_IN: trained_rows, **transfer_rows}),
+            one_engine_walks_markdown(pick_one_engine_walks(trained_rows, transfer_rows)),
         ]
         if transfer_figure({TRAINED_IN: trained_rows, **transfer_rows}, figure_dir / TRANSFER_FIGURE) is not None:
             parts += [

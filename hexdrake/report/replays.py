@@ -49,15 +49,15 @@ ONE_ENGINE_SHARE = 0.25
 
 
 def _episode_key(row: dict) -> tuple:
-    return row["policy"], row["terrain"], row["search_seed"], row["terrain_seed"]
+    return row["policy"], row["terrain"], row["search_seed"], row["terrain_seed"], row["noise_seed"]
 
 
 def pick_one_engine_walks(
     reference: list[dict], engines: Mapping[str, list[dict]], per_engine: int = 2
 ) -> list[tuple[dict, dict]]:
     """Per other engine, up to `per_engine` episodes whose walk exists in one engine only (`ONE_ENGINE_WALK`,
-    `ONE_ENGINE_SHARE`): (the reference engine's row, the other engine's row) of the same policy file and terrain
-    seed, the longest walks first and one per policy."""
+    `ONE_ENGINE_SHARE`): (the reference engine's row, the other engine's row) of the same episode (policy file,
+    terrain seed and observation-noise seed), the longest walks first and one per policy."""
     walked = {_episode_key(r): r for r in reference if r["group"] == "grid" and not r["error"]}
     pairs = []
     for rows in engines.values():
@@ -91,6 +91,36 @@ def record_one_engine_walks(
                 replay = record_episode(walk_of_row(row), parameters_of_row(row), path, noise_seed=row["noise_seed"])
                 out[path] = (f"one engine only, in {row['physics']}", row, replay)
     return list(out.values())
+
+
+#: Where the report's commands record the replays of the walks that exist in one engine only.
+ONE_ENGINE_REPLAYS = "runs/replays"
+
+
+def one_engine_walks_markdown(pairs: list[tuple[dict, dict]]) -> str:
+    """The walks of `pick_one_engine_walks` as a list in the transfer section, each engine's episode with the
+    command that records its replay (into `ONE_ENGINE_REPLAYS`; `--replays` records them all)."""
+    if not pairs:
+        return (
+            f"No walk of these grids exists in one engine only (at least {ONE_ENGINE_WALK:g} m in one engine, "
+            f"under {ONE_ENGINE_SHARE:.0%} of that in the other).\n"
+        )
+    lines = [
+        f"Walks that exist in one engine only (at least {ONE_ENGINE_WALK:g} m in one engine, under "
+        f"{ONE_ENGINE_SHARE:.0%} of that in the other; the longest first, one per policy and engine), each "
+        "engine's episode with the command that records its replay:",
+        "",
+    ]
+    for there, row in pairs:
+        run = f", run s{row['search_seed']}" if row["search_seed"] >= 0 else ""
+        lines.append(
+            f"- {row['policy']} on {row['terrain']}{run}, terrain seed {row['terrain_seed']}: "
+            f"{there['physics']} {there['distance']:.3f} m, {row['physics']} {row['distance']:.3f} m"
+        )
+        for episode in (there, row):
+            name = replay_file_name(f"one_engine_{episode['physics']}", episode)
+            lines.append(f"  - `{episode['command']} --record {ONE_ENGINE_REPLAYS}/{name}`")
+    return "\n".join(lines) + "\n"
 
 
 def replays_markdown(replays: list[tuple[str, dict, Path]], report: Path) -> str:
