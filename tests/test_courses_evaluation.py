@@ -117,13 +117,16 @@ def test_the_section_says_where_the_switcher_loses_time_and_on_which_policy():
         "flat": [(5.0, 6.0), (5.5, 6.6), (5.2, 6.1)],  # faster every time: gained
         "bumps": [(9.0, 8.0), (8.0, 9.0)],  # either way: no difference
         "stairs": [(9.0, 1.0)],  # one segment: no interval
+        "big_bumps": [(5.0, 5.06), (5.0, 5.08), (5.0, 5.07)],  # a little faster every time: gained
     }
     text = slower_sentence(pairs, "big_bumps", active)
+    # A bound that excludes 0 by less than 0.05 s is not printed as zero.
+    assert "big_bumps -0.1 [-0.1, -0.05] (3)" in text
     assert text.startswith("Crossing the same segments as the best single (big_bumps), paired by course, ")
     assert "flat -1.0 [" in text and "bumps +0.0 [-12.7, +12.7] (2)" in text and "stairs" not in text
     assert text.endswith(
         "The switcher loses time on rocks (2.3 s a segment, on the rocks policy in 60 % of its samples there) "
-        "and gains it on flat."
+        "and gains it on flat and big_bumps."
     )
     assert slower_sentence({"bumps": [(9.0, 8.0), (8.0, 9.0)]}, "flat", active).endswith("loses time on no preset.")
     # Whose loss: the oracle, on the rocks policy throughout, loses the same time (the bank's entry is slower), or

@@ -259,7 +259,7 @@ def slower_sentence(
         extra = Summary.of([mine - theirs for mine, theirs in pairs.get(preset, [])])
         if extra.n < 2:
             continue
-        differences.append(f"{preset} {extra.mean:+.1f} [{extra.low:+.1f}, {extra.high:+.1f}] ({extra.n})")
+        differences.append(f"{preset} {extra.mean:+.1f} [{_bound(extra.low)}, {_bound(extra.high)}] ({extra.n})")
         total = int(active[k].sum())
         own = f", on the {preset} policy in {100 * active[k, k] / total:.0f} % of its samples there" if total else ""
         if extra.low > 0:
@@ -274,8 +274,18 @@ def slower_sentence(
     )
     verdict = (
         f" The switcher loses time on {'; '.join(lost)}" if lost else " The switcher loses time on no preset"
-    ) + (f" and gains it on {', '.join(gained)}." if gained else ".")
+    ) + (f" and gains it on {_and(gained)}." if gained else ".")
     return head + verdict
+
+
+def _bound(value: float) -> str:
+    """An interval's bound in signed seconds to 0.1 s; to 0.01 s where 0.1 s would round it to zero, so that a
+    bound on the far side of 0 does not read as 0."""
+    return f"{value:+.2f}" if 0 < abs(value) < 0.05 else f"{value:+.1f}"
+
+
+def _and(names: list[str]) -> str:
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
 
 def _whose_loss(preset: str, best: str, oracle_pairs: dict[str, list[tuple[float, float]]] | None) -> str:
@@ -283,7 +293,7 @@ def _whose_loss(preset: str, best: str, oracle_pairs: dict[str, list[tuple[float
     extra = Summary.of([mine - theirs for mine, theirs in (oracle_pairs or {}).get(preset, [])])
     if extra.n < 2:
         return ""
-    numbers = f"{extra.mean:+.1f} s [{extra.low:+.1f}, {extra.high:+.1f}]"
+    numbers = f"{extra.mean:+.1f} s [{_bound(extra.low)}, {_bound(extra.high)}]"
     if extra.low > 0:
         return f"; the oracle loses there too, {numbers}: the {preset} policy is slower on it than the {best} policy"
     return f"; the oracle does not, {numbers}: the loss is the estimate's"

@@ -477,12 +477,15 @@ def write_findings(
             "",
             courses_markdown(course_rows),
         ]
-        if figure_exists:
-            parts += [
+        parts += (
+            [
                 f"![One held-out course: the estimate and the active policy along x]"
                 f"({(rel / COURSE_FIGURE).as_posix()})",
                 "",
             ]
+            if figure_exists
+            else [""]
+        )
     parts += [
         discussion_markdown(
             primary,
