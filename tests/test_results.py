@@ -13,7 +13,7 @@ import pytest
 from hexdrake.commands.evaluate import config_from_args, make_parser
 from hexdrake.experiment.results import read_results_csv
 from hexdrake.experiment.timings import read_timings
-from hexdrake.report.document import evaluation_config_of, write_findings
+from hexdrake.report.document import design_text, evaluation_config_of, write_findings
 from hexdrake.report.transfer import transfer_engine
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -93,10 +93,14 @@ def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):
     pilot.mkdir()
     for path in FILES.glob("results_speed*.csv"):
         shutil.copyfile(path, pilot / path.name)
+    # How the pilot differs is said beside its verdicts: its README's first paragraph, on one line.
+    (pilot / "README.md").write_text("# The pilot\n\nEvaluated from the level start,\non other bumps.\n\nMore.\n")
     text = _regenerate(tmp_path / "report", pilot)
     verdicts = text[text.index("## Verdicts") : text.index("## Power")]
     header = next(line for line in verdicts.splitlines() if line.startswith("| # | claim |"))
-    assert header.endswith(" pilot |") and "The pilot (3 runs per cell, 5 held-out seeds):" in verdicts
+    design = design_text(read_results_csv(FILES / "results_speed1.csv"))
+    assert header.endswith(" pilot |")
+    assert f"The pilot ({design}; Evaluated from the level start, on other bumps):" in verdicts
     # The same episodes as pilot and as the campaign: every claim's two verdicts agree.
     rows = [line.split(" | ") for line in verdicts.splitlines() if line.startswith("| P")]
     assert rows and all(row[2] == row[-1].rstrip(" |") for row in rows)

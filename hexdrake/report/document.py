@@ -14,7 +14,7 @@ import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from hexdrake.common.files import atomic_write_text
+from hexdrake.common.files import atomic_write_text, read_bounded
 from hexdrake.common.seeds import EVALUATION_BASE
 from hexdrake.experiment.attribution import read_attribution_csv
 from hexdrake.experiment.courses import read_course_csv
@@ -122,6 +122,23 @@ def design_text(rows: list[dict]) -> str:
     runs = len({r["search_seed"] for r in grid if r["search_seed"] != NO_TRAINING})
     seeds = len({r["terrain_seed"] for r in grid})
     return f"{runs} run{'s' if runs != 1 else ''} per cell, {seeds} held-out seed{'s' if seeds != 1 else ''}"
+
+
+#: The pilot directory's account of how its campaign differs from this one (its first paragraph goes into the
+#: report beside the pilot's verdicts).
+PILOT_README = "README.md"
+MAX_PILOT_README = 100_000
+
+
+def pilot_note(pilot: Path | None) -> str:
+    """The first paragraph of the pilot directory's README.md (not its heading), on one line; "" without one."""
+    path = pilot / PILOT_README if pilot is not None else None
+    if path is None or not path.is_file():
+        return ""
+    text = read_bounded(path, "--pilot's README.md", MAX_PILOT_README).decode("utf-8", errors="replace")
+    paragraphs = [p for p in text.split("\n\n") if p.strip()]
+    first = next((p for p in paragraphs if not p.lstrip().startswith("#")), "")
+    return " ".join(first.split()).rstrip(".")
 
 
 def training_machines(policies_dir: Path, names: set[str]) -> list[str]:
@@ -253,7 +270,7 @@ def write_findings(
         else []
     )
     pilot_summary = summarize(pilot_rows) if pilot_rows else None
-    pilot_design = design_text(pilot_rows) if pilot_rows else ""
+    pilot_design = "; ".join(filter(None, [design_text(pilot_rows), pilot_note(pilot)])) if pilot_rows else ""
     pilot_verdicts = judge_primary(pilot_summary, policies_dir, claims) if pilot_summary else None
     secondary = secondary_claims(config.terrains, config.policies, bool(slow_rows))
     figure_dir = figures if figures is not None else speed1
