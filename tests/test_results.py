@@ -94,13 +94,13 @@ def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):
     for path in FILES.glob("results_speed*.csv"):
         shutil.copyfile(path, pilot / path.name)
     # How the pilot differs is said beside its verdicts: its README's first paragraph, on one line.
-    (pilot / "README.md").write_text("# The pilot\n\nEvaluated from the level start,\non other bumps.\n\nMore.\n")
+    (pilot / "README.md").write_text("# The pilot\n\nIt started level,\non other bumps\n\nMore.\n")
     text = _regenerate(tmp_path / "report", pilot)
     verdicts = text[text.index("## Verdicts") : text.index("## Power")]
     header = next(line for line in verdicts.splitlines() if line.startswith("| # | claim |"))
     design = design_text(read_results_csv(FILES / "results_speed1.csv"))
     assert header.endswith(" pilot |")
-    assert f"The pilot ({design}; Evaluated from the level start, on other bumps):" in verdicts
+    assert f"The pilot ({design}): " in verdicts and "It started level, on other bumps.\n" in verdicts
     # The same episodes as pilot and as the campaign: every claim's two verdicts agree.
     rows = [line.split(" | ") for line in verdicts.splitlines() if line.startswith("| P")]
     assert rows and all(row[2] == row[-1].rstrip(" |") for row in rows)

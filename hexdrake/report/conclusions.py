@@ -136,14 +136,23 @@ def _counted_alpha(verdicts: list[ClaimVerdict]) -> float:
 
 
 def verdicts_markdown(
-    verdicts: list[ClaimVerdict], pilot: list[ClaimVerdict] | None = None, pilot_design: str = ""
+    verdicts: list[ClaimVerdict],
+    pilot: list[ClaimVerdict] | None = None,
+    pilot_design: str = "",
+    pilot_note: str = "",
 ) -> str:
     """The verdict of each claim with its deciding comparison; the pilot's verdicts (its design in words, e.g.
-    "3 runs per cell, 5 held-out seeds") beside them when given."""
+    "3 runs per cell, 5 held-out seeds", and what else differs in its campaign, `pilot_note`) beside them when
+    given."""
     counts = tally(verdicts)
     alpha = _counted_alpha(verdicts)
     lines = [
-        f"Verdicts: {tally_text(verdicts)}." + (f" The pilot ({pilot_design}): {tally_text(pilot)}." if pilot else ""),
+        f"Verdicts: {tally_text(verdicts)}."
+        + (
+            f" The pilot ({pilot_design}): {tally_text(pilot)}." + (f" {pilot_note}" if pilot_note else "")
+            if pilot
+            else ""
+        ),
         "",
         "p is the claim's intersection-union p (its weakest comparison's one-sided p; for a contradicted claim, "
         f"its reversal's), Holm-adjusted over the "

@@ -131,14 +131,16 @@ MAX_PILOT_README = 100_000
 
 
 def pilot_note(pilot: Path | None) -> str:
-    """The first paragraph of the pilot directory's README.md (not its heading), on one line; "" without one."""
+    """The first paragraph of the pilot directory's README.md (not its heading), on one line, ending in a full
+    stop; "" without one."""
     path = pilot / PILOT_README if pilot is not None else None
     if path is None or not path.is_file():
         return ""
     text = read_bounded(path, "--pilot's README.md", MAX_PILOT_README).decode("utf-8", errors="replace")
     paragraphs = [p for p in text.split("\n\n") if p.strip()]
     first = next((p for p in paragraphs if not p.lstrip().startswith("#")), "")
-    return " ".join(first.split()).rstrip(".")
+    text = " ".join(first.split())
+    return text if not text or text.endswith(".") else text + "."
 
 
 def training_machines(policies_dir: Path, names: set[str]) -> list[str]:
@@ -270,7 +272,7 @@ def write_findings(
         else []
     )
     pilot_summary = summarize(pilot_rows) if pilot_rows else None
-    pilot_design = "; ".join(filter(None, [design_text(pilot_rows), pilot_note(pilot)])) if pilot_rows else ""
+    pilot_design = design_text(pilot_rows) if pilot_rows else ""
     pilot_verdicts = judge_primary(pilot_summary, policies_dir, claims) if pilot_summary else None
     secondary = secondary_claims(config.terrains, config.policies, bool(slow_rows))
     figure_dir = figures if figures is not None else speed1
@@ -327,7 +329,7 @@ def write_findings(
         declaration_markdown(claims),
         "## Verdicts",
         "",
-        verdicts_markdown(primary, pilot_verdicts, pilot_design),
+        verdicts_markdown(primary, pilot_verdicts, pilot_design, pilot_note(pilot) if pilot_rows else ""),
         "## Power: the runs each claim needs",
         "",
         power_markdown(claims, pilot_summary or summary, len(config.search_seeds)),
