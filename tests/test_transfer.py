@@ -50,8 +50,9 @@ def test_the_shipped_lsa_keeps_its_flat_ground_walk_in_mujoco_and_the_table_pair
     assert lsa["retained"]["mujoco"].ratio == pytest.approx(expected, rel=1e-9)
     # The structured policy's walk is the movement generator's: it survives a contact model it never saw.
     assert lsa["retained"]["mujoco"].ratio > 0.6, lsa["retained"]["mujoco"]
-    assert lsa["falls"] == {"drake": 0, "mujoco": 0}
+    assert lsa["falls"] == {"drake": 0, "mujoco": 0} and lsa["fall_episodes"] == 2
     text = transfer_markdown(grids)
+    assert "| 0 / 0 of 2 |" in text  # the falls of the episodes both engines walked
     assert "| lsa | flat | training runs (2) |" in text and "In mujoco, the structured policies' cells keep" in text
     figure = transfer_figure(grids, tmp_path / "transfer.png")
     assert figure is not None and figure.read_bytes()[:4] == b"\x89PNG"
@@ -94,6 +95,22 @@ def _walked_in(rows: list[dict], engine: str, scale: float) -> list[dict]:
         r | {"physics": engine, "d": r["d"] * scale, "D": r["D"] * scale, "distance": r["distance"] * scale}
         for r in rows
     ]
+
+
+def test_the_falls_of_each_engine_are_counted_over_the_episodes_every_engine_walked():
+    lsa = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == "lsa" and r["terrain"] == "flat"]
+    seeds = sorted({r["terrain_seed"] for r in lsa})
+    assert len(seeds) >= 2, "the committed LSA cell on flat spans two or more terrain seeds"
+    drake = [r | {"fell": int(r["terrain_seed"] == seeds[-1])} for r in lsa]  # falls on a seed Bullet never walks
+    bullet = [
+        r | {"physics": "bullet", "fell": int(r["search_seed"] == 0)} for r in lsa if r["terrain_seed"] != seeds[-1]
+    ]
+    entry = next(e for e in transfer_table({"drake": drake, "bullet": bullet}) if e["policy"] == "lsa")
+    assert entry["fall_episodes"] == len(bullet)
+    assert entry["falls"] == {"drake": 0, "bullet": sum(r["fell"] for r in bullet)}
+    assert f"| 0 / {entry['falls']['bullet']} of {len(bullet)} |" in transfer_markdown(
+        {"drake": drake, "bullet": bullet}
+    )
 
 
 def test_ppo_policies_transfer_from_their_own_grid_against_their_drake_evaluation():

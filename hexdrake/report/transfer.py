@@ -8,7 +8,9 @@ policies, terrains, seeds and training runs), per policy and terrain:
                     replicate (the same training run's file, or SA's same terrain seed), with the paired
                     delta-method interval
                     (hexdrake.report.inference.paired_ratio_of_means) over those replicates;
-  falls             the episodes that ended on the tilt limit, per engine.
+  falls             the episodes that ended on the tilt limit, per engine, of the cell's episodes that every
+                    engine holding the cell walked (the same file, terrain seed and observation-noise seed),
+                    so that the counts share one denominator.
 
 An engine's episodes may come in several grids (the Chapter-3 policies' and PPO's, whose Drake reference is
 the PPO evaluation): `merge_grids` joins them, refusing an episode walked twice, and `transfer_grid_names` names
@@ -102,12 +104,12 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
         references[engine] = summarize(
             [r for r in engines[TRAINED_IN] if (r["policy"], r["terrain"], r["terrain_seed"]) in seeds]
         )
-    falls = {engine: {} for engine in engines}
+    episodes: dict[str, dict[tuple, dict[tuple, bool]]] = {engine: {} for engine in engines}
     for engine, rows in engines.items():
         for row in rows:
             if row["group"] == "grid":
-                key = (row["policy"], row["terrain"])
-                falls[engine][key] = falls[engine].get(key, 0) + int(row["fell"])
+                episode = (row["search_seed"], row["terrain_seed"], row["noise_seed"])
+                episodes[engine].setdefault((row["policy"], row["terrain"]), {})[episode] = bool(row["fell"])
     reference = summaries[TRAINED_IN]
     table = []
     for (policy, terrain, speed), cell in reference.items():
@@ -120,7 +122,7 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
             "retained": {},
             "pairs": {},
             "of_means": {},
-            "falls": {e: falls[e].get((policy, terrain), 0) for e in engines},
+            **_falls({e: walked[(policy, terrain)] for e, walked in episodes.items() if (policy, terrain) in walked}),
         }
         for engine, summary in summaries.items():
             if engine == TRAINED_IN or (policy, terrain, speed) not in summary:
@@ -135,6 +137,16 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
     return table
 
 
+def _falls(walked: Mapping[str, Mapping[tuple, bool]]) -> dict:
+    """{"falls": engine -> falls, "fall_episodes": how many} over the episodes every engine in `walked` (engine ->
+    episode -> fell) holds."""
+    common = set.intersection(*(set(e) for e in walked.values())) if walked else set()
+    return {
+        "falls": {engine: sum(fell[k] for k in common) for engine, fell in walked.items()},
+        "fall_episodes": len(common),
+    }
+
+
 def _ratio(value: LogRatio, of_means: float) -> str:
     """The retained D with its interval; without one (a single replicate, or means of other signs: a walk that
     went backwards) the plain ratio of the means, said so."""
@@ -146,6 +158,14 @@ def _ratio(value: LogRatio, of_means: float) -> str:
     return f"{of_means:.2f} (no interval)" if math.isfinite(of_means) else "-"
 
 
+def _falls_text(entry: dict, engines: list[str]) -> str:
+    """ "2 / 29 / 47 of 50": each engine's falls (- where it did not walk the cell) of the common episodes."""
+    if not entry["fall_episodes"]:
+        return "-"
+    counts = " / ".join(str(entry["falls"][e]) if e in entry["falls"] else "-" for e in engines)
+    return f"{counts} of {entry['fall_episodes']}"
+
+
 def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
     """The transfer table and the structured-against-end-to-end lines (module docstring)."""
     table = transfer_table(engines)
@@ -155,7 +175,7 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
         + " | ".join(f"D retained in {e} [95 %]" for e in others)
         + " | falls ("
         + " / ".join(engines)
-        + ") |",
+        + ") of the episodes all walked |",
         "|" + " --- |" * (5 + len(others)),
     ]
     for entry in table:
@@ -167,7 +187,7 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
                 _ratio(entry["retained"][e], entry["of_means"][e]) if e in entry["retained"] else "-" for e in others
             )
             + " | "
-            + " / ".join(str(entry["falls"][e]) for e in engines)
+            + _falls_text(entry, list(engines))
             + " |"
         )
     lines.append("")
