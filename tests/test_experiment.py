@@ -669,6 +669,22 @@ def test_provenance_keeps_one_row_per_run_and_refuses_another_file(tmp_path):
         read_provenance(tmp_path / "other.csv")
 
 
+def test_the_report_groups_the_evaluated_runs_by_the_arithmetic_that_trained_them_and_names_their_commits(tmp_path):
+    from hexdrake.report.studies import provenance_markdown
+
+    fixed = {"networks": "fixed-order loops", "cma_es_blas": "OpenBLAS Prescott"}
+    for run, code in ((0, "abc1234"), (1, "def5678"), (2, "abc1234")):
+        record_provenance(tmp_path / "provenance.csv", f"lsa_flat_s{run}", {"code": code, **fixed})
+    summary = {
+        ("lsa", "flat", 1.0): {"runs": {0: {}, 1: {}, 2: {}, 3: {}}},  # run 3 has no row
+        ("sa", "flat", 1.0): {"runs": {-1: {}}},  # nothing trained
+    }
+    rows = provenance_markdown(tmp_path, summary).splitlines()
+    assert rows[2] == "| fixed-order loops | OpenBLAS Prescott | 3 | abc1234, def5678 | lsa_flat 3 |"
+    assert rows[3] == "| not recorded | not recorded | 1 | not recorded | lsa_flat 1 |"
+    assert len(rows) == 4
+
+
 def test_a_run_names_the_commit_that_last_changed_the_code_not_one_that_added_policies(tmp_path):
     def git(*args):
         return subprocess.run(["git", "-C", str(tmp_path), *args], capture_output=True, text=True, check=True).stdout

@@ -279,7 +279,7 @@ def provenance_markdown(policies_dir: Path, summary: dict) -> str:
             stem = name.rpartition("_s")[0]
             cells[stem] = cells.get(stem, 0) + 1
         codes = sorted({code for _, code in runs})
-        code = codes[0] if len(codes) == 1 else f"{len(codes)} commits (provenance.csv names each run's)"
+        code = ", ".join(codes) if len(codes) <= 3 else f"{len(codes)} commits (provenance.csv names each run's)"
         listed = ", ".join(f"{stem} {n}" for stem, n in cells.items())
         lines.append(f"| {networks} | {blas} | {len(runs)} | {code} | {listed} |")
     return "\n".join(lines) + "\n"
