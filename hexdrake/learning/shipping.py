@@ -1,10 +1,11 @@
 """Where a finished training goes: the shipped directory (models/policies) and the record of how it was trained.
 
 `ship_run` copies a run directory's shipped parameters (best.npz), its log and its selection record (and its
-training-best file where the run kept one) into each destination as <name>.npz, <name>.log.csv,
-<name>.selection.csv and training_best/<name>.npz, and writes the training's row into the destination's README.md
-table (the budget, generations x candidates x episodes, the best training reward, the shipped reward, the wall time
-and the machine). Every file is written whole (hexdrake.common.files), so a destination never holds half a file.
+training-best file where the run kept one; its training episodes where its reward is shaped, so not D) into each
+destination as <name>.npz, <name>.log.csv, <name>.selection.csv, training_best/<name>.npz and
+<name>.episodes.csv, and writes the training's row into the destination's README.md table (the budget,
+generations x candidates x episodes, the best training reward, the shipped reward, the wall time and the machine).
+Every file is written whole (hexdrake.common.files), so a destination never holds half a file.
 
 A shipped policy's name says what it is: `policy_file_name` (`<policy>_<terrain>[_speed<V>]_s<search seed>.npz`)
 and its inverse `parse_policy_file_name`; `training_logs_in` finds the logs beside the files.
@@ -24,6 +25,9 @@ from hexdrake.learning.parameters import load_parameters
 from hexdrake.learning.trainer import SELECTION_FILE, TRAINING_BEST
 from hexdrake.world.terrain import PRESET_NAMES
 
+#: A shipped run's training episodes (its episodes.csv), beside its `<name>.npz`; shipped where its reward is shaped.
+EPISODES_SUFFIX = ".episodes.csv"
+
 
 def ship_run(
     run_dir: Path, name: str, policy: str, destinations: list[Path], budget_name: str, seconds: float | None
@@ -31,6 +35,8 @@ def ship_run(
     """Copies the finished run in `run_dir` to every destination as `name` (module docstring) and records it in
     the destination's README.md; `seconds` is its wall time (None: not trained this time, so a row already there
     stays)."""
+    # A shaped reward is not D: the run's episodes carry its training D (hexdrake.learning.training_episodes).
+    shaped = load_yaml(TrainConfig, run_dir / "config.yaml").reward.shaped
     for destination in destinations:
         (destination / name).parent.mkdir(parents=True, exist_ok=True)
         atomic_write_bytes(destination / f"{name}.npz", (run_dir / "best.npz").read_bytes())
@@ -40,6 +46,8 @@ def ship_run(
         if (run_dir / TRAINING_BEST).is_file():
             (destination / "training_best" / name).parent.mkdir(parents=True, exist_ok=True)
             atomic_write_bytes(destination / "training_best" / f"{name}.npz", (run_dir / TRAINING_BEST).read_bytes())
+        if shaped and (run_dir / "episodes.csv").is_file():
+            atomic_write_bytes(destination / f"{name}{EPISODES_SUFFIX}", (run_dir / "episodes.csv").read_bytes())
         _record_training(destination / "README.md", name, policy, run_dir, budget_name, seconds)
 
 

@@ -12,10 +12,20 @@ from pathlib import Path
 
 import numpy as np
 
-from hexdrake.learning.shipping import parse_policy_file_name
+from hexdrake.learning.config import trained_config
+from hexdrake.learning.parameters import load_parameters
+from hexdrake.learning.shipping import EPISODES_SUFFIX, parse_policy_file_name
+from hexdrake.learning.training_episodes import training_d_log
 from hexdrake.report.claims import Check
 from hexdrake.report.inference import MAX_RUNS_SEARCHED, RUNS_CAP, ratio_of_runs, runs_for_power
-from hexdrake.report.primary import LEARNING_METRIC, Claim, LearningComparison, primary_claims
+from hexdrake.report.primary import (
+    LEARNING_METRIC,
+    TRAINS_FASTER,
+    Claim,
+    LearningComparison,
+    claim_number,
+    primary_claims,
+)
 from hexdrake.report.thesis import thesis_ratio
 from hexdrake.report.verdicts import (
     ALPHA,
@@ -41,11 +51,21 @@ from hexdrake.report.verdicts import (
 
 
 def _logs_of(policies_dir: Path, policy: str, terrain: str, runs: set[int]) -> dict[int, list[dict]]:
-    """search seed -> the rows of the training log of `policy` on `terrain` (speed 1), for the evaluated runs."""
+    """search seed -> the training D per generation of `policy` on `terrain` (speed 1), for the evaluated runs:
+    its log's rows where the run learned from D, else the rows of the episodes shipped beside it
+    (hexdrake.learning.training_episodes); a shaped run without them is left out."""
     out = {}
     for path in sorted(policies_dir.glob(f"{policy}_{terrain}_s*.log.csv")):
-        key = parse_policy_file_name(path.name[: -len(".log.csv")])
+        name = path.name[: -len(".log.csv")]
+        key = parse_policy_file_name(name)
         if key is None or key[:3] != (policy, terrain, 1.0) or key[3] not in runs:
+            continue
+        params = path.with_name(f"{name}.npz")
+        config = trained_config(params, load_parameters(params)["config"]) if params.is_file() else None
+        if config is not None and config.reward.shaped:
+            episodes = path.with_name(name + EPISODES_SUFFIX)
+            if episodes.is_file():
+                out[key[3]] = training_d_log(episodes, config)
             continue
         with open(path, newline="") as f:
             out[key[3]] = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
@@ -58,23 +78,59 @@ def best_at(rows: list[dict], evaluations: float) -> float:
     return seen[-1] if seen else math.nan
 
 
-def learning_judged(comparison: LearningComparison, summary: dict, policies_dir: Path | None) -> Judged:
-    """a's best training D against b's at the experience both had (the smaller final count of candidates, every
-    candidate walking the same training episodes), each run one replicate."""
-    check = _learning_check(comparison)
+def learning_sides(
+    comparison: LearningComparison, summary: dict, policies_dir: Path | None
+) -> tuple[list[float], list[float], float] | None:
+    """(a's runs' best training D, b's, the experience both had: the smaller final count of candidates, every
+    candidate walking the same training episodes); None unless every evaluated run of both has its training D
+    (`_logs_of`)."""
     if policies_dir is None:
-        return Judged(check, ratio_of_runs([], []))
+        return None
     logs = {}
     for policy in (comparison.a, comparison.b):
         runs = set(summary.get((policy, comparison.terrain, 1.0), {}).get("runs", {}))
         logs[policy] = _logs_of(policies_dir, policy, comparison.terrain, runs)
-    finals = [rows[-1]["evaluations"] for by_run in logs.values() for rows in by_run.values() if rows]
-    if not finals or not all(logs.values()):
-        return Judged(check, ratio_of_runs([], []))
-    equal = min(finals)
+        if not runs or set(logs[policy]) != runs or not all(logs[policy].values()):
+            return None
+    equal = min(rows[-1]["evaluations"] for by_run in logs.values() for rows in by_run.values())
     a = [best_at(rows, equal) for rows in logs[comparison.a].values()]
     b = [best_at(rows, equal) for rows in logs[comparison.b].values()]
-    return Judged(check, ratio_of_runs(a, b))
+    return a, b, equal
+
+
+def learning_judged(comparison: LearningComparison, summary: dict, policies_dir: Path | None) -> Judged | None:
+    """a's best training D against b's at the experience both had, each run one replicate (`learning_sides`)."""
+    sides = learning_sides(comparison, summary, policies_dir)
+    return None if sides is None else Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
+
+
+def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
+    """The comparisons of the training-speed claim: each learned structured policy's best training D over LUA's at
+    the experience both had, per terrain, with its 95 % interval over the runs; "" where LUA's training D cannot
+    be read (hexdrake.learning.training_episodes)."""
+    claim = next(c for c in primary_claims() if c.key == TRAINS_FASTER)
+    cells: dict[tuple[str, str], str] = {}
+    for comparison in claim.learning:
+        sides = learning_sides(comparison, summary, policies_dir)
+        if sides is not None:
+            judged = Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
+            cells[comparison.a, comparison.terrain] = f"{interval_text(judged)} ({sides[2]:g})"
+    if not cells:
+        return ""
+    terrains = list(dict.fromkeys(c.terrain for c in claim.learning))
+    policies = list(dict.fromkeys(c.a for c in claim.learning))
+    lines = [
+        f"{claim_number(TRAINS_FASTER)}'s comparisons: each structured policy's best training D over LUA's after "
+        "the same number of candidates (in parentheses: the structured run's whole training), mean over the runs "
+        "with the 95 % interval of the ratio; LUA's training D is read from its runs' training episodes "
+        "(hexdrake.learning.training_episodes), the structured policies' from their logs (their reward is D).",
+        "",
+        "| policy / lua | " + " | ".join(terrains) + " |",
+        "| --- |" + " --- |" * len(terrains),
+    ]
+    for policy in policies:
+        lines.append(f"| {policy} | " + " | ".join(cells.get((policy, t), "n/a") for t in terrains) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def _learning_check(comparison: LearningComparison) -> Check:
@@ -88,20 +144,23 @@ def judge_primary(
     are untestable)."""
     claims = claims if claims is not None else primary_claims()
     poolings = poolings_of(summary)
-    members, reasons = [], []
+    members, reasons, lacking = [], [], []
     for claim in claims:
         judged = judge_checks(list(claim.comparisons), summary, poolings)
         present = [j for j in judged if j is not None]
-        present += [learning_judged(lc, summary, policies_dir) for lc in claim.learning]
+        learned = [learning_judged(lc, summary, policies_dir) for lc in claim.learning]
+        present += [j for j in learned if j is not None]
         missing = len(present) < claim.size()
         members.append(present if not missing else [])
         reasons.append(claim.by_construction)
+        lacking.append(claim.missing_data if missing else "")
     verdicts = judge_family([c.key for c in claims], members, reasons)
     out = []
-    for claim, verdict in zip(claims, verdicts):
-        if claim.untestable and verdict.verdict != BY_CONSTRUCTION:
+    for claim, verdict, lacks in zip(claims, verdicts, lacking):
+        why = claim.untestable or lacks
+        if why and verdict.verdict != BY_CONSTRUCTION:
             verdict = ClaimVerdict(
-                verdict.name, verdict.comparisons, math.nan, math.nan, math.nan, math.nan, UNTESTABLE, claim.untestable
+                verdict.name, verdict.comparisons, math.nan, math.nan, math.nan, math.nan, UNTESTABLE, why
             )
         out.append(verdict)
     return out

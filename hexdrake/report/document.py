@@ -27,6 +27,7 @@ from hexdrake.report.conclusions import (
     judge_primary,
     pooling_markdown,
     power_markdown,
+    training_speed_markdown,
     verdicts_markdown,
 )
 from hexdrake.report.conclusions import discussion_markdown as primary_paragraphs
@@ -398,8 +399,9 @@ def write_findings(
         secondary_markdown(secondary, judge_claims(secondary, summary)),
     ]
     learning = learning_markdown(policies_dir, summary)
-    if learning:
-        parts += ["## Training claims of the conclusions", "", learning]
+    speed = training_speed_markdown(summary, policies_dir)
+    if learning or speed:
+        parts += ["## Training claims of the conclusions", ""] + [text for text in (learning, speed) if text]
     best_summary = summarize(best_rows) if best_rows else None
     selection = selection_markdown(selection_rows(policies_dir, summary, best_summary))
     if selection:

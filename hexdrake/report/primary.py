@@ -29,9 +29,17 @@ BY_CONSTRUCTION_FIRST_GENERATION = (
 )
 #: The metric of a comparison read from the training logs (the best training D at equal experience).
 LEARNING_METRIC = "training D at equal experience"
+#: Why the training-speed claim has no test where LUA's runs ship no training episodes.
 UNTESTABLE_SHAPED_LOG = (
-    "LUA's training logs record its shaped reward, not D, so D at equal experience cannot be read from them for LUA"
+    "LUA's training logs record its shaped reward, not D, and not every LUA run ships its training episodes "
+    "(<name>.episodes.csv; `python -m hexdrake.experiment --part episodes` reruns them), so D at equal experience "
+    "cannot be read for LUA"
 )
+#: The keys of the two claims about training (the report's training section names them).
+FIRST_ITERATIONS = "LSA walks from the first iterations"
+TRAINS_FASTER = "structured trains faster than LUA"
+#: The learned structured policies, each against LUA in the training-speed claim.
+LEARNED_STRUCTURED: tuple[str, ...] = ("sa_gp", "sa_th", "sa_lh", "lsa")
 
 
 @dataclass(frozen=True)
@@ -58,6 +66,8 @@ class Claim:
     learning: tuple[LearningComparison, ...] = ()
     by_construction: str = ""
     untestable: str = ""
+    #: What the claim lacks when some of its comparisons cannot be judged (its verdict then says so).
+    missing_data: str = ""
 
     @property
     def counted(self) -> bool:
@@ -246,7 +256,8 @@ def _claims() -> list[Claim]:
             "structured trains faster than LUA",
             "Structured algorithms also trained faster and did not require reward shaping to achieve these results.",
             "Chapter 4",
-            untestable=UNTESTABLE_SHAPED_LOG,
+            learning=tuple(LearningComparison(p, "lua", t) for p in LEARNED_STRUCTURED for t in TERRAINS),
+            missing_data=UNTESTABLE_SHAPED_LOG,
         ),
     ]
     by_key = {c.key: c for c in claims}
@@ -276,6 +287,11 @@ CLAIM_ORDER: tuple[str, ...] = (
     "SA+LH best on stairs in every score",
     "faster generator: further and cheaper, less smooth",
 )
+
+
+def claim_number(key: str) -> str:
+    """The report's label of the claim `key` ("P6")."""
+    return f"P{CLAIM_ORDER.index(key) + 1}"
 
 
 def primary_comparisons() -> set[tuple]:

@@ -25,6 +25,7 @@ from hexdrake.common.seeds import CALIBRATION_BASE, CALIBRATION_COUNT
 from hexdrake.learning.provenance import read_provenance
 from hexdrake.learning.shipping import parse_policy_file_name, policy_file_name
 from hexdrake.report.inference import ratio_of_means, ratio_of_runs
+from hexdrake.report.primary import FIRST_ITERATIONS, TRAINS_FASTER, claim_number
 from hexdrake.report.thesis import thesis_retention
 from hexdrake.report.verdicts import ClaimVerdict, tally
 
@@ -202,9 +203,10 @@ def learning_markdown(policies_dir: Path, summary: dict) -> str:
         "Best training reward after the first generation, as a fraction of the run's final best (mean over "
         "runs). The structured policies start from a walking gait -- the movement generator walks whatever "
         'its networks output -- so "LSA learns basic locomotion in the first few iterations" holds by '
-        "construction (P18): these fractions describe the method, they are not evidence for it. LUA's "
-        'fractions are of its shaped reward, not of D, so they say nothing of "structured trains faster" '
-        "(P19).",
+        f"construction ({claim_number(FIRST_ITERATIONS)}): these fractions describe the method, they are not "
+        "evidence for it. LUA's fractions are of its shaped reward, not of D, so they say nothing of "
+        f'"structured trains faster" ({claim_number(TRAINS_FASTER)}), which reads LUA\'s training D from its '
+        "runs' training episodes instead (below).",
         "",
         "| policy | " + " | ".join(terrains) + " |",
         "| --- |" + " --- |" * len(terrains),

@@ -1,0 +1,157 @@
+"""A training's episodes read as D, and the rerun that recovers them for a shipped run.
+
+A run's log (`log.csv`) records its reward per generation. Where the reward is D (the structured policies) that is
+the training D; where it is shaped (LUA: `reward.shaped`), the log cannot say how far the candidates walked. The
+run's `episodes.csv` can: one row per episode (generation, candidate, terrain seed, eval, termination, distance,
+the episode's sum d of Eq. 2.25), so a candidate's training D is the sum of its episodes' d over S x E (Eq. 2.26:
+S planned samples an episode, E episodes a candidate; hexdrake.scoring.evaluator.Scores). `training_d_log` turns
+it into the log's shape: per generation, the candidates so far (`evaluations`) and the best D so far
+(`best_so_far`). A shaped run ships it beside its policy as `<name>.episodes.csv` (hexdrake.learning.shipping).
+
+A run shipped without it is rerun: `rerun_generations` trains the file's own config (hexdrake.learning.config:
+`trained_config`) with its search seed for the first G generations. CMA-ES asks the same candidates and the
+episodes walk the same numbers on any machine (hexdrake.common.blas), so the rerun's log must equal the shipped
+log's first G rows to the digit; `check_rerun` refuses it where it does not, naming the generation and the column.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import io
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from hexdrake.common.files import atomic_write_bytes, read_bounded
+from hexdrake.learning.config import TrainConfig, trained_config
+from hexdrake.learning.parameters import load_parameters
+from hexdrake.learning.run import train_run
+from hexdrake.learning.shipping import EPISODES_SUFFIX
+from hexdrake.scoring.evaluator import planned_samples
+from hexdrake.simulation.episode import Termination
+
+EPISODES_COLUMNS: tuple[str, ...] = ("generation", "candidate", "terrain_seed", "eval", "termination", "distance")
+#: The log's columns a rerun must reproduce exactly.
+LOG_COLUMNS: tuple[str, ...] = (
+    "generation",
+    "evaluations",
+    "best_reward",
+    "mean_reward",
+    "std_reward",
+    "best_so_far",
+    "fell",
+    "errors",
+)
+MAX_CSV_BYTES = 50_000_000
+
+
+def _rows(path: Path, what: str) -> list[dict[str, str]]:
+    text = read_bounded(path, what, MAX_CSV_BYTES).decode("utf-8", errors="replace")
+    return list(csv.DictReader(io.StringIO(text)))
+
+
+def training_d_log(episodes: Path, config: TrainConfig) -> list[dict[str, float]]:
+    """Per generation of `episodes` (a run's episodes.csv, trained with `config`): {"generation", "evaluations"
+    (candidates so far), "best_D" (the generation's best candidate's training D), "best_so_far"}. A candidate with
+    an episode that failed, or with fewer episodes than the config walks, has no D."""
+    rows = _rows(episodes, "a training's episodes.csv")
+    if rows and set(EPISODES_COLUMNS) - set(rows[0]):
+        raise ValueError(f"{episodes}: not a training's episodes.csv (it needs the columns {list(EPISODES_COLUMNS)})")
+    per_candidate = len(config.terrain_seeds) * config.evals
+    samples = planned_samples(config.walk.seconds, config.walk.generator.period)
+    sums: dict[int, dict[int, list[float]]] = {}
+    for row in rows:
+        distance = math.nan if row["termination"] == Termination.ERROR.value else float(row["distance"])
+        sums.setdefault(int(row["generation"]), {}).setdefault(int(row["candidate"]), []).append(distance)
+    out, best_so_far, evaluations = [], -math.inf, 0
+    for generation in sorted(sums):
+        candidates = sums[generation]
+        walked = [
+            sum(d) / (samples * per_candidate)
+            for d in candidates.values()
+            if len(d) == per_candidate and all(math.isfinite(x) for x in d)
+        ]
+        best = max(walked, default=-math.inf)
+        best_so_far = max(best_so_far, best)
+        evaluations += len(candidates)
+        out.append({"generation": generation, "evaluations": evaluations, "best_D": best, "best_so_far": best_so_far})
+    return out
+
+
+def rerun_config(params: Path, generations: int, workers: int) -> TrainConfig:
+    """The config `params` (a shipped .npz) was trained with, for its first `generations` generations on
+    `workers` processes, re-scoring nothing at the end (the rerun ships episodes, not a policy)."""
+    stored = trained_config(params, load_parameters(params)["config"])
+    if not 1 <= generations <= stored.generations:
+        raise ValueError(f"generations: {params} was trained for {stored.generations}, got {generations}")
+    selection = dataclasses.replace(stored.selection, candidates=0)
+    return dataclasses.replace(stored, generations=generations, workers=workers, selection=selection)
+
+
+def check_rerun(rerun_log: Path, shipped_log: Path) -> None:
+    """Raises ValueError unless every row of `rerun_log` equals the same generation's row of `shipped_log` in
+    LOG_COLUMNS (as numbers)."""
+    got, want = _rows(rerun_log, "the rerun's log.csv"), _rows(shipped_log, "the shipped log.csv")
+    if len(got) > len(want):
+        raise ValueError(f"{rerun_log}: {len(got)} generations, but {shipped_log} holds {len(want)}")
+    for mine, theirs in zip(got, want):
+        for column in LOG_COLUMNS:
+            if float(mine[column]) != float(theirs[column]):
+                raise ValueError(
+                    f"{rerun_log}: generation {mine['generation']}'s {column} is {mine[column]}, the shipped run's "
+                    f"{theirs[column]} ({shipped_log}): the rerun does not reproduce the training, so its episodes "
+                    "are not that training's"
+                )
+
+
+def rerun_generations(params: Path, generations: int, out: Path, workers: int = 2) -> Path:
+    """Trains `params`' config for its first `generations` in `out` (resuming a rerun interrupted there), checks
+    its log against the shipped `<name>.log.csv` beside `params` (`check_rerun`) and writes its episodes beside
+    `params` as `<name>.episodes.csv`; returns that path. Nothing is shipped when the check fails."""
+    name = params.name[: -len(".npz")]
+    shipped_log = params.with_name(f"{name}.log.csv")
+    if not shipped_log.is_file():
+        raise ValueError(f"{params}: no {shipped_log.name} beside it to check a rerun against")
+    config = rerun_config(params, generations, workers)
+    if not (out / "log.csv").is_file() or len(_rows(out / "log.csv", "the rerun's log.csv")) < generations:
+        train_run(config, out, resume=(out / "config.yaml").is_file(), compare=False)
+    check_rerun(out / "log.csv", shipped_log)
+    target = params.with_name(name + EPISODES_SUFFIX)
+    atomic_write_bytes(target, (out / "episodes.csv").read_bytes())
+    return target
+
+
+def shipped_generations(episodes: Path) -> int:
+    """How many generations a shipped `<name>.episodes.csv` holds (0 where there is none)."""
+    if not episodes.is_file():
+        return 0
+    return len({row["generation"] for row in _rows(episodes, "a training's episodes.csv")})
+
+
+def rerun_shaped_runs(
+    ship: Path,
+    names: list[str],
+    generations: int,
+    out: Path,
+    workers: int = 2,
+    progress: Callable[[str], None] | None = None,
+) -> list[Path]:
+    """For each shipped run `names` in `ship` whose reward is shaped and whose `<name>.episodes.csv` holds fewer
+    than `generations`: `rerun_generations` in `out`/<name>; returns the episode files written."""
+    say = progress if progress is not None else (lambda line: None)
+    written = []
+    for k, name in enumerate(names, 1):
+        params = ship / f"{name}.npz"
+        if not params.is_file():
+            raise ValueError(f"{params}: no such shipped policy (train it first: python -m hexdrake.experiment)")
+        if not trained_config(params, load_parameters(params)["config"]).reward.shaped:
+            say(f"[episodes {k}/{len(names)}] {name}: its reward is D, its log is its training D")
+            continue
+        if shipped_generations(params.with_name(name + EPISODES_SUFFIX)) >= generations:
+            say(f"[episodes {k}/{len(names)}] {name}: its episodes of {generations} generations are shipped")
+            continue
+        say(f"[episodes {k}/{len(names)}] {name}: rerunning its first {generations} generations")
+        written.append(rerun_generations(params, generations, out / name, workers))
+        say(f"  {name}: the rerun reproduces its log; episodes -> {written[-1]}")
+    return written
