@@ -13,6 +13,7 @@ from hexdrake.learning.parameters import load_parameters
 from hexdrake.learning.run import train_run
 from hexdrake.learning.shipping import EPISODES_SUFFIX, ship_run
 from hexdrake.learning.training_episodes import (
+    RerunRefused,
     check_rerun,
     rerun_generations,
     rerun_shaped_runs,
@@ -88,8 +89,12 @@ def test_a_shaped_run_ships_its_episodes_and_a_rerun_reproduces_them_or_is_refus
         writer.writeheader()
         writer.writerows(rows)
     shutil.rmtree(tmp_path / "rerun")
-    with pytest.raises(ValueError, match="generation 2's mean_reward .* the rerun does not reproduce the training"):
+    with pytest.raises(RerunRefused, match="generation 2's mean_reward .* the rerun does not reproduce the training"):
         rerun_generations(ship / "lua_bumps_s0.npz", 2, tmp_path / "rerun")
+    assert not shipped.exists()
+    # Among several runs, a refused one ships nothing and the refusals are said together at the end.
+    with pytest.raises(RerunRefused, match=r"1 of 1 reruns refused, the others shipped:\n.*generation 2's mean_reward"):
+        rerun_shaped_runs(ship, ["lua_bumps_s0"], 2, tmp_path)
     assert not shipped.exists()
 
 
@@ -152,6 +157,10 @@ def test_the_training_speed_claim_reads_luas_training_d_from_its_shipped_episode
     # The section's table holds the comparison (the other cells lack their logs here).
     table = training_speed_markdown(summary, tmp_path)
     assert f"| lsa | {judged.ratio.ratio:.3g} [" in table and "(192) |" in table
-    # One LUA run without its episodes: the comparison has no test.
+    # A LUA run without its episodes is left out and the table says so; with one run left, no test.
     (tmp_path / f"lua_flat_s2{EPISODES_SUFFIX}").unlink()
+    fewer = learning_judged(comparison, summary, tmp_path)
+    assert fewer is not None and (fewer.ratio.n_a, fewer.ratio.n_b) == (3, 2)
+    assert "(192, 2 of 3 LUA runs) |" in training_speed_markdown(summary, tmp_path)
+    (tmp_path / f"lua_flat_s1{EPISODES_SUFFIX}").unlink()
     assert learning_judged(comparison, summary, tmp_path) is None

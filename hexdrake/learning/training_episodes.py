@@ -89,16 +89,20 @@ def rerun_config(params: Path, generations: int, workers: int) -> TrainConfig:
     return dataclasses.replace(stored, generations=generations, workers=workers, selection=selection)
 
 
+class RerunRefused(ValueError):
+    """A rerun that does not reproduce the shipped training (its episodes are not that training's)."""
+
+
 def check_rerun(rerun_log: Path, shipped_log: Path) -> None:
-    """Raises ValueError unless every row of `rerun_log` equals the same generation's row of `shipped_log` in
+    """Raises RerunRefused unless every row of `rerun_log` equals the same generation's row of `shipped_log` in
     LOG_COLUMNS (as numbers)."""
     got, want = _rows(rerun_log, "the rerun's log.csv"), _rows(shipped_log, "the shipped log.csv")
     if len(got) > len(want):
-        raise ValueError(f"{rerun_log}: {len(got)} generations, but {shipped_log} holds {len(want)}")
+        raise RerunRefused(f"{rerun_log}: {len(got)} generations, but {shipped_log} holds {len(want)}")
     for mine, theirs in zip(got, want):
         for column in LOG_COLUMNS:
             if float(mine[column]) != float(theirs[column]):
-                raise ValueError(
+                raise RerunRefused(
                     f"{rerun_log}: generation {mine['generation']}'s {column} is {mine[column]}, the shipped run's "
                     f"{theirs[column]} ({shipped_log}): the rerun does not reproduce the training, so its episodes "
                     "are not that training's"
@@ -138,9 +142,11 @@ def rerun_shaped_runs(
     progress: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """For each shipped run `names` in `ship` whose reward is shaped and whose `<name>.episodes.csv` holds fewer
-    than `generations`: `rerun_generations` in `out`/<name>; returns the episode files written."""
+    than `generations`: `rerun_generations` in `out`/<name>; returns the episode files written. A run whose rerun
+    does not reproduce its log ships nothing and the others go on; the refusals are raised together at the end
+    (RerunRefused)."""
     say = progress if progress is not None else (lambda line: None)
-    written = []
+    written, refused = [], []
     for k, name in enumerate(names, 1):
         params = ship / f"{name}.npz"
         if not params.is_file():
@@ -152,6 +158,13 @@ def rerun_shaped_runs(
             say(f"[episodes {k}/{len(names)}] {name}: its episodes of {generations} generations are shipped")
             continue
         say(f"[episodes {k}/{len(names)}] {name}: rerunning its first {generations} generations")
-        written.append(rerun_generations(params, generations, out / name, workers))
+        try:
+            written.append(rerun_generations(params, generations, out / name, workers))
+        except RerunRefused as exc:
+            refused.append(str(exc))
+            say(f"  {name}: refused: {exc}")
+            continue
         say(f"  {name}: the rerun reproduces its log; episodes -> {written[-1]}")
+    if refused:
+        raise RerunRefused(f"{len(refused)} of {len(names)} reruns refused, the others shipped:\n" + "\n".join(refused))
     return written

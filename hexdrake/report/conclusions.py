@@ -82,15 +82,18 @@ def learning_sides(
     comparison: LearningComparison, summary: dict, policies_dir: Path | None
 ) -> tuple[list[float], list[float], float] | None:
     """(a's runs' best training D, b's, the experience both had: the smaller final count of candidates, every
-    candidate walking the same training episodes); None unless every evaluated run of both has its training D
-    (`_logs_of`)."""
+    candidate walking the same training episodes) over the evaluated runs whose training D is known (`_logs_of`:
+    a shaped run without its episodes is not); None unless each side has two such runs. Which runs lack it depends
+    on the code that trained them, not on how they walked, so leaving them out does not favour either side."""
     if policies_dir is None:
         return None
     logs = {}
     for policy in (comparison.a, comparison.b):
         runs = set(summary.get((policy, comparison.terrain, 1.0), {}).get("runs", {}))
-        logs[policy] = _logs_of(policies_dir, policy, comparison.terrain, runs)
-        if not runs or set(logs[policy]) != runs or not all(logs[policy].values()):
+        logs[policy] = {
+            run: rows for run, rows in _logs_of(policies_dir, policy, comparison.terrain, runs).items() if rows
+        }
+        if len(logs[policy]) < 2:
             return None
     equal = min(rows[-1]["evaluations"] for by_run in logs.values() for rows in by_run.values())
     a = [best_at(rows, equal) for rows in logs[comparison.a].values()]
@@ -114,7 +117,9 @@ def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
         sides = learning_sides(comparison, summary, policies_dir)
         if sides is not None:
             judged = Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
-            cells[comparison.a, comparison.terrain] = f"{interval_text(judged)} ({sides[2]:g})"
+            runs = len(summary.get((comparison.b, comparison.terrain, 1.0), {}).get("runs", {}))
+            known = f", {len(sides[1])} of {runs} LUA runs" if len(sides[1]) < runs else ""
+            cells[comparison.a, comparison.terrain] = f"{interval_text(judged)} ({sides[2]:g}{known})"
     if not cells:
         return ""
     terrains = list(dict.fromkeys(c.terrain for c in claim.learning))
@@ -123,7 +128,9 @@ def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
         f"{claim_number(TRAINS_FASTER)}'s comparisons: each structured policy's best training D over LUA's after "
         "the same number of candidates (in parentheses: the structured run's whole training), mean over the runs "
         "with the 95 % interval of the ratio; LUA's training D is read from its runs' training episodes "
-        "(hexdrake.learning.training_episodes), the structured policies' from their logs (their reward is D).",
+        "(hexdrake.learning.training_episodes), the structured policies' from their logs (their reward is D). "
+        "A LUA run shipped without its episodes whose rerun does not reproduce its log is left out (the cell says "
+        "how many runs remain).",
         "",
         "| policy / lua | " + " | ".join(terrains) + " |",
         "| --- |" + " --- |" * len(terrains),
