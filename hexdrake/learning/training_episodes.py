@@ -118,9 +118,17 @@ def rerun_generations(params: Path, generations: int, out: Path, workers: int = 
     if not shipped_log.is_file():
         raise ValueError(f"{params}: no {shipped_log.name} beside it to check a rerun against")
     config = rerun_config(params, generations, workers)
-    if not (out / "log.csv").is_file() or len(_rows(out / "log.csv", "the rerun's log.csv")) < generations:
-        train_run(config, out, resume=(out / "config.yaml").is_file(), compare=False)
-    check_rerun(out / "log.csv", shipped_log)
+    log = out / "log.csv"
+    done = len(_rows(log, "the rerun's log.csv")) if log.is_file() else 0
+    if done:
+        check_rerun(log, shipped_log)
+    # The first generation is checked before the others are run: a training the rerun cannot reproduce (another
+    # code's arithmetic) usually parts from it there already.
+    for upto in sorted({1, generations} - set(range(done + 1))):
+        train_run(
+            dataclasses.replace(config, generations=upto), out, resume=(out / "config.yaml").is_file(), compare=False
+        )
+        check_rerun(log, shipped_log)
     target = params.with_name(name + EPISODES_SUFFIX)
     atomic_write_bytes(target, (out / "episodes.csv").read_bytes())
     return target
