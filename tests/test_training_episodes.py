@@ -164,3 +164,12 @@ def test_the_training_speed_claim_reads_luas_training_d_from_its_shipped_episode
     assert "(192, 2 of 3 LUA runs) |" in training_speed_markdown(summary, tmp_path)
     (tmp_path / f"lua_flat_s1{EPISODES_SUFFIX}").unlink()
     assert learning_judged(comparison, summary, tmp_path) is None
+
+
+def test_the_side_a_learning_claim_has_behind_is_read_at_no_less_experience():
+    from hexdrake.report.conclusions import best_at, best_from
+
+    lsa = [{"evaluations": 16.0 * g, "best_so_far": float(g)} for g in range(1, 13)]  # 16 candidates a generation
+    assert best_at(lsa, 120) == 7.0  # 112 candidates: the last generation within 120
+    assert best_from(lsa, 120) == 8.0  # 128: the first that has seen 120
+    assert best_from(lsa, 192) == 12.0 and best_from(lsa, 193) != best_from(lsa, 193)  # nan past the run's end

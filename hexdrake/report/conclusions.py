@@ -78,10 +78,17 @@ def best_at(rows: list[dict], evaluations: float) -> float:
     return seen[-1] if seen else math.nan
 
 
+def best_from(rows: list[dict], evaluations: float) -> float:
+    """A run's best training D once it has seen at least `evaluations` candidates (its first whole generation that
+    reaches them)."""
+    reached = [r["best_so_far"] for r in rows if r["evaluations"] >= evaluations]
+    return reached[0] if reached else math.nan
+
+
 def learning_sides(
     comparison: LearningComparison, summary: dict, policies_dir: Path | None
 ) -> tuple[list[float], list[float], float] | None:
-    """(a's runs' best training D, b's, the experience both had: the smaller final count of candidates, every
+    """(a's runs' best training D, b's, the experience compared: the smaller final count of candidates, every
     candidate walking the same training episodes) over the evaluated runs whose training D is known (`_logs_of`:
     a shaped run without its episodes is not); None unless each side has two such runs. Which runs lack it depends
     on the code that trained them, not on how they walked, so leaving them out does not favour either side."""
@@ -96,8 +103,10 @@ def learning_sides(
         if len(logs[policy]) < 2:
             return None
     equal = min(rows[-1]["evaluations"] for by_run in logs.values() for rows in by_run.values())
+    # Generations come in each policy's own population: a, the side the claim has ahead, is read up to that count,
+    # b from its first generation that reaches it, so b never has seen fewer candidates than a.
     a = [best_at(rows, equal) for rows in logs[comparison.a].values()]
-    b = [best_at(rows, equal) for rows in logs[comparison.b].values()]
+    b = [best_from(rows, equal) for rows in logs[comparison.b].values()]
     return a, b, equal
 
 
@@ -126,7 +135,8 @@ def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
     policies = list(dict.fromkeys(c.a for c in claim.learning))
     lines = [
         f"{claim_number(TRAINS_FASTER)}'s comparisons: each structured policy's best training D over LUA's after "
-        "the same number of candidates (in parentheses: the structured run's whole training), mean over the runs "
+        "the same number of candidates (in parentheses: the structured run's whole training; LUA is read at its "
+        "first generation that reaches it, so it never has seen fewer), mean over the runs "
         "with the 95 % interval of the ratio; LUA's training D is read from its runs' training episodes "
         "(hexdrake.learning.training_episodes), the structured policies' from their logs (their reward is D). "
         "A LUA run shipped without its episodes whose rerun does not reproduce its log is left out (the cell says "
