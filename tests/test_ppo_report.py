@@ -104,3 +104,16 @@ def test_structured_overtaken_at_cma_es_budget_is_said_so():
     curves = [dict(row, simulated_seconds=10.0) if row["policy"] == "lsa" else row for row in curves]
     (faster,) = [c for c in ppo_claims(_cells([True, True, True]), curves, ["flat"]) if c.get("by_construction")]
     assert faster["verdict"] == "by construction (not counted)"
+
+
+def test_a_cells_interval_stops_where_its_metric_does():
+    from hexdrake.report.ppo import _value
+
+    summary = _cells([True, False, False])  # one run of three falls on both seeds: a share near 0 with a wide spread
+    falls = summary[("ppo_lua", "flat", 1.0)]["summary"]["falls"]
+    assert falls.low < 0, "a t interval over three runs of 1, 0, 0 reaches below 0"
+    text = _value(summary, "ppo_lua", "flat", "falls")
+    assert text == f"{falls.mean:.4g} [0, {min(falls.high, 1.0):.4g}] (3 runs)"
+    assert _value(summary, "ppo_lua", "flat", "D").startswith(
+        f"{summary[('ppo_lua', 'flat', 1.0)]['summary']['D'].mean * 1000:.4g} ["
+    )

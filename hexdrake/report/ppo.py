@@ -32,6 +32,16 @@ PPO_SOURCE = (
 )
 
 
+#: What a cell's mean can be (Eqs. 2.26-2.28: S_d is minus a sum of squares over a distance walked forward, P_d
+#: a power sum over it; falls a share of the episodes): the runs' t interval is cut there.
+METRIC_RANGE: dict[str, tuple[float, float]] = {
+    "D": (-math.inf, math.inf),
+    "S_d": (-math.inf, 0.0),
+    "P_d": (0.0, math.inf),
+    "falls": (0.0, 1.0),
+}
+
+
 def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
     cell = summary.get((policy, terrain, 1.0))
     if cell is None:
@@ -42,7 +52,9 @@ def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
         return "n/a"
     if s.n == 1 or not math.isfinite(s.low):
         return f"{s.mean * scale:.4g} (1 run)" if math.isfinite(s.mean) else "n/a"
-    return f"{s.mean * scale:.4g} [{s.low * scale:.4g}, {s.high * scale:.4g}] ({s.n} runs)"
+    bottom, top = METRIC_RANGE[metric]
+    low, high = max(s.low, bottom), min(s.high, top)
+    return f"{s.mean * scale:.4g} [{low * scale:.4g}, {high * scale:.4g}] ({s.n} runs)"
 
 
 def _without_spread(c: Comparison) -> bool:
@@ -338,6 +350,9 @@ def ppo_markdown(
                     + " |"
                 )
     lines += [
+        "",
+        "Each value is the mean over the training runs with its 95 % t interval, cut at what the metric can be "
+        "(S_d at most 0, P_d at least 0, falls, a share of the episodes, within 0 and 1).",
         "",
         "Wall time and experience of each PPO training:",
         "",
