@@ -117,3 +117,12 @@ def test_a_cells_interval_stops_where_its_metric_does():
     assert _value(summary, "ppo_lua", "flat", "D").startswith(
         f"{summary[('ppo_lua', 'flat', 1.0)]['summary']['D'].mean * 1000:.4g} ["
     )
+
+
+def test_a_difference_of_fall_shares_stops_at_one():
+    from hexdrake.report.ppo import _difference
+
+    summary = _cells([True, True, False])  # PPO's LUA falls in two runs of three, PPO's LSA never
+    row = next(c for c in ppo_claims(summary, [], ["flat"]) if c.get("metric") == "falls")
+    assert row["comparison"].high > 1, "the raw t interval of 1, 1, 0 against 0, 0, 0 reaches past 1"
+    assert _difference(row).startswith(f"{row['comparison'].mean:+.3g} [{row['comparison'].low:+.3g}, +1]")

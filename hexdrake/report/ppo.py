@@ -42,6 +42,10 @@ METRIC_RANGE: dict[str, tuple[float, float]] = {
 }
 
 
+#: Where a difference of two such means can lie (two shares of the episodes differ by at most 1).
+DIFFERENCE_RANGE: dict[str, tuple[float, float]] = {"falls": (-1.0, 1.0)}
+
+
 def _value(summary: dict, policy: str, terrain: str, metric: str) -> str:
     cell = summary.get((policy, terrain, 1.0))
     if cell is None:
@@ -150,6 +154,7 @@ def ppo_claims(summary: dict, curves: list[dict], terrains: list[str]) -> list[d
                 "comparison": compare(lua["replicates"]["falls"], lsa["replicates"]["falls"]),
                 "larger": True,
                 "scale": 1.0,
+                "metric": "falls",
             }
         )
         gains = _gains(curves, "ppo_lsa", terrain)
@@ -352,7 +357,8 @@ def ppo_markdown(
     lines += [
         "",
         "Each value is the mean over the training runs with its 95 % t interval, cut at what the metric can be "
-        "(S_d at most 0, P_d at least 0, falls, a share of the episodes, within 0 and 1).",
+        "(S_d at most 0, P_d at least 0, falls, a share of the episodes, within 0 and 1; below, a difference of "
+        "two such shares within -1 and 1).",
         "",
         "Wall time and experience of each PPO training:",
         "",
@@ -413,8 +419,9 @@ def _difference(row: dict) -> str:
     """The difference [interval] | ratio | Holm p cells of a comparison row."""
     cmp: Comparison = row["comparison"]
     s = row["scale"]
+    bottom, top = DIFFERENCE_RANGE.get(row.get("metric", ""), (-math.inf, math.inf))
     interval = (
-        f"{cmp.mean * s:+.3g} [{cmp.low * s:+.3g}, {cmp.high * s:+.3g}]"
+        f"{cmp.mean * s:+.3g} [{max(cmp.low, bottom) * s:+.3g}, {min(cmp.high, top) * s:+.3g}]"
         if math.isfinite(cmp.low)
         else f"{cmp.mean * s:+.3g}"
         if math.isfinite(cmp.mean)
