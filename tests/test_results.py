@@ -101,6 +101,8 @@ def test_a_pilot_campaigns_verdicts_stand_beside_these(tmp_path):
     design = design_text(read_results_csv(FILES / "results_speed1.csv"))
     assert header.endswith(" pilot |")
     assert f"The pilot ({design}): " in verdicts and "It started level, on other bumps.\n" in verdicts
+    # The power table reads the pilot's run spread, and says so.
+    assert f"run spread on the log scale from the pilot's runs ({design})" in text
     # The same episodes as pilot and as the campaign: every claim's two verdicts agree.
     rows = [line.split(" | ") for line in verdicts.splitlines() if line.startswith("| P")]
     assert rows and all(row[2] == row[-1].rstrip(" |") for row in rows)

@@ -298,14 +298,15 @@ def runs_needed(claim: Claim, summary: dict, alpha: float) -> tuple[int | None, 
     return (max(needs) if needs else None), ("" if needs else "no comparison")
 
 
-def power_markdown(claims: list[Claim], summary: dict, runs_now: int) -> str:
-    """Runs per cell each counted claim needs for 80 % power at the thesis's effect, from `summary`'s run spread."""
+def power_markdown(claims: list[Claim], summary: dict, runs_now: int, spread_from: str = "these runs") -> str:
+    """Runs per cell each counted claim needs for 80 % power at the thesis's effect, from `summary`'s run spread
+    (`spread_from` says whose runs those are: "these runs", or the pilot's)."""
     counted = [c for c in claims if c.counted]
     alpha = ALPHA / max(len(counted), 1)
     lines = [
         f"Runs per cell for 80 % power on every comparison of a claim at the thesis's own effect (one-sided at "
         f"{alpha:.2g}, the first Holm step over the {len(counted)} counted claims; run spread on the log scale "
-        f"from these runs, pooled where the pooling table allows). This campaign trains {runs_now} per cell; "
+        f"from {spread_from}, pooled where the pooling table allows). This campaign trains {runs_now} per cell; "
         f"at most {RUNS_CAP} are trained here.",
         "",
         "| claim | runs per cell | note |",

@@ -333,7 +333,12 @@ def write_findings(
         verdicts_markdown(primary, pilot_verdicts, pilot_design, pilot_note(pilot) if pilot_rows else ""),
         "## Power: the runs each claim needs",
         "",
-        power_markdown(claims, pilot_summary or summary, len(config.search_seeds)),
+        power_markdown(
+            claims,
+            pilot_summary or summary,
+            len(config.search_seeds),
+            f"the pilot's runs ({pilot_design})" if pilot_summary else "these runs",
+        ),
         "Run variance on the log scale per policy and metric, pooled across its cells where Bartlett's test "
         "does not reject equal variances (p >= 0.05; a cell whose runs all walk alike is not pooled):",
         "",
