@@ -120,3 +120,23 @@ def test_the_primary_family_judges_no_comparison_twice():
     assert len(keys) == len(set(keys))
     counted = [c for c in primary_claims() if c.counted]
     assert 12 <= len(counted) <= 20
+
+
+def test_a_claim_that_holds_says_whether_its_effect_is_the_thesiss_size():
+    from hexdrake.report.claims import Check
+    from hexdrake.report.conclusions import _effect_size_sentence
+    from hexdrake.report.inference import LogRatio
+    from hexdrake.report.verdicts import Judged
+
+    check = Check("f", "", "sa_th", "sa", "flat", "D")
+
+    def judged(ratio: float, se: float) -> Judged:
+        return Judged(check, LogRatio(math.log(ratio), se, 10.0, 5, 5, "log runs"))
+
+    assert _effect_size_sentence(judged(1.01, 0.001), 1.14).startswith(
+        " The effect is smaller than the thesis's: its 1.14"
+    )
+    assert _effect_size_sentence(judged(6.4, 0.03), 2.19).startswith(" The effect is larger than the thesis's")
+    assert _effect_size_sentence(judged(1.15, 0.1), 1.14) == ""  # the interval holds the thesis's number
+    assert "on the other side of 1" in _effect_size_sentence(judged(1.2, 0.01), 0.9)
+    assert _effect_size_sentence(judged(1.2, 0.01), math.nan) == ""

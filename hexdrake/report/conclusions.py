@@ -346,6 +346,20 @@ def pooling_markdown(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _effect_size_sentence(judged: Judged, thesis: float) -> str:
+    """Where a claim holds in direction but the thesis's own ratio lies outside the interval: whether the effect
+    here is larger or smaller than the thesis's ("" where the interval holds it, or there is no thesis number)."""
+    low, high = judged.ratio.interval()
+    if not (math.isfinite(thesis) and math.isfinite(low)) or low <= thesis <= high:
+        return ""
+    ours, theirs = math.log(judged.ratio.ratio), math.log(thesis)
+    if ours * theirs <= 0:
+        return f" The thesis's own ratio, {ratio_text(thesis)}, lies outside the interval, on the other side of 1."
+    # Whichever way the claim points, a larger effect is a ratio further from 1.
+    size = "larger" if abs(ours) > abs(theirs) else "smaller"
+    return f" The effect is {size} than the thesis's: its {ratio_text(thesis)} lies outside the interval."
+
+
 def discussion_markdown(verdicts: list[ClaimVerdict], claims: list[Claim] | None = None) -> str:
     """One paragraph per primary claim: holds, contradicted or undecided, with the numbers and what it would take."""
     claims = claims if claims is not None else primary_claims()
@@ -368,7 +382,10 @@ def discussion_markdown(verdicts: list[ClaimVerdict], claims: list[Claim] | None
                 every = (
                     "its one comparison is" if len(v.comparisons) == 1 else f"all {len(v.comparisons)} comparisons are"
                 )
-                body = f"Holds: {every} on the thesis's side; {where}{thesis_text}, Holm p {p_text(v.p_holm)}."
+                body = (
+                    f"Holds: {every} on the thesis's side; {where}{thesis_text}, Holm p {p_text(v.p_holm)}."
+                    + _effect_size_sentence(weakest, thesis)
+                )
             elif v.verdict == CONTRADICTED:
                 against = min(v.comparisons, key=lambda j: j.p_against)
                 body = (
