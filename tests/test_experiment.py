@@ -139,6 +139,20 @@ def test_a_budget_file_with_unknown_keys_is_refused(tmp_path, capsys):
     assert not (tmp_path / "x").exists()
 
 
+def test_the_episodes_part_asks_for_the_shipped_policies_and_names_a_missing_one(tmp_path, capsys):
+    assert experiment_main(["--part", "bogus", "--out", str(tmp_path / "x")]) == 2
+    assert "'bogus' is not one of ['cma_es', 'ppo', 'episodes']" in capsys.readouterr().err
+    assert experiment_main(["--part", "episodes", "--budget", "small", "--out", str(tmp_path / "x")]) == 2
+    assert "--part episodes: give --ship" in capsys.readouterr().err
+    ship = tmp_path / "ship"
+    ship.mkdir()
+    code = experiment_main(
+        ["--part", "episodes", "--budget", "small", "--ship", str(ship), "--out", str(tmp_path / "x")]
+    )
+    assert code == 2 and f"{ship / 'lua_flat_s0.npz'}: no such shipped policy" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
 # ---------------------------------------------------------- the grid
 @pytest.mark.slow
 def test_a_reduced_grid_gives_tables_from_its_episodes_and_the_same_numbers_twice(tmp_path):
