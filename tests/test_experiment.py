@@ -730,6 +730,7 @@ def test_the_walks_of_one_engine_only_are_picked_in_pairs_one_per_policy():
         return {
             "policy": policy,
             "terrain": "bumps",
+            "speed": 1.0,
             "search_seed": search_seed,
             "terrain_seed": seed,
             "noise_seed": noise_seed,

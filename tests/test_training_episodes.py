@@ -172,4 +172,4 @@ def test_the_side_a_learning_claim_has_behind_is_read_at_no_less_experience():
     lsa = [{"evaluations": 16.0 * g, "best_so_far": float(g)} for g in range(1, 13)]  # 16 candidates a generation
     assert best_at(lsa, 120) == 7.0  # 112 candidates: the last generation within 120
     assert best_from(lsa, 120) == 8.0  # 128: the first that has seen 120
-    assert best_from(lsa, 192) == 12.0 and best_from(lsa, 193) != best_from(lsa, 193)  # nan past the run's end
+    assert best_from(lsa, 192) == 12.0 and math.isnan(best_from(lsa, 193))  # past the run's end

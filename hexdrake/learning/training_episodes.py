@@ -16,19 +16,17 @@ log's first G rows to the digit; `check_rerun` refuses it where it does not, nam
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
 from collections.abc import Callable
 from pathlib import Path
 
-from hexdrake.common.files import atomic_write_bytes, read_bounded
+from hexdrake.common.files import atomic_write_bytes, read_number_csv
 from hexdrake.learning.config import TrainConfig, trained_config
 from hexdrake.learning.parameters import load_parameters
 from hexdrake.learning.run import train_run
 from hexdrake.learning.shipping import EPISODES_SUFFIX
-from hexdrake.scoring.evaluator import planned_samples
+from hexdrake.scoring.evaluator import distance_per_planned_step, planned_samples
 from hexdrake.simulation.episode import Termination
 
 EPISODES_COLUMNS: tuple[str, ...] = ("generation", "candidate", "terrain_seed", "eval", "termination", "distance")
@@ -43,32 +41,40 @@ LOG_COLUMNS: tuple[str, ...] = (
     "fell",
     "errors",
 )
-MAX_CSV_BYTES = 50_000_000
 
 
-def _rows(path: Path, what: str) -> list[dict[str, str]]:
-    text = read_bounded(path, what, MAX_CSV_BYTES).decode("utf-8", errors="replace")
-    return list(csv.DictReader(io.StringIO(text)))
+def _episodes(path: Path) -> list[dict]:
+    return read_number_csv(
+        path,
+        "a training's episodes.csv",
+        "a training's episodes.csv",
+        EPISODES_COLUMNS,
+        floats=("distance",),
+        integers=("generation", "candidate", "terrain_seed", "eval"),
+    )
+
+
+def _log(path: Path, what: str) -> list[dict]:
+    integers = ("generation", "evaluations", "fell", "errors")
+    floats = [c for c in LOG_COLUMNS if c not in integers]
+    return read_number_csv(path, what, "a training's log.csv", LOG_COLUMNS, floats=floats, integers=integers)
 
 
 def training_d_log(episodes: Path, config: TrainConfig) -> list[dict[str, float]]:
     """Per generation of `episodes` (a run's episodes.csv, trained with `config`): {"generation", "evaluations"
     (candidates so far), "best_D" (the generation's best candidate's training D), "best_so_far"}. A candidate with
     an episode that failed, or with fewer episodes than the config walks, has no D."""
-    rows = _rows(episodes, "a training's episodes.csv")
-    if rows and set(EPISODES_COLUMNS) - set(rows[0]):
-        raise ValueError(f"{episodes}: not a training's episodes.csv (it needs the columns {list(EPISODES_COLUMNS)})")
     per_candidate = len(config.terrain_seeds) * config.evals
     samples = planned_samples(config.walk.seconds, config.walk.generator.period)
     sums: dict[int, dict[int, list[float]]] = {}
-    for row in rows:
-        distance = math.nan if row["termination"] == Termination.ERROR.value else float(row["distance"])
-        sums.setdefault(int(row["generation"]), {}).setdefault(int(row["candidate"]), []).append(distance)
+    for row in _episodes(episodes):
+        distance = math.nan if row["termination"] == Termination.ERROR.value else row["distance"]
+        sums.setdefault(row["generation"], {}).setdefault(row["candidate"], []).append(distance)
     out, best_so_far, evaluations = [], -math.inf, 0
     for generation in sorted(sums):
         candidates = sums[generation]
         walked = [
-            sum(d) / (samples * per_candidate)
+            distance_per_planned_step(sum(d), samples, per_candidate)
             for d in candidates.values()
             if len(d) == per_candidate and all(math.isfinite(x) for x in d)
         ]
@@ -96,12 +102,12 @@ class RerunRefused(ValueError):
 def check_rerun(rerun_log: Path, shipped_log: Path) -> None:
     """Raises RerunRefused unless every row of `rerun_log` equals the same generation's row of `shipped_log` in
     LOG_COLUMNS (as numbers)."""
-    got, want = _rows(rerun_log, "the rerun's log.csv"), _rows(shipped_log, "the shipped log.csv")
+    got, want = _log(rerun_log, "the rerun's log.csv"), _log(shipped_log, "the shipped log.csv")
     if len(got) > len(want):
         raise RerunRefused(f"{rerun_log}: {len(got)} generations, but {shipped_log} holds {len(want)}")
     for mine, theirs in zip(got, want):
         for column in LOG_COLUMNS:
-            if float(mine[column]) != float(theirs[column]):
+            if mine[column] != theirs[column]:
                 raise RerunRefused(
                     f"{rerun_log}: generation {mine['generation']}'s {column} is {mine[column]}, the shipped run's "
                     f"{theirs[column]} ({shipped_log}): the rerun does not reproduce the training, so its episodes "
@@ -119,7 +125,7 @@ def rerun_generations(params: Path, generations: int, out: Path, workers: int = 
         raise ValueError(f"{params}: no {shipped_log.name} beside it to check a rerun against")
     config = rerun_config(params, generations, workers)
     log = out / "log.csv"
-    done = len(_rows(log, "the rerun's log.csv")) if log.is_file() else 0
+    done = len(_log(log, "the rerun's log.csv")) if log.is_file() else 0
     if done:
         check_rerun(log, shipped_log)
     # The first generation is checked before the others are run: a training the rerun cannot reproduce (another
@@ -138,7 +144,7 @@ def shipped_generations(episodes: Path) -> int:
     """How many generations a shipped `<name>.episodes.csv` holds (0 where there is none)."""
     if not episodes.is_file():
         return 0
-    return len({row["generation"] for row in _rows(episodes, "a training's episodes.csv")})
+    return len({row["generation"] for row in _episodes(episodes)})
 
 
 def rerun_shaped_runs(

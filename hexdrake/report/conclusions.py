@@ -113,7 +113,11 @@ def learning_sides(
 def learning_judged(comparison: LearningComparison, summary: dict, policies_dir: Path | None) -> Judged | None:
     """a's best training D against b's at the experience both had, each run one replicate (`learning_sides`)."""
     sides = learning_sides(comparison, summary, policies_dir)
-    return None if sides is None else Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
+    return None if sides is None else _learning_judged(comparison, sides)
+
+
+def _learning_judged(comparison: LearningComparison, sides: tuple[list[float], list[float], float]) -> Judged:
+    return Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
 
 
 def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
@@ -125,7 +129,7 @@ def training_speed_markdown(summary: dict, policies_dir: Path | None) -> str:
     for comparison in claim.learning:
         sides = learning_sides(comparison, summary, policies_dir)
         if sides is not None:
-            judged = Judged(_learning_check(comparison), ratio_of_runs(sides[0], sides[1]))
+            judged = _learning_judged(comparison, sides)
             runs = len(summary.get((comparison.b, comparison.terrain, 1.0), {}).get("runs", {}))
             known = f", {len(sides[1])} of {runs} LUA runs" if len(sides[1]) < runs else ""
             cells[comparison.a, comparison.terrain] = f"{interval_text(judged)} ({sides[2]:g}{known})"

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from hexdrake.experiment.episodes import parameters_of_row, walk_of_row
 from hexdrake.report.claims import STRUCTURED
+from hexdrake.report.transfer import episode_key
 from hexdrake.simulation.replay import record_episode
 
 
@@ -48,22 +49,18 @@ ONE_ENGINE_WALK = 0.1
 ONE_ENGINE_SHARE = 0.25
 
 
-def _episode_key(row: dict) -> tuple:
-    return row["policy"], row["terrain"], row["search_seed"], row["terrain_seed"], row["noise_seed"]
-
-
 def pick_one_engine_walks(
     reference: list[dict], engines: Mapping[str, list[dict]], per_engine: int = 2
 ) -> list[tuple[dict, dict]]:
     """Per other engine, up to `per_engine` episodes whose walk exists in one engine only (`ONE_ENGINE_WALK`,
-    `ONE_ENGINE_SHARE`): (the reference engine's row, the other engine's row) of the same episode (policy file,
-    terrain seed and observation-noise seed), the longest walks first and one per policy."""
-    walked = {_episode_key(r): r for r in reference if r["group"] == "grid" and not r["error"]}
+    `ONE_ENGINE_SHARE`): (the reference engine's row, the other engine's row) of the same episode
+    (hexdrake.report.transfer.episode_key), the longest walks first and one per policy."""
+    walked = {episode_key(r): r for r in reference if r["group"] == "grid" and not r["error"]}
     pairs = []
     for rows in engines.values():
         found = []
         for row in rows:
-            there = walked.get(_episode_key(row))
+            there = walked.get(episode_key(row))
             if row["group"] != "grid" or row["error"] or there is None:
                 continue
             longer, shorter = max(there["distance"], row["distance"]), min(there["distance"], row["distance"])

@@ -64,14 +64,20 @@ def transfer_engine(name: str) -> str:
     return name.removeprefix("results_").removeprefix("transfer_").split("_")[0]
 
 
+#: What makes two results rows the same episode, whichever engine walked it.
+EPISODE_COLUMNS: tuple[str, ...] = ("policy", "terrain", "speed", "search_seed", "terrain_seed", "noise_seed")
+
+
+def episode_key(row: dict) -> tuple:
+    return tuple(row[c] for c in EPISODE_COLUMNS)
+
+
 def merge_grids(engine: str, grids: Sequence[Sequence[dict]]) -> list[dict]:
     """The episodes of an engine's grids, one list; ValueError where two grids hold the same episode."""
     merged, seen = [], set()
     for rows in grids:
         for row in rows:
-            key = tuple(
-                row[c] for c in ("group", "policy", "terrain", "speed", "terrain_seed", "noise_seed", "search_seed")
-            )
+            key = (row["group"], *episode_key(row))
             if key in seen:
                 raise ValueError(
                     f"--transfer {engine}: the episode {row['policy']} on {row['terrain']} (terrain seed "
@@ -108,8 +114,7 @@ def transfer_table(engines: Mapping[str, Sequence[dict]]) -> list[dict]:
     for engine, rows in engines.items():
         for row in rows:
             if row["group"] == "grid":
-                episode = (row["search_seed"], row["terrain_seed"], row["noise_seed"])
-                episodes[engine].setdefault((row["policy"], row["terrain"]), {})[episode] = bool(row["fell"])
+                episodes[engine].setdefault((row["policy"], row["terrain"]), {})[episode_key(row)] = bool(row["fell"])
     reference = summaries[TRAINED_IN]
     table = []
     for (policy, terrain, speed), cell in reference.items():

@@ -85,16 +85,21 @@ class Scores:
         sums = np.atleast_2d(np.asarray(sums, dtype=float))
         E_ = EPISODE_SUMS
         d, acc, power = (sums[:, E_.index(n)] for n in ("d", "acc_sum", "power_sum"))
-        S = float(planned_samples)
         E = len(sums)
         total_d = float(d.sum())
-        D = total_d / (S * E) if E > 0 else 0.0
+        D = distance_per_planned_step(total_d, planned_samples, E)
         if total_d > 0:
             S_d = -float(acc.sum()) / total_d
             P_d = float(power.sum()) / total_d
         else:
             S_d = P_d = float("nan")
         return Scores(D=D, S_d=S_d, P_d=P_d, distance=total_d / E if E else 0.0, steps=planned_samples)
+
+
+def distance_per_planned_step(total_d: float, planned_samples: int, episodes: int) -> float:
+    """D of Eq. 2.26: the distance `episodes` episodes covered in all, over their S planned samples each (0 for no
+    episode)."""
+    return total_d / (planned_samples * episodes) if episodes > 0 else 0.0
 
 
 def planned_samples(seconds: float, period: float) -> int:
