@@ -147,6 +147,17 @@ def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
             assert getattr(matching[0], name) == getattr(expected, name), (path.name, name)
 
 
+def test_every_figure_of_the_report_is_a_paragraph_of_its_own_that_links_a_committed_file():
+    # Markdown reads an image line that follows text as part of that paragraph.
+    lines = REPORT.read_text().splitlines()
+    figures = [k for k, line in enumerate(lines) if line.startswith("![")]
+    assert figures
+    for k in figures:
+        assert lines[k - 1] == "" and lines[k + 1] == "", lines[k]
+        target = lines[k][lines[k].index("](") + 2 : -1]
+        assert (REPORT.parent / target).is_file(), target
+
+
 def test_every_policy_in_the_report_is_the_committed_file():
     for path in GRIDS:
         for row in read_results_csv(path):

@@ -503,15 +503,14 @@ def write_findings(
             "",
             courses_markdown(course_rows),
         ]
-        parts += (
-            [
+        # A blank line either way: the figure after a paragraph would be read as part of it.
+        parts += [""]
+        if figure_exists:
+            parts += [
                 f"![One held-out course: the estimate and the active policy along x]"
                 f"({(rel / COURSE_FIGURE).as_posix()})",
                 "",
             ]
-            if figure_exists
-            else [""]
-        )
     parts += [
         discussion_markdown(
             primary,
