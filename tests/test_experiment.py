@@ -2,6 +2,7 @@
 
 import csv
 import dataclasses
+import json
 import os
 import signal
 import subprocess
@@ -506,6 +507,42 @@ def test_findings_writes_replays_a_computed_discussion_and_commands_that_rebuild
     assert [r["D"] for r in read_results_csv(tmp_path / "again" / "results.csv")] == [
         r["D"] for r in read_results_csv(evaluation / "results.csv")
     ]
+
+
+#: Attributes one short episode of each shipped SA cell in a pool of one whose worker retires after two, then the
+#: same rows in this process; prints both as JSON lines.
+_ATTRIBUTE_WITH_RETIRING_WORKERS = """
+import json, sys
+from hexdrake.experiment.attribution import attribution_rows
+from hexdrake.experiment.results import read_results_csv
+if __name__ == "__main__":
+    rows = {}
+    for r in read_results_csv(sys.argv[1]):
+        if r["policy"] == "sa" and r["group"] == "grid":
+            rows.setdefault(r["terrain"], dict(r, seconds=0.5))
+    rows = list(rows.values())
+    for share in (2, len(rows)):
+        split = attribution_rows(rows, workers=1, diagrams_per_worker=share)
+        print(json.dumps([[a["terrain"], a["torso_travel"]] for a in split]))
+"""
+
+
+@pytest.mark.slow
+def test_the_attribution_goes_on_when_its_workers_retire_and_keeps_the_order_of_its_rows():
+    # Five episodes, a worker retiring after two: the pool must replace it twice (ProcessPoolExecutor's
+    # max_tasks_per_child waits forever here on Python 3.11). The timeout turns such a hang into a failure.
+    run = subprocess.run(
+        [sys.executable, "-c", _ATTRIBUTE_WITH_RETIRING_WORKERS, str(ROOT / "docs" / "results" / "results_speed1.csv")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    pooled, in_process = (json.loads(line) for line in run.stdout.strip().splitlines())
+    assert [t for t, _ in pooled] == ["flat", "bumps", "big_bumps", "rocks", "stairs"]
+    assert pooled == in_process
+    assert len({travel for _, travel in pooled}) == 5  # five episodes, not one repeated
 
 
 @pytest.mark.slow

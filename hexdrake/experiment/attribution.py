@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import signal
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
@@ -148,23 +147,18 @@ def attribute(row: dict) -> dict:
     }
 
 
-def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
-    """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
-    if runs_in_process(workers, len(rows)):
+def attribution_rows(rows: list[dict], workers: int = 2, diagrams_per_worker: int = DIAGRAMS_PER_WORKER) -> list[dict]:
+    """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers).
+    A worker retires after `diagrams_per_worker` episodes: each builds a diagram, whose memory pydrake never frees."""
+    if runs_in_process(workers, len(rows), diagrams_per_worker):
         return [attribute(row) for row in rows]
-    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
-    # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
-    # interrupted map cancels what has not started and waits only for the episodes in flight.
-    pool = ProcessPoolExecutor(
-        max(workers, 1),
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_ignore_interrupts,
-        max_tasks_per_child=DIAGRAMS_PER_WORKER,
-    )
-    try:
-        return list(pool.map(attribute, rows))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    # multiprocessing's Pool replaces a retired worker reliably; concurrent.futures' ProcessPoolExecutor with
+    # max_tasks_per_child stops scheduling once one has retired on Python 3.11 (CPython gh-115634), and waits forever.
+    # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and
+    # leaving the pool's block terminates them.
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(max(workers, 1), initializer=_ignore_interrupts, maxtasksperchild=diagrams_per_worker) as pool:
+        return list(pool.imap(attribute, rows))
 
 
 def _ignore_interrupts() -> None:
