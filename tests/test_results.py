@@ -125,11 +125,9 @@ def test_the_reports_evaluate_commands_rerun_the_grids_its_episodes_came_from():
     for path in GRIDS:
         rows = read_results_csv(path)
         expected = evaluation_config_of(rows)
-        matching = [
-            got
-            for got in parsed
-            if (got.params_dir, got.speed, got.policies) == (expected.params_dir, expected.speed, expected.policies)
-        ]
+        # The transfer grids walk the same files at the same speed: the engine tells them apart.
+        key = ("params_dir", "speed", "policies", "physics")
+        matching = [got for got in parsed if all(getattr(got, k) == getattr(expected, k) for k in key)]
         assert len(matching) == 1, path.name
         assert {str(Path(r["params"]).parent) for r in rows if r["params"]} == {matching[0].params_dir}
         for name in (
