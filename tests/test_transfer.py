@@ -113,6 +113,20 @@ def test_the_falls_of_each_engine_are_counted_over_the_episodes_every_engine_wal
     )
 
 
+def test_a_cell_no_other_engine_walked_is_named_under_the_table_not_given_an_empty_row():
+    drake = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == "lsa"]
+    ppo = [r for r in read_results_csv(FILES / "results_ppo.csv") if r["policy"] == "ppo_lsa"]
+    terrains = sorted({r["terrain"] for r in ppo})
+    text = transfer_markdown({"drake": drake + ppo, "bullet": _walked_in(drake, "bullet", 0.8)})
+    assert "| lsa | flat |" in text
+    assert "| ppo_lsa |" not in text
+    assert (
+        f"- Walked in drake only, so not in the table (no bullet grid holds them): ppo_lsa on {', '.join(terrains)}."
+        in text
+    )
+    assert "Walked in drake only" not in transfer_markdown({"drake": drake, "bullet": _walked_in(drake, "bullet", 0.8)})
+
+
 def test_ppo_policies_transfer_from_their_own_grid_against_their_drake_evaluation():
     drake = [r for r in read_results_csv(FILES / "results_speed1.csv") if r["policy"] == "lsa"]
     ppo = [r for r in read_results_csv(FILES / "results_ppo.csv") if r["policy"] == "ppo_lsa"]

@@ -183,7 +183,7 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
         + ") of the episodes all walked |",
         "|" + " --- |" * (5 + len(others)),
     ]
-    for entry in table:
+    for entry in (e for e in table if e["retained"]):
         pairs = {e: entry["pairs"].get(e, 0) for e in others}
         lines.append(
             f"| {entry['policy']} | {entry['terrain']} | {entry['unit']} ({max(pairs.values(), default=0)})"
@@ -196,6 +196,16 @@ def transfer_markdown(engines: Mapping[str, Sequence[dict]]) -> str:
             + " |"
         )
     lines.append("")
+    # A cell no other engine walked has no row: its grids were not given (PPO's, say, before they are walked).
+    drake_only: dict[str, list[str]] = {}
+    for entry in table:
+        if not entry["retained"]:
+            drake_only.setdefault(entry["policy"], []).append(entry["terrain"])
+    if drake_only:
+        cells = "; ".join(f"{policy} on {', '.join(terrains)}" for policy, terrains in drake_only.items())
+        lines.append(
+            f"- Walked in {TRAINED_IN} only, so not in the table (no {' or '.join(others)} grid holds them): {cells}."
+        )
     for engine in others:
         groups = {"structured": [], "end-to-end": []}
         for entry in table:
