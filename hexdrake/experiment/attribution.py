@@ -29,7 +29,6 @@ import io
 import math
 import multiprocessing
 import signal
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from pydrake.systems.framework import Context, DiscreteValues, LeafSystem
@@ -130,15 +129,11 @@ def attribution_rows(rows: list[dict], workers: int = 2) -> list[dict]:
     """`attribute` for every row, in parallel processes (the order of `rows`; results do not depend on workers)."""
     if workers <= 1:
         return [attribute(row) for row in rows]
-    # Each attribution builds a diagram, whose memory pydrake never frees: a worker is replaced after its share.
-    # Ctrl-C reaches every process of the terminal's group; the command handles it, its workers ignore it, and an
-    # interrupted map cancels what has not started and waits only for the episodes in flight.
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_interrupts, max_tasks_per_child=DIAGRAMS_PER_WORKER)
-    try:
-        return list(pool.map(attribute, rows))
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    # multiprocessing's Pool replaces a retired worker reliably; concurrent.futures' ProcessPoolExecutor with
+    # max_tasks_per_child stops scheduling once one has retired on Python 3.11 (CPython gh-115634).
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_ignore_interrupts, maxtasksperchild=DIAGRAMS_PER_WORKER) as pool:
+        return list(pool.imap(attribute, rows))
 
 
 def _ignore_interrupts() -> None:
