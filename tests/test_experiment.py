@@ -21,6 +21,7 @@ from hexdrake.control.networks import policy_parameter_count
 from hexdrake.experiment.campaign import plan
 from hexdrake.experiment.grid import EvaluationConfig
 from hexdrake.experiment.results import read_results_csv
+from hexdrake.experiment.timings import read_timings
 from hexdrake.learning.config import TrainConfig
 from hexdrake.learning.provenance import code_version, read_provenance, record_provenance
 from hexdrake.report.statistics import Summary, compare, holm
@@ -342,6 +343,7 @@ def test_an_evaluation_rerun_walks_only_the_cells_it_had_not_finished(tmp_path, 
     import json
 
     from hexdrake.experiment.evaluation import CELLS, evaluate
+    from hexdrake.experiment.grid import WALL_TIMES, grid_wall_seconds
 
     walked = _counting_runner(monkeypatch)
     out = tmp_path / "e"
@@ -352,10 +354,21 @@ def test_an_evaluation_rerun_walks_only_the_cells_it_had_not_finished(tmp_path, 
     # Killed after the first cell: the rerun walks the second only, to the same bits.
     cells[1].unlink()
     (out / "results.csv").unlink()
+    seconds = json.loads((out / WALL_TIMES).read_text())["seconds"]
+    assert sorted(seconds) == [p.stem for p in cells] and all(t > 0 for t in seconds.values())
     walked.clear()
     again = evaluate(_sa_evaluation(), out, progress=False)
     assert len(walked) == 1
     assert json.dumps(again) == json.dumps(first)
+    # The grid's wall time: the kept cell's from the first run, the rewalked one's from this.
+    resumed = json.loads((out / WALL_TIMES).read_text())["seconds"]
+    assert resumed[cells[0].stem] == seconds[cells[0].stem] and resumed[cells[1].stem] != seconds[cells[1].stem]
+    assert grid_wall_seconds(out) == pytest.approx(sum(resumed.values()))
+    # A cell walked by code that kept no time: the grid's wall time is unknown, not the part that was timed.
+    (out / WALL_TIMES).write_text(json.dumps({"seconds": {cells[0].stem: 1.0}, "grid": [p.stem for p in cells]}))
+    assert grid_wall_seconds(out) is None
+    (out / WALL_TIMES).unlink()
+    assert grid_wall_seconds(out) is None
     # A changed setting is another cell: nothing finished is taken for it.
     walked.clear()
     longer = evaluate(_sa_evaluation(seconds=0.6), out, progress=False)
@@ -431,6 +444,8 @@ def test_a_campaign_whose_run_directories_were_lost_resumes_from_its_shipped_pol
         p.name: p.read_bytes() for p in (tmp_path / "ship").iterdir() if p.name not in measured and p.is_file()
     } == {k: v for k, v in shipped.items() if k not in measured and k != "training_best"}
     assert "sa_lh_flat_s0" in (tmp_path / "ship" / "timings.csv").read_text()
+    # Every grid's cells were timed where they were walked: the evaluation's wall time is their sum.
+    assert read_timings(tmp_path / "a" / "timings.csv")["evaluation"] > 0
     # Which code trained each run is recorded beside it, once, by the campaign that trained it.
     provenance = read_provenance(tmp_path / "ship" / "provenance.csv")
     assert set(provenance) == {"sa_lh_flat_s0", "sa_lh_flat_speed0.3_s0"}

@@ -55,7 +55,7 @@ from hexdrake.common.seeds import EVALUATION_BASE, TRAINING
 from hexdrake.control.movement import FEEDBACK
 from hexdrake.experiment.attribution import attribution_rows, pick_rows, write_attribution_csv
 from hexdrake.experiment.evaluation import Describer, evaluate
-from hexdrake.experiment.grid import EvaluationConfig
+from hexdrake.experiment.grid import EvaluationConfig, grid_wall_seconds
 from hexdrake.experiment.ppo_runs import (
     PPOBudget,
     ppo_config,
@@ -452,17 +452,18 @@ def _run_locked(
         if seconds > 0:
             for destination in destinations:
                 record_provenance(destination / PROVENANCE_FILE, job.name, this_code())
-    t0 = time.perf_counter()
     policies_dir = Path(evaluation.params_dir)
 
     def describer(with_plots: bool) -> Describer | None:
         return reporting.describer(with_plots and plots) if reporting is not None else None
 
     evaluate(evaluation, out / "evaluation" / "speed1", describer=describer(True))
+    grids = [out / "evaluation" / "speed1"]
     slow = None
     if "flat" in terrains:
         slow = dataclasses.replace(evaluation, terrains=["flat"], speed=SLOW_SPEED, speed_sweep=[])
         evaluate(slow, out / "evaluation" / f"speed{SLOW_SPEED:g}", describer=describer(True))
+        grids.append(out / "evaluation" / f"speed{SLOW_SPEED:g}")
     learned = [p for p in evaluation.policies if p in LEARNABLE]
     if budget.evaluation.training_best_evals and learned and (policies_dir / "training_best").is_dir():
         best = dataclasses.replace(
@@ -473,6 +474,7 @@ def _run_locked(
             speed_sweep=[],
         )
         evaluate(best, out / "evaluation" / "training_best", describer=describer(False))
+        grids.append(out / "evaluation" / "training_best")
     sensitivity, sensitivity_dir = budget.sensitivity, None
     chosen = [p for p in sensitivity.policies if p in evaluation.policies]
     if chosen and [t for t in sensitivity.terrains if t in terrains]:
@@ -486,16 +488,24 @@ def _run_locked(
         )
         sensitivity_dir = out / "evaluation" / sensitivity.feedback
         evaluate(fk, sensitivity_dir, describer=describer(False))
+        grids.append(sensitivity_dir)
+    t0 = time.perf_counter()
     if budget.evaluation.attribution_seeds:
         grid_rows = read_results_csv(out / "evaluation" / "speed1" / "results.csv")
         rows = pick_rows(grid_rows, budget.evaluation.attribution_seeds)
         write_attribution_csv(attribution_rows(rows, workers), out / "attribution.csv")
-    timings["evaluation"] = time.perf_counter() - t0
+    # The grids' cells over all their resumes, then the attribution, which this run did whole.
+    walked = [grid_wall_seconds(grid) for grid in grids]
+    if all(seconds is not None for seconds in walked):
+        timings["evaluation"] = sum(s for s in walked if s is not None) + time.perf_counter() - t0
+    else:  # a cell walked by code that kept no times: the grids' wall time is not known, and none is recorded
+        timings.pop("evaluation", None)
     for path in timing_files:
         write_timings(path, timings)
     report = reporting.write_report(out, slow, timings, policies_dir, sensitivity_dir) if reporting else None
     say(
-        f"campaign done: {len(jobs)} trainings, evaluation {timings['evaluation']:.0f} s"
+        f"campaign done: {len(jobs)} trainings"
+        + (f", evaluation {timings['evaluation']:.0f} s" if "evaluation" in timings else "")
         + (f" -> {report}" if report is not None else "")
     )
     return report

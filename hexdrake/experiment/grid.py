@@ -15,6 +15,8 @@ A cell (one training run of one policy x terrain, or one speed of the sweep) is 
 everything its episodes depend on (the walk's whole configuration, the parameter file's path and SHA-256, the
 terrain and noise seeds), and a rerun reads them back instead of walking them again. The rows are the same bits
 either way (JSON keeps every float exactly); a changed setting or a retrained file has another key.
+Beside that directory, `wall_times.json` keeps each cell's wall time and which cells the last run's grid holds,
+so that the grid's wall time survives its resumes (`grid_wall_seconds`).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import hashlib
 import json
 import shlex
 import sys
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -256,8 +259,12 @@ def run_grid(
         for path, tasks in zip(cell_paths, cell_tasks)
     ]
     todo = [k for k, rows in enumerate(finished) if rows is None]
+    ledger: dict = {"seconds": {}, "grid": []}
     if cells is not None:
         cells.mkdir(parents=True, exist_ok=True)
+        ledger = _read_wall_times(cells.parent)
+        ledger["grid"] = [path.stem for path in cell_paths if path is not None]
+        atomic_write_json(cells.parent / WALL_TIMES, ledger)
     total = len(groups) * len(seeds) * config.evals
     with tqdm(total=total, disable=not progress, unit="episode", dynamic_ncols=True, file=sys.stderr) as bar:
         bar.update(total - sum(len(cell_tasks[k]) for k in todo))
@@ -268,6 +275,7 @@ def run_grid(
                 diagrams=len(todo) * len(seeds),
                 diagrams_per_worker=config.diagrams_per_worker,
             ) as runner:
+                since = time.perf_counter()  # the first cell's time holds the workers' start
                 for k in todo:
                     group, walk, params = groups[k]
                     tasks = cell_tasks[k]
@@ -275,9 +283,39 @@ def run_grid(
                     path = cell_paths[k]
                     if path is not None:
                         atomic_write_json(path, rows)
+                        now = time.perf_counter()
+                        ledger["seconds"][path.stem] = now - since
+                        since = now
+                        atomic_write_json(path.parent.parent / WALL_TIMES, ledger)  # beside cells/
                     finished[k] = rows
                     bar.update(len(tasks))
     return [row for rows in finished if rows is not None for row in rows]
+
+
+#: Beside a grid's cells directory: each cell's wall time (s) by its file's stem, and the last run's cells.
+WALL_TIMES = "wall_times.json"
+#: The largest wall-time ledger read (a cell's entry is under 60 bytes).
+MAX_WALL_TIMES_BYTES = 10_000_000
+
+
+def _read_wall_times(directory: Path) -> dict:
+    path = directory / WALL_TIMES
+    if not path.is_file():
+        return {"seconds": {}, "grid": []}
+    ledger = read_json(path, "wall-time ledger", MAX_WALL_TIMES_BYTES)
+    if not isinstance(ledger, dict) or not isinstance(ledger.get("seconds"), dict):
+        raise ValueError(f"{path}: not a wall-time ledger (a JSON object with 'seconds' and 'grid')")
+    return {"seconds": dict(ledger["seconds"]), "grid": list(ledger.get("grid", []))}
+
+
+def grid_wall_seconds(directory: Path) -> float | None:
+    """The wall time (s) the last grid whose cells are in `directory`/cells took over all its resumes: the sum of
+    its cells' times; None where one of its cells has none (walked by code that kept no times) or none ran."""
+    ledger = _read_wall_times(directory)
+    times = [ledger["seconds"].get(stem) for stem in ledger["grid"]]
+    if not times or any(not isinstance(t, (int, float)) for t in times):
+        return None
+    return float(sum(times))
 
 
 def _row(group: str, walk: WalkConfig, params: PolicyParameters, task: Task, result: TaskResult) -> dict:
