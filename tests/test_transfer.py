@@ -188,8 +188,13 @@ def test_the_report_walks_ppo_in_the_other_engine_against_its_own_drake_evaluati
         transfer={"bullet": [directories["transfer_bullet"], directories["transfer_bullet_ppo"]]},
     )
     section = report.read_text().split("## The policies in engines they were not trained in")[1].split("\n## ")[0]
-    assert "| ppo_lsa | flat | training runs (3) |" in section and "| ppo_lua | rocks |" in section
-    assert "| lsa | rocks | training runs (3) |" in section
+    # Every cell of both families has its row, paired over each of its training runs.
+    for rows in (ppo, [r for r in drake if r["policy"] == "lsa"]):
+        for policy, terrain in {(r["policy"], r["terrain"]) for r in rows if r["group"] == "grid"}:
+            runs = {
+                r["search_seed"] for r in rows if (r["policy"], r["terrain"], r["group"]) == (policy, terrain, "grid")
+            }
+            assert f"| {policy} | {terrain} | training runs ({len(runs)}) |" in section
     listed = [line for line in section.splitlines() if line.startswith("- ") and ", terrain seed " in line]
     gone = ppo[lost]
     assert listed == [
