@@ -23,7 +23,8 @@ POLICIES = ROOT / "models" / "policies"
 SECONDS = "4"
 EPISODES = [
     ["--policy", "lua", "--terrain", "rocks", "--params", str(POLICIES / "lua_rocks_s0.npz")],
-    ["--policy", "ppo_lua", "--terrain", "rocks", "--params", str(POLICIES / "ppo_lua_rocks_s0.npz")],
+    # The flat-ground file on rocks: what is compared is the network's arithmetic in a chaotic walk, not its gait.
+    ["--policy", "ppo_lua", "--terrain", "rocks", "--params", str(POLICIES / "ppo_lua_flat_s0.npz")],
     ["--policy", "lsa", "--terrain", "stairs", "--params", str(POLICIES / "lsa_stairs_s0.npz")],
     [
         "--policy",
